@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.18)
+project(auvslam VERSION 0.1.0 LANGUAGES CXX)
+
+# Results must depend on code and config only: no -march=native, no
+# algorithm-switching options. Release is -O2 (not -O3) to keep Ceres
+# translation units fast to compile; both give the same numerics here.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Ceres 2.1 REQUIRED COMPONENTS SuiteSparse)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+# nanoflann 1.4 ships a CMake config, but only the header is needed; it is
+# wrapped in one adapter file (frontend/kdtree.h), never included elsewhere.
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+# CHOLMOD has no CMake config in SuiteSparse 5.12.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+
+include(CTest)
+include(cmake/AuvslamHelpers.cmake)
+
+add_subdirectory(datasets)
+add_subdirectory(filters)
+add_subdirectory(frontend)
+add_subdirectory(backend)
+add_subdirectory(tools)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

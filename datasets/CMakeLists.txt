@@ -1,0 +1,23 @@
+# datasets/: core types (time, SE(2)/SE(3), sensor records), dataset format
+# v1 (manifest, stream files, merged reader, atomic writer, validation) and
+# strict YAML config. The bottom layer: depends on third-party libraries only.
+add_library(auvslam_datasets
+  dataset.cc
+  lie.cc
+  manifest.cc
+  number_format.cc
+  stream_io.cc
+  yaml_config.cc)
+target_include_directories(auvslam_datasets PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp)
+
+if(BUILD_TESTING)
+  auvslam_test(lie_test auvslam_datasets)
+  auvslam_test(dataset_test auvslam_datasets)
+  auvslam_test(yaml_config_test auvslam_datasets)
+endif()
+
+# The generator of the bundled sample dataset (datasets/samples/mini-survey).
+add_executable(auvslam_make_sample samples/make_sample.cc)
+target_link_libraries(auvslam_make_sample PRIVATE auvslam_datasets)
+set_target_properties(auvslam_make_sample PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

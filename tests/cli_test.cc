@@ -1,0 +1,175 @@
+// The `auvslam` program as a user runs it: exit codes, messages, --help, and
+// the bad-input table of tests/data/bad/ (one case per rule of format v1).
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "datasets/dataset.h"
+
+namespace auvslam {
+namespace {
+namespace fs = std::filesystem;
+
+struct Result {
+  int exit_code = -1;
+  std::string out;  // stdout and stderr together
+};
+
+Result RunCli(const std::string& args) {
+  const std::string cmd = std::string(AUVSLAM_BINARY_DIR) + "/auvslam " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string Src(const std::string& rel) { return std::string(AUVSLAM_SOURCE_DIR) + "/" + rel; }
+
+TEST(Cli, Version) {
+  const Result r = RunCli("--version");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.out.rfind("auvslam ", 0), 0u) << r.out;
+  // X.Y.Z
+  int x, y, z;
+  EXPECT_EQ(std::sscanf(r.out.c_str(), "auvslam %d.%d.%d", &x, &y, &z), 3);
+}
+
+TEST(Cli, UsageErrorsExitWithTwo) {
+  EXPECT_EQ(RunCli("").exit_code, 2);
+  EXPECT_EQ(RunCli("no-such-command").exit_code, 2);
+  EXPECT_EQ(RunCli("validate").exit_code, 2);  // DIR is required
+  EXPECT_EQ(RunCli("validate a b").exit_code, 2);
+}
+
+TEST(Cli, EverySubcommandHasHelp) {
+  for (const char* sub : {"validate"}) {
+    const Result r = RunCli(std::string(sub) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << sub;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
+  }
+  const Result top = RunCli("--help");
+  EXPECT_EQ(top.exit_code, 0);
+  EXPECT_NE(top.out.find("validate"), std::string::npos);
+}
+
+TEST(Cli, ValidateAcceptsTheSample) {
+  const Result r = RunCli("validate " + Src("datasets/samples/mini-survey"));
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  // One line per stream, plus the final line.
+  for (const char* stream : {"groundtruth", "attitude", "depth", "dvl", "odometry2d", "gps",
+                             "usbl", "lbl", "landmarks", "multibeam", "fls", "scan2d"}) {
+    EXPECT_NE(r.out.find(std::string(stream) + " ("), std::string::npos) << stream << "\n" << r.out;
+  }
+  EXPECT_NE(r.out.find("valid auvslam dataset"), std::string::npos);
+}
+
+TEST(Cli, ValidateAcceptsTheGoodBaseOfTheBadTable) {
+  const Result r = RunCli("validate " + Src("tests/data/bad/good"));
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+}
+
+TEST(Cli, ValidateMissingDirectory) {
+  const Result r = RunCli("validate /nonexistent/dataset");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("/nonexistent/dataset/dataset.yaml"), std::string::npos) << r.out;
+}
+
+struct BadCase {
+  std::string name, file, where, field;
+};
+
+std::vector<BadCase> LoadCases() {
+  std::ifstream in(Src("tests/data/bad/cases.tsv"));
+  std::vector<BadCase> cases;
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string item;
+    while (std::getline(ss, item, '\t')) f.push_back(item);
+    while (f.size() < 4) f.push_back("");
+    cases.push_back({f[0], f[1], f[2], f[3]});
+  }
+  return cases;
+}
+
+TEST(Cli, ValidateRejectsEveryBadCaseNamingFileLineAndField) {
+  const std::vector<BadCase> cases = LoadCases();
+  ASSERT_GE(cases.size(), 15u);
+  for (const BadCase& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::string dir = Src("tests/data/bad/" + c.name);
+    // Library.
+    std::vector<StreamSummary> sums;
+    const Status s = ValidateDataset(dir, &sums);
+    ASSERT_FALSE(s.ok());
+    EXPECT_EQ(s.ExitCode(), 2);
+    const std::string loc = c.where.rfind("record", 0) == 0 ? c.file + ": " + c.where + ":"
+                                                            : c.file + ":" + c.where + ":";
+    EXPECT_NE(s.message().find(loc), std::string::npos) << "want '" << loc << "' in: " << s.message();
+    if (!c.field.empty()) {
+      EXPECT_NE(s.message().find("field '" + c.field + "'"), std::string::npos) << s.message();
+    }
+    // Program: exit code 2 and the same message on stderr.
+    const Result r = RunCli("validate " + dir);
+    EXPECT_EQ(r.exit_code, 2) << r.out;
+    EXPECT_NE(r.out.find(s.message()), std::string::npos) << r.out;
+  }
+}
+
+TEST(SampleDataset, CommittedSampleEqualsItsGenerator) {
+  const fs::path out = fs::temp_directory_path() / ("auvslam_sample_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const std::string cmd = std::string(AUVSLAM_BINARY_DIR) + "/auvslam_make_sample " + out.string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const fs::path committed = Src("datasets/samples/mini-survey");
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(committed)) {
+    std::ifstream a(entry.path(), std::ios::binary), b(out / entry.path().filename(), std::ios::binary);
+    ASSERT_TRUE(b) << entry.path().filename();
+    std::stringstream sa, sb;
+    sa << a.rdbuf();
+    sb << b.rdbuf();
+    EXPECT_TRUE(sa.str() == sb.str()) << entry.path().filename() << " differs from the generator";
+    ++files;
+  }
+  EXPECT_EQ(files, 13);
+  fs::remove_all(out);
+}
+
+TEST(Repository, CiRunsExactlyTheReadmeTestCommand) {
+  std::ifstream readme(Src("README.md")), ci(Src(".ci/run"));
+  ASSERT_TRUE(readme && ci);
+  std::string line, test_cmd, ci_cmd;
+  std::vector<std::string> commands;
+  bool in_block = false;
+  while (std::getline(readme, line)) {
+    if (line.rfind("```", 0) == 0) {
+      in_block = !in_block;
+      continue;
+    }
+    if (in_block && line.rfind("bash scripts/install-deps.sh", 0) == 0) commands.push_back(line);
+  }
+  ASSERT_EQ(commands.size(), 2u) << "the Quick start has exactly two commands";
+  EXPECT_NE(commands[1].find("ctest"), std::string::npos);
+  while (std::getline(ci, line))
+    if (line.rfind("bash scripts/install-deps.sh", 0) == 0) ci_cmd = line;
+  EXPECT_EQ(ci_cmd, commands[1]);
+}
+
+}  // namespace
+}  // namespace auvslam

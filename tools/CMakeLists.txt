@@ -1,0 +1,12 @@
+# tools/: the `auvslam` command line (one file per subcommand), metrics,
+# comparison runs and reports. The top layer.
+add_library(auvslam_tools
+  cli_common.cc
+  cmd_validate.cc)
+target_link_libraries(auvslam_tools PUBLIC auvslam_backend CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(auvslam_tools PUBLIC AUVSLAM_VERSION="${PROJECT_VERSION}")
+
+add_executable(auvslam main.cc)
+target_link_libraries(auvslam PRIVATE auvslam_tools)
+# The contract puts the program at build/auvslam.
+set_target_properties(auvslam PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

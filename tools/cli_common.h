@@ -1,0 +1,30 @@
+// The subcommand registry of the `auvslam` program. Each subcommand lives in
+// its own cmd_*.cc and registers itself with one line in main.cc. A
+// subcommand's run function returns the process exit code (CONTRACTS.md: 0
+// ok, 1 the run failed, 2 bad usage or bad input).
+#ifndef AUVSLAM_TOOLS_CLI_COMMON_H_
+#define AUVSLAM_TOOLS_CLI_COMMON_H_
+
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "datasets/status.h"
+
+namespace auvslam {
+
+using RunFunction = std::function<int()>;
+
+// Adds the subcommand's options to `sub` and returns what runs it.
+RunFunction AddValidateCommand(CLI::App* sub);
+
+// Prints "auvslam <command>: <message>" to stderr and returns the exit code.
+int ReportStatus(const std::string& command, const Status& status);
+
+// Runs the program (used by main and by tests). Returns the exit code.
+int RunAuvslam(int argc, const char* const* argv);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_TOOLS_CLI_COMMON_H_
