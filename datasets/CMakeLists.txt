@@ -7,14 +7,21 @@ add_library(auvslam_datasets
   manifest.cc
   number_format.cc
   stream_io.cc
-  yaml_config.cc)
+  yaml_config.cc
+  sim/heightfield.cc
+  sim/path.cc
+  sim/simulator.cc
+  sim/world2d.cc)
 target_include_directories(auvslam_datasets PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp)
+target_compile_definitions(auvslam_datasets PRIVATE
+  AUVSLAM_TERRAIN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/terrains")
 
 if(BUILD_TESTING)
   auvslam_test(lie_test auvslam_datasets)
   auvslam_test(dataset_test auvslam_datasets)
   auvslam_test(yaml_config_test auvslam_datasets)
+  add_subdirectory(sim)
 endif()
 
 # The generator of the bundled sample dataset (datasets/samples/mini-survey).

@@ -72,6 +72,7 @@ class DatasetWriter {
   Status Write(const MultibeamPing& r) { return Write(StreamKind::kMultibeam, r); }
   Status Write(const FlsScan& r) { return Write(StreamKind::kFls, r); }
   Status Write(const RangeScan2d& r) { return Write(StreamKind::kScan2d, r); }
+  Status Write(const IceTruthRecord& r) { return Write(StreamKind::kIceTruth, r); }
   Status Write(const PositionFixRecord& r) {
     return Write(r.source == PositionFixRecord::Source::kGps ? StreamKind::kGps
                                                               : StreamKind::kUsbl,

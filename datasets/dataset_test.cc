@@ -154,6 +154,16 @@ std::vector<Event> RandomEvents(uint64_t seed, int n) {
         e.record = s;
         break;
       }
+      case StreamKind::kIceTruth: {
+        IceTruthRecord r;
+        r.t = tt;
+        r.auv_position_ice_m = Eigen::Vector3d(g(100), g(100), 50 + g(1));
+        r.auv_yaw_ice_rad = g(2);
+        r.ice_pose = Eigen::Vector3d(g(1000), g(1000), g(3));
+        r.ice_velocity = Eigen::Vector3d(g(0.1), g(0.1), g(0.001));
+        e.record = r;
+        break;
+      }
     }
     events.push_back(std::move(e));
   }
@@ -202,6 +212,10 @@ bool Same(const Record& a, const Record& b) {
           return ra.range_min_m == rb.range_min_m && ra.range_max_m == rb.range_max_m &&
                  ra.bearing_rad == rb.bearing_rad && ra.first_return_m == rb.first_return_m &&
                  ra.n_bins == rb.n_bins && ra.intensity == rb.intensity;
+        } else if constexpr (std::is_same_v<T, IceTruthRecord>) {
+          return ra.auv_position_ice_m == rb.auv_position_ice_m &&
+                 ra.auv_yaw_ice_rad == rb.auv_yaw_ice_rad && ra.ice_pose == rb.ice_pose &&
+                 ra.ice_velocity == rb.ice_velocity;
         } else {
           return ra.angle_min_rad == rb.angle_min_rad &&
                  ra.angle_increment_rad == rb.angle_increment_rad &&

@@ -28,6 +28,7 @@ constexpr StreamTraits kTraits[kNumStreamKinds] = {
     {StreamKind::kMultibeam, "multibeam", ".bin", false},
     {StreamKind::kFls, "fls", ".bin", false},
     {StreamKind::kScan2d, "scan2d", ".bin", false},
+    {StreamKind::kIceTruth, "ice_truth", ".csv", false},
 };
 
 const StreamTraits& Traits(StreamKind k) { return kTraits[static_cast<int>(k)]; }

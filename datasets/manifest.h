@@ -29,8 +29,9 @@ enum class StreamKind {
   kMultibeam,
   kFls,
   kScan2d,
+  kIceTruth,
 };
-constexpr int kNumStreamKinds = 12;
+constexpr int kNumStreamKinds = 13;
 
 // Stream key in the manifest ("dvl", "multibeam", ...).
 const char* StreamName(StreamKind kind);

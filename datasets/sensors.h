@@ -58,11 +58,16 @@ struct LblRangeRecord {
   double std_m = 0;
 };
 
-// One multibeam ping. Beam i: slant range from the sonar head, across-track
-// angle (rotation about body x, 0 = straight down, positive to starboard) and
-// along-track angle (rotation about body y, positive forward), quality in
-// [0, 1] (0 = dropout: the range is meaningless). Stored as float: an 11-hour
-// log is hundreds of millions of beams, written once and shared read-only.
+// One multibeam ping. Beam i: slant range from the sonar head and the two
+// angles of seed 000's observation model z = [r, alpha, beta], h = [sqrt(a^2
+// + b^2 + d^2), atan(a/d), atan(b/d)]: for the beam end point with
+// across-track offset a (sonar y, starboard), along-track offset b (sonar x,
+// forward) and boresight offset d (sonar z, down for a down-looking head),
+// across = alpha = atan(a/d), along = beta = atan(b/d), so the beam
+// direction is normalize(tan(along), tan(across), 1). quality in
+// [0, 1] (0 = dropout: the range is meaningless). Stored as float: an
+// 11-hour log is hundreds of millions of beams, written once and shared
+// read-only.
 struct MultibeamBeam {
   float range_m = 0;
   float across_rad = 0;
@@ -116,6 +121,17 @@ struct Odometry2dRecord {
   Time t;
   Eigen::Vector3d delta = Eigen::Vector3d::Zero();  // dx_m, dy_m, dyaw_rad
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+};
+
+// Iceberg ground truth (simulated `iceberg` scenario): the AUV pose in the
+// ice-fixed frame and the ice's planar pose and velocity in the world frame
+// (seed 000: eta = [x, y, psi] in NED, nu = [u, v, r] in the ice frame).
+struct IceTruthRecord {
+  Time t;
+  Eigen::Vector3d auv_position_ice_m = Eigen::Vector3d::Zero();
+  double auv_yaw_ice_rad = 0;
+  Eigen::Vector3d ice_pose = Eigen::Vector3d::Zero();      // x_m, y_m, yaw_rad (world)
+  Eigen::Vector3d ice_velocity = Eigen::Vector3d::Zero();  // u_mps, v_mps, r_radps (ice frame)
 };
 
 // A ground-truth (or reference) pose of the body in the world frame.

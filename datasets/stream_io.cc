@@ -40,6 +40,9 @@ const std::vector<std::string>& CsvColumns(StreamKind kind) {
   static const std::vector<std::string> kOdometry = {
       "t_s",    "dx_m",        "dy_m",   "dyaw_rad",     "cxx_m2",
       "cxy_m2", "cxyaw_mrad",  "cyy_m2", "cyyaw_mrad",   "cyawyaw_rad2"};
+  static const std::vector<std::string> kIce = {
+      "t_s",         "x_ice_m",   "y_ice_m",   "z_ice_m",   "yaw_ice_rad", "ice_x_m",
+      "ice_y_m",     "ice_yaw_rad", "ice_u_mps", "ice_v_mps", "ice_r_radps"};
   static const std::vector<std::string> kNone;
   switch (kind) {
     case StreamKind::kDvl: return kDvl;
@@ -50,6 +53,7 @@ const std::vector<std::string>& CsvColumns(StreamKind kind) {
     case StreamKind::kLbl: return kLbl;
     case StreamKind::kLandmarks: return kLandmarks;
     case StreamKind::kOdometry2d: return kOdometry;
+    case StreamKind::kIceTruth: return kIce;
     default: return kNone;
   }
 }
@@ -170,6 +174,16 @@ bool DecodeCsv(StreamKind kind, const double* v, const Manifest& manifest, Recor
       *out = r;
       return true;
     }
+    case StreamKind::kIceTruth: {
+      IceTruthRecord r;
+      r.t = t;
+      r.auv_position_ice_m = Eigen::Vector3d(v[1], v[2], v[3]);
+      r.auv_yaw_ice_rad = v[4];
+      r.ice_pose = Eigen::Vector3d(v[5], v[6], v[7]);
+      r.ice_velocity = Eigen::Vector3d(v[8], v[9], v[10]);
+      *out = r;
+      return true;
+    }
     default:
       return fail(0, "not a CSV stream");
   }
@@ -241,6 +255,15 @@ bool EncodeCsv(StreamKind kind, const Record& rec, std::vector<double>* v) {
       (*v)[2] = r->delta.y();
       (*v)[3] = r->delta.z();
       ToUpper<3>(r->covariance, v->data() + 4);
+      return true;
+    }
+    case StreamKind::kIceTruth: {
+      auto* r = std::get_if<IceTruthRecord>(&rec);
+      if (!r) return false;
+      *v = {r->t.seconds(),        r->auv_position_ice_m.x(), r->auv_position_ice_m.y(),
+            r->auv_position_ice_m.z(), r->auv_yaw_ice_rad,    r->ice_pose.x(),
+            r->ice_pose.y(),       r->ice_pose.z(),           r->ice_velocity.x(),
+            r->ice_velocity.y(),   r->ice_velocity.z()};
       return true;
     }
     default:

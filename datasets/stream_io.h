@@ -16,7 +16,8 @@ namespace auvslam {
 
 using Record = std::variant<GroundTruthPose, AttitudeRecord, DepthRecord, DvlRecord,
                             Odometry2dRecord, PositionFixRecord, LblRangeRecord,
-                            LandmarkObservation, MultibeamPing, FlsScan, RangeScan2d>;
+                            LandmarkObservation, MultibeamPing, FlsScan, RangeScan2d,
+                            IceTruthRecord>;
 
 Time RecordTime(const Record& r);
 

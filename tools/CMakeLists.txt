@@ -2,7 +2,9 @@
 # comparison runs and reports. The top layer.
 add_library(auvslam_tools
   cli_common.cc
-  cmd_validate.cc)
+  cmd_simulate.cc
+  cmd_validate.cc
+  progress.cc)
 target_link_libraries(auvslam_tools PUBLIC auvslam_backend CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(auvslam_tools PUBLIC AUVSLAM_VERSION="${PROJECT_VERSION}")
 

@@ -30,6 +30,8 @@ int RunAuvslam(int argc, const char* const* argv) {
   };
   add("validate", "Check a dataset directory against format v1; one summary line per stream.",
       &AddValidateCommand);
+  add("simulate", "Simulate an AUV mission (bathy-survey, harbor-fls, iceberg) with ground truth.",
+      &AddSimulateCommand);
 
   try {
     app.parse(argc, argv);

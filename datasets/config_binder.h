@@ -1,0 +1,108 @@
+// Binding option structs to YAML: an options struct lists its keys once, in a
+// `Bind` template, and the same list reads a strict config (unknown keys are
+// errors, see yaml_config.h) and writes the effective config back as YAML.
+//
+//   struct MissionOptions {
+//     double speed_mps = 1.5;  // vehicle speed over ground
+//     template <class B> void Bind(B& b) { b.Field("speed_mps", &speed_mps); }
+//   };
+//   ConfigReader r(yaml_map);  options.Bind(r);  Status s = r.Finish();
+//   ConfigWriter w;            options.Bind(w);  std::string text = w.text();
+#ifndef AUVSLAM_DATASETS_CONFIG_BINDER_H_
+#define AUVSLAM_DATASETS_CONFIG_BINDER_H_
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "datasets/number_format.h"
+#include "datasets/yaml_config.h"
+
+namespace auvslam {
+
+class ConfigReader {
+ public:
+  explicit ConfigReader(const YamlMap& map) : stack_{map} {}
+
+  template <typename T>
+  void Field(const char* key, T* value) {
+    if (status_.ok()) status_ = stack_.back().Optional(key, value);
+  }
+  void Section(const char* key, const std::function<void()>& body) {
+    if (!status_.ok()) return;
+    YamlMap sub;
+    bool present = false;
+    status_ = stack_.back().OptionalMap(key, &sub, &present);
+    if (!status_.ok() || !present) return;
+    stack_.push_back(sub);
+    body();
+    if (status_.ok()) status_ = stack_.back().CheckAllKeysRead();
+    stack_.pop_back();
+  }
+  // Checks for unknown keys at the top level; returns the first error.
+  Status Finish() {
+    if (status_.ok()) status_ = stack_.front().CheckAllKeysRead();
+    return status_;
+  }
+
+ private:
+  std::vector<YamlMap> stack_;
+  Status status_;
+};
+
+class ConfigWriter {
+ public:
+  void Field(const char* key, const double* v) { Line(key, FormatDouble(*v)); }
+  void Field(const char* key, const int* v) { Line(key, std::to_string(*v)); }
+  void Field(const char* key, const int64_t* v) { Line(key, std::to_string(*v)); }
+  void Field(const char* key, const bool* v) { Line(key, *v ? "true" : "false"); }
+  void Field(const char* key, const std::string* v) { Line(key, "\"" + *v + "\""); }
+  void Field(const char* key, const Eigen::Vector3d* v) {
+    Line(key, "[" + FormatDouble(v->x()) + ", " + FormatDouble(v->y()) + ", " +
+                  FormatDouble(v->z()) + "]");
+  }
+  void Field(const char* key, const std::vector<double>* v) {
+    std::string s = "[";
+    for (size_t i = 0; i < v->size(); ++i) s += (i ? ", " : "") + FormatDouble((*v)[i]);
+    Line(key, s + "]");
+  }
+  void Section(const char* key, const std::function<void()>& body) {
+    text_ += std::string(indent_, ' ') + key + ":\n";
+    indent_ += 2;
+    body();
+    indent_ -= 2;
+  }
+  const std::string& text() const { return text_; }
+
+ private:
+  void Line(const char* key, const std::string& value) {
+    text_ += std::string(indent_, ' ') + key + ": " + value + "\n";
+  }
+  std::string text_;
+  int indent_ = 0;
+};
+
+// Reads `path` (empty: no file, all defaults) into `options` strictly.
+template <typename Options>
+Status LoadOptions(const std::string& path, Options* options) {
+  if (path.empty()) return Status::Ok();
+  YamlMap map;
+  Status s = YamlMap::LoadFile(path, &map);
+  if (!s.ok()) return s;
+  ConfigReader reader(map);
+  options->Bind(reader);
+  return reader.Finish();
+}
+
+template <typename Options>
+std::string OptionsToYaml(Options options) {
+  ConfigWriter w;
+  options.Bind(w);
+  return w.text();
+}
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_DATASETS_CONFIG_BINDER_H_

@@ -1,0 +1,2 @@
+auvslam_test(heightfield_test auvslam_datasets)
+auvslam_test(simulator_test auvslam_datasets)

@@ -1,0 +1,13 @@
+# The TAG-scale bathy-survey of seed 001 §4.2: about 11 hours of vehicle time
+# (20 tracklines of 2.8 km, 50 m apart, plus 2 cross lines; 59 km of track at
+# 1.5 m/s), 128 beams over 120 deg at 1 Hz. Used by the simulator and RBPF
+# benchmarks (docs/BENCHMARKS.md). Every other key keeps its default
+# (datasets/sim/configs/bathy-survey.yaml).
+mission:
+  lines: 20
+  line_length_m: 2800
+  line_spacing_m: 50
+  cross_lines: 2
+sensors:
+  multibeam:
+    rate_hz: 1

@@ -1,0 +1,60 @@
+# Default parameters of the 'harbor-fls' scenario of auvslam simulate: every key with
+# its default (units in the key names; meanings in datasets/sim/simulator.h).
+# Regenerate: build/auvslam simulate --scenario harbor-fls --print-config
+seed: 1
+depth_m: 3
+speed_mps: 1
+laps: 2.4
+turn_radius_m: 8
+duration_s: 0
+fls:
+  rate_hz: 5
+  beams: 256
+  fov_deg: 130
+  range_min_m: 0.5
+  range_max_m: 40
+  bins: 80
+  echo_intensity: 200
+  background_intensity: 12
+  clutter_prob: 0.01
+  threshold: 90
+sensors:
+  groundtruth_rate_hz: 10
+  dvl:
+    rate_hz: 5
+    std_fraction: 0.003
+    std_floor_mps: 0.002
+    bias_mps: [0, 0, 0]
+    max_range_m: 200
+    dropout_prob: 0
+  attitude:
+    rate_hz: 20
+    heading_std_deg: 0.05
+    roll_pitch_std_deg: 0.05
+    heading_bias_deg: 0
+  depth:
+    rate_hz: 1
+    std_m: 0.05
+  multibeam:
+    enabled: true
+    rate_hz: 5
+    beams: 128
+    fan_deg: 120
+    range_std_fraction: 0.01
+    dropout_prob: 0.02
+    outlier_prob: 0.002
+    max_range_m: 200
+    trim_swath: false
+    swath_overlap_m: 11.5
+  fixes:
+    usbl: false
+    usbl_rate_hz: 0.2
+    usbl_std_fraction: 0.01
+    usbl_ship_at_centre: true
+    usbl_ship_m: [0, 0, 0]
+    lbl: false
+    lbl_rate_hz: 0.1
+    lbl_std_m: 0.5
+    lbl_beacons_m: []
+    gps_initial_fix: true
+    gps_std_m: 2

@@ -1,0 +1,888 @@
+#include "datasets/sim/simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "datasets/config_binder.h"
+#include "datasets/dataset.h"
+#include "datasets/random.h"
+#include "datasets/se2.h"
+#include "datasets/se3.h"
+#include "datasets/sim/heightfield.h"
+#include "datasets/sim/path.h"
+#include "datasets/sim/world2d.h"
+
+#ifndef AUVSLAM_TERRAIN_DIR
+#define AUVSLAM_TERRAIN_DIR "datasets/terrains"
+#endif
+
+namespace auvslam {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+// Independent random substreams, one per sensor, so that enabling one
+// sensor never changes another's noise.
+enum Substream : uint64_t {
+  kRngTerrain = 1,
+  kRngDvl,
+  kRngAttitude,
+  kRngDepth,
+  kRngMultibeam,
+  kRngFls,
+  kRngUsbl,
+  kRngLbl,
+  kRngGps,
+  kRngIce,
+};
+
+// ------------------------------------------------------------ vehicle truth
+
+// The body pose in the world frame at one time.
+struct Pose3 {
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  double roll = 0, pitch = 0, yaw = 0;
+  Eigen::Matrix3d R() const { return QuaternionFromRollPitchYaw(roll, pitch, yaw).toRotationMatrix(); }
+};
+
+// A scenario's ground truth as functions of time; sensors sample it.
+struct Truth {
+  double duration_s = 0;
+  double path_length_m = 0;
+  std::function<Pose3(double)> pose;  // body in world
+  // Velocity the DVL measures (relative to the seabed or the ice) in the
+  // body frame, and whether it has lock.
+  std::function<bool(double, Eigen::Vector3d*)> dvl_velocity;
+};
+
+// Central differences of the truth (h = 1 ms, one-sided at the ends of the
+// mission): world velocity and body angular rate.
+void DifferenceTimes(const Truth& truth, double t, double* t0, double* t1) {
+  const double h = 1e-3;
+  *t0 = std::max(0.0, t - h);
+  *t1 = std::min(std::max(truth.duration_s, t), t + h);
+  if (*t1 <= *t0) *t1 = *t0 + h;
+}
+Eigen::Vector3d WorldVelocity(const Truth& truth, double t) {
+  double t0, t1;
+  DifferenceTimes(truth, t, &t0, &t1);
+  return (truth.pose(t1).p - truth.pose(t0).p) / (t1 - t0);
+}
+Eigen::Vector3d BodyRates(const Truth& truth, double t) {
+  double t0, t1;
+  DifferenceTimes(truth, t, &t0, &t1);
+  return LogSO3(truth.pose(t0).R().transpose() * truth.pose(t1).R()) / (t1 - t0);
+}
+
+// Along-track depth profile z(s) of a terrain-following vehicle: cubic
+// Hermite through Gaussian-smoothed samples.
+class DepthProfile {
+ public:
+  DepthProfile(std::vector<double> z, double ds) : z_(std::move(z)), ds_(ds) {}
+  double At(double s, double* dz_ds) const {
+    const int n = static_cast<int>(z_.size());
+    if (n < 2) {
+      *dz_ds = 0;
+      return z_.empty() ? 0 : z_[0];
+    }
+    const double f = std::clamp(s / ds_, 0.0, n - 1.0);
+    const int k = std::min(static_cast<int>(f), n - 2);
+    const double u = f - k;
+    auto slope = [&](int i) {
+      const int a = std::max(i - 1, 0), b = std::min(i + 1, n - 1);
+      return (z_[b] - z_[a]) / (b - a);
+    };
+    const double p0 = z_[k], p1 = z_[k + 1], m0 = slope(k), m1 = slope(k + 1);
+    const double u2 = u * u, u3 = u2 * u;
+    const double z = (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * m0 + (-2 * u3 + 3 * u2) * p1 +
+                     (u3 - u2) * m1;
+    *dz_ds = ((6 * u2 - 6 * u) * p0 + (3 * u2 - 4 * u + 1) * m0 + (-6 * u2 + 6 * u) * p1 +
+              (3 * u2 - 2 * u) * m1) / ds_;
+    return z;
+  }
+
+ private:
+  std::vector<double> z_;
+  double ds_;
+};
+
+std::vector<Eigen::Vector2d> LawnmowerWaypoints(const LawnmowerOptions& m, const Eigen::Vector2d& origin) {
+  std::vector<Eigen::Vector2d> w;
+  for (int i = 0; i < m.lines; ++i) {
+    const double y = origin.y() + i * m.line_spacing_m;
+    const double xa = origin.x(), xb = origin.x() + m.line_length_m;
+    if (i % 2 == 0) {
+      w.emplace_back(xa, y);
+      w.emplace_back(xb, y);
+    } else {
+      w.emplace_back(xb, y);
+      w.emplace_back(xa, y);
+    }
+  }
+  if (m.cross_lines > 0 && m.lines > 0) {
+    // Step out beyond the last line, then cross lines along y over all lines.
+    const double y_last = origin.y() + (m.lines - 1) * m.line_spacing_m;
+    const double y_out = y_last + 2.5 * m.turn_radius_m;
+    const double y_in = origin.y() - 2.5 * m.turn_radius_m;
+    const Eigen::Vector2d end = w.back();
+    w.emplace_back(end.x(), y_out);
+    for (int c = 0; c < m.cross_lines; ++c) {
+      const double x = origin.x() + m.line_length_m * (c + 1) / (m.cross_lines + 1);
+      const bool down = c % 2 == 0;
+      w.emplace_back(x, down ? y_out : y_in);
+      w.emplace_back(x, down ? y_in : y_out);
+    }
+  }
+  // Drop repeated points.
+  std::vector<Eigen::Vector2d> out;
+  for (const auto& p : w)
+    if (out.empty() || (p - out.back()).norm() > 1e-9) out.push_back(p);
+  return out;
+}
+
+// ------------------------------------------------------------ terrain
+
+Status ResolveTerrain(const std::string& source, std::string* path) {
+  if (source == "topobathy") {
+    *path = std::string(AUVSLAM_TERRAIN_DIR) + "/topobathy_lonlat_z.xyz";
+  } else if (source == "volcano") {
+    *path = std::string(AUVSLAM_TERRAIN_DIR) + "/volcano.csv";
+  } else {
+    *path = source;
+  }
+  return Status::Ok();
+}
+
+// Builds the height field over [0, width] x [0, height] from the DEM; the
+// DEM's highest point maps to mean - relief/2 (shallowest seabed) or, for a
+// keel (`invert`), to the deepest draft.
+Status BuildTerrain(const TerrainOptions& t, const std::string& override_path, int64_t seed,
+                    double width, double height, bool deepest_at_max, HeightField* field) {
+  std::string path;
+  ResolveTerrain(override_path.empty() ? t.source : override_path, &path);
+  Dem dem;
+  Status s = LoadDem(path, &dem);
+  if (!s.ok()) return s;
+  const double shallow = t.mean_depth_m - t.relief_m / 2, deep = t.mean_depth_m + t.relief_m / 2;
+  *field = deepest_at_max ? ResampleDem(dem, width, height, t.cell_m, shallow, deep)
+                          : ResampleDem(dem, width, height, t.cell_m, deep, shallow);
+  AddFractalDetail(static_cast<uint64_t>(seed) ^ kRngTerrain, t.fractal_amplitude_m,
+                   t.fractal_wavelength_m, t.fractal_octaves, field);
+  return Status::Ok();
+}
+
+// ------------------------------------------------------------ sensors
+
+// Sample times k / rate for k = 0 .. floor(duration * rate).
+template <typename F>
+Status ForEachSample(double rate_hz, double duration_s, F&& f) {
+  if (rate_hz <= 0) return Status::Ok();
+  const long n = static_cast<long>(std::floor(duration_s * rate_hz + 1e-9));
+  for (long k = 0; k <= n; ++k) {
+    Status s = f(k / rate_hz);
+    if (!s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+Status WriteGroundTruth(const Truth& truth, double rate, DatasetWriter* w) {
+  return ForEachSample(rate, truth.duration_s, [&](double t) {
+    const Pose3 x = truth.pose(t);
+    GroundTruthPose g;
+    g.t = Time::FromSeconds(t);
+    g.position_m = x.p;
+    g.orientation = QuaternionFromRollPitchYaw(x.roll, x.pitch, x.yaw);
+    return w->Write(g);
+  });
+}
+
+Status WriteAttitude(const Truth& truth, const AttitudeOptions& o, uint64_t seed, DatasetWriter* w) {
+  Rng rng = Rng::Substream(seed, kRngAttitude);
+  const double srp = o.roll_pitch_std_deg * kDeg, sh = o.heading_std_deg * kDeg;
+  return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
+    const Pose3 x = truth.pose(t);
+    AttitudeRecord a;
+    a.t = Time::FromSeconds(t);
+    a.roll_rad = x.roll + rng.Gaussian(0, srp);
+    a.pitch_rad = x.pitch + rng.Gaussian(0, srp);
+    a.yaw_rad = WrapAngle(x.yaw + o.heading_bias_deg * kDeg + rng.Gaussian(0, sh));
+    a.rate_body_radps = BodyRates(truth, t);
+    a.std_rad = Eigen::Vector3d(srp, srp, sh);
+    return w->Write(a);
+  });
+}
+
+Status WriteDepth(const Truth& truth, const DepthOptions& o, uint64_t seed, DatasetWriter* w) {
+  Rng rng = Rng::Substream(seed, kRngDepth);
+  return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
+    return w->Write(DepthRecord{Time::FromSeconds(t), truth.pose(t).p.z() + rng.Gaussian(0, o.std_m), o.std_m});
+  });
+}
+
+Status WriteDvl(const Truth& truth, const DvlOptions& o, uint64_t seed, DatasetWriter* w) {
+  Rng rng = Rng::Substream(seed, kRngDvl);
+  return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
+    Eigen::Vector3d v;
+    const bool lock = truth.dvl_velocity(t, &v);
+    DvlRecord d;
+    d.t = Time::FromSeconds(t);
+    const double sigma = o.std_fraction * v.norm() + o.std_floor_mps;
+    d.velocity_std_mps = Eigen::Vector3d::Constant(sigma);
+    const Eigen::Vector3d noise(rng.Gaussian(0, sigma), rng.Gaussian(0, sigma), rng.Gaussian(0, sigma));
+    const bool dropped = rng.Uniform() < o.dropout_prob;
+    d.valid = lock && !dropped;
+    d.velocity_body_mps = d.valid ? Eigen::Vector3d(v + o.bias_mps + noise) : Eigen::Vector3d::Zero();
+    return w->Write(d);
+  });
+}
+
+Status WriteFixes(const Truth& truth, const FixOptions& o, const Eigen::Vector3d& ship,
+                  const std::vector<Beacon>& beacons, uint64_t seed, DatasetWriter* w) {
+  Status s;
+  if (o.gps_initial_fix) {
+    Rng rng = Rng::Substream(seed, kRngGps);
+    const Pose3 x = truth.pose(0);
+    PositionFixRecord f;
+    f.source = PositionFixRecord::Source::kGps;
+    f.position_m = Eigen::Vector3d(x.p.x() + rng.Gaussian(0, o.gps_std_m),
+                                   x.p.y() + rng.Gaussian(0, o.gps_std_m), 0.0);
+    f.covariance_m2 = Eigen::Vector3d(o.gps_std_m * o.gps_std_m, o.gps_std_m * o.gps_std_m, 0.01).asDiagonal();
+    if (s = w->Write(f); !s.ok()) return s;
+  }
+  if (o.usbl) {
+    Rng rng = Rng::Substream(seed, kRngUsbl);
+    s = ForEachSample(o.usbl_rate_hz, truth.duration_s, [&](double t) {
+      const Eigen::Vector3d p = truth.pose(t).p;
+      const double sigma = o.usbl_std_fraction * (p - ship).norm();
+      PositionFixRecord f;
+      f.t = Time::FromSeconds(t);
+      f.source = PositionFixRecord::Source::kUsbl;
+      f.position_m = p + Eigen::Vector3d(rng.Gaussian(0, sigma), rng.Gaussian(0, sigma), rng.Gaussian(0, sigma));
+      f.covariance_m2 = Eigen::Matrix3d::Identity() * sigma * sigma;
+      return w->Write(f);
+    });
+    if (!s.ok()) return s;
+  }
+  if (o.lbl) {
+    Rng rng = Rng::Substream(seed, kRngLbl);
+    s = ForEachSample(o.lbl_rate_hz, truth.duration_s, [&](double t) {
+      const Eigen::Vector3d p = truth.pose(t).p;
+      for (const Beacon& b : beacons) {
+        Status st = w->Write(LblRangeRecord{Time::FromSeconds(t), b.id,
+                                            std::max(0.0, (b.position_m - p).norm() + rng.Gaussian(0, o.lbl_std_m)),
+                                            o.lbl_std_m});
+        if (!st.ok()) return st;
+      }
+      return Status::Ok();
+    });
+    if (!s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+// Multibeam: `cast` returns the true slant range along a world-frame ray.
+using CastFn = std::function<bool(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double* r)>;
+
+Status WriteMultibeam(const Truth& truth, const MultibeamOptions& o, const Eigen::Matrix3d& R_body_sonar,
+                      double trim_half_width_m, const CastFn& cast, uint64_t seed, DatasetWriter* w,
+                      const ProgressFn& progress) {
+  Rng rng = Rng::Substream(seed, kRngMultibeam);
+  const long total = static_cast<long>(truth.duration_s * o.rate_hz) + 1;
+  long done = 0;
+  return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
+    const Pose3 x = truth.pose(t);
+    const Eigen::Matrix3d R_ws = x.R() * R_body_sonar;
+    MultibeamPing ping;
+    ping.t = Time::FromSeconds(t);
+    ping.beams.resize(o.beams);
+    for (int i = 0; i < o.beams; ++i) {
+      MultibeamBeam& b = ping.beams[i];
+      const double across = o.beams > 1 ? (-0.5 + static_cast<double>(i) / (o.beams - 1)) * o.fan_deg * kDeg : 0.0;
+      b.across_rad = static_cast<float>(across);
+      b.along_rad = 0.0f;
+      // Sonar-frame direction normalize(tan(along), tan(across), 1).
+      const Eigen::Vector3d d_s = Eigen::Vector3d(0.0, std::tan(across), 1.0).normalized();
+      double r = 0;
+      const bool hit = cast(x.p, R_ws * d_s, &r) && r <= o.max_range_m;
+      const double u_drop = rng.Uniform(), u_out = rng.Uniform(), g = rng.Gaussian();
+      const double u_scale = rng.Uniform(0.5, 1.5);
+      const bool trimmed = trim_half_width_m > 0 && std::abs(r * std::sin(across)) > trim_half_width_m;
+      if (!hit || trimmed || u_drop < o.dropout_prob) {
+        b.range_m = 0.0f;
+        b.quality = 0.0f;
+        continue;
+      }
+      double measured = r * (1.0 + o.range_std_fraction * g);
+      if (u_out < o.outlier_prob) measured = r * u_scale;
+      b.range_m = static_cast<float>(std::max(0.0, measured));
+      b.quality = 1.0f;
+    }
+    if (progress && (++done % 500 == 0)) progress(static_cast<double>(done) / total, "multibeam");
+    return w->Write(ping);
+  });
+}
+
+Status WriteFls(const Truth& truth, const FlsOptions& o, const World2d& world, uint64_t seed,
+                DatasetWriter* w, const ProgressFn& progress) {
+  Rng rng = Rng::Substream(seed, kRngFls);
+  const long total = static_cast<long>(truth.duration_s * o.rate_hz) + 1;
+  long done = 0;
+  const double bin_w = (o.range_max_m - o.range_min_m) / o.bins;
+  // Rayleigh sample with scale sigma.
+  auto rayleigh = [&](double sigma) {
+    double u = rng.Uniform();
+    while (u <= 0) u = rng.Uniform();
+    return sigma * std::sqrt(-2.0 * std::log(u));
+  };
+  return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
+    const Pose3 x = truth.pose(t);
+    FlsScan s;
+    s.t = Time::FromSeconds(t);
+    s.range_min_m = static_cast<float>(o.range_min_m);
+    s.range_max_m = static_cast<float>(o.range_max_m);
+    s.n_bins = o.bins;
+    s.bearing_rad.resize(o.beams);
+    s.first_return_m.resize(o.beams);
+    s.intensity.resize(static_cast<size_t>(o.beams) * o.bins);
+    std::vector<double> echo(o.bins);
+    for (int i = 0; i < o.beams; ++i) {
+      const double bearing = o.beams > 1 ? (-0.5 + static_cast<double>(i) / (o.beams - 1)) * o.fov_deg * kDeg : 0.0;
+      s.bearing_rad[i] = static_cast<float>(bearing);
+      double r = 0, cos_inc = 0;
+      const bool hit = world.RayCast(x.p.head<2>(), x.yaw + bearing, o.range_max_m, &r, &cos_inc) &&
+                       r >= o.range_min_m;
+      std::fill(echo.begin(), echo.end(), 0.0);
+      int shadow_from = o.bins;
+      if (hit) {
+        // Echo strength: incidence and spreading loss; spread over the hit
+        // bin and its neighbour (pulse length), shadow behind.
+        const double a = o.echo_intensity * (0.35 + 0.65 * cos_inc) * (1.0 - 0.4 * r / o.range_max_m);
+        const double f = (r - o.range_min_m) / bin_w;
+        const int k = std::min(static_cast<int>(f), o.bins - 1);
+        echo[k] += a;
+        if (k + 1 < o.bins) echo[k + 1] += 0.5 * a;
+        shadow_from = std::min(k + 2, o.bins);
+      }
+      if (rng.Uniform() < o.clutter_prob) {  // spurious echo (fish, bubbles, multipath)
+        const int k = static_cast<int>(rng.UniformInt(static_cast<uint64_t>(o.bins)));
+        echo[k] += rng.Uniform(0.5, 1.1) * o.echo_intensity;
+      }
+      float first = 0.0f;
+      for (int k = 0; k < o.bins; ++k) {
+        // Multiplicative speckle on echoes (Rayleigh, mean 1) plus the
+        // background floor; nothing but floor in the acoustic shadow.
+        const double level = (k < shadow_from || echo[k] > 0 ? echo[k] * rayleigh(0.8) : 0.0) +
+                             rayleigh(o.background_intensity);
+        const uint8_t v = static_cast<uint8_t>(std::clamp(level, 0.0, 255.0));
+        s.intensity[static_cast<size_t>(i) * o.bins + k] = v;
+        if (first == 0.0f && v > o.threshold) first = static_cast<float>(o.range_min_m + (k + 0.5) * bin_w);
+      }
+      s.first_return_m[i] = first;
+    }
+    if (progress && (++done % 200 == 0)) progress(static_cast<double>(done) / total, "fls");
+    return w->Write(s);
+  });
+}
+
+// ------------------------------------------------------------ manifest
+
+StreamInfo Stream(StreamKind k, const Eigen::Vector3d& rpy = Eigen::Vector3d::Zero()) {
+  StreamInfo s;
+  s.kind = k;
+  s.file = std::string(StreamName(k)) + StreamExtension(k);
+  s.mount.rpy_rad = rpy;
+  return s;
+}
+
+void AddSensorStreams(const SensorOptions& o, bool multibeam, const Eigen::Vector3d& mb_rpy, Manifest* m) {
+  m->streams.push_back(Stream(StreamKind::kGroundTruth));
+  m->streams.push_back(Stream(StreamKind::kAttitude));
+  m->streams.push_back(Stream(StreamKind::kDepth));
+  m->streams.push_back(Stream(StreamKind::kDvl));
+  if (o.fixes.gps_initial_fix) m->streams.push_back(Stream(StreamKind::kGps));
+  if (o.fixes.usbl) m->streams.push_back(Stream(StreamKind::kUsbl));
+  if (o.fixes.lbl) m->streams.push_back(Stream(StreamKind::kLbl));
+  if (multibeam) m->streams.push_back(Stream(StreamKind::kMultibeam, mb_rpy));
+}
+
+std::vector<Beacon> MakeBeacons(const FixOptions& o, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
+                                const std::function<double(double, double)>& depth_at) {
+  std::vector<Beacon> b;
+  if (!o.lbl) return b;
+  if (!o.lbl_beacons_m.empty()) {
+    for (size_t i = 0; i + 2 < o.lbl_beacons_m.size(); i += 3)
+      b.push_back({static_cast<int>(i / 3 + 1),
+                   Eigen::Vector3d(o.lbl_beacons_m[i], o.lbl_beacons_m[i + 1], o.lbl_beacons_m[i + 2])});
+    return b;
+  }
+  const Eigen::Vector2d c[4] = {{lo.x(), lo.y()}, {hi.x(), lo.y()}, {hi.x(), hi.y()}, {lo.x(), hi.y()}};
+  for (int i = 0; i < 4; ++i) b.push_back({i + 1, Eigen::Vector3d(c[i].x(), c[i].y(), depth_at(c[i].x(), c[i].y()))});
+  return b;
+}
+
+Status CheckSensorOptions(const SensorOptions& o, const std::string& where) {
+  auto bad = [&](const std::string& what) { return Status::InvalidInput(where + ": " + what); };
+  if (o.groundtruth_rate_hz <= 0) return bad("sensors.groundtruth_rate_hz must be > 0");
+  if (o.dvl.rate_hz <= 0 || o.attitude.rate_hz <= 0 || o.depth.rate_hz <= 0)
+    return bad("sensor rates must be > 0");
+  if (o.dvl.std_fraction < 0 || o.dvl.std_floor_mps < 0 || o.attitude.heading_std_deg < 0 ||
+      o.attitude.roll_pitch_std_deg < 0 || o.depth.std_m < 0 || o.multibeam.range_std_fraction < 0)
+    return bad("noise standard deviations must be >= 0");
+  if (o.multibeam.enabled && (o.multibeam.beams < 1 || o.multibeam.beams > 4096 || o.multibeam.rate_hz <= 0))
+    return bad("sensors.multibeam: need 1..4096 beams and rate_hz > 0");
+  if (o.multibeam.fan_deg <= 0 || o.multibeam.fan_deg >= 179)
+    return bad("sensors.multibeam.fan_deg must be in (0, 179)");
+  if (o.fixes.lbl_beacons_m.size() % 3 != 0) return bad("sensors.fixes.lbl_beacons_m needs x, y, z triples");
+  return Status::Ok();
+}
+
+Status CheckMission(const LawnmowerOptions& m, const std::string& where) {
+  if (m.lines < 1 || m.line_length_m <= 0 || m.line_spacing_m <= 0 || m.speed_mps <= 0 ||
+      m.turn_radius_m < 0 || m.cross_lines < 0 || m.duration_s < 0)
+    return Status::InvalidInput(where + ": mission needs lines >= 1, positive lengths, spacing and speed");
+  return Status::Ok();
+}
+
+// ------------------------------------------------------------ scenarios
+
+Status RunBathySurvey(const BathySurveyOptions& o, const SimulationRequest& req, SimulationSummary* sum,
+                      const ProgressFn& progress) {
+  const std::string where = req.config_path.empty() ? "bathy-survey" : req.config_path;
+  Status s = CheckMission(o.mission, where);
+  if (s.ok()) s = CheckSensorOptions(o.sensors, where);
+  if (!s.ok()) return s;
+  const uint64_t seed = static_cast<uint64_t>(o.seed);
+  // Survey area: the mission plus a margin on every side.
+  const double margin = o.terrain.margin_m;
+  const Eigen::Vector2d origin(margin, margin + 2.5 * o.mission.turn_radius_m);
+  const std::vector<Eigen::Vector2d> wps = LawnmowerWaypoints(o.mission, origin);
+  Eigen::Vector2d hi = origin;
+  for (const auto& p : wps) hi = hi.cwiseMax(p);
+  const double width = hi.x() + margin, height = hi.y() + margin;
+  HeightField seabed;
+  s = BuildTerrain(o.terrain, req.terrain_path, o.seed, width, height, false, &seabed);
+  if (!s.ok()) return s;
+  if (progress) progress(0.05, "terrain");
+
+  const Path2d path = Path2d::FromWaypoints(wps, o.mission.turn_radius_m);
+  // Terrain-following depth profile: seabed depth - altitude, smoothed.
+  const double ds = 0.5;
+  const int n = static_cast<int>(path.length() / ds) + 2;
+  std::vector<double> raw(n), smooth(n);
+  for (int k = 0; k < n; ++k) {
+    Eigen::Vector2d p;
+    double h, c, d;
+    path.Evaluate(k * ds, &p, &h, &c);
+    if (!seabed.Height(p.x(), p.y(), &d)) d = o.terrain.mean_depth_m;
+    raw[k] = d - o.altitude_m;
+  }
+  const double sig = std::max(o.depth_smoothing_m, 1e-6) / ds;
+  const int half = static_cast<int>(3 * sig);
+  for (int k = 0; k < n; ++k) {
+    double acc = 0, wsum = 0;
+    for (int j = std::max(0, k - half); j <= std::min(n - 1, k + half); ++j) {
+      const double wgt = std::exp(-0.5 * (j - k) * (j - k) / (sig * sig));
+      acc += wgt * raw[j];
+      wsum += wgt;
+    }
+    smooth[k] = std::max(1.0, acc / wsum);
+  }
+  auto profile = std::make_shared<DepthProfile>(smooth, ds);
+
+  Truth truth;
+  truth.path_length_m = path.length();
+  truth.duration_s = path.length() / o.mission.speed_mps;
+  if (o.mission.duration_s > 0) truth.duration_s = std::min(truth.duration_s, o.mission.duration_s);
+  const double speed = o.mission.speed_mps, roll_amp = o.roll_amplitude_deg * kDeg, roll_T = o.roll_period_s;
+  truth.pose = [path, profile, speed, roll_amp, roll_T](double t) {
+    Pose3 x;
+    Eigen::Vector2d p;
+    double heading, curv, dz;
+    path.Evaluate(speed * t, &p, &heading, &curv);
+    const double z = profile->At(speed * t, &dz);
+    x.p = Eigen::Vector3d(p.x(), p.y(), z);
+    x.yaw = heading;
+    x.pitch = -std::atan(dz);  // nose along the velocity: body velocity = (V, 0, 0)
+    x.roll = roll_T > 0 ? roll_amp * std::sin(2 * M_PI * t / roll_T) : 0.0;
+    return x;
+  };
+  const double dvl_range = o.sensors.dvl.max_range_m;
+  truth.dvl_velocity = [&truth, &seabed, dvl_range](double t, Eigen::Vector3d* v) {
+    const Pose3 x = truth.pose(t);
+    *v = x.R().transpose() * WorldVelocity(truth, t);
+    double d;
+    return seabed.Height(x.p.x(), x.p.y(), &d) && d - x.p.z() <= dvl_range;
+  };
+
+  Manifest m;
+  m.name = "bathy-survey";
+  m.description = "Simulated multibeam survey: lawnmower tracklines plus cross lines over a rescaled real DEM";
+  AddSensorStreams(o.sensors, o.sensors.multibeam.enabled, Eigen::Vector3d::Zero(), &m);
+  const Eigen::Vector3d ship = o.sensors.fixes.usbl_ship_at_centre
+                                   ? Eigen::Vector3d(width / 2, height / 2, 0)
+                                   : o.sensors.fixes.usbl_ship_m;
+  m.beacons = MakeBeacons(o.sensors.fixes, Eigen::Vector2d(margin / 2, margin / 2),
+                          Eigen::Vector2d(width - margin / 2, height - margin / 2),
+                          [&](double x, double y) {
+                            double d = o.terrain.mean_depth_m;
+                            seabed.Height(x, y, &d);
+                            return d;
+                          });
+  m.metadata["scenario"] = "bathy-survey";
+  m.metadata["seed"] = std::to_string(o.seed);
+  m.metadata["terrain"] = req.terrain_path.empty() ? o.terrain.source : req.terrain_path;
+  m.metadata["config"] = OptionsToYaml(o);
+
+  auto w = DatasetWriter::Create(req.out_dir, m, &s);
+  if (!w) return s;
+  if (s = WriteGroundTruth(truth, o.sensors.groundtruth_rate_hz, w.get()); !s.ok()) return s;
+  if (s = WriteAttitude(truth, o.sensors.attitude, seed, w.get()); !s.ok()) return s;
+  if (s = WriteDepth(truth, o.sensors.depth, seed, w.get()); !s.ok()) return s;
+  if (s = WriteDvl(truth, o.sensors.dvl, seed, w.get()); !s.ok()) return s;
+  if (progress) progress(0.15, "navigation sensors");
+  if (s = WriteFixes(truth, o.sensors.fixes, ship, m.beacons, seed, w.get()); !s.ok()) return s;
+  if (o.sensors.multibeam.enabled) {
+    const double trim = o.sensors.multibeam.trim_swath
+                            ? std::max(1e-3, (o.mission.line_spacing_m + o.sensors.multibeam.swath_overlap_m) / 2)
+                            : 0.0;
+    const CastFn cast = [&seabed](const Eigen::Vector3d& p, const Eigen::Vector3d& d, double* r) {
+      return seabed.RayCast(p, d, 1e4, r);
+    };
+    s = WriteMultibeam(truth, o.sensors.multibeam, Eigen::Matrix3d::Identity(), trim, cast, seed, w.get(),
+                       [&](double f, const std::string& what) {
+                         if (progress) progress(0.15 + 0.8 * f, what);
+                       });
+    if (!s.ok()) return s;
+  }
+  if (s = w->Finish(); !s.ok()) return s;
+  sum->duration_s = truth.duration_s;
+  sum->path_length_m = truth.path_length_m;
+  return Status::Ok();
+}
+
+World2d MakeHarbor() {
+  // A 120 m x 80 m basin (x north, y east) with an entrance in the south
+  // wall, a pier on two rows of pillars from the east quay, a moored hull
+  // along the west quay and two rocks (seed 003 §4: walls, bridge holes,
+  // rocks, barges).
+  World2d w;
+  w.AddSegment({0, 0}, {0, 30});  // south wall, entrance from y = 30 to 50
+  w.AddSegment({0, 50}, {0, 80});
+  w.AddSegment({0, 80}, {120, 80});   // east quay
+  w.AddSegment({120, 80}, {120, 0});  // north wall
+  w.AddSegment({120, 0}, {0, 0});     // west quay
+  // Breakwater stubs at the entrance.
+  w.AddSegment({0, 30}, {-12, 26});
+  w.AddSegment({0, 50}, {-12, 54});
+  for (int k = 0; k < 6; ++k) {
+    w.AddCircle({58.0, 56.0 + 4.0 * k}, 0.4);
+    w.AddCircle({64.0, 56.0 + 4.0 * k}, 0.4);
+  }
+  // Moored hull (barge) alongside the west quay.
+  w.AddPolygon({{70, 3}, {96, 3}, {101, 6}, {96, 9}, {70, 9}});
+  // A short jetty on the north wall and rocks.
+  w.AddPolygon({{120, 20}, {108, 20}, {108, 23}, {120, 23}});
+  w.AddCircle({30, 62}, 1.5);
+  w.AddCircle({96, 58}, 1.0);
+  return w;
+}
+
+Status RunHarborFls(const HarborFlsOptions& o, const SimulationRequest& req, SimulationSummary* sum,
+                    const ProgressFn& progress) {
+  const std::string where = req.config_path.empty() ? "harbor-fls" : req.config_path;
+  Status s = CheckSensorOptions(o.sensors, where);
+  if (!s.ok()) return s;
+  if (o.speed_mps <= 0 || o.laps <= 0 || o.fls.beams < 1 || o.fls.bins < 1 || o.fls.rate_hz <= 0 ||
+      o.fls.range_min_m < 0 || o.fls.range_max_m <= o.fls.range_min_m)
+    return Status::InvalidInput(where + ": harbor-fls needs speed, laps, beams, bins, rate > 0 and range_min < range_max");
+  const uint64_t seed = static_cast<uint64_t>(o.seed);
+  const World2d world = MakeHarbor();
+  // Clockwise loop (heading increasing in NED) 15 m inside the walls,
+  // passing south of the pier; repeated so that places are revisited.
+  const std::vector<Eigen::Vector2d> corners = {{15, 15}, {105, 15}, {105, 46}, {15, 46}};
+  std::vector<Eigen::Vector2d> wps;
+  const int whole = static_cast<int>(std::ceil(o.laps)) + 1;
+  for (int l = 0; l < whole; ++l)
+    for (const auto& c : corners) wps.push_back(c);
+  wps.push_back(corners[0]);
+  const Path2d path = Path2d::FromWaypoints(wps, o.turn_radius_m);
+  const double lap_length = 2 * (90.0 + 31.0);
+  Truth truth;
+  truth.path_length_m = std::min(path.length(), o.laps * lap_length);
+  truth.duration_s = truth.path_length_m / o.speed_mps;
+  if (o.duration_s > 0) truth.duration_s = std::min(truth.duration_s, o.duration_s);
+  const double speed = o.speed_mps, depth = o.depth_m;
+  truth.pose = [path, speed, depth](double t) {
+    Pose3 x;
+    Eigen::Vector2d p;
+    double heading, curv;
+    path.Evaluate(speed * t, &p, &heading, &curv);
+    x.p = Eigen::Vector3d(p.x(), p.y(), depth);
+    x.yaw = heading;
+    return x;
+  };
+  truth.dvl_velocity = [&truth](double t, Eigen::Vector3d* v) {
+    *v = truth.pose(t).R().transpose() * WorldVelocity(truth, t);
+    return true;
+  };
+  Manifest m;
+  m.name = "harbor-fls";
+  m.description = "Simulated forward-looking-sonar mission in a walled harbour (quay walls, pier pillars, moored hull)";
+  AddSensorStreams(o.sensors, false, Eigen::Vector3d::Zero(), &m);
+  m.streams.push_back(Stream(StreamKind::kFls));
+  const Eigen::Vector3d ship = o.sensors.fixes.usbl_ship_at_centre ? Eigen::Vector3d(60, 40, 0)
+                                                                    : o.sensors.fixes.usbl_ship_m;
+  m.beacons = MakeBeacons(o.sensors.fixes, Eigen::Vector2d(2, 2), Eigen::Vector2d(118, 78),
+                          [](double, double) { return 8.0; });
+  m.metadata["scenario"] = "harbor-fls";
+  m.metadata["seed"] = std::to_string(o.seed);
+  m.metadata["config"] = OptionsToYaml(o);
+  auto w = DatasetWriter::Create(req.out_dir, m, &s);
+  if (!w) return s;
+  if (s = WriteGroundTruth(truth, o.sensors.groundtruth_rate_hz, w.get()); !s.ok()) return s;
+  if (s = WriteAttitude(truth, o.sensors.attitude, seed, w.get()); !s.ok()) return s;
+  if (s = WriteDepth(truth, o.sensors.depth, seed, w.get()); !s.ok()) return s;
+  if (s = WriteDvl(truth, o.sensors.dvl, seed, w.get()); !s.ok()) return s;
+  if (s = WriteFixes(truth, o.sensors.fixes, ship, m.beacons, seed, w.get()); !s.ok()) return s;
+  if (progress) progress(0.1, "navigation sensors");
+  s = WriteFls(truth, o.fls, world, seed, w.get(), [&](double f, const std::string& what) {
+    if (progress) progress(0.1 + 0.85 * f, what);
+  });
+  if (!s.ok()) return s;
+  if (s = w->Finish(); !s.ok()) return s;
+  sum->duration_s = truth.duration_s;
+  sum->path_length_m = truth.path_length_m;
+  return Status::Ok();
+}
+
+// Ice motion of seed 000 sampled every dt: eta = [x, y, psi] (world),
+// nu = [u, v, r] (ice frame); nu_dot = -T^-1 nu + w, eta_dot = R(psi) nu.
+class IceMotion {
+ public:
+  IceMotion(const IcebergOptions& o, double duration, uint64_t seed) {
+    Rng rng = Rng::Substream(seed, kRngIce);
+    const int n = static_cast<int>(duration / dt_) + 3;
+    eta_.resize(n);
+    nu_.resize(n);
+    eta_[0] = Eigen::Vector3d::Zero();
+    nu_[0] = o.ice_initial_velocity;
+    for (int k = 0; k + 1 < n; ++k) {
+      Eigen::Vector3d w(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
+      w = w.cwiseProduct(o.ice_noise_std) * std::sqrt(dt_);
+      nu_[k + 1] = nu_[k] - dt_ * nu_[k].cwiseQuotient(o.ice_time_constant_s) + w;
+      const Eigen::Vector3d nu_mid = 0.5 * (nu_[k] + nu_[k + 1]);
+      const double psi_mid = eta_[k].z() + 0.5 * dt_ * nu_mid.z();
+      const Eigen::Vector2d vxy = SE2(0, 0, psi_mid).rotation() * nu_mid.head<2>();
+      eta_[k + 1] = eta_[k] + dt_ * Eigen::Vector3d(vxy.x(), vxy.y(), nu_mid.z());
+    }
+  }
+  void At(double t, Eigen::Vector3d* eta, Eigen::Vector3d* nu) const {
+    const double f = std::clamp(t / dt_, 0.0, static_cast<double>(eta_.size() - 2));
+    const int k = static_cast<int>(f);
+    const double u = f - k;
+    *eta = (1 - u) * eta_[k] + u * eta_[k + 1];
+    *nu = (1 - u) * nu_[k] + u * nu_[k + 1];
+  }
+
+ private:
+  double dt_ = 0.05;
+  std::vector<Eigen::Vector3d> eta_, nu_;
+};
+
+Status RunIceberg(const IcebergOptions& o, const SimulationRequest& req, SimulationSummary* sum,
+                  const ProgressFn& progress) {
+  const std::string where = req.config_path.empty() ? "iceberg" : req.config_path;
+  Status s = CheckMission(o.mission, where);
+  if (s.ok()) s = CheckSensorOptions(o.sensors, where);
+  if (!s.ok()) return s;
+  if ((o.ice_time_constant_s.array() <= 0).any())
+    return Status::InvalidInput(where + ": ice_time_constant_s must be > 0");
+  const uint64_t seed = static_cast<uint64_t>(o.seed);
+  const double margin = o.keel.margin_m;
+  const Eigen::Vector2d origin(margin, margin + 2.5 * o.mission.turn_radius_m);
+  const std::vector<Eigen::Vector2d> wps = LawnmowerWaypoints(o.mission, origin);
+  Eigen::Vector2d hi = origin;
+  for (const auto& p : wps) hi = hi.cwiseMax(p);
+  const double width = hi.x() + margin, height = hi.y() + margin;
+  HeightField keel;  // ice draft (depth of the underside) in the ice frame
+  s = BuildTerrain(o.keel, req.terrain_path, o.seed, width, height, true, &keel);
+  if (!s.ok()) return s;
+  if (keel.MaxValue() >= o.auv_depth_m - 1.0)
+    return Status::InvalidInput(where + ": the keel reaches below auv_depth_m; lower the AUV or the keel");
+  const Path2d path = Path2d::FromWaypoints(wps, o.mission.turn_radius_m);
+  Truth truth;
+  truth.path_length_m = path.length();
+  truth.duration_s = path.length() / o.mission.speed_mps;
+  if (o.mission.duration_s > 0) truth.duration_s = std::min(truth.duration_s, o.mission.duration_s);
+  auto ice = std::make_shared<IceMotion>(o, truth.duration_s, seed);
+  const double speed = o.mission.speed_mps, depth = o.auv_depth_m;
+  // AUV pose in the ice frame (the mission is planned there, seed 000).
+  auto in_ice = [path, speed, depth](double t, Eigen::Vector2d* p, double* yaw) {
+    double curv;
+    path.Evaluate(speed * t, p, yaw, &curv);
+    (void)depth;
+  };
+  truth.pose = [in_ice, ice, depth](double t) {
+    Eigen::Vector2d p;
+    double yaw;
+    in_ice(t, &p, &yaw);
+    Eigen::Vector3d eta, nu;
+    ice->At(t, &eta, &nu);
+    const SE2 world = SE2(eta.x(), eta.y(), eta.z()) * SE2(p, yaw);
+    Pose3 x;
+    x.p = Eigen::Vector3d(world.x(), world.y(), depth);
+    x.yaw = world.yaw();
+    return x;
+  };
+  const double dvl_range = o.sensors.dvl.max_range_m;
+  // The DVL tracks the ice: velocity relative to the ice, body frame, only
+  // with the keel above within range.
+  truth.dvl_velocity = [in_ice, &keel, depth, dvl_range](double t, Eigen::Vector3d* v) {
+    const double h = 1e-3, t0 = std::max(0.0, t - h), t1 = t + h;
+    Eigen::Vector2d p0, p1, p;
+    double y0, y1, yaw;
+    in_ice(t0, &p0, &y0);
+    in_ice(t1, &p1, &y1);
+    in_ice(t, &p, &yaw);
+    const Eigen::Vector2d v_ice = (p1 - p0) / (t1 - t0);
+    const Eigen::Vector2d vb = SE2(0, 0, yaw).rotation().transpose() * v_ice;
+    *v = Eigen::Vector3d(vb.x(), vb.y(), 0.0);
+    double draft;
+    return keel.Height(p.x(), p.y(), &draft) && depth - draft <= dvl_range;
+  };
+
+  Manifest m;
+  m.name = "iceberg";
+  m.description = "Simulated upward-looking multibeam survey under a drifting, rotating ice keel (seed 000 model)";
+  const Eigen::Vector3d up_rpy(M_PI, 0, 0);  // sonar boresight up
+  AddSensorStreams(o.sensors, o.sensors.multibeam.enabled, up_rpy, &m);
+  m.streams.push_back(Stream(StreamKind::kIceTruth));
+  const Eigen::Vector3d ship = o.sensors.fixes.usbl_ship_at_centre ? Eigen::Vector3d(width / 2, height / 2, 0)
+                                                                    : o.sensors.fixes.usbl_ship_m;
+  m.beacons = MakeBeacons(o.sensors.fixes, Eigen::Vector2d(0, 0), Eigen::Vector2d(width, height),
+                          [&](double, double) { return o.auv_depth_m + 50.0; });
+  m.metadata["scenario"] = "iceberg";
+  m.metadata["seed"] = std::to_string(o.seed);
+  m.metadata["terrain"] = req.terrain_path.empty() ? o.keel.source : req.terrain_path;
+  m.metadata["config"] = OptionsToYaml(o);
+  auto w = DatasetWriter::Create(req.out_dir, m, &s);
+  if (!w) return s;
+  if (s = WriteGroundTruth(truth, o.sensors.groundtruth_rate_hz, w.get()); !s.ok()) return s;
+  s = ForEachSample(o.sensors.groundtruth_rate_hz, truth.duration_s, [&](double t) {
+    IceTruthRecord r;
+    r.t = Time::FromSeconds(t);
+    Eigen::Vector2d p;
+    double yaw;
+    in_ice(t, &p, &yaw);
+    r.auv_position_ice_m = Eigen::Vector3d(p.x(), p.y(), depth);
+    r.auv_yaw_ice_rad = yaw;
+    ice->At(t, &r.ice_pose, &r.ice_velocity);
+    return w->Write(r);
+  });
+  if (!s.ok()) return s;
+  if (s = WriteAttitude(truth, o.sensors.attitude, seed, w.get()); !s.ok()) return s;
+  if (s = WriteDepth(truth, o.sensors.depth, seed, w.get()); !s.ok()) return s;
+  if (s = WriteDvl(truth, o.sensors.dvl, seed, w.get()); !s.ok()) return s;
+  if (s = WriteFixes(truth, o.sensors.fixes, ship, m.beacons, seed, w.get()); !s.ok()) return s;
+  if (progress) progress(0.15, "navigation sensors");
+  if (o.sensors.multibeam.enabled) {
+    // Cast in the ice frame, where the keel is fixed: the same sonar geometry
+    // on the AUV's ice-frame pose.
+    Truth ice_truth = truth;
+    ice_truth.pose = [in_ice, depth](double t) {
+      Eigen::Vector2d p;
+      double yaw;
+      in_ice(t, &p, &yaw);
+      Pose3 x;
+      x.p = Eigen::Vector3d(p.x(), p.y(), depth);
+      x.yaw = yaw;
+      return x;
+    };
+    const CastFn cast_ice = [&keel](const Eigen::Vector3d& p, const Eigen::Vector3d& d, double* r) {
+      return keel.RayCast(p, d, 1e4, r);
+    };
+    s = WriteMultibeam(ice_truth, o.sensors.multibeam, QuaternionFromRollPitchYaw(M_PI, 0, 0).toRotationMatrix(),
+                       0.0, cast_ice, seed, w.get(), [&](double f, const std::string& what) {
+                         if (progress) progress(0.15 + 0.8 * f, what);
+                       });
+    if (!s.ok()) return s;
+  }
+  if (s = w->Finish(); !s.ok()) return s;
+  sum->duration_s = truth.duration_s;
+  sum->path_length_m = truth.path_length_m;
+  return Status::Ok();
+}
+
+template <typename Options>
+Status LoadScenario(const SimulationRequest& req, Options* o) {
+  Status s = LoadOptions(req.config_path, o);
+  if (!s.ok()) return s;
+  if (req.has_seed) o->seed = req.seed;
+  return Status::Ok();
+}
+
+}  // namespace
+
+const std::vector<std::string>& ScenarioNames() {
+  static const std::vector<std::string> kNames = {"bathy-survey", "harbor-fls", "iceberg"};
+  return kNames;
+}
+
+Status DescribeScenario(const std::string& scenario, const std::string& config_path, std::string* yaml) {
+  SimulationRequest req;
+  req.scenario = scenario;
+  req.config_path = config_path;
+  if (scenario == "bathy-survey") {
+    BathySurveyOptions o;
+    Status s = LoadScenario(req, &o);
+    if (s.ok()) *yaml = OptionsToYaml(o);
+    return s;
+  }
+  if (scenario == "harbor-fls") {
+    HarborFlsOptions o;
+    Status s = LoadScenario(req, &o);
+    if (s.ok()) *yaml = OptionsToYaml(o);
+    return s;
+  }
+  if (scenario == "iceberg") {
+    IcebergOptions o;
+    Status s = LoadScenario(req, &o);
+    if (s.ok()) *yaml = OptionsToYaml(o);
+    return s;
+  }
+  return Status::InvalidInput("unknown scenario '" + scenario + "' (expected bathy-survey, harbor-fls or iceberg)");
+}
+
+Status Simulate(const SimulationRequest& req, SimulationSummary* sum, const ProgressFn& progress) {
+  sum->scenario = req.scenario;
+  Status s;
+  if (req.scenario == "bathy-survey") {
+    BathySurveyOptions o;
+    if (s = LoadScenario(req, &o); !s.ok()) return s;
+    sum->seed = o.seed;
+    s = RunBathySurvey(o, req, sum, progress);
+  } else if (req.scenario == "harbor-fls") {
+    HarborFlsOptions o;
+    if (s = LoadScenario(req, &o); !s.ok()) return s;
+    sum->seed = o.seed;
+    s = RunHarborFls(o, req, sum, progress);
+  } else if (req.scenario == "iceberg") {
+    IcebergOptions o;
+    if (s = LoadScenario(req, &o); !s.ok()) return s;
+    sum->seed = o.seed;
+    s = RunIceberg(o, req, sum, progress);
+  } else {
+    return Status::InvalidInput("unknown scenario '" + req.scenario +
+                                "' (expected bathy-survey, harbor-fls or iceberg)");
+  }
+  if (!s.ok()) return s;
+  std::vector<StreamSummary> streams;
+  s = ValidateDataset(req.out_dir, &streams);
+  if (!s.ok()) return Status::RunFailed("simulator wrote an invalid dataset: " + s.message());
+  for (const auto& st : streams) sum->records[StreamName(st.kind)] = st.records;
+  if (progress) progress(1.0, "done");
+  return Status::Ok();
+}
+
+}  // namespace auvslam

@@ -1,0 +1,319 @@
+// The AUV mission simulator: `auvslam simulate --scenario NAME`. Writes
+// dataset format v1 with ground truth through the same DatasetWriter as the
+// importers. Scenarios:
+//   bathy-survey  lawnmower multibeam survey over a real DEM (seed 001 §4)
+//   harbor-fls    forward-looking sonar in a walled harbour (seed 003 §4)
+//   iceberg       upward-looking multibeam under a drifting, rotating ice
+//                 keel (seed 000)
+// Every parameter is an option with a documented default (the shipped
+// datasets/sim/configs/NAME.yaml lists them all); a config file overrides any
+// subset, strictly (unknown keys are errors). All randomness comes from
+// `seed`, one independent substream per sensor.
+#ifndef AUVSLAM_DATASETS_SIM_SIMULATOR_H_
+#define AUVSLAM_DATASETS_SIM_SIMULATOR_H_
+
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "datasets/status.h"
+
+namespace auvslam {
+
+// ---------------------------------------------------------------- options
+
+struct DvlOptions {
+  double rate_hz = 5.0;
+  double std_fraction = 0.003;    // of speed, per axis (seed 001 §4: 0.3 %)
+  double std_floor_mps = 0.002;   // added to the fraction
+  Eigen::Vector3d bias_mps = Eigen::Vector3d::Zero();  // body frame, constant
+  double max_range_m = 200.0;     // bottom (or ice) lock range
+  double dropout_prob = 0.0;      // per sample, valid = 0
+  template <class B> void Bind(B& b) {
+    b.Field("rate_hz", &rate_hz);
+    b.Field("std_fraction", &std_fraction);
+    b.Field("std_floor_mps", &std_floor_mps);
+    b.Field("bias_mps", &bias_mps);
+    b.Field("max_range_m", &max_range_m);
+    b.Field("dropout_prob", &dropout_prob);
+  }
+};
+
+struct AttitudeOptions {
+  double rate_hz = 20.0;
+  double heading_std_deg = 0.05;
+  double roll_pitch_std_deg = 0.05;
+  double heading_bias_deg = 0.0;  // constant compass bias
+  template <class B> void Bind(B& b) {
+    b.Field("rate_hz", &rate_hz);
+    b.Field("heading_std_deg", &heading_std_deg);
+    b.Field("roll_pitch_std_deg", &roll_pitch_std_deg);
+    b.Field("heading_bias_deg", &heading_bias_deg);
+  }
+};
+
+struct DepthOptions {
+  double rate_hz = 1.0;
+  double std_m = 0.05;
+  template <class B> void Bind(B& b) {
+    b.Field("rate_hz", &rate_hz);
+    b.Field("std_m", &std_m);
+  }
+};
+
+struct MultibeamOptions {
+  bool enabled = true;
+  double rate_hz = 5.0;
+  int beams = 128;
+  double fan_deg = 120.0;            // across-track aperture
+  double range_std_fraction = 0.01;  // of range (seed 001 §4.2: 1 %)
+  double dropout_prob = 0.02;        // per beam: quality 0
+  double outlier_prob = 0.002;       // per beam: range scaled by U(0.5, 1.5)
+  double max_range_m = 200.0;
+  // Trim each swath so that neighbouring tracklines overlap by
+  // `swath_overlap_m` (seed 001 §4.3.2; may be 0 or negative): beams whose
+  // across-track offset exceeds (line_spacing + overlap) / 2 become dropouts.
+  bool trim_swath = false;
+  double swath_overlap_m = 11.5;
+  template <class B> void Bind(B& b) {
+    b.Field("enabled", &enabled);
+    b.Field("rate_hz", &rate_hz);
+    b.Field("beams", &beams);
+    b.Field("fan_deg", &fan_deg);
+    b.Field("range_std_fraction", &range_std_fraction);
+    b.Field("dropout_prob", &dropout_prob);
+    b.Field("outlier_prob", &outlier_prob);
+    b.Field("max_range_m", &max_range_m);
+    b.Field("trim_swath", &trim_swath);
+    b.Field("swath_overlap_m", &swath_overlap_m);
+  }
+};
+
+struct FixOptions {
+  bool usbl = false;              // USBL fixes from a ship at `usbl_ship_m`
+  double usbl_rate_hz = 0.2;
+  double usbl_std_fraction = 0.01;  // of slant range, per axis
+  bool usbl_ship_at_centre = true;  // else at usbl_ship_m
+  Eigen::Vector3d usbl_ship_m = Eigen::Vector3d::Zero();
+  bool lbl = false;               // LBL ranges to the beacons below
+  double lbl_rate_hz = 0.1;
+  double lbl_std_m = 0.5;
+  // Beacon positions, flat list [x1, y1, z1, x2, ...]; empty = four on the
+  // seabed at the survey area's corners.
+  std::vector<double> lbl_beacons_m;
+  bool gps_initial_fix = true;    // one GPS fix at t = 0 (before the dive)
+  double gps_std_m = 2.0;
+  template <class B> void Bind(B& b) {
+    b.Field("usbl", &usbl);
+    b.Field("usbl_rate_hz", &usbl_rate_hz);
+    b.Field("usbl_std_fraction", &usbl_std_fraction);
+    b.Field("usbl_ship_at_centre", &usbl_ship_at_centre);
+    b.Field("usbl_ship_m", &usbl_ship_m);
+    b.Field("lbl", &lbl);
+    b.Field("lbl_rate_hz", &lbl_rate_hz);
+    b.Field("lbl_std_m", &lbl_std_m);
+    b.Field("lbl_beacons_m", &lbl_beacons_m);
+    b.Field("gps_initial_fix", &gps_initial_fix);
+    b.Field("gps_std_m", &gps_std_m);
+  }
+};
+
+struct SensorOptions {
+  double groundtruth_rate_hz = 10.0;
+  DvlOptions dvl;
+  AttitudeOptions attitude;
+  DepthOptions depth;
+  MultibeamOptions multibeam;
+  FixOptions fixes;
+  template <class B> void Bind(B& b) {
+    b.Field("groundtruth_rate_hz", &groundtruth_rate_hz);
+    b.Section("dvl", [&] { dvl.Bind(b); });
+    b.Section("attitude", [&] { attitude.Bind(b); });
+    b.Section("depth", [&] { depth.Bind(b); });
+    b.Section("multibeam", [&] { multibeam.Bind(b); });
+    b.Section("fixes", [&] { fixes.Bind(b); });
+  }
+};
+
+// A lawnmower plan: `lines` parallel tracklines along x, `line_spacing_m`
+// apart, then optional cross lines along y over all of them.
+struct LawnmowerOptions {
+  int lines = 4;
+  double line_length_m = 140.0;
+  double line_spacing_m = 50.0;
+  int cross_lines = 1;
+  double turn_radius_m = 10.0;
+  double speed_mps = 1.5;      // horizontal speed over ground
+  double duration_s = 0.0;     // > 0: stop the mission early
+  template <class B> void Bind(B& b) {
+    b.Field("lines", &lines);
+    b.Field("line_length_m", &line_length_m);
+    b.Field("line_spacing_m", &line_spacing_m);
+    b.Field("cross_lines", &cross_lines);
+    b.Field("turn_radius_m", &turn_radius_m);
+    b.Field("speed_mps", &speed_mps);
+    b.Field("duration_s", &duration_s);
+  }
+};
+
+struct TerrainOptions {
+  // "topobathy", "volcano" (bundled real DEMs, datasets/terrains/) or a path
+  // to an ESRI ASCII grid (.asc), CSV matrix (.csv) or XYZ lattice (.xyz).
+  std::string source = "topobathy";
+  double mean_depth_m = 100.0;  // seabed depth at mid relief (iceberg: keel draft)
+  double relief_m = 15.0;       // DEM range maps onto mean -+ relief/2
+  double cell_m = 1.0;          // simulation grid spacing
+  double margin_m = 60.0;       // terrain beyond the mission's extent
+  double fractal_amplitude_m = 0.3;
+  double fractal_wavelength_m = 16.0;
+  int fractal_octaves = 3;
+  template <class B> void Bind(B& b) {
+    b.Field("source", &source);
+    b.Field("mean_depth_m", &mean_depth_m);
+    b.Field("relief_m", &relief_m);
+    b.Field("cell_m", &cell_m);
+    b.Field("margin_m", &margin_m);
+    b.Field("fractal_amplitude_m", &fractal_amplitude_m);
+    b.Field("fractal_wavelength_m", &fractal_wavelength_m);
+    b.Field("fractal_octaves", &fractal_octaves);
+  }
+};
+
+struct BathySurveyOptions {
+  int64_t seed = 1;
+  double altitude_m = 20.0;
+  double depth_smoothing_m = 15.0;  // terrain following: Gaussian along track
+  double roll_amplitude_deg = 1.0;
+  double roll_period_s = 12.0;
+  LawnmowerOptions mission;
+  TerrainOptions terrain;
+  SensorOptions sensors;
+  template <class B> void Bind(B& b) {
+    b.Field("seed", &seed);
+    b.Field("altitude_m", &altitude_m);
+    b.Field("depth_smoothing_m", &depth_smoothing_m);
+    b.Field("roll_amplitude_deg", &roll_amplitude_deg);
+    b.Field("roll_period_s", &roll_period_s);
+    b.Section("mission", [&] { mission.Bind(b); });
+    b.Section("terrain", [&] { terrain.Bind(b); });
+    b.Section("sensors", [&] { sensors.Bind(b); });
+  }
+};
+
+struct FlsOptions {
+  double rate_hz = 5.0;
+  int beams = 256;
+  double fov_deg = 130.0;
+  double range_min_m = 0.5;
+  double range_max_m = 40.0;
+  int bins = 80;                      // intensity bins over [min, max]
+  double echo_intensity = 200.0;      // head-on echo at zero range
+  double background_intensity = 12.0; // Rayleigh scale of the speckle floor
+  double clutter_prob = 0.01;         // per beam: a spurious echo blob
+  double threshold = 90.0;            // first bin above it = first return (seed 003 §3.2)
+  template <class B> void Bind(B& b) {
+    b.Field("rate_hz", &rate_hz);
+    b.Field("beams", &beams);
+    b.Field("fov_deg", &fov_deg);
+    b.Field("range_min_m", &range_min_m);
+    b.Field("range_max_m", &range_max_m);
+    b.Field("bins", &bins);
+    b.Field("echo_intensity", &echo_intensity);
+    b.Field("background_intensity", &background_intensity);
+    b.Field("clutter_prob", &clutter_prob);
+    b.Field("threshold", &threshold);
+  }
+};
+
+struct HarborFlsOptions {
+  int64_t seed = 1;
+  double depth_m = 3.0;
+  double speed_mps = 1.0;
+  double laps = 2.4;            // of the clockwise loop around the basin
+  double turn_radius_m = 8.0;
+  double duration_s = 0.0;      // > 0: stop early
+  FlsOptions fls;
+  SensorOptions sensors;
+  template <class B> void Bind(B& b) {
+    b.Field("seed", &seed);
+    b.Field("depth_m", &depth_m);
+    b.Field("speed_mps", &speed_mps);
+    b.Field("laps", &laps);
+    b.Field("turn_radius_m", &turn_radius_m);
+    b.Field("duration_s", &duration_s);
+    b.Section("fls", [&] { fls.Bind(b); });
+    b.Section("sensors", [&] { sensors.Bind(b); });
+  }
+};
+
+struct IcebergOptions {
+  int64_t seed = 1;
+  double auv_depth_m = 70.0;
+  // Ice motion, seed 000: eta_dot = R(psi) nu, nu_dot = -T^-1 nu + w.
+  Eigen::Vector3d ice_initial_velocity = Eigen::Vector3d(0.12, -0.05, 2e-4);  // u, v (m/s), r (rad/s)
+  Eigen::Vector3d ice_time_constant_s = Eigen::Vector3d(1800, 1800, 1800);
+  Eigen::Vector3d ice_noise_std = Eigen::Vector3d(2e-4, 2e-4, 2e-7);  // w, per sqrt(s)
+  LawnmowerOptions mission;  // planned in the ice frame
+  TerrainOptions keel;       // mean_depth_m / relief_m are the keel draft
+  SensorOptions sensors;
+  IcebergOptions() {
+    mission.lines = 4;
+    mission.line_length_m = 160;
+    mission.line_spacing_m = 40;
+    keel.source = "volcano";
+    keel.mean_depth_m = 35;
+    keel.relief_m = 30;
+    keel.margin_m = 30;
+    sensors.multibeam.rate_hz = 2.0;
+    sensors.dvl.max_range_m = 100.0;
+  }
+  template <class B> void Bind(B& b) {
+    b.Field("seed", &seed);
+    b.Field("auv_depth_m", &auv_depth_m);
+    b.Field("ice_initial_velocity", &ice_initial_velocity);
+    b.Field("ice_time_constant_s", &ice_time_constant_s);
+    b.Field("ice_noise_std", &ice_noise_std);
+    b.Section("mission", [&] { mission.Bind(b); });
+    b.Section("keel", [&] { keel.Bind(b); });
+    b.Section("sensors", [&] { sensors.Bind(b); });
+  }
+};
+
+// ---------------------------------------------------------------- running
+
+struct SimulationRequest {
+  std::string scenario;      // bathy-survey | harbor-fls | iceberg
+  std::string config_path;   // optional YAML overriding the defaults
+  bool has_seed = false;     // --seed given: overrides the config's seed
+  int64_t seed = 1;
+  std::string terrain_path;  // optional: overrides terrain/keel source
+  std::string out_dir;
+};
+
+struct SimulationSummary {
+  std::string scenario;
+  int64_t seed = 0;
+  double duration_s = 0;
+  double path_length_m = 0;
+  std::map<std::string, long> records;  // per stream
+};
+
+// Progress callback: fraction done in [0, 1] and what is being written.
+using ProgressFn = std::function<void(double fraction, const std::string& what)>;
+
+// The scenario names, for --help and errors.
+const std::vector<std::string>& ScenarioNames();
+// The effective options of a scenario after applying `config_path`, as YAML.
+Status DescribeScenario(const std::string& scenario, const std::string& config_path,
+                        std::string* yaml);
+Status Simulate(const SimulationRequest& request, SimulationSummary* summary,
+                const ProgressFn& progress = nullptr);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_DATASETS_SIM_SIMULATOR_H_
