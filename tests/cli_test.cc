@@ -17,14 +17,14 @@ namespace auvslam {
 namespace {
 namespace fs = std::filesystem;
 
-struct Result {
+struct RunResult {
   int exit_code = -1;
   std::string out;  // stdout and stderr together
 };
 
-Result RunCli(const std::string& args) {
+RunResult RunCli(const std::string& args) {
   const std::string cmd = std::string(AUVSLAM_BINARY_DIR) + "/auvslam " + args + " 2>&1";
-  Result r;
+  RunResult r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
   char buf[4096];
@@ -38,7 +38,7 @@ Result RunCli(const std::string& args) {
 std::string Src(const std::string& rel) { return std::string(AUVSLAM_SOURCE_DIR) + "/" + rel; }
 
 TEST(Cli, Version) {
-  const Result r = RunCli("--version");
+  const RunResult r = RunCli("--version");
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_EQ(r.out.rfind("auvslam ", 0), 0u) << r.out;
   // X.Y.Z
@@ -54,18 +54,18 @@ TEST(Cli, UsageErrorsExitWithTwo) {
 }
 
 TEST(Cli, EverySubcommandHasHelp) {
-  for (const char* sub : {"validate"}) {
-    const Result r = RunCli(std::string(sub) + " --help");
+  for (const char* sub : {"validate", "simulate"}) {
+    const RunResult r = RunCli(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
   }
-  const Result top = RunCli("--help");
+  const RunResult top = RunCli("--help");
   EXPECT_EQ(top.exit_code, 0);
   EXPECT_NE(top.out.find("validate"), std::string::npos);
 }
 
 TEST(Cli, ValidateAcceptsTheSample) {
-  const Result r = RunCli("validate " + Src("datasets/samples/mini-survey"));
+  const RunResult r = RunCli("validate " + Src("datasets/samples/mini-survey"));
   EXPECT_EQ(r.exit_code, 0) << r.out;
   // One line per stream, plus the final line.
   for (const char* stream : {"groundtruth", "attitude", "depth", "dvl", "odometry2d", "gps",
@@ -76,12 +76,38 @@ TEST(Cli, ValidateAcceptsTheSample) {
 }
 
 TEST(Cli, ValidateAcceptsTheGoodBaseOfTheBadTable) {
-  const Result r = RunCli("validate " + Src("tests/data/bad/good"));
+  const RunResult r = RunCli("validate " + Src("tests/data/bad/good"));
   EXPECT_EQ(r.exit_code, 0) << r.out;
 }
 
+TEST(Cli, SimulateWritesAValidDatasetAndRejectsBadInput) {
+  const fs::path out = fs::temp_directory_path() / ("auvslam_cli_sim_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const std::string cfg = out.string() + ".yaml";
+  std::ofstream(cfg) << "duration_s: 10\n";
+  RunResult r = RunCli("simulate --scenario harbor-fls --seed 2 --config " + cfg + " --out " + out.string());
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(RunCli("validate " + out.string()).exit_code, 0);
+  // Bad scenario, bad config key: exit 2, nothing written.
+  const fs::path never = out.string() + "_never";
+  EXPECT_EQ(RunCli("simulate --scenario moon --out " + never.string()).exit_code, 2);
+  std::ofstream(cfg) << "duration_s: 10\nsped_mps: 2\n";
+  r = RunCli("simulate --scenario harbor-fls --config " + cfg + " --out " + never.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find(cfg + ":2: field 'sped_mps': unknown key"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(never));
+  // A bad terrain file names its line.
+  r = RunCli("simulate --scenario bathy-survey --terrain " + Src("tests/data/terrain/bad.csv") + " --out " +
+             never.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("bad.csv:2:"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(never));
+  fs::remove_all(out);
+  fs::remove(cfg);
+}
+
 TEST(Cli, ValidateMissingDirectory) {
-  const Result r = RunCli("validate /nonexistent/dataset");
+  const RunResult r = RunCli("validate /nonexistent/dataset");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("/nonexistent/dataset/dataset.yaml"), std::string::npos) << r.out;
 }
@@ -125,7 +151,7 @@ TEST(Cli, ValidateRejectsEveryBadCaseNamingFileLineAndField) {
       EXPECT_NE(s.message().find("field '" + c.field + "'"), std::string::npos) << s.message();
     }
     // Program: exit code 2 and the same message on stderr.
-    const Result r = RunCli("validate " + dir);
+    const RunResult r = RunCli("validate " + dir);
     EXPECT_EQ(r.exit_code, 2) << r.out;
     EXPECT_NE(r.out.find(s.message()), std::string::npos) << r.out;
   }

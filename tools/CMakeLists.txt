@@ -4,7 +4,8 @@ add_library(auvslam_tools
   cli_common.cc
   cmd_simulate.cc
   cmd_validate.cc
-  progress.cc)
+  progress.cc
+  svg.cc)
 target_link_libraries(auvslam_tools PUBLIC auvslam_backend CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(auvslam_tools PUBLIC AUVSLAM_VERSION="${PROJECT_VERSION}")
 

@@ -558,6 +558,8 @@ Status RunBathySurvey(const BathySurveyOptions& o, const SimulationRequest& req,
   if (s = w->Finish(); !s.ok()) return s;
   sum->duration_s = truth.duration_s;
   sum->path_length_m = truth.path_length_m;
+  sum->terrain = seabed;
+  sum->terrain_meaning = "seabed depth";
   return Status::Ok();
 }
 
@@ -653,6 +655,7 @@ Status RunHarborFls(const HarborFlsOptions& o, const SimulationRequest& req, Sim
   if (s = w->Finish(); !s.ok()) return s;
   sum->duration_s = truth.duration_s;
   sum->path_length_m = truth.path_length_m;
+  sum->world = world;
   return Status::Ok();
 }
 
@@ -811,6 +814,8 @@ Status RunIceberg(const IcebergOptions& o, const SimulationRequest& req, Simulat
   if (s = w->Finish(); !s.ok()) return s;
   sum->duration_s = truth.duration_s;
   sum->path_length_m = truth.path_length_m;
+  sum->terrain = keel;
+  sum->terrain_meaning = "ice draft (ice frame)";
   return Status::Ok();
 }
 

@@ -21,6 +21,8 @@
 
 #include <Eigen/Core>
 
+#include "datasets/sim/heightfield.h"
+#include "datasets/sim/world2d.h"
 #include "datasets/status.h"
 
 namespace auvslam {
@@ -301,6 +303,11 @@ struct SimulationSummary {
   double duration_s = 0;
   double path_length_m = 0;
   std::map<std::string, long> records;  // per stream
+  // What the vehicle saw, for previews: the seabed or keel (world or ice
+  // frame) or the harbour geometry.
+  HeightField terrain;
+  std::string terrain_meaning;  // "seabed depth" | "ice draft (ice frame)" | ""
+  World2d world;
 };
 
 // Progress callback: fraction done in [0, 1] and what is being written.

@@ -244,6 +244,29 @@ TEST(Simulator, AllScenariosWriteValidDatasets) {
   }
 }
 
+TEST(Simulator, SwathTrimmingGivesTheConfiguredOverlap) {
+  // Negative overlap (seed 001 §4.3.2): a 1 m gap between neighbouring swaths.
+  const std::string out = Tmp("trim");
+  ASSERT_TRUE(RunSim("bathy-survey", WriteConfig("t", "mission: {duration_s: 60}\nterrain: {cell_m: 2}\n"
+                                                     "sensors: {multibeam: {trim_swath: true, swath_overlap_m: -1}}\n"),
+                     1, out)
+                  .ok());
+  int kept = 0, trimmed = 0;
+  for (const auto& p : ReadAll<MultibeamPing>(out, StreamKind::kMultibeam))
+    for (const auto& b : p.beams) {
+      if (b.quality > 0) {
+        ++kept;
+        // Across-track offset (ranges carry 1 % noise and the vehicle rolls 1 deg).
+        EXPECT_LE(std::abs(b.range_m * std::sin(b.across_rad)), (50.0 - 1.0) / 2 * 1.05);
+      } else {
+        ++trimmed;
+      }
+    }
+  EXPECT_GT(kept, 0);
+  EXPECT_GT(trimmed, kept / 10);  // the outer beams of a 69 m swath are gone
+  fs::remove_all(out);
+}
+
 TEST(Simulator, HarborFlsSeesTheWalls) {
   const std::string out = Tmp("harbor");
   ASSERT_TRUE(RunSim("harbor-fls", WriteConfig("h", "duration_s: 20\n"), 2, out).ok());
