@@ -304,10 +304,13 @@ Status WriteMultibeam(const Truth& truth, const MultibeamOptions& o, const Eigen
       // Sonar-frame direction normalize(tan(along), tan(across), 1).
       const Eigen::Vector3d d_s = Eigen::Vector3d(0.0, std::tan(across), 1.0).normalized();
       double r = 0;
-      const bool hit = cast(x.p, R_ws * d_s, &r) && r <= o.max_range_m;
+      const Eigen::Vector3d d_w = R_ws * d_s;
+      const bool hit = cast(x.p, d_w, &r) && r <= o.max_range_m;
       const double u_drop = rng.Uniform(), u_out = rng.Uniform(), g = rng.Gaussian();
       const double u_scale = rng.Uniform(0.5, 1.5);
-      const bool trimmed = trim_half_width_m > 0 && std::abs(r * std::sin(across)) > trim_half_width_m;
+      // Horizontal across-track offset of the footprint (perpendicular to the heading).
+      const double across_offset = std::abs(r * d_w.head<2>().dot(Eigen::Vector2d(-std::sin(x.yaw), std::cos(x.yaw))));
+      const bool trimmed = trim_half_width_m > 0 && across_offset > trim_half_width_m;
       if (!hit || trimmed || u_drop < o.dropout_prob) {
         b.range_m = 0.0f;
         b.quality = 0.0f;

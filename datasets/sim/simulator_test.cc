@@ -248,7 +248,8 @@ TEST(Simulator, SwathTrimmingGivesTheConfiguredOverlap) {
   // Negative overlap (seed 001 §4.3.2): a 1 m gap between neighbouring swaths.
   const std::string out = Tmp("trim");
   ASSERT_TRUE(RunSim("bathy-survey", WriteConfig("t", "mission: {duration_s: 60}\nterrain: {cell_m: 2}\n"
-                                                     "sensors: {multibeam: {trim_swath: true, swath_overlap_m: -1}}\n"),
+                                                     "roll_amplitude_deg: 0\n"
+                                                     "sensors: {multibeam: {trim_swath: true, swath_overlap_m: -1, outlier_prob: 0}}\n"),
                      1, out)
                   .ok());
   int kept = 0, trimmed = 0;
@@ -256,7 +257,7 @@ TEST(Simulator, SwathTrimmingGivesTheConfiguredOverlap) {
     for (const auto& b : p.beams) {
       if (b.quality > 0) {
         ++kept;
-        // Across-track offset (ranges carry 1 % noise and the vehicle rolls 1 deg).
+        // Across-track offset of the footprint (ranges carry 1 % noise).
         EXPECT_LE(std::abs(b.range_m * std::sin(b.across_rad)), (50.0 - 1.0) / 2 * 1.05);
       } else {
         ++trimmed;
