@@ -1,4 +1,7 @@
-# backend/: the one SLAM backend interface, a registry, and one folder per
-# family (ekf/, rbpf/, posegraph/). Depends on frontend/.
-add_library(auvslam_backend INTERFACE)
-target_link_libraries(auvslam_backend INTERFACE auvslam_frontend)
+# backend/: the one SLAM backend interface, the registry, and one folder per
+# family. Depends on frontend/. Backends register themselves (one line in
+# their .cc), so the library is linked whole (see tools/CMakeLists.txt).
+add_library(auvslam_backend STATIC
+  backend.cc
+  dr/dr_backend.cc)
+target_link_libraries(auvslam_backend PUBLIC auvslam_frontend)

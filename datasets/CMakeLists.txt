@@ -11,9 +11,17 @@ add_library(auvslam_datasets
   sim/heightfield.cc
   sim/path.cc
   sim/simulator.cc
-  sim/world2d.cc)
+  sim/world2d.cc
+  importers/carmen.cc
+  importers/goats.cc
+  importers/importers.cc
+  importers/mat5.cc
+  importers/plaza.cc
+  importers/stpere.cc
+  importers/victoria.cc)
 target_include_directories(auvslam_datasets PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp)
+find_package(ZLIB REQUIRED)
+target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp ZLIB::ZLIB)
 target_compile_definitions(auvslam_datasets PRIVATE
   AUVSLAM_TERRAIN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/terrains")
 

@@ -41,6 +41,8 @@ class ConfigReader {
     if (status_.ok()) status_ = stack_.back().CheckAllKeysRead();
     stack_.pop_back();
   }
+  // The first error so far (sections check their own unknown keys).
+  const Status& status() const { return status_; }
   // Checks for unknown keys at the top level; returns the first error.
   Status Finish() {
     if (status_.ok()) status_ = stack_.front().CheckAllKeysRead();

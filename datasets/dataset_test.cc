@@ -67,6 +67,7 @@ std::vector<Event> RandomEvents(uint64_t seed, int n) {
         a.yaw_rad = g(3);
         a.rate_body_radps = Eigen::Vector3d(g(1), g(1), g(1));
         a.std_rad = Eigen::Vector3d(0.001, 1e-5, 0.5);
+        a.rate_std_radps = rng.Uniform() < 0.5 ? 0.0 : 0.002;
         e.record = a;
         break;
       }
@@ -183,7 +184,7 @@ bool Same(const Record& a, const Record& b) {
         } else if constexpr (std::is_same_v<T, AttitudeRecord>) {
           return ra.roll_rad == rb.roll_rad && ra.pitch_rad == rb.pitch_rad &&
                  ra.yaw_rad == rb.yaw_rad && ra.rate_body_radps == rb.rate_body_radps &&
-                 ra.std_rad == rb.std_rad;
+                 ra.std_rad == rb.std_rad && ra.rate_std_radps == rb.rate_std_radps;
         } else if constexpr (std::is_same_v<T, DepthRecord>) {
           return ra.depth_m == rb.depth_m && ra.std_m == rb.std_m;
         } else if constexpr (std::is_same_v<T, DvlRecord>) {

@@ -30,6 +30,8 @@ struct AttitudeRecord {
   double roll_rad = 0, pitch_rad = 0, yaw_rad = 0;
   Eigen::Vector3d rate_body_radps = Eigen::Vector3d::Zero();  // p, q, r
   Eigen::Vector3d std_rad = Eigen::Vector3d::Zero();          // roll, pitch, yaw
+  // Standard deviation of each body rate; 0 = rates not measured (ignore them).
+  double rate_std_radps = 0;
 };
 
 // Depth below the surface (positive down), from a pressure sensor.

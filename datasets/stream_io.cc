@@ -28,8 +28,8 @@ const std::vector<std::string>& CsvColumns(StreamKind kind) {
   static const std::vector<std::string> kDvl = {
       "t_s", "vx_mps", "vy_mps", "vz_mps", "std_vx_mps", "std_vy_mps", "std_vz_mps", "valid"};
   static const std::vector<std::string> kAttitude = {
-      "t_s",      "roll_rad",     "pitch_rad",     "yaw_rad",     "p_radps",
-      "q_radps",  "r_radps",      "std_roll_rad",  "std_pitch_rad", "std_yaw_rad"};
+      "t_s",      "roll_rad",     "pitch_rad",     "yaw_rad",     "p_radps",      "q_radps",
+      "r_radps",  "std_roll_rad", "std_pitch_rad", "std_yaw_rad", "std_rate_radps"};
   static const std::vector<std::string> kDepth = {"t_s", "depth_m", "std_m"};
   static const std::vector<std::string> kFix = {"t_s",    "x_m",    "y_m",    "z_m",
                                                 "cxx_m2", "cxy_m2", "cxz_m2", "cyy_m2",
@@ -113,7 +113,8 @@ bool DecodeCsv(StreamKind kind, const double* v, const Manifest& manifest, Recor
       r.yaw_rad = v[3];
       r.rate_body_radps = Eigen::Vector3d(v[4], v[5], v[6]);
       r.std_rad = Eigen::Vector3d(v[7], v[8], v[9]);
-      for (int c = 7; c <= 9; ++c)
+      r.rate_std_radps = v[10];
+      for (int c = 7; c <= 10; ++c)
         if (v[c] < 0) return fail(c, "standard deviation must be >= 0");
       *out = r;
       return true;
@@ -206,7 +207,7 @@ bool EncodeCsv(StreamKind kind, const Record& rec, std::vector<double>* v) {
       *v = {r->t.seconds(),        r->roll_rad,           r->pitch_rad,
             r->yaw_rad,            r->rate_body_radps.x(), r->rate_body_radps.y(),
             r->rate_body_radps.z(), r->std_rad.x(),        r->std_rad.y(),
-            r->std_rad.z()};
+            r->std_rad.z(),        r->rate_std_radps};
       return true;
     }
     case StreamKind::kDepth: {

@@ -1,4 +1,8 @@
 # filters/: reusable estimation pieces (EKF/EIF/UKF steps, particle sets and
 # resampling, GP regression). Depends on datasets/ only.
-add_library(auvslam_filters INTERFACE)
-target_link_libraries(auvslam_filters INTERFACE auvslam_datasets)
+add_library(auvslam_filters kalman.cc)
+target_link_libraries(auvslam_filters PUBLIC auvslam_datasets)
+
+if(BUILD_TESTING)
+  auvslam_test(kalman_test auvslam_filters)
+endif()

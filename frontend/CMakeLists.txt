@@ -1,4 +1,12 @@
 # frontend/: navigation EKF, grids, scan matchers, loop-closure constraints,
 # map registration error. Depends on filters/ (and so datasets/).
-add_library(auvslam_frontend INTERFACE)
-target_link_libraries(auvslam_frontend INTERFACE auvslam_filters)
+add_library(auvslam_frontend
+  constraints_io.cc
+  frontend.cc
+  nav_filter.cc
+  pose_filter.cc)
+target_link_libraries(auvslam_frontend PUBLIC auvslam_filters)
+
+if(BUILD_TESTING)
+  auvslam_test(nav_filter_test auvslam_frontend)
+endif()

@@ -7,7 +7,7 @@ PACKAGES=(
   g++ cmake make pkg-config
   libeigen3-dev libceres-dev libsuitesparse-dev libnanoflann-dev
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
-  libgtest-dev libbenchmark-dev
+  libgtest-dev libbenchmark-dev zlib1g-dev
 )
 
 missing=()

@@ -2,11 +2,18 @@
 # comparison runs and reports. The top layer.
 add_library(auvslam_tools
   cli_common.cc
+  cmd_eval.cc
+  cmd_import.cc
+  cmd_run.cc
+  metrics.cc
+  runner.cc
   cmd_simulate.cc
   cmd_validate.cc
   progress.cc
   svg.cc)
-target_link_libraries(auvslam_tools PUBLIC auvslam_backend CLI11::CLI11 nlohmann_json::nlohmann_json)
+# Backends register themselves at static-init time: link their library whole.
+target_link_libraries(auvslam_tools PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,auvslam_backend>"
+                      CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(auvslam_tools PUBLIC AUVSLAM_VERSION="${PROJECT_VERSION}")
 
 add_executable(auvslam main.cc)

@@ -32,6 +32,9 @@ int RunAuvslam(int argc, const char* const* argv) {
       &AddValidateCommand);
   add("simulate", "Simulate an AUV mission (bathy-survey, harbor-fls, iceberg) with ground truth.",
       &AddSimulateCommand);
+  add("import", "Convert a real log (stpere, goats, plaza, victoria, carmen) to a dataset.", &AddImportCommand);
+  add("run", "Run one backend on a dataset; writes trajectory.tum and metrics.json.", &AddRunCommand);
+  add("eval", "Trajectory metrics of an estimate against a reference, as JSON.", &AddEvalCommand);
 
   try {
     app.parse(argc, argv);

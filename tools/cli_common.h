@@ -19,6 +19,9 @@ using RunFunction = std::function<int()>;
 // Adds the subcommand's options to `sub` and returns what runs it.
 RunFunction AddValidateCommand(CLI::App* sub);
 RunFunction AddSimulateCommand(CLI::App* sub);
+RunFunction AddRunCommand(CLI::App* sub);
+RunFunction AddImportCommand(CLI::App* sub);
+RunFunction AddEvalCommand(CLI::App* sub);
 
 // Prints "auvslam <command>: <message>" to stderr and returns the exit code.
 int ReportStatus(const std::string& command, const Status& status);

@@ -107,6 +107,7 @@ int Run(const std::string& out) {
       a.yaw_rad = WrapAngle(x.yaw + rng.Gaussian(0, 0.001));
       a.rate_body_radps = Eigen::Vector3d(0, 0, x.yaw_rate);
       a.std_rad = Eigen::Vector3d(0.002, 0.002, 0.001);
+      a.rate_std_radps = 0.001;
       check(w->Write(a));
     }
     if (k % 20 == 0) {  // DVL, 5 Hz, body velocity = (speed, 0, 0)

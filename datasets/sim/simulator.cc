@@ -207,8 +207,10 @@ Status WriteAttitude(const Truth& truth, const AttitudeOptions& o, uint64_t seed
     a.roll_rad = x.roll + rng.Gaussian(0, srp);
     a.pitch_rad = x.pitch + rng.Gaussian(0, srp);
     a.yaw_rad = WrapAngle(x.yaw + o.heading_bias_deg * kDeg + rng.Gaussian(0, sh));
-    a.rate_body_radps = BodyRates(truth, t);
+    const double sr = o.rate_std_degps * kDeg;
+    a.rate_body_radps = BodyRates(truth, t) + Eigen::Vector3d(rng.Gaussian(0, sr), rng.Gaussian(0, sr), rng.Gaussian(0, sr));
     a.std_rad = Eigen::Vector3d(srp, srp, sh);
+    a.rate_std_radps = sr;
     return w->Write(a);
   });
 }

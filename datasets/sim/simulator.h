@@ -51,7 +51,9 @@ struct AttitudeOptions {
   double heading_std_deg = 0.05;
   double roll_pitch_std_deg = 0.05;
   double heading_bias_deg = 0.0;  // constant compass bias
+  double rate_std_degps = 0.02;   // gyro noise on each body rate
   template <class B> void Bind(B& b) {
+    b.Field("rate_std_degps", &rate_std_degps);
     b.Field("rate_hz", &rate_hz);
     b.Field("heading_std_deg", &heading_std_deg);
     b.Field("roll_pitch_std_deg", &roll_pitch_std_deg);

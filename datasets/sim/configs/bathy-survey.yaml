@@ -33,6 +33,7 @@ sensors:
     max_range_m: 200
     dropout_prob: 0
   attitude:
+    rate_std_degps: 0.02
     rate_hz: 20
     heading_std_deg: 0.05
     roll_pitch_std_deg: 0.05

@@ -1,0 +1,111 @@
+// The one backend interface. Every SLAM backend (dead reckoning, EKF
+// families, particle filters, pose-graph smoothers) is created by name from
+// the registry, receives the frontend's time-ordered output stream through
+// Process(), and returns one BackendResult. A backend that has no use for an
+// event kind ignores it explicitly in its Process(); there is no other way
+// in, so every backend sees exactly the same evidence.
+//
+// Adding a backend: a folder backend/NAME/ with a class implementing
+// Backend, and one AUVSLAM_REGISTER_BACKEND line (see backend/dr/).
+#ifndef AUVSLAM_BACKEND_BACKEND_H_
+#define AUVSLAM_BACKEND_BACKEND_H_
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "datasets/manifest.h"
+#include "datasets/se3.h"
+#include "datasets/status.h"
+#include "datasets/yaml_config.h"
+#include "frontend/frontend.h"
+
+namespace auvslam {
+
+// Everything a backend is told before the stream starts.
+struct BackendContext {
+  std::string dataset_dir;
+  const Manifest* manifest = nullptr;  // beacons, mounts, frames
+  StartPose start;                     // the same for every backend
+  uint64_t seed = 1;                   // the only source of randomness
+  int threads = 1;                     // results must not depend on it
+  // The backend's own section of the run config (may be empty); the backend
+  // must read it strictly (unknown keys are errors).
+  YamlMap config;
+};
+
+struct TrajectoryPose {
+  Time t;
+  SE3 pose;  // body in world
+  std::optional<Eigen::Matrix<double, 6, 6>> covariance;  // [x y z roll pitch yaw]
+};
+
+// A map for the report: a regular grid (bathymetric depth in metres, or
+// occupancy probability), cell (i, j) at x0 + i*cell, y0 + j*cell.
+struct GridMap {
+  std::string kind;  // "bathymetry" | "occupancy"
+  double x0_m = 0, y0_m = 0, cell_m = 1;
+  int nx = 0, ny = 0;
+  std::vector<double> values;  // row-major by j; NaN = unobserved
+};
+
+struct BackendSummary {
+  enum class Status { kOk, kFailed };
+  Status status = Status::kOk;
+  std::string message;
+  std::map<std::string, double> counters;  // e.g. "loop_closures_used", "particles"
+  double runtime_s = 0;
+};
+
+struct BackendResult {
+  std::vector<TrajectoryPose> trajectory;
+  std::optional<GridMap> map;
+  BackendSummary summary;
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  Backend() = default;
+  Backend(const Backend&) = delete;
+  Backend& operator=(const Backend&) = delete;
+
+  // Called once before the stream. An error status stops the run (exit 2
+  // for bad config, 1 for failures).
+  virtual Status Start(const BackendContext& context) = 0;
+  // One call per frontend output, in time order.
+  virtual void Process(const FrontendEvent& event) = 0;
+  // After the last event: the result.
+  virtual Status Finish(BackendResult* result) = 0;
+};
+
+using BackendFactory = std::function<std::unique_ptr<Backend>()>;
+
+class BackendRegistry {
+ public:
+  static BackendRegistry& Get();
+  bool Register(const std::string& name, const std::string& description, BackendFactory factory);
+  std::unique_ptr<Backend> Create(const std::string& name) const;
+  std::vector<std::string> Names() const;
+  std::string Description(const std::string& name) const;
+
+ private:
+  struct Entry {
+    std::string description;
+    BackendFactory factory;
+  };
+  std::map<std::string, Entry> entries_;
+};
+
+// One line per backend, in its own .cc: registers at static-init time. The
+// backend library is linked whole (CMake) so registrations are never dropped.
+#define AUVSLAM_REGISTER_BACKEND(NAME, DESCRIPTION, CLASS)                                 \
+  static const bool auvslam_backend_registered_##CLASS = ::auvslam::BackendRegistry::Get().Register( \
+      NAME, DESCRIPTION, [] { return std::unique_ptr<::auvslam::Backend>(new CLASS()); })
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_BACKEND_BACKEND_H_

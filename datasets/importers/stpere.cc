@@ -1,0 +1,238 @@
+// Girona abandoned marina (St Pere Pescador), Ictineu AUV at the surface
+// (Ribas et al., JFR 2008). `--in` is the log folder or any of its
+// _YYMMDD_HHMM_*.log files. Columns are found by name from the '%' header
+// lines ("% time, [idSensor], year, ..."); the optional [idSensor] column is
+// absent from these logs, and the header's run-together names
+// ("bottomVelStatusrangeBottom1") are split.
+//
+// Conventions (checked against DGPS, see docs/BENCHMARKS.md):
+//   DVL (SonTek Argonaut, XYZ instrument frame, cm/s): X forward, Y port,
+//     Z up -> body FRD velocity (X, -Y, -Z) / 100; samples with
+//     bottomVelStatus != 1 are invalid.
+//   Heading: the DVL compass `heading` (deg, clockwise from north) by default
+//     (`--heading dvl`); `--heading mti` uses the MTi yaw instead. Roll and
+//     pitch from the DVL. Body rates are marked unmeasured (std 0): the MTi
+//     gyro axes could not be matched to the compass frame (every sign
+//     convention tried made dead reckoning worse against DGPS).
+//   DGPS (NMEA ddmm.mmmm) -> UTM (zone from the longitude) -> local frame
+//     x north, y east relative to the first fix; the reference has no
+//     attitude, so groundtruth.tum orientations are identity.
+#include <dirent.h>
+
+#include <cmath>
+#include <map>
+
+#include "datasets/dataset.h"
+#include "datasets/importers/importers.h"
+#include "datasets/importers/text_lines.h"
+#include "datasets/se2.h"
+#include "datasets/se3.h"
+
+namespace auvslam {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+// Transverse Mercator (UTM, WGS84), Krueger series to n^3: easting,
+// northing in metres.
+void LatLonToUtm(double lat_deg, double lon_deg, int zone, double* easting, double* northing) {
+  const double a = 6378137.0, f = 1 / 298.257223563, k0 = 0.9996;
+  const double n = f / (2 - f), A = a / (1 + n) * (1 + n * n / 4 + n * n * n * n / 64);
+  const double alpha[3] = {n / 2 - 2 * n * n / 3 + 5 * n * n * n / 16, 13 * n * n / 48 - 3 * n * n * n / 5,
+                           61 * n * n * n / 240};
+  const double lat = lat_deg * kDeg, lon = lon_deg * kDeg, lon0 = (zone * 6 - 183) * kDeg;
+  const double e2n = 2 * std::sqrt(n) / (1 + n);
+  const double t = std::sinh(std::atanh(std::sin(lat)) - e2n * std::atanh(e2n * std::sin(lat)));
+  const double xi = std::atan2(t, std::cos(lon - lon0)), eta = std::atanh(std::sin(lon - lon0) / std::sqrt(1 + t * t));
+  double E = eta, N = xi;
+  for (int j = 1; j <= 3; ++j) {
+    E += alpha[j - 1] * std::cos(2 * j * xi) * std::sinh(2 * j * eta);
+    N += alpha[j - 1] * std::sin(2 * j * xi) * std::cosh(2 * j * eta);
+  }
+  *easting = 500000 + k0 * A * E;
+  *northing = (lat_deg < 0 ? 10000000.0 : 0.0) + k0 * A * N;
+}
+
+// Column names from the '%' header line that follows "% Data columns:" or
+// starts with "% time".
+std::vector<std::string> HeaderColumns(const std::string& header) {
+  std::vector<std::string> cols;
+  std::string cur;
+  auto flush = [&] {
+    if (cur.empty()) return;
+    // Split run-together names at "Status" (the DVL header's defect).
+    const size_t p = cur.find("Status");
+    if (p != std::string::npos && p + 6 < cur.size()) {
+      cols.push_back(cur.substr(0, p + 6));
+      cols.push_back(cur.substr(p + 6));
+    } else {
+      cols.push_back(cur);
+    }
+    cur.clear();
+  };
+  for (char c : header) {
+    if (c == ',' || c == ' ' || c == '\t' || c == '%') flush();
+    else cur += c;
+  }
+  flush();
+  return cols;
+}
+
+// A log: rows of numbers and a name -> column index map.
+struct Log {
+  std::string path;
+  std::map<std::string, int> col;
+  std::vector<std::vector<double>> rows;
+  std::vector<long> lines;
+};
+
+Status ReadLog(const std::string& path, Log* log) {
+  TextLines src;
+  Status s = src.Open(path);
+  if (!s.ok()) return s;
+  log->path = path;
+  std::string line;
+  std::vector<std::string> names;
+  while (src.Next(&line)) {
+    if (!line.empty() && line[0] == '%') {
+      const size_t p = line.find("time,");
+      if (p != std::string::npos) names = HeaderColumns(line.substr(p));
+      continue;
+    }
+    const auto f = SplitWhitespace(line);
+    if (f.empty()) continue;
+    if (names.empty()) return Status::InvalidInput(src.Where() + "data before the '% time, ...' header line");
+    std::vector<std::string> use = names;
+    if (f.size() + 1 == names.size()) {
+      use.erase(std::remove(use.begin(), use.end(), "[idSensor]"), use.end());
+    }
+    if (use.size() != f.size())
+      return Status::InvalidInput(src.Where() + "expected " + std::to_string(use.size()) + " fields (from the header), got " +
+                                  std::to_string(f.size()));
+    if (log->col.empty())
+      for (size_t i = 0; i < use.size(); ++i) log->col[use[i]] = static_cast<int>(i);
+    std::vector<double> row(f.size());
+    for (size_t i = 0; i < f.size(); ++i)
+      if (!FieldDouble(f, i, use[i].c_str(), src, &row[i], &s)) return s;
+    log->rows.push_back(std::move(row));
+    log->lines.push_back(src.line_no());
+  }
+  return Status::Ok();
+}
+
+Status Column(const Log& log, const std::string& name, int* idx) {
+  auto it = log.col.find(name);
+  if (it == log.col.end()) return Status::InvalidInput(log.path + ": header has no column '" + name + "'");
+  *idx = it->second;
+  return Status::Ok();
+}
+
+std::string FindLog(const std::string& in, const std::string& suffix) {
+  std::string dir = in, prefix;
+  const size_t slash = in.find_last_of('/');
+  if (in.size() > 4 && in.substr(in.size() - 4) == ".log") {
+    dir = slash == std::string::npos ? "." : in.substr(0, slash);
+  }
+  DIR* d = opendir(dir.c_str());
+  if (!d) return "";
+  std::string found;
+  while (dirent* e = readdir(d)) {
+    const std::string n = e->d_name;
+    if (n.size() > suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0) found = dir + "/" + n;
+  }
+  closedir(d);
+  return found;
+}
+
+}  // namespace
+
+Status ImportStPere(const ImportRequest& req, ImportSummary* sum) {
+  if (req.heading != "dvl" && req.heading != "mti")
+    return Status::InvalidInput("--heading must be 'dvl' or 'mti', got '" + req.heading + "'");
+  const std::string dvl_path = FindLog(req.in_path, "_DVL.log"), mti_path = FindLog(req.in_path, "_MTI.log"),
+                    gps_path = FindLog(req.in_path, "_DGPS.log");
+  if (dvl_path.empty() || mti_path.empty() || gps_path.empty())
+    return Status::InvalidInput(req.in_path + ": need the _DVL.log, _MTI.log and _DGPS.log files of one run");
+  Log dvl, mti, gps;
+  Status s = ReadLog(dvl_path, &dvl);
+  if (s.ok()) s = ReadLog(mti_path, &mti);
+  if (s.ok()) s = ReadLog(gps_path, &gps);
+  if (!s.ok()) return s;
+  int c_t, c_vx, c_vy, c_vz, c_st, c_head, c_pitch, c_roll, m_t, m_yaw, m_p, m_q, m_r, g_t, g_lat, g_lon, g_status;
+  for (auto [log, name, idx] : std::initializer_list<std::tuple<Log*, const char*, int*>>{
+           {&dvl, "time", &c_t}, {&dvl, "bottomVelX", &c_vx}, {&dvl, "bottomVelY", &c_vy}, {&dvl, "bottomVelZ", &c_vz},
+           {&dvl, "bottomVelStatus", &c_st}, {&dvl, "heading", &c_head}, {&dvl, "pitch", &c_pitch},
+           {&dvl, "roll", &c_roll}, {&mti, "time", &m_t}, {&mti, "positionZ", &m_yaw}, {&mti, "velocityX", &m_p},
+           {&mti, "velocityY", &m_q}, {&mti, "velocityZ", &m_r}, {&gps, "time", &g_t}, {&gps, "latitude", &g_lat},
+           {&gps, "longitude", &g_lon}, {&gps, "status", &g_status}}) {
+    if (s = Column(*log, name, idx); !s.ok()) return s;
+  }
+  if (gps.rows.empty() || dvl.rows.empty() || mti.rows.empty()) return Status::InvalidInput(req.in_path + ": empty logs");
+  auto nmea = [](double v) { return std::floor(v / 100) + std::fmod(v, 100.0) / 60.0; };
+  const double lon0 = nmea(gps.rows[0][g_lon]);
+  const int zone = static_cast<int>(std::floor((lon0 + 180) / 6)) + 1;
+  double e0, n0;
+  LatLonToUtm(nmea(gps.rows[0][g_lat]), lon0, zone, &e0, &n0);
+
+  Manifest m;
+  m.name = "stpere";
+  m.description = "Girona abandoned marina (St Pere Pescador), Ictineu AUV: DVL, compass/MTi attitude, DGPS reference (imported)";
+  for (StreamKind k : {StreamKind::kGroundTruth, StreamKind::kAttitude, StreamKind::kDvl})
+    m.streams.push_back({k, std::string(StreamName(k)) + StreamExtension(k), {}, 0});
+  m.metadata["importer"] = "stpere";
+  m.metadata["source"] = dvl_path;
+  m.metadata["heading"] = req.heading;
+  m.metadata["utm_zone"] = std::to_string(zone);
+  m.metadata["utm_origin_easting_m"] = FormatDouble(e0);
+  m.metadata["utm_origin_northing_m"] = FormatDouble(n0);
+  auto w = DatasetWriter::Create(req.out_dir, m, &s);
+  if (!w) return s;
+  long n_gt = 0, n_att = 0, n_dvl = 0;
+  double last_t = -1e300;
+  for (size_t i = 0; i < gps.rows.size(); ++i) {
+    const auto& r = gps.rows[i];
+    if (r[g_status] < 1 || r[g_t] <= last_t) continue;  // no fix / repeated time
+    last_t = r[g_t];
+    double e, n;
+    LatLonToUtm(nmea(r[g_lat]), nmea(r[g_lon]), zone, &e, &n);
+    GroundTruthPose g;
+    g.t = Time::FromSeconds(r[g_t]);
+    g.position_m = Eigen::Vector3d(n - n0, e - e0, 0);
+    if (s = w->Write(g); !s.ok()) return Status::InvalidInput(Where(gps_path, gps.lines[i]) + s.message());
+    ++n_gt;
+  }
+  // MTi lookup by time (nearest earlier sample).
+  size_t mi = 0;
+  double last_dvl = -1e300;
+  for (size_t i = 0; i < dvl.rows.size(); ++i) {
+    const auto& r = dvl.rows[i];
+    const double t = r[c_t];
+    if (t <= last_dvl) continue;
+    last_dvl = t;
+    while (mi + 1 < mti.rows.size() && mti.rows[mi + 1][m_t] <= t) ++mi;
+    const auto& q = mti.rows[mi];
+    AttitudeRecord a;
+    a.t = Time::FromSeconds(t);
+    a.roll_rad = r[c_roll] * kDeg;
+    a.pitch_rad = r[c_pitch] * kDeg;
+    a.yaw_rad = WrapAngle((req.heading == "dvl" ? r[c_head] : q[m_yaw]) * kDeg);
+    a.rate_std_radps = 0;  // the MTi gyro axes do not match the compass frame: rates not used
+    (void)q;
+    a.std_rad = Eigen::Vector3d(1, 1, 2) * kDeg;
+    if (s = w->Write(a); !s.ok()) return Status::InvalidInput(Where(dvl_path, dvl.lines[i]) + s.message());
+    ++n_att;
+    DvlRecord d;
+    d.t = a.t;
+    d.valid = r[c_st] == 1 && std::abs(r[c_vx]) < 1000 && std::abs(r[c_vy]) < 1000;
+    if (d.valid) d.velocity_body_mps = Eigen::Vector3d(r[c_vx], -r[c_vy], -r[c_vz]) / 100.0;
+    d.velocity_std_mps = Eigen::Vector3d::Constant(0.02);
+    if (s = w->Write(d); !s.ok()) return Status::InvalidInput(Where(dvl_path, dvl.lines[i]) + s.message());
+    ++n_dvl;
+  }
+  sum->records["groundtruth"] = n_gt;
+  sum->records["attitude"] = n_att;
+  sum->records["dvl"] = n_dvl;
+  return w->Finish();
+}
+
+}  // namespace auvslam

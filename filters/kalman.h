@@ -1,0 +1,54 @@
+// Kalman filter building blocks shared by every filter in auvslam (the
+// navigation EKF, EKF-SLAM, the delayed-state EKF): the prediction of a
+// covariance through a Jacobian and the measurement update in Joseph form,
+// which keeps P symmetric positive semidefinite under rounding.
+#ifndef AUVSLAM_FILTERS_KALMAN_H_
+#define AUVSLAM_FILTERS_KALMAN_H_
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+namespace auvslam {
+
+// Result of one measurement update.
+struct KalmanUpdateResult {
+  bool applied = false;  // false: gated out or singular innovation covariance
+  double nis = 0;        // normalised innovation squared, y^T S^-1 y
+  int dof = 0;           // measurement dimension
+};
+
+// x <- x + K y, P <- (I - K H) P (I - K H)^T + K R K^T with K = P H^T S^-1,
+// S = H P H^T + R. `gate_nis` > 0 rejects the update when NIS exceeds it.
+// `correction` (optional) receives K y instead of adding it to x, for states
+// on a manifold (angles) that the caller composes itself.
+template <typename State, typename Cov, typename Innov, typename Jac, typename MeasCov>
+KalmanUpdateResult KalmanUpdate(const Innov& y, const Jac& H, const MeasCov& R, State* x, Cov* P,
+                                double gate_nis = 0.0) {
+  KalmanUpdateResult r;
+  r.dof = static_cast<int>(y.size());
+  const Eigen::MatrixXd PHt = (*P) * H.transpose();
+  const Eigen::MatrixXd S = H * PHt + R;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return r;
+  const Eigen::VectorXd Siy = ldlt.solve(Eigen::VectorXd(y));
+  r.nis = Eigen::VectorXd(y).dot(Siy);
+  if (gate_nis > 0 && r.nis > gate_nis) return r;
+  const Eigen::MatrixXd K = ldlt.solve(PHt.transpose()).transpose();
+  *x += K * Eigen::VectorXd(y);
+  const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(P->rows(), P->cols()) - K * H;
+  const Eigen::MatrixXd Pn = IKH * (*P) * IKH.transpose() + K * R * K.transpose();
+  *P = 0.5 * (Pn + Pn.transpose());
+  r.applied = true;
+  return r;
+}
+
+// Chi-square quantile for 1..6 degrees of freedom (measurement gating and
+// consistency bounds). `p` in {0.95, 0.99, 0.999}.
+double ChiSquareQuantile(int dof, double p);
+// Two-sided 95 % bounds of the mean of N chi-square(dof) samples (NEES/NIS
+// averaged over N runs or steps): [lo, hi] of chi2(N*dof)/N.
+void ChiSquareMeanBounds95(int dof, long n, double* lo, double* hi);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_FILTERS_KALMAN_H_

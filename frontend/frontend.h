@@ -1,0 +1,94 @@
+// The frontend: reads a dataset's event stream, runs the navigation filter
+// (DVL/attitude/depth EKF, or planar odometry integration for logs that only
+// carry odometry) and hands every backend the same time-ordered stream of
+// frontend outputs: dead-reckoning increments with covariance, sonar pings and
+// scans, landmark observations, fixes and loop-closure constraints.
+#ifndef AUVSLAM_FRONTEND_FRONTEND_H_
+#define AUVSLAM_FRONTEND_FRONTEND_H_
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "datasets/dataset.h"
+#include "datasets/se3.h"
+#include "frontend/nav_filter.h"
+
+namespace auvslam {
+
+// A dead-reckoning increment (see PlanarIncrement) plus the frontend's
+// absolute DR estimate at t_to (attitude, depth and body velocity are
+// directly observed and shared by every backend, seed 001 §3.1).
+struct OdometryIncrement {
+  PlanarIncrement increment;
+  Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();  // DR attitude at t_to
+  double depth_m = 0;                                   // DR depth at t_to
+  double depth_std_m = 0;
+  Eigen::Vector3d velocity_body_mps = Eigen::Vector3d::Zero();
+  Time t() const { return increment.t_to; }
+};
+
+// A loop-closure constraint (CONTRACTS.md "Loop-closure constraints file"):
+// the pose of the vehicle at t_to in the vehicle frame at t_from, covariance
+// over [dx, dy, dz, droll, dpitch, dyaw].
+struct LoopConstraint {
+  Time t_from, t_to;
+  Eigen::Matrix<double, 6, 1> relative = Eigen::Matrix<double, 6, 1>::Zero();  // dx dy dz droll dpitch dyaw
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
+  double score = 0;
+  Time t() const { return t_to; }
+};
+
+using FrontendEvent = std::variant<OdometryIncrement, PositionFixRecord, LblRangeRecord, LandmarkObservation,
+                                   MultibeamPing, FlsScan, RangeScan2d, LoopConstraint>;
+Time FrontendEventTime(const FrontendEvent& e);
+
+struct FrontendOptions {
+  NavFilterOptions navigation;
+  // An increment is emitted before every observation (ping, scan, fix,
+  // landmark, constraint) and at least every keyframe_interval_s.
+  double keyframe_interval_s = 1.0;
+  template <class B> void Bind(B& b) {
+    b.Section("navigation", [&] { navigation.Bind(b); });
+    b.Field("keyframe_interval_s", &keyframe_interval_s);
+  }
+};
+
+// The pose every backend starts from, the same for all: the position of the
+// first ground-truth pose when the dataset has one (else the first fix, else
+// the origin); the attitude of the first attitude record when there is an
+// attitude stream (else the ground truth's).
+struct StartPose {
+  Time t;
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();
+  std::string source;  // "groundtruth" | "fix" | "origin"
+};
+Status FindStartPose(const std::string& dataset_dir, StartPose* start);
+
+struct FrontendSummary {
+  long events_in = 0;
+  long increments = 0;
+  long dvl_updates = 0, attitude_updates = 0, depth_updates = 0, odometry_records = 0;
+  std::string mode;  // "dvl-ekf" | "odometry"
+};
+
+class Frontend {
+ public:
+  using Sink = std::function<void(const FrontendEvent&)>;
+  // `constraints` (may be empty) are merged into the stream at their t_to.
+  Frontend(const FrontendOptions& options, const StartPose& start, std::vector<LoopConstraint> constraints);
+  // Streams the whole dataset through the sink.
+  Status Run(const std::string& dataset_dir, const Sink& sink, FrontendSummary* summary);
+
+ private:
+  FrontendOptions options_;
+  StartPose start_;
+  std::vector<LoopConstraint> constraints_;
+};
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_FRONTEND_FRONTEND_H_

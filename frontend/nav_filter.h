@@ -1,0 +1,134 @@
+// The navigation EKF every backend builds on (seed 001 §3.1, eq. 1): states
+// depth, attitude, body velocity and Euler-angle rates (plus horizontal
+// position), a constant-velocity model, updates from DVL, attitude and
+// depth, and optional position fixes (GPS, USBL) and LBL ranges. Stochastic
+// cloning of the pose gives the dead-reckoning increment between two times
+// with its covariance, correlations included.
+#ifndef AUVSLAM_FRONTEND_NAV_FILTER_H_
+#define AUVSLAM_FRONTEND_NAV_FILTER_H_
+
+#include <Eigen/Core>
+
+#include "datasets/se2.h"
+#include "datasets/sensors.h"
+#include "datasets/status.h"
+#include "filters/kalman.h"
+
+namespace auvslam {
+
+struct NavFilterOptions {
+  // Process noise, as standard deviations of white accelerations (random
+  // walks of the velocity states).
+  double accel_std_mps2 = 0.05;              // body linear acceleration
+  double angular_accel_std_radps2 = 0.02;    // Euler-angle acceleration
+  double position_diffusion_std_mps = 0.0;   // extra white position noise (unmodelled currents)
+  double max_step_s = 0.1;                   // longer predictions are split
+  // Measurement noise floors (the record's own std is used when larger).
+  double dvl_min_std_mps = 0.001;
+  double attitude_min_std_rad = 1e-4;
+  double rate_min_std_radps = 0.001;         // floor on the records' rate std
+  double depth_min_std_m = 0.01;
+  // Gate for fixes and LBL ranges (chi-square probability; 0 = no gate).
+  double fix_gate_prob = 0.999;
+  // Initial standard deviations.
+  double init_position_std_m = 0.5;
+  double init_angle_std_rad = 0.02;
+  double init_velocity_std_mps = 0.5;
+  double init_rate_std_radps = 0.05;
+  template <class B> void Bind(B& b) {
+    b.Field("accel_std_mps2", &accel_std_mps2);
+    b.Field("angular_accel_std_radps2", &angular_accel_std_radps2);
+    b.Field("position_diffusion_std_mps", &position_diffusion_std_mps);
+    b.Field("max_step_s", &max_step_s);
+    b.Field("dvl_min_std_mps", &dvl_min_std_mps);
+    b.Field("attitude_min_std_rad", &attitude_min_std_rad);
+    b.Field("rate_min_std_radps", &rate_min_std_radps);
+    b.Field("depth_min_std_m", &depth_min_std_m);
+    b.Field("fix_gate_prob", &fix_gate_prob);
+    b.Field("init_position_std_m", &init_position_std_m);
+    b.Field("init_angle_std_rad", &init_angle_std_rad);
+    b.Field("init_velocity_std_mps", &init_velocity_std_mps);
+    b.Field("init_rate_std_radps", &init_rate_std_radps);
+  }
+  bool IsValid(std::string* error) const;
+};
+
+// A dead-reckoning increment: the pose at t_to in the body frame at t_from
+// (planar SE(2) part and depth change), with the covariance of
+// [dx, dy, dyaw, dz].
+struct PlanarIncrement {
+  Time t_from, t_to;
+  SE2 delta;
+  double dz_m = 0;
+  Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();
+};
+
+class NavigationEkf {
+ public:
+  enum Index { kX = 0, kY, kZ, kRoll, kPitch, kYaw, kU, kV, kW, kRollRate, kPitchRate, kYawRate };
+  static constexpr int kDim = 12;
+  using Vec = Eigen::Matrix<double, kDim, 1>;
+  using Mat = Eigen::Matrix<double, kDim, kDim>;
+
+  explicit NavigationEkf(const NavFilterOptions& options) : options_(options) {}
+
+  // Starts at `t` with the pose [x, y, z, roll, pitch, yaw]; velocities and
+  // rates start at zero. Uncertainty from the options.
+  void Initialize(Time t, const Eigen::Matrix<double, 6, 1>& pose);
+  bool initialized() const { return initialized_; }
+  Time time() const { return t_; }
+
+  // Constant-velocity prediction to t (>= time()).
+  void Predict(Time t);
+  // Measurement updates (each predicts to the record's time first). Return
+  // the update result (applied = false when gated out).
+  KalmanUpdateResult UpdateDvl(const DvlRecord& r, const Eigen::Matrix3d& R_body_dvl);
+  KalmanUpdateResult UpdateAttitude(const AttitudeRecord& r);
+  KalmanUpdateResult UpdateDepth(const DepthRecord& r);
+  // GPS fixes constrain x, y only (taken at the surface); USBL x, y, z.
+  KalmanUpdateResult UpdatePositionFix(const PositionFixRecord& r);
+  KalmanUpdateResult UpdateLblRange(const LblRangeRecord& r, const Eigen::Vector3d& beacon_m);
+
+  // Current estimate (the 12 navigation states) and its covariance.
+  Vec state() const { return x_.head<kDim>(); }
+  Mat covariance() const { return P_.topLeftCorner<kDim, kDim>(); }
+
+  // Clones the pose [x, y, z, yaw] now; Increment() then gives the relative
+  // pose from the clone to the current time, with covariance.
+  void StartIncrement();
+  bool has_clone() const { return x_.size() > kDim; }
+  PlanarIncrement Increment() const;
+
+  // The model, exposed for tests: one Euler step of length dt and its
+  // Jacobian with respect to the state.
+  static Vec Propagate(const Vec& x, double dt);
+  static Mat PropagateJacobian(const Vec& x, double dt);
+  // Body rates [p, q, r] from Euler angles and Euler-angle rates.
+  static Eigen::Vector3d BodyRatesFromEulerRates(const Vec& x);
+
+ private:
+  void Step(double dt);
+  KalmanUpdateResult Update(const Eigen::VectorXd& y, const Eigen::MatrixXd& H_nav,
+                            const Eigen::MatrixXd& R, double gate = 0.0);
+  void WrapAngles();
+
+  NavFilterOptions options_;
+  bool initialized_ = false;
+  Time t_;
+  Time clone_t_;
+  Eigen::VectorXd x_;  // 12 states, + 4 cloned [x, y, z, yaw] when cloning
+  Eigen::MatrixXd P_;
+};
+
+// Relative pose of `to` seen from `from` (both [x, y, z, yaw]) and its
+// Jacobians with respect to each (4 x 4, rows [dx, dy, dyaw, dz]).
+void RelativePlanarPose(const Eigen::Vector4d& from, const Eigen::Vector4d& to, Eigen::Vector4d* rel,
+                        Eigen::Matrix4d* J_from, Eigen::Matrix4d* J_to);
+// Composition pose (+) increment for [x, y, z, yaw] states and increments
+// [dx, dy, dyaw, dz], with Jacobians (seed 003 eq. 9-11 in form).
+void ComposePlanarPose(const Eigen::Vector4d& pose, const Eigen::Vector4d& inc, Eigen::Vector4d* out,
+                       Eigen::Matrix4d* J_pose, Eigen::Matrix4d* J_inc);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_FRONTEND_NAV_FILTER_H_

@@ -1,0 +1,227 @@
+#include "frontend/nav_filter.h"
+
+#include <Eigen/Eigenvalues>
+#include <gtest/gtest.h>
+
+#include "datasets/random.h"
+#include "frontend/pose_filter.h"
+
+namespace auvslam {
+namespace {
+
+NavigationEkf::Vec RandomState(Rng* rng) {
+  NavigationEkf::Vec x;
+  for (int i = 0; i < NavigationEkf::kDim; ++i) x(i) = rng->Gaussian();
+  x(NavigationEkf::kPitch) = rng->Uniform(-1.2, 1.2);
+  return x;
+}
+
+TEST(NavigationEkf, PropagateJacobianMatchesNumericDifferentiation) {
+  Rng rng(1);
+  for (int trial = 0; trial < 200; ++trial) {
+    const NavigationEkf::Vec x = RandomState(&rng);
+    const double dt = rng.Uniform(0.01, 0.5);
+    const NavigationEkf::Mat F = NavigationEkf::PropagateJacobian(x, dt);
+    for (int j = 0; j < NavigationEkf::kDim; ++j) {
+      const double h = 1e-6;
+      NavigationEkf::Vec a = x, b = x;
+      a(j) += h;
+      b(j) -= h;
+      const NavigationEkf::Vec col = (NavigationEkf::Propagate(a, dt) - NavigationEkf::Propagate(b, dt)) / (2 * h);
+      EXPECT_TRUE(col.isApprox(F.col(j), 1e-6) || (col - F.col(j)).norm() < 1e-8) << "column " << j;
+    }
+  }
+}
+
+TEST(PlanarPose, RelativeAndComposeJacobiansMatchNumericDifferentiation) {
+  Rng rng(2);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Vector4d a(rng.Gaussian(), rng.Gaussian(), rng.Gaussian(), rng.Uniform(-3, 3));
+    const Eigen::Vector4d b(rng.Gaussian(), rng.Gaussian(), rng.Gaussian(), rng.Uniform(-3, 3));
+    Eigen::Vector4d rel, out;
+    Eigen::Matrix4d Ja, Jb, Jp, Ju;
+    RelativePlanarPose(a, b, &rel, &Ja, &Jb);
+    ComposePlanarPose(a, rel, &out, &Jp, &Ju);
+    // Compose(a, Relative(a, b)) = b.
+    EXPECT_NEAR(out(0), b(0), 1e-12);
+    EXPECT_NEAR(out(1), b(1), 1e-12);
+    EXPECT_NEAR(out(2), b(2), 1e-12);
+    EXPECT_NEAR(WrapAngle(out(3) - b(3)), 0, 1e-12);
+    for (int j = 0; j < 4; ++j) {
+      const double h = 1e-6;
+      Eigen::Vector4d ap = a, am = a, bp = b, bm = b, r1, r2, o1, o2;
+      ap(j) += h;
+      am(j) -= h;
+      bp(j) += h;
+      bm(j) -= h;
+      Eigen::Matrix4d d1, d2;
+      RelativePlanarPose(ap, b, &r1, &d1, &d2);
+      RelativePlanarPose(am, b, &r2, &d1, &d2);
+      EXPECT_LT(((r1 - r2) / (2 * h) - Ja.col(j)).norm(), 1e-6);
+      RelativePlanarPose(a, bp, &r1, &d1, &d2);
+      RelativePlanarPose(a, bm, &r2, &d1, &d2);
+      EXPECT_LT(((r1 - r2) / (2 * h) - Jb.col(j)).norm(), 1e-6);
+      ComposePlanarPose(ap, rel, &o1, &d1, &d2);
+      ComposePlanarPose(am, rel, &o2, &d1, &d2);
+      EXPECT_LT(((o1 - o2) / (2 * h) - Jp.col(j)).norm(), 1e-6);
+      Eigen::Vector4d up = rel, um = rel;
+      up(j) += h;
+      um(j) -= h;
+      ComposePlanarPose(a, up, &o1, &d1, &d2);
+      ComposePlanarPose(a, um, &o2, &d1, &d2);
+      EXPECT_LT(((o1 - o2) / (2 * h) - Ju.col(j)).norm(), 1e-6);
+    }
+  }
+}
+
+TEST(NavigationEkf, StaticDepthMatchesTheClosedForm) {
+  // No process noise on depth, velocity known to be zero: the filter is the
+  // static scalar estimator, posterior = precision-weighted mean.
+  NavFilterOptions o;
+  o.accel_std_mps2 = 0;
+  o.init_velocity_std_mps = 1e-9;
+  o.init_position_std_m = 2.0;
+  NavigationEkf ekf(o);
+  Eigen::Matrix<double, 6, 1> pose;
+  pose << 0, 0, 10, 0, 0, 0;
+  ekf.Initialize(Time::FromSeconds(0), pose);
+  Rng rng(3);
+  double info = 1 / 4.0, weighted = 10 / 4.0;
+  for (int k = 1; k <= 50; ++k) {
+    const double z = 12 + rng.Gaussian(0, 0.5);
+    ekf.UpdateDepth(DepthRecord{Time::FromSeconds(k), z, 0.5});
+    info += 1 / 0.25;
+    weighted += z / 0.25;
+  }
+  EXPECT_NEAR(ekf.state()(NavigationEkf::kZ), weighted / info, 1e-6);
+  EXPECT_NEAR(ekf.covariance()(NavigationEkf::kZ, NavigationEkf::kZ), 1 / info, 1e-9);
+}
+
+TEST(NavigationEkf, CovarianceStaysSymmetricPositiveDefiniteAndYawWraps) {
+  NavigationEkf ekf(NavFilterOptions{});
+  Eigen::Matrix<double, 6, 1> pose;
+  pose << 0, 0, 5, 0, 0, 3.0;
+  ekf.Initialize(Time::FromSeconds(0), pose);
+  ekf.StartIncrement();
+  Rng rng(4);
+  double yaw = 3.0;
+  for (int k = 1; k <= 2000; ++k) {
+    const Time t = Time::FromSeconds(k * 0.05);
+    yaw = WrapAngle(yaw + 0.01);  // turning through +-pi
+    AttitudeRecord a;
+    a.t = t;
+    a.yaw_rad = WrapAngle(yaw + rng.Gaussian(0, 0.001));
+    a.rate_body_radps = Eigen::Vector3d(0, 0, 0.2);
+    a.std_rad = Eigen::Vector3d::Constant(0.001);
+    a.rate_std_radps = 0.005;
+    ekf.UpdateAttitude(a);
+    if (k % 4 == 0) {
+      DvlRecord d;
+      d.t = t;
+      d.velocity_body_mps = Eigen::Vector3d(1.0 + rng.Gaussian(0, 0.01), rng.Gaussian(0, 0.01), 0);
+      d.velocity_std_mps = Eigen::Vector3d::Constant(0.01);
+      ekf.UpdateDvl(d, Eigen::Matrix3d::Identity());
+    }
+    if (k % 20 == 0) ekf.UpdateDepth(DepthRecord{t, 5 + rng.Gaussian(0, 0.05), 0.05});
+    const NavigationEkf::Vec x = ekf.state();
+    ASSERT_GT(x(NavigationEkf::kYaw), -M_PI);
+    ASSERT_LE(x(NavigationEkf::kYaw), M_PI);
+    const NavigationEkf::Mat P = ekf.covariance();
+    ASSERT_LT((P - P.transpose()).norm(), 1e-12);
+    ASSERT_GT(Eigen::SelfAdjointEigenSolver<NavigationEkf::Mat>(P).eigenvalues().minCoeff(), 0.0);
+  }
+  // The yaw estimate followed the wrap-around turn.
+  EXPECT_NEAR(WrapAngle(ekf.state()(NavigationEkf::kYaw) - yaw), 0.0, 0.01);
+  const PlanarIncrement inc = ekf.Increment();
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(inc.covariance).eigenvalues().minCoeff(), 0.0);
+}
+
+// With no measurement between clone and query, the increment is the exact
+// relative pose: chaining reproduces the filter's pose.
+TEST(NavigationEkf, ChainedIncrementsReproduceThePredictedPose) {
+  NavigationEkf ekf(NavFilterOptions{});
+  Eigen::Matrix<double, 6, 1> pose;
+  pose << 3, -2, 5, 0, 0, 0.5;
+  ekf.Initialize(Time::FromSeconds(0), pose);
+  // Give it a velocity and a turn rate, then only predict.
+  DvlRecord d;
+  d.t = Time::FromSeconds(0.1);
+  d.velocity_body_mps = Eigen::Vector3d(1.0, 0.2, 0.05);
+  d.velocity_std_mps = Eigen::Vector3d::Constant(0.001);
+  ekf.UpdateDvl(d, Eigen::Matrix3d::Identity());
+  AttitudeRecord a;
+  a.t = Time::FromSeconds(0.1);
+  a.yaw_rad = 0.5;
+  a.rate_body_radps = Eigen::Vector3d(0, 0, 0.1);
+  a.std_rad = Eigen::Vector3d::Constant(0.001);
+    a.rate_std_radps = 0.005;
+  ekf.UpdateAttitude(a);
+  const NavigationEkf::Vec x0 = ekf.state();
+  PlanarPoseEkf chain;
+  chain.Initialize(ekf.time(), Eigen::Vector4d(x0(0), x0(1), x0(2), x0(5)), Eigen::Matrix4d::Zero());
+  ekf.StartIncrement();
+  double last_var = 0;
+  for (int k = 1; k <= 50; ++k) {
+    ekf.Predict(Time::FromSeconds(0.1 + k * 0.5));
+    chain.Predict(ekf.Increment());
+    ekf.StartIncrement();
+    const NavigationEkf::Vec x = ekf.state();
+    EXPECT_NEAR(chain.pose()(0), x(NavigationEkf::kX), 1e-9);
+    EXPECT_NEAR(chain.pose()(1), x(NavigationEkf::kY), 1e-9);
+    EXPECT_NEAR(chain.pose()(2), x(NavigationEkf::kZ), 1e-9);
+    EXPECT_NEAR(WrapAngle(chain.pose()(3) - x(NavigationEkf::kYaw)), 0, 1e-9);
+    // Chained uncertainty grows monotonically.
+    const double var = chain.covariance()(0, 0) + chain.covariance()(1, 1);
+    EXPECT_GT(var, last_var);
+    last_var = var;
+  }
+}
+
+// With measurements, later updates also refine the clone (that is the point
+// of stochastic cloning); the chain stays within the filter's uncertainty.
+TEST(NavigationEkf, ChainedIncrementsStayWithinTheFilterUncertainty) {
+  NavigationEkf ekf(NavFilterOptions{});
+  Eigen::Matrix<double, 6, 1> pose;
+  pose << 3, -2, 5, 0, 0, 0.5;
+  ekf.Initialize(Time::FromSeconds(0), pose);
+  ekf.StartIncrement();
+  PlanarPoseEkf chain;
+  chain.Initialize(Time::FromSeconds(0), Eigen::Vector4d(3, -2, 5, 0.5), Eigen::Matrix4d::Zero());
+  for (int k = 1; k <= 300; ++k) {
+    const Time t = Time::FromSeconds(k * 0.2);
+    DvlRecord d;
+    d.t = t;
+    d.velocity_body_mps = Eigen::Vector3d(1.0, 0.1 * std::sin(k * 0.1), 0.02);
+    d.velocity_std_mps = Eigen::Vector3d::Constant(0.005);
+    ekf.UpdateDvl(d, Eigen::Matrix3d::Identity());
+    AttitudeRecord a;
+    a.t = t;
+    a.yaw_rad = WrapAngle(0.5 + 0.02 * k);
+    a.rate_body_radps = Eigen::Vector3d(0, 0, 0.1);
+    a.std_rad = Eigen::Vector3d::Constant(0.001);
+    a.rate_std_radps = 0.005;
+    ekf.UpdateAttitude(a);
+    if (k % 10 == 0) {
+      chain.Predict(ekf.Increment());
+      ekf.StartIncrement();
+      const NavigationEkf::Vec x = ekf.state();
+      const double sigma = std::sqrt(ekf.covariance()(0, 0) + ekf.covariance()(1, 1));
+      EXPECT_LT(std::hypot(chain.pose()(0) - x(0), chain.pose()(1) - x(1)), 3 * sigma + 1e-3);
+    }
+  }
+}
+
+TEST(PlanarPoseEkf, RangeUpdatesPullTowardsTheBeacons) {
+  PlanarPoseEkf f;
+  f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(13, 5, 0, 0), Eigen::Matrix4d::Identity() * 25);
+  const Eigen::Vector3d b1(0, 0, 0), b2(30, 0, 0), truth(10, 10, 0);
+  for (int k = 0; k < 30; ++k) {
+    f.UpdateRange(LblRangeRecord{Time::FromSeconds(k), 1, (truth - b1).norm(), 0.1}, b1, true, 0);
+    f.UpdateRange(LblRangeRecord{Time::FromSeconds(k), 2, (truth - b2).norm(), 0.1}, b2, true, 0);
+  }
+  EXPECT_NEAR(f.pose()(0), 10, 0.1);
+  EXPECT_NEAR(f.pose()(1), 10, 0.1);
+}
+
+}  // namespace
+}  // namespace auvslam

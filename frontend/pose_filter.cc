@@ -1,0 +1,74 @@
+#include "frontend/pose_filter.h"
+
+#include <cmath>
+
+#include "datasets/se2.h"
+
+namespace auvslam {
+
+void PlanarPoseEkf::Initialize(Time t, const Eigen::Vector4d& pose, const Eigen::Matrix4d& cov,
+                               double range_scale_std) {
+  t_ = t;
+  const int n = range_scale_std > 0 ? 5 : 4;
+  x_ = Eigen::VectorXd::Zero(n);
+  x_.head<4>() = pose;
+  x_(3) = WrapAngle(x_(3));
+  P_ = Eigen::MatrixXd::Zero(n, n);
+  P_.topLeftCorner<4, 4>() = cov;
+  if (n == 5) {
+    x_(4) = 1.0;
+    P_(4, 4) = range_scale_std * range_scale_std;
+  }
+}
+
+void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
+  const Eigen::Vector4d u(inc.delta.x(), inc.delta.y(), inc.delta.yaw(), inc.dz_m);
+  Eigen::Vector4d out;
+  Eigen::Matrix4d Jp, Ju;
+  ComposePlanarPose(x_.head<4>(), u, &out, &Jp, &Ju);
+  const int n = static_cast<int>(x_.size());
+  Eigen::MatrixXd F = Eigen::MatrixXd::Identity(n, n), G = Eigen::MatrixXd::Zero(n, 4);
+  F.topLeftCorner<4, 4>() = Jp;
+  G.topRows<4>() = Ju;
+  const Eigen::MatrixXd Pn = F * P_ * F.transpose() + G * inc.covariance * G.transpose();
+  P_ = 0.5 * (Pn + Pn.transpose());
+  x_.head<4>() = out;
+  t_ = inc.t_to;
+}
+
+KalmanUpdateResult PlanarPoseEkf::UpdateFix(const PositionFixRecord& f, double gate) {
+  const int m = f.source == PositionFixRecord::Source::kGps ? 2 : 3;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, x_.size());
+  for (int i = 0; i < m; ++i) H(i, i) = 1;
+  const Eigen::VectorXd y = f.position_m.head(m) - x_.head(m);
+  const Eigen::MatrixXd R = f.covariance_m2.topLeftCorner(m, m);
+  const KalmanUpdateResult r = KalmanUpdate(y, H, R, &x_, &P_, gate);
+  x_(3) = WrapAngle(x_(3));
+  return r;
+}
+
+KalmanUpdateResult PlanarPoseEkf::UpdateRange(const LblRangeRecord& rec, const Eigen::Vector3d& b, bool planar,
+                                              double gate, double huber_nis) {
+  Eigen::Vector3d d = x_.head<3>() - b;
+  if (planar) d.z() = 0;
+  const double range = d.norm();
+  if (range < 1e-6) return {};
+  // h = s |p - b| (s = 1 without the scale state).
+  const double scale = range_scale();
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(1, x_.size());
+  H.block<1, 3>(0, 0) = scale * d.transpose() / range;
+  if (x_.size() > 4) H(0, 4) = range;
+  Eigen::VectorXd y(1);
+  y(0) = rec.range_m - scale * range;
+  const double s = std::max(rec.std_m, 1e-3);
+  double var = s * s;
+  if (huber_nis > 0) {
+    const double nis = y(0) * y(0) / ((H * P_ * H.transpose())(0, 0) + var);
+    if (nis > huber_nis) var *= nis / huber_nis;
+  }
+  const KalmanUpdateResult r = KalmanUpdate(y, H, Eigen::MatrixXd::Constant(1, 1, var), &x_, &P_, gate);
+  x_(3) = WrapAngle(x_(3));
+  return r;
+}
+
+}  // namespace auvslam

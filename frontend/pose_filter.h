@@ -1,0 +1,45 @@
+// A 4-DOF pose EKF over [x, y, z, yaw] driven by the frontend's DR
+// increments (prediction: pose (+) increment, P = Jp P Jp^T + Ju C Ju^T, the
+// form of seed 003 eq. 12) and corrected by absolute fixes and LBL ranges.
+// Used by the `dr` backend (prediction only) and the `fused-dr` backend
+// (seed 001's "USBL/LBL fused DR" baseline).
+#ifndef AUVSLAM_FRONTEND_POSE_FILTER_H_
+#define AUVSLAM_FRONTEND_POSE_FILTER_H_
+
+#include <Eigen/Core>
+
+#include "datasets/sensors.h"
+#include "filters/kalman.h"
+#include "frontend/nav_filter.h"
+
+namespace auvslam {
+
+class PlanarPoseEkf {
+ public:
+  // pose = [x, y, z, yaw]. `range_scale_std` > 0 adds a fifth state, the
+  // acoustic range scale factor (sound-speed error: h = s |p - b|, s ~ 1).
+  void Initialize(Time t, const Eigen::Vector4d& pose, const Eigen::Matrix4d& covariance,
+                  double range_scale_std = 0.0);
+  double range_scale() const { return x_.size() > 4 ? x_(4) : 1.0; }
+  void Predict(const PlanarIncrement& inc);
+  // GPS: x, y; USBL: x, y, z. `gate` = NIS threshold (0: none).
+  KalmanUpdateResult UpdateFix(const PositionFixRecord& fix, double gate);
+  // Range to a beacon; `planar` uses the horizontal distance only (2D logs).
+  // `huber_nis` > 0: a range whose NIS exceeds it is down-weighted (its
+  // variance inflated by NIS / huber_nis, the Huber influence) instead of
+  // trusted; `gate` > 0 rejects beyond it.
+  KalmanUpdateResult UpdateRange(const LblRangeRecord& r, const Eigen::Vector3d& beacon, bool planar,
+                                 double gate, double huber_nis = 0.0);
+  Eigen::Vector4d pose() const { return x_.head<4>(); }
+  Eigen::Matrix4d covariance() const { return P_.topLeftCorner<4, 4>(); }
+  Time time() const { return t_; }
+
+ private:
+  Eigen::VectorXd x_ = Eigen::VectorXd::Zero(4);
+  Eigen::MatrixXd P_ = Eigen::MatrixXd::Zero(4, 4);
+  Time t_;
+};
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_FRONTEND_POSE_FILTER_H_

@@ -1,0 +1,42 @@
+// auvslam eval --estimate FILE --reference FILE [--align se2|se3|none]
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "tools/cli_common.h"
+#include "tools/metrics.h"
+
+namespace auvslam {
+
+RunFunction AddEvalCommand(CLI::App* sub) {
+  auto est = std::make_shared<std::string>(), ref = std::make_shared<std::string>();
+  auto align = std::make_shared<std::string>("none");
+  sub->add_option("--estimate", *est, "Estimated trajectory (TUM: t x y z qx qy qz qw)")->required();
+  sub->add_option("--reference", *ref, "Reference trajectory (TUM), e.g. a dataset's groundtruth.tum")->required();
+  sub->add_option("--align", *align, "Rigid alignment before ATE: none (default), se2, se3")
+      ->check(CLI::IsMember({"none", "se2", "se3"}));
+  sub->footer("Poses are matched by timestamp (nearest reference within 10 ms, else interpolated).\n"
+              "Prints {\"matched\", \"ate_rmse_m\", \"ate_max_m\", \"rpe_trans_rmse_m\", \"rpe_rot_rmse_deg\"}.");
+  return [est, ref, align]() {
+    std::vector<StampedPose> e, r;
+    Status s = ReadTum(*est, &e);
+    if (s.ok()) s = ReadTum(*ref, &r);
+    if (!s.ok()) return ReportStatus("eval", s);
+    Alignment a;
+    ParseAlignment(*align, &a);
+    TrajectoryMetrics m;
+    s = ComputeMetrics(e, r, a, &m);
+    if (!s.ok()) return ReportStatus("eval", Status::InvalidInput(s.message()));
+    nlohmann::json j;
+    j["matched"] = m.matched;
+    j["ate_rmse_m"] = m.ate_rmse_m;
+    j["ate_max_m"] = m.ate_max_m;
+    j["rpe_trans_rmse_m"] = m.rpe_trans_rmse_m;
+    j["rpe_rot_rmse_deg"] = m.rpe_rot_rmse_deg;
+    std::cout << j.dump() << "\n";
+    return 0;
+  };
+}
+
+}  // namespace auvslam

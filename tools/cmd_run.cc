@@ -1,0 +1,41 @@
+// auvslam run --dataset DIR --backend NAME --out DIR [--config FILE] [--seed N] [--constraints FILE]
+#include <iostream>
+#include <memory>
+
+#include "tools/cli_common.h"
+#include "tools/runner.h"
+
+namespace auvslam {
+
+RunFunction AddRunCommand(CLI::App* sub) {
+  auto req = std::make_shared<RunRequest>();
+  auto out = std::make_shared<std::string>();
+  std::string names;
+  for (const auto& n : BackendRegistry::Get().Names())
+    names += "  " + n + ": " + BackendRegistry::Get().Description(n) + "\n";
+  sub->add_option("--dataset", req->dataset_dir, "Dataset directory (format v1)")->required();
+  sub->add_option("--backend", req->backend, "Backend name (see below)")
+      ->required()
+      ->check(CLI::IsMember(BackendRegistry::Get().Names()));
+  sub->add_option("--out", *out, "Output directory: trajectory.tum, metrics.json, map.asc|map.pgm")->required();
+  sub->add_option("--config", req->config_path, "Run config YAML (frontend and per-backend sections, strict)");
+  sub->add_option("--seed", req->seed, "Random seed (overrides the config's `seed`; default 1)")
+      ->each([req](const std::string&) { req->has_seed = true; });
+  sub->add_option("--constraints", req->constraints_path, "Loop-closure constraints CSV (auvslam constraints)");
+  sub->add_option("--threads", req->threads, "Worker threads (results do not depend on it)")
+      ->check(CLI::Range(1, 256));
+  sub->footer("Backends:\n" + names +
+              "\nmetrics.json errors are against the dataset's groundtruth.tum, unaligned (every backend\n"
+              "starts from the same pose), with ate_rmse_se2_m after SE(2) alignment; see docs/METRICS.md.");
+  return [req, out]() {
+    RunOutcome outcome;
+    Status s = RunBackend(*req, &outcome);
+    if (!s.ok()) return ReportStatus("run", s);
+    s = WriteRunOutputs(*out, outcome);
+    if (!s.ok()) return ReportStatus("run", s);
+    std::cout << outcome.metrics_json.dump(2) << "\n";
+    return 0;
+  };
+}
+
+}  // namespace auvslam

@@ -1,0 +1,195 @@
+#include "tools/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <Eigen/SVD>
+
+#include "datasets/dataset.h"
+#include "datasets/number_format.h"
+
+namespace auvslam {
+
+bool ParseAlignment(const std::string& s, Alignment* a) {
+  if (s == "none") *a = Alignment::kNone;
+  else if (s == "se2") *a = Alignment::kSE2;
+  else if (s == "se3") *a = Alignment::kSE3;
+  else return false;
+  return true;
+}
+
+std::vector<StampedPose> ToStamped(const std::vector<TrajectoryPose>& tr) {
+  std::vector<StampedPose> out;
+  out.reserve(tr.size());
+  for (const auto& p : tr) out.push_back({p.t, p.pose, p.covariance});
+  return out;
+}
+
+Status ReadTum(const std::string& path, std::vector<StampedPose>* poses) {
+  std::ifstream in(path);
+  if (!in) return Status::InvalidInput(path + ": cannot open file");
+  static const char* kNames[8] = {"t", "x", "y", "z", "qx", "qy", "qz", "qw"};
+  std::string line;
+  long ln = 0;
+  poses->clear();
+  while (std::getline(in, line)) {
+    ++ln;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const size_t first = line.find_first_not_of(" \t");
+    if (first == std::string::npos || line[first] == '#') continue;
+    std::istringstream ss(line);
+    std::string tok[9];
+    int n = 0;
+    while (n < 9 && ss >> tok[n]) ++n;
+    if (n != 8) {
+      return Status::InvalidInput(Where(path, ln) + "expected 8 fields 't x y z qx qy qz qw', got " +
+                                  std::to_string(n));
+    }
+    double v[8];
+    for (int i = 0; i < 8; ++i) {
+      if (!ParseDouble(tok[i], &v[i]) || !std::isfinite(v[i]))
+        return Status::InvalidInput(Where(path, ln, kNames[i]) + "not a finite number: '" + tok[i] + "'");
+    }
+    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+    if (std::abs(q.norm() - 1) > 1e-3)
+      return Status::InvalidInput(Where(path, ln, "qw") + "quaternion norm is " + FormatDouble(q.norm()));
+    const Time t = Time::FromSeconds(v[0]);
+    if (!poses->empty() && t <= poses->back().t)
+      return Status::InvalidInput(Where(path, ln, "t") + "time is not increasing");
+    poses->push_back({t, SE3(q, Eigen::Vector3d(v[1], v[2], v[3])), std::nullopt});
+  }
+  return Status::Ok();
+}
+
+Status WriteTum(const std::string& path, const std::vector<StampedPose>& poses) {
+  std::string s = "# t x y z qx qy qz qw\n";
+  for (const auto& p : poses) {
+    const Eigen::Quaterniond& q = p.pose.quaternion();
+    const double v[8] = {p.t.seconds(), p.pose.translation().x(), p.pose.translation().y(),
+                         p.pose.translation().z(), q.x(), q.y(), q.z(), q.w()};
+    for (int i = 0; i < 8; ++i) {
+      if (i) s += ' ';
+      AppendDouble(v[i], &s);
+    }
+    s += '\n';
+  }
+  return WriteFileAtomically(path, s);
+}
+
+namespace {
+SE3 Interpolate(const StampedPose& a, const StampedPose& b, Time t) {
+  const double u = (t - a.t).seconds() / (b.t - a.t).seconds();
+  const Eigen::Vector3d p = (1 - u) * a.pose.translation() + u * b.pose.translation();
+  return SE3(a.pose.quaternion().slerp(u, b.pose.quaternion()), p);
+}
+}  // namespace
+
+void Associate(const std::vector<StampedPose>& est, const std::vector<StampedPose>& ref, double max_dt,
+               std::vector<StampedPose>* em, std::vector<StampedPose>* rm) {
+  em->clear();
+  rm->clear();
+  if (ref.empty()) return;
+  size_t j = 0;
+  for (const StampedPose& e : est) {
+    while (j + 1 < ref.size() && ref[j + 1].t <= e.t) ++j;
+    // ref[j].t <= e.t < ref[j+1].t (when inside the span).
+    const double d0 = std::abs((e.t - ref[j].t).seconds());
+    const double d1 = j + 1 < ref.size() ? std::abs((ref[j + 1].t - e.t).seconds()) : 1e300;
+    StampedPose r;
+    r.t = e.t;
+    if (std::min(d0, d1) <= max_dt) {
+      r.pose = d0 <= d1 ? ref[j].pose : ref[j + 1].pose;
+    } else if (j + 1 < ref.size() && ref[j].t <= e.t) {
+      r.pose = Interpolate(ref[j], ref[j + 1], e.t);
+    } else {
+      continue;  // outside the reference's time span
+    }
+    em->push_back(e);
+    rm->push_back(r);
+  }
+}
+
+SE3 AlignTrajectories(const std::vector<Eigen::Vector3d>& est, const std::vector<Eigen::Vector3d>& ref,
+                      Alignment alignment) {
+  if (alignment == Alignment::kNone || est.size() < 2) return SE3();
+  const int n = static_cast<int>(est.size());
+  Eigen::Vector3d me = Eigen::Vector3d::Zero(), mr = Eigen::Vector3d::Zero();
+  for (int i = 0; i < n; ++i) {
+    me += est[i];
+    mr += ref[i];
+  }
+  me /= n;
+  mr /= n;
+  const int d = alignment == Alignment::kSE2 ? 2 : 3;
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(d, d);
+  for (int i = 0; i < n; ++i) S += (ref[i] - mr).head(d) * (est[i] - me).head(d).transpose();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::MatrixXd D = Eigen::MatrixXd::Identity(d, d);
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(d - 1, d - 1) = -1;
+  const Eigen::MatrixXd Rd = svd.matrixU() * D * svd.matrixV().transpose();
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  R.topLeftCorner(d, d) = Rd;
+  const Eigen::Vector3d t = mr - R * me;
+  return SE3(Eigen::Quaterniond(R), t);
+}
+
+Status ComputeMetrics(const std::vector<StampedPose>& estimate, const std::vector<StampedPose>& reference,
+                      Alignment alignment, TrajectoryMetrics* m) {
+  std::vector<StampedPose> em, rm;
+  Associate(estimate, reference, 0.010, &em, &rm);
+  *m = TrajectoryMetrics();
+  m->matched = static_cast<long>(em.size());
+  if (em.empty()) return Status::RunFailed("no estimate pose falls inside the reference's time span");
+  std::vector<Eigen::Vector3d> pe, pr;
+  for (size_t i = 0; i < em.size(); ++i) {
+    pe.push_back(em[i].pose.translation());
+    pr.push_back(rm[i].pose.translation());
+  }
+  const SE3 T = AlignTrajectories(pe, pr, alignment);
+  double ss = 0, sum = 0;
+  for (size_t i = 0; i < em.size(); ++i) {
+    const double e = (T * pe[i] - pr[i]).norm();
+    ss += e * e;
+    sum += e;
+    m->ate_max_m = std::max(m->ate_max_m, e);
+    m->times_s.push_back(em[i].t.seconds());
+    m->errors_m.push_back(e);
+  }
+  m->ate_rmse_m = std::sqrt(ss / em.size());
+  m->ate_mean_m = sum / em.size();
+  m->final_drift_m = (pe.back() - pr.back()).norm();
+  // RPE, delta = 1 matched pose (evo's default): E = (Q_i^-1 Q_j)^-1 (P_i^-1 P_j).
+  double st = 0, sr = 0;
+  long k = 0;
+  for (size_t i = 0; i + 1 < em.size(); ++i) {
+    const SE3 dq = Between(rm[i].pose, rm[i + 1].pose), dp = Between(em[i].pose, em[i + 1].pose);
+    const SE3 E = dq.inverse() * dp;
+    st += E.translation().squaredNorm();
+    const double ang = LogSO3(E.rotation()).norm() * 180.0 / M_PI;
+    sr += ang * ang;
+    ++k;
+  }
+  if (k > 0) {
+    m->rpe_trans_rmse_m = std::sqrt(st / k);
+    m->rpe_rot_rmse_deg = std::sqrt(sr / k);
+  }
+  // NEES of the horizontal position, when covariances exist (unaligned).
+  if (alignment == Alignment::kNone) {
+    double nees = 0;
+    long n = 0;
+    for (size_t i = 0; i < em.size(); ++i) {
+      if (!em[i].covariance) continue;
+      const Eigen::Matrix2d P = em[i].covariance->topLeftCorner<2, 2>();
+      if (P.determinant() <= 1e-18) continue;
+      const Eigen::Vector2d e = (pe[i] - pr[i]).head<2>();
+      nees += e.dot(P.ldlt().solve(e));
+      ++n;
+    }
+    if (n > 0) m->nees_mean = nees / n;
+  }
+  return Status::Ok();
+}
+
+}  // namespace auvslam

@@ -1,0 +1,51 @@
+// Runs one backend on one dataset, the same way for every backend: frontend
+// -> backend -> result, then scores it against the dataset's ground truth
+// and writes trajectory.tum, metrics.json (CONTRACTS.md) and the map.
+//
+// Run config (--config FILE), all sections optional and strict:
+//   seed: 1
+//   frontend: {keyframe_interval_s: 1, navigation: {...}}
+//   backends:
+//     fused-dr: {gate_prob: 0.999}
+//     ekf: {...}
+#ifndef AUVSLAM_TOOLS_RUNNER_H_
+#define AUVSLAM_TOOLS_RUNNER_H_
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "backend/backend.h"
+#include "tools/metrics.h"
+
+namespace auvslam {
+
+struct RunRequest {
+  std::string dataset_dir;
+  std::string backend;
+  std::string config_path;
+  bool has_seed = false;
+  int64_t seed = 1;
+  std::string constraints_path;
+  int threads = 1;
+};
+
+struct RunOutcome {
+  BackendResult result;
+  bool has_reference = false;
+  TrajectoryMetrics metrics;        // unaligned (all backends start at the same pose)
+  TrajectoryMetrics metrics_se2;    // after SE(2) alignment
+  std::vector<StampedPose> reference;
+  nlohmann::json metrics_json;
+  double runtime_s = 0;
+};
+
+Status RunBackend(const RunRequest& request, RunOutcome* outcome);
+// Writes the run's files into `out_dir` atomically (staging directory, then
+// rename; an existing run directory is replaced, anything else refused).
+Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& outcome);
+double PeakRssMb();
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_TOOLS_RUNNER_H_
