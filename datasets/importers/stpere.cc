@@ -187,11 +187,15 @@ Status ImportStPere(const ImportRequest& req, ImportSummary* sum) {
   m.metadata["utm_origin_northing_m"] = FormatDouble(n0);
   auto w = DatasetWriter::Create(req.out_dir, m, &s);
   if (!w) return s;
-  long n_gt = 0, n_att = 0, n_dvl = 0;
+  long n_gt = 0, n_att = 0, n_dvl = 0, gt_dropped = 0, dvl_dropped = 0;
   double last_t = -1e300;
   for (size_t i = 0; i < gps.rows.size(); ++i) {
     const auto& r = gps.rows[i];
-    if (r[g_status] < 1 || r[g_t] <= last_t) continue;  // no fix / repeated time
+    if (r[g_status] < 1) continue;  // no fix
+    if (r[g_t] <= last_t) {         // repeated time: dropped, counted
+      ++gt_dropped;
+      continue;
+    }
     last_t = r[g_t];
     double e, n;
     LatLonToUtm(nmea(r[g_lat]), nmea(r[g_lon]), zone, &e, &n);
@@ -207,7 +211,10 @@ Status ImportStPere(const ImportRequest& req, ImportSummary* sum) {
   for (size_t i = 0; i < dvl.rows.size(); ++i) {
     const auto& r = dvl.rows[i];
     const double t = r[c_t];
-    if (t <= last_dvl) continue;
+    if (t <= last_dvl) {
+      ++dvl_dropped;
+      continue;
+    }
     last_dvl = t;
     while (mi + 1 < mti.rows.size() && mti.rows[mi + 1][m_t] <= t) ++mi;
     const auto& q = mti.rows[mi];
@@ -232,6 +239,8 @@ Status ImportStPere(const ImportRequest& req, ImportSummary* sum) {
   sum->records["groundtruth"] = n_gt;
   sum->records["attitude"] = n_att;
   sum->records["dvl"] = n_dvl;
+  sum->records["dvl_dropped_repeated_time"] = dvl_dropped;
+  sum->records["groundtruth_dropped_repeated_time"] = gt_dropped;
   return w->Finish();
 }
 

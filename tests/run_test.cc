@@ -1,0 +1,122 @@
+// Metrics against hand-computed values, and `auvslam run` / `auvslam eval`
+// end to end on the bundled sample.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tools/metrics.h"
+
+namespace auvslam {
+namespace {
+namespace fs = std::filesystem;
+
+StampedPose P(double t, double x, double y, double yaw = 0) {
+  return {Time::FromSeconds(t), SE3::FromRollPitchYaw(Eigen::Vector3d(x, y, 0), 0, 0, yaw), std::nullopt};
+}
+
+TEST(Metrics, HandComputedAteRpeAndDrift) {
+  // Reference: a straight line; estimate offset by (0, 1), (0, 2), (0, 3).
+  const std::vector<StampedPose> ref = {P(0, 0, 0), P(1, 1, 0), P(2, 2, 0), P(3, 3, 0)};
+  const std::vector<StampedPose> est = {P(0, 0, 0), P(1, 1, 1), P(2, 2, 2), P(3, 3, 3)};
+  TrajectoryMetrics m;
+  ASSERT_TRUE(ComputeMetrics(est, ref, Alignment::kNone, &m).ok());
+  EXPECT_EQ(m.matched, 4);
+  EXPECT_NEAR(m.ate_rmse_m, std::sqrt((0 + 1 + 4 + 9) / 4.0), 1e-12);
+  EXPECT_NEAR(m.ate_max_m, 3, 1e-12);
+  EXPECT_NEAR(m.final_drift_m, 3, 1e-12);
+  // Each step: estimate moves (1, 1), reference (1, 0): RPE translation 1.
+  EXPECT_NEAR(m.rpe_trans_rmse_m, 1.0, 1e-12);
+  EXPECT_NEAR(m.rpe_rot_rmse_deg, 0.0, 1e-12);
+}
+
+TEST(Metrics, AlignmentRemovesARigidMotion) {
+  std::vector<StampedPose> ref, est;
+  const SE3 T = SE3::FromRollPitchYaw(Eigen::Vector3d(5, -3, 0), 0, 0, 0.7);
+  for (int k = 0; k < 20; ++k) {
+    const StampedPose r = P(k, k * 1.0, std::sin(k * 0.5) * 3, 0.1 * k);
+    ref.push_back(r);
+    est.push_back({r.t, T * r.pose, std::nullopt});
+  }
+  TrajectoryMetrics none, se2, se3;
+  ASSERT_TRUE(ComputeMetrics(est, ref, Alignment::kNone, &none).ok());
+  ASSERT_TRUE(ComputeMetrics(est, ref, Alignment::kSE2, &se2).ok());
+  ASSERT_TRUE(ComputeMetrics(est, ref, Alignment::kSE3, &se3).ok());
+  EXPECT_GT(none.ate_rmse_m, 1.0);
+  EXPECT_NEAR(se2.ate_rmse_m, 0, 1e-9);
+  EXPECT_NEAR(se3.ate_rmse_m, 0, 1e-9);
+  // RPE is invariant to the rigid motion.
+  EXPECT_NEAR(none.rpe_trans_rmse_m, 0, 1e-9);
+}
+
+TEST(Metrics, AssociationNearestWithin10msElseInterpolated) {
+  const std::vector<StampedPose> ref = {P(0, 0, 0), P(1, 10, 0)};
+  const std::vector<StampedPose> est = {P(0.005, 0, 0), P(0.5, 5, 0), P(2.0, 0, 0)};
+  std::vector<StampedPose> em, rm;
+  Associate(est, ref, 0.010, &em, &rm);
+  ASSERT_EQ(em.size(), 2u);  // t = 2 is outside the reference span
+  EXPECT_NEAR(rm[0].pose.translation().x(), 0, 1e-12);  // nearest (5 ms)
+  EXPECT_NEAR(rm[1].pose.translation().x(), 5, 1e-12);  // interpolated
+}
+
+struct Ran {
+  int code;
+  std::string out;
+};
+Ran Sh(const std::string& args) {
+  FILE* p = popen((std::string(AUVSLAM_BINARY_DIR) + "/auvslam " + args + " 2>&1").c_str(), "r");
+  Ran r{-1, ""};
+  char b[4096];
+  size_t n;
+  while ((n = fread(b, 1, sizeof(b), p)) > 0) r.out.append(b, n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+TEST(RunCommand, DrAndFusedDrOnTheSample) {
+  const std::string sample = std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey";
+  const fs::path base = fs::temp_directory_path() / ("auvslam_run_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  std::map<std::string, double> ate;
+  for (const char* backend : {"dr", "fused-dr"}) {
+    const std::string out = (base / backend).string();
+    const Ran r = Sh("run --dataset " + sample + " --backend " + backend + " --out " + out);
+    ASSERT_EQ(r.code, 0) << r.out;
+    ASSERT_TRUE(fs::exists(out + "/trajectory.tum"));
+    std::ifstream in(out + "/metrics.json");
+    const nlohmann::json j = nlohmann::json::parse(in);
+    for (const char* key : {"backend", "dataset", "seed", "ate_rmse_m", "ate_max_m", "rpe_trans_rmse_m",
+                            "rpe_rot_rmse_deg", "final_drift_m", "runtime_s", "peak_rss_mb"})
+      EXPECT_TRUE(j.contains(key)) << backend << " lacks " << key;
+    EXPECT_EQ(j["backend"], backend);
+    ate[backend] = j["ate_rmse_m"];
+    // eval on the written trajectory reproduces the run's ATE.
+    const Ran e = Sh("eval --estimate " + out + "/trajectory.tum --reference " + sample + "/groundtruth.tum");
+    ASSERT_EQ(e.code, 0) << e.out;
+    const nlohmann::json ej = nlohmann::json::parse(e.out);
+    EXPECT_NEAR(ej["ate_rmse_m"].get<double>(), ate[backend], 1e-9);
+  }
+  EXPECT_GT(ate["dr"], 0.0);
+  // Bad inputs: exit 2, nothing written.
+  EXPECT_EQ(Sh("run --dataset " + sample + " --backend nope --out " + (base / "x").string()).code, 2);
+  const std::string cfg = (base / "bad.yaml").string();
+  std::ofstream(cfg) << "backends:\n  fused-dr:\n    gate_prob: 0.5\n";
+  EXPECT_EQ(Sh("run --dataset " + sample + " --backend fused-dr --config " + cfg + " --out " + (base / "y").string()).code, 2);
+  std::ofstream(cfg) << "frontend:\n  keyframe_intervall_s: 2\n";
+  const Ran bad = Sh("run --dataset " + sample + " --backend dr --config " + cfg + " --out " + (base / "z").string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("keyframe_intervall_s"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(base / "y"));
+  EXPECT_FALSE(fs::exists(base / "z"));
+  fs::remove_all(base);
+}
+
+}  // namespace
+}  // namespace auvslam
