@@ -21,7 +21,10 @@ struct FusedDrOptions {
   // Prior std of the acoustic range scale factor (sound-speed error),
   // estimated as a state when > 0 and ranges are used.
   double range_scale_std = 0.02;
+  // Multiplies the frontend's increment covariance (1: trust it as given).
+  double odometry_cov_scale = 1.0;
   template <class B> void Bind(B& b) {
+    b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("huber_prob", &huber_prob);
     b.Field("use_gps", &use_gps);
@@ -74,7 +77,9 @@ class DrBackend : public Backend {
 
  private:
   void Handle(const OdometryIncrement& inc) {
-    filter_.Predict(inc.increment);
+    PlanarIncrement scaled = inc.increment;
+    if (fuse_) scaled.covariance *= options_.odometry_cov_scale;
+    filter_.Predict(scaled);
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }

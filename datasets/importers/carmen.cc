@@ -51,7 +51,7 @@ Status ImportCarmen(const ImportRequest& req, ImportSummary* sum) {
   bool have_prev = false;
   SE2 prev_ref, prev_odo;
   double prev_t = -1e300;
-  long scans = 0, dropped = 0;
+  long scans = 0, dropped = 0, first_dropped_line = 0;
   while (src.Next(&line)) {
     const auto f = SplitWhitespace(line);
     if (f.empty() || f[0] != "FLASER") continue;
@@ -74,8 +74,9 @@ Status ImportCarmen(const ImportRequest& req, ImportSummary* sum) {
       if (!FieldDouble(f, 2 + n + k, kNames[k], src, &v[k], &s)) return s;
     const double t = v[6];
     if (t <= prev_t) {
-      // Real logs have a few out-of-order scans (intel: 4, orebro: 237):
-      // dropped, counted and reported, never reordered silently.
+      // Real logs have a few out-of-order scans (intel: 4): dropped,
+      // counted and reported, never reordered silently.
+      if (dropped == 0) first_dropped_line = src.line_no();
       ++dropped;
       continue;
     }
@@ -113,6 +114,13 @@ Status ImportCarmen(const ImportRequest& req, ImportSummary* sum) {
     ++scans;
   }
   if (scans == 0) return Status::InvalidInput(req.in_path + ": no FLASER lines");
+  if (dropped * 20 > scans + dropped) {
+    // More than 5 % unusable (orebro's timestamps are all 0): refuse rather
+    // than import a fraction of the log.
+    return Status::InvalidInput(Where(req.in_path, first_dropped_line, "ipc_timestamp") + std::to_string(dropped) +
+                                " of " + std::to_string(scans + dropped) +
+                                " FLASER timestamps do not increase; the log has no usable time base");
+  }
   sum->records["dropped_out_of_order_scans"] = dropped;
   sum->records["scan2d"] = scans;
   sum->records["odometry2d"] = scans - 1;
