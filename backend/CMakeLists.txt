@@ -3,5 +3,13 @@
 # their .cc), so the library is linked whole (see tools/CMakeLists.txt).
 add_library(auvslam_backend STATIC
   backend.cc
-  dr/dr_backend.cc)
-target_link_libraries(auvslam_backend PUBLIC auvslam_frontend)
+  dr/dr_backend.cc
+  posegraph/costs.cc
+  posegraph/posegraph_backend.cc
+  posegraph/pose_graph.cc
+  posegraph/solver.cc)
+target_link_libraries(auvslam_backend PUBLIC auvslam_frontend Ceres::ceres)
+
+if(BUILD_TESTING)
+  add_subdirectory(posegraph)
+endif()

@@ -7,18 +7,21 @@
 namespace auvslam {
 
 void PlanarPoseEkf::Initialize(Time t, const Eigen::Vector4d& pose, const Eigen::Matrix4d& cov,
-                               double range_scale_std) {
+                               double range_scale_std, double range_bias_std) {
   t_ = t;
-  const int n = range_scale_std > 0 ? 5 : 4;
+  int n = 4;
+  scale_index_ = range_scale_std > 0 ? n++ : -1;
+  bias_index_ = range_bias_std > 0 ? n++ : -1;
   x_ = Eigen::VectorXd::Zero(n);
   x_.head<4>() = pose;
   x_(3) = WrapAngle(x_(3));
   P_ = Eigen::MatrixXd::Zero(n, n);
   P_.topLeftCorner<4, 4>() = cov;
-  if (n == 5) {
-    x_(4) = 1.0;
-    P_(4, 4) = range_scale_std * range_scale_std;
+  if (scale_index_ >= 0) {
+    x_(scale_index_) = 1.0;
+    P_(scale_index_, scale_index_) = range_scale_std * range_scale_std;
   }
+  if (bias_index_ >= 0) P_(bias_index_, bias_index_) = range_bias_std * range_bias_std;
 }
 
 void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
@@ -53,13 +56,14 @@ KalmanUpdateResult PlanarPoseEkf::UpdateRange(const LblRangeRecord& rec, const E
   if (planar) d.z() = 0;
   const double range = d.norm();
   if (range < 1e-6) return {};
-  // h = s |p - b| (s = 1 without the scale state).
+  // h = s |p - b| + c (s = 1, c = 0 without the range-model states).
   const double scale = range_scale();
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(1, x_.size());
   H.block<1, 3>(0, 0) = scale * d.transpose() / range;
-  if (x_.size() > 4) H(0, 4) = range;
+  if (scale_index_ >= 0) H(0, scale_index_) = range;
+  if (bias_index_ >= 0) H(0, bias_index_) = 1.0;
   Eigen::VectorXd y(1);
-  y(0) = rec.range_m - scale * range;
+  y(0) = rec.range_m - scale * range - range_bias();
   const double s = std::max(rec.std_m, 1e-3);
   double var = s * s;
   if (huber_nis > 0) {

@@ -16,11 +16,14 @@ namespace auvslam {
 
 class PlanarPoseEkf {
  public:
-  // pose = [x, y, z, yaw]. `range_scale_std` > 0 adds a fifth state, the
-  // acoustic range scale factor (sound-speed error: h = s |p - b|, s ~ 1).
+  // pose = [x, y, z, yaw]. Optional range-model states: `range_scale_std`
+  // > 0 adds the acoustic range scale factor s (sound-speed error) and
+  // `range_bias_std` > 0 a range offset c (transponder delay), so that
+  // h = s |p - b| + c.
   void Initialize(Time t, const Eigen::Vector4d& pose, const Eigen::Matrix4d& covariance,
-                  double range_scale_std = 0.0);
-  double range_scale() const { return x_.size() > 4 ? x_(4) : 1.0; }
+                  double range_scale_std = 0.0, double range_bias_std = 0.0);
+  double range_scale() const { return scale_index_ >= 0 ? x_(scale_index_) : 1.0; }
+  double range_bias() const { return bias_index_ >= 0 ? x_(bias_index_) : 0.0; }
   void Predict(const PlanarIncrement& inc);
   // GPS: x, y; USBL: x, y, z. `gate` = NIS threshold (0: none).
   KalmanUpdateResult UpdateFix(const PositionFixRecord& fix, double gate);
@@ -35,6 +38,7 @@ class PlanarPoseEkf {
   Time time() const { return t_; }
 
  private:
+  int scale_index_ = -1, bias_index_ = -1;
   Eigen::VectorXd x_ = Eigen::VectorXd::Zero(4);
   Eigen::MatrixXd P_ = Eigen::MatrixXd::Zero(4, 4);
   Time t_;

@@ -4,6 +4,7 @@ add_library(auvslam_tools
   cli_common.cc
   cmd_eval.cc
   cmd_import.cc
+  cmd_posegraph.cc
   cmd_run.cc
   metrics.cc
   runner.cc

@@ -34,6 +34,8 @@ int RunAuvslam(int argc, const char* const* argv) {
       &AddSimulateCommand);
   add("import", "Convert a real log (stpere, goats, plaza, victoria, carmen) to a dataset.", &AddImportCommand);
   add("run", "Run one backend on a dataset; writes trajectory.tum and metrics.json.", &AddRunCommand);
+  add("posegraph", "Optimise a g2o/TORO pose graph (Ceres; geodesic or chordal cost); prints a JSON summary.",
+      &AddPoseGraphCommand);
   add("eval", "Trajectory metrics of an estimate against a reference, as JSON.", &AddEvalCommand);
 
   try {

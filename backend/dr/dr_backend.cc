@@ -21,11 +21,15 @@ struct FusedDrOptions {
   // Prior std of the acoustic range scale factor (sound-speed error),
   // estimated as a state when > 0 and ranges are used.
   double range_scale_std = 0.02;
+  // Prior std of a constant range offset (transponder turn-around delay,
+  // antenna offsets), m; estimated when > 0.
+  double range_bias_std = 2.0;
   // Multiplies the frontend's increment covariance (1: trust it as given).
   double odometry_cov_scale = 1.0;
   template <class B> void Bind(B& b) {
     b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("range_scale_std", &range_scale_std);
+    b.Field("range_bias_std", &range_bias_std);
     b.Field("huber_prob", &huber_prob);
     b.Field("use_gps", &use_gps);
     b.Field("use_usbl", &use_usbl);
@@ -52,10 +56,10 @@ class DrBackend : public Backend {
       return Status::InvalidInput(c.config.Where(c.config.Keys().front()) + "the dr backend takes no options");
     }
     Eigen::Matrix4d P0 = Eigen::Matrix4d::Zero();
-    const bool scale = fuse_ && options_.use_lbl && options_.range_scale_std > 0 && c.manifest->Has(StreamKind::kLbl);
+    const bool scale = fuse_ && options_.use_lbl && c.manifest->Has(StreamKind::kLbl);
     filter_.Initialize(c.start.t, Eigen::Vector4d(c.start.position_m.x(), c.start.position_m.y(),
                                                   c.start.position_m.z(), c.start.rpy_rad(2)),
-                       P0, scale ? options_.range_scale_std : 0.0);
+                       P0, scale ? options_.range_scale_std : 0.0, scale ? options_.range_bias_std : 0.0);
     rp_ = c.start.rpy_rad.head<2>();
     Record(c.start.t);
     return Status::Ok();
@@ -71,7 +75,10 @@ class DrBackend : public Backend {
     result->summary.counters["fixes_rejected"] = fixes_rejected_;
     result->summary.counters["ranges_used"] = ranges_used_;
     result->summary.counters["ranges_rejected"] = ranges_rejected_;
-    if (fuse_ && ranges_used_ > 0) result->summary.counters["range_scale"] = filter_.range_scale();
+    if (fuse_ && ranges_used_ > 0) {
+      result->summary.counters["range_scale"] = filter_.range_scale();
+      result->summary.counters["range_bias_m"] = filter_.range_bias();
+    }
     return Status::Ok();
   }
 

@@ -1,0 +1,1 @@
+auvslam_test(posegraph_test auvslam_backend)

@@ -1,0 +1,361 @@
+#include "backend/posegraph/costs.h"
+
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+
+#include "datasets/se2.h"
+
+namespace auvslam {
+namespace {
+
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+Eigen::Matrix3d Generator(int k) {
+  Eigen::Vector3d e = Eigen::Vector3d::Zero();
+  e(k) = 1;
+  return Hat(e);
+}
+
+Eigen::MatrixXd UpperCholesky(const Eigen::MatrixXd& information) {
+  // Omega = U^T U with U upper triangular (Omega = L L^T, U = L^T).
+  Eigen::LLT<Eigen::MatrixXd> llt(information);
+  return llt.matrixU();
+}
+
+}  // namespace
+
+// ------------------------------------------------------------ SO(d) manifold
+
+bool RotationMatrixManifold::Plus(const double* x, const double* delta, double* out) const {
+  if (d_ == 3) {
+    Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(x);
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> Y(out);
+    Y = R * ExpSO3(Eigen::Vector3d(delta[0], delta[1], delta[2]));
+    return true;
+  }
+  Eigen::Map<const RowMat> R(x, d_, d_);
+  Eigen::Map<RowMat> Y(out, d_, d_);
+  if (d_ == 2) {
+    const double c = std::cos(delta[0]), s = std::sin(delta[0]);
+    Eigen::Matrix2d E;
+    E << c, -s, s, c;
+    Y = R * E;
+  } else {
+    Y = R * ExpSO3(Eigen::Vector3d(delta[0], delta[1], delta[2]));
+  }
+  return true;
+}
+
+bool RotationMatrixManifold::PlusJacobian(const double* x, double* jac) const {
+  if (d_ == 3) {
+    // d vec(R Exp(delta)) / d delta_k = vec(R G_k): column k holds R G_k.
+    Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(x);
+    Eigen::Map<Eigen::Matrix<double, 9, 3, Eigen::RowMajor>> J(jac);
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Matrix3d D = R * Generator(k);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) J(a * 3 + b, k) = D(a, b);
+    }
+    return true;
+  }
+  Eigen::Map<const RowMat> R(x, d_, d_);
+  const int t = TangentSize();
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(jac, d_ * d_, t);
+  for (int k = 0; k < t; ++k) {
+    RowMat G(d_, d_);
+    if (d_ == 2) {
+      G << 0, -1, 1, 0;
+    } else {
+      G = Generator(k);
+    }
+    const RowMat D = R * G;  // d/d delta_k of R Exp(delta) at 0
+    for (int a = 0; a < d_; ++a)
+      for (int b = 0; b < d_; ++b) J(a * d_ + b, k) = D(a, b);
+  }
+  return true;
+}
+
+bool RotationMatrixManifold::Minus(const double* y, const double* x, double* out) const {
+  Eigen::Map<const RowMat> Y(y, d_, d_), X(x, d_, d_);
+  const RowMat D = X.transpose() * Y;
+  if (d_ == 2) {
+    out[0] = std::atan2(D(1, 0), D(0, 0));
+  } else {
+    const Eigen::Vector3d w = LogSO3(Eigen::Matrix3d(D));
+    out[0] = w(0);
+    out[1] = w(1);
+    out[2] = w(2);
+  }
+  return true;
+}
+
+bool RotationMatrixManifold::MinusJacobian(const double* x, double* jac) const {
+  // At y = x: d Log(X^T Y) / dY = the transpose of PlusJacobian (orthonormal
+  // generators, |G_k|_F^2 = 2 in 3D: scale 1/2).
+  const int t = TangentSize();
+  std::vector<double> pj(d_ * d_ * t);
+  PlusJacobian(x, pj.data());
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> P(pj.data(), d_ * d_, t);
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(jac, t, d_ * d_);
+  J = P.transpose() / 2.0;
+  return true;
+}
+
+// ------------------------------------------------------------ chordal costs
+
+namespace {
+
+template <int D>
+class ChordalRotationCost : public ceres::SizedCostFunction<D * D, D * D, D * D> {
+ public:
+  using Mat = Eigen::Matrix<double, D, D, Eigen::RowMajor>;
+  ChordalRotationCost(const Eigen::MatrixXd& Rm, double kappa) : Rm_(Rm), w_(std::sqrt(kappa)) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    Eigen::Map<const Mat> Ri(p[0]), Rj(p[1]);
+    Eigen::Map<Mat> res(r);
+    res = w_ * (Rj - Ri * Rm_);
+    constexpr int n = D * D;
+    using JMat = Eigen::Matrix<double, n, n, Eigen::RowMajor>;
+    if (J && J[0]) {  // d r(a,b) / d Ri(a,k) = -w Rm(k, b)
+      Eigen::Map<JMat> Ji(J[0]);
+      Ji.setZero();
+      for (int a = 0; a < D; ++a)
+        for (int b = 0; b < D; ++b)
+          for (int k = 0; k < D; ++k) Ji(a * D + b, a * D + k) = -w_ * Rm_(k, b);
+    }
+    if (J && J[1]) {
+      Eigen::Map<JMat> Jj(J[1]);
+      Jj = w_ * JMat::Identity();
+    }
+    return true;
+  }
+
+ private:
+  Mat Rm_;
+  double w_;
+};
+
+template <int D>
+class ChordalTranslationCost : public ceres::SizedCostFunction<D, D, D, D * D> {
+ public:
+  using Vec = Eigen::Matrix<double, D, 1>;
+  using Mat = Eigen::Matrix<double, D, D, Eigen::RowMajor>;
+  ChordalTranslationCost(const Eigen::VectorXd& tm, double tau) : tm_(tm), w_(std::sqrt(tau)) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    Eigen::Map<const Vec> ti(p[0]), tj(p[1]);
+    Eigen::Map<const Mat> Ri(p[2]);
+    Eigen::Map<Vec> res(r);
+    res = w_ * (tj - ti - Ri * tm_);
+    if (J && J[0]) {
+      Eigen::Map<Mat> j0(J[0]);
+      j0 = -w_ * Mat::Identity();
+    }
+    if (J && J[1]) {
+      Eigen::Map<Mat> j1(J[1]);
+      j1 = w_ * Mat::Identity();
+    }
+    if (J && J[2]) {  // d r(a) / d Ri(a, k) = -w tm(k)
+      Eigen::Map<Eigen::Matrix<double, D, D * D, Eigen::RowMajor>> Jr(J[2]);
+      Jr.setZero();
+      for (int a = 0; a < D; ++a)
+        for (int k = 0; k < D; ++k) Jr(a, a * D + k) = -w_ * tm_(k);
+    }
+    return true;
+  }
+
+ private:
+  Vec tm_;
+  double w_;
+};
+
+// ------------------------------------------------------------ geodesic costs
+
+class Geodesic2dCost : public ceres::SizedCostFunction<3, 3, 3> {
+ public:
+  Geodesic2dCost(const Eigen::Vector3d& m, const Eigen::Matrix3d& info) : m_(m), U_(UpperCholesky(info)) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    const Eigen::Vector3d pi(p[0][0], p[0][1], p[0][2]), pj(p[1][0], p[1][1], p[1][2]);
+    const Eigen::Vector3d e = Geodesic2dError(pi, pj, m_);
+    Eigen::Map<Eigen::Vector3d> res(r);
+    res = U_ * e;
+    if (!J) return true;
+    const double ci = std::cos(pi(2)), si = std::sin(pi(2)), cm = std::cos(m_(2)), sm = std::sin(m_(2));
+    Eigen::Matrix2d RiT, RmT, dRiT;
+    RiT << ci, si, -si, ci;
+    RmT << cm, sm, -sm, cm;
+    dRiT << -si, ci, -ci, -si;
+    const Eigen::Vector2d dt(pj(0) - pi(0), pj(1) - pi(1));
+    Eigen::Matrix3d Ji = Eigen::Matrix3d::Zero(), Jj = Eigen::Matrix3d::Zero();
+    Ji.topLeftCorner<2, 2>() = -RmT * RiT;
+    Ji.block<2, 1>(0, 2) = RmT * dRiT * dt;
+    Ji(2, 2) = -1;
+    Jj.topLeftCorner<2, 2>() = RmT * RiT;
+    Jj(2, 2) = 1;
+    using Mat33 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+    if (J[0]) {
+      Eigen::Map<Mat33> j0(J[0]);
+      j0 = U_ * Ji;
+    }
+    if (J[1]) {
+      Eigen::Map<Mat33> j1(J[1]);
+      j1 = U_ * Jj;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d m_;
+  Eigen::Matrix3d U_;
+};
+
+struct Geodesic3dFunctor {
+  Geodesic3dFunctor(const SE3& m, const Eigen::Matrix<double, 6, 6>& info)
+      : qm_inv(m.quaternion().conjugate()), tm(m.translation()), U(UpperCholesky(info)) {}
+  template <typename T>
+  bool operator()(const T* ti, const T* qi, const T* tj, const T* qj, T* r) const {
+    Eigen::Map<const Eigen::Matrix<T, 3, 1>> t_i(ti), t_j(tj);
+    Eigen::Map<const Eigen::Quaternion<T>> q_i(qi), q_j(qj);
+    const Eigen::Quaternion<T> qmi = qm_inv.cast<T>();
+    const Eigen::Quaternion<T> qi_inv = q_i.conjugate();
+    const Eigen::Matrix<T, 3, 1> t_ij = qi_inv * (t_j - t_i);
+    Eigen::Quaternion<T> qE = qmi * (qi_inv * q_j);
+    const Eigen::Matrix<T, 3, 1> tE = qmi * (t_ij - tm.cast<T>());
+    if (qE.w() < T(0)) qE.coeffs() = -qE.coeffs();
+    Eigen::Matrix<T, 6, 1> e;
+    e << tE, qE.vec();
+    Eigen::Map<Eigen::Matrix<T, 6, 1>> res(r);
+    res = U.cast<T>() * e;
+    return true;
+  }
+  Eigen::Quaterniond qm_inv;
+  Eigen::Vector3d tm;
+  Eigen::Matrix<double, 6, 6> U;
+};
+
+class PositionPrior2dCost : public ceres::SizedCostFunction<2, 3> {
+ public:
+  PositionPrior2dCost(const Eigen::Vector2d& z, const Eigen::Matrix2d& info) : z_(z), U_(UpperCholesky(info)) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    Eigen::Map<Eigen::Vector2d> res(r);
+    res = U_ * (Eigen::Vector2d(p[0][0], p[0][1]) - z_);
+    if (J && J[0]) {
+      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> j(J[0]);
+      j.setZero();
+      j.leftCols<2>() = U_;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d z_;
+  Eigen::Matrix2d U_;
+};
+
+class Range2dCost : public ceres::SizedCostFunction<1, 3, 2> {
+ public:
+  Range2dCost(const Eigen::Vector2d& b, double dz, double range, double sigma)
+      : b_(b), dz2_(dz * dz), range_(range), w_(1.0 / sigma) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    const Eigen::Vector2d d(p[0][0] - b_.x(), p[0][1] - b_.y());
+    const double h = std::sqrt(d.squaredNorm() + dz2_);
+    const double s = p[1][0], c = p[1][1];
+    r[0] = w_ * (s * h + c - range_);
+    if (J && J[0]) {
+      const double inv = h > 1e-9 ? 1.0 / h : 0.0;
+      J[0][0] = w_ * s * d.x() * inv;
+      J[0][1] = w_ * s * d.y() * inv;
+      J[0][2] = 0;
+    }
+    if (J && J[1]) {
+      J[1][0] = w_ * h;
+      J[1][1] = w_;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d b_;
+  double dz2_, range_, w_;
+};
+
+}  // namespace
+
+ceres::CostFunction* NewPositionPrior2dCost(const Eigen::Vector2d& z, const Eigen::Matrix2d& info) {
+  return new PositionPrior2dCost(z, info);
+}
+ceres::CostFunction* NewRange2dCost(const Eigen::Vector2d& b, double dz, double range, double sigma) {
+  return new Range2dCost(b, dz, range, sigma);
+}
+
+namespace {
+class RangeModelPrior : public ceres::SizedCostFunction<2, 2> {
+ public:
+  RangeModelPrior(double ss, double sc) : ws_(1 / ss), wc_(1 / sc) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    r[0] = ws_ * (p[0][0] - 1.0);
+    r[1] = wc_ * p[0][1];
+    if (J && J[0]) {
+      J[0][0] = ws_;
+      J[0][1] = 0;
+      J[0][2] = 0;
+      J[0][3] = wc_;
+    }
+    return true;
+  }
+
+ private:
+  double ws_, wc_;
+};
+}  // namespace
+
+ceres::CostFunction* NewRangeModelPrior(double sigma_scale, double sigma_bias) {
+  return new RangeModelPrior(sigma_scale, sigma_bias);
+}
+
+Eigen::Vector3d Geodesic2dError(const Eigen::Vector3d& pi, const Eigen::Vector3d& pj, const Eigen::Vector3d& m) {
+  const double ci = std::cos(pi(2)), si = std::sin(pi(2)), cm = std::cos(m(2)), sm = std::sin(m(2));
+  const double dx = pj(0) - pi(0), dy = pj(1) - pi(1);
+  const double lx = ci * dx + si * dy - m(0), ly = -si * dx + ci * dy - m(1);
+  return Eigen::Vector3d(cm * lx + sm * ly, -sm * lx + cm * ly, WrapAngle(pj(2) - pi(2) - m(2)));
+}
+
+Eigen::Matrix<double, 6, 1> Geodesic3dError(const SE3& pi, const SE3& pj, const SE3& m) {
+  const SE3 E = m.inverse() * (pi.inverse() * pj);
+  Eigen::Quaterniond q = E.quaternion();
+  if (q.w() < 0) q.coeffs() *= -1;
+  Eigen::Matrix<double, 6, 1> e;
+  e << E.translation(), q.vec();
+  return e;
+}
+
+ceres::CostFunction* NewChordalRotationCost(int d, const Eigen::MatrixXd& Rm, double kappa) {
+  if (d == 2) return new ChordalRotationCost<2>(Rm, kappa);
+  return new ChordalRotationCost<3>(Rm, kappa);
+}
+ceres::CostFunction* NewChordalTranslationCost(int d, const Eigen::VectorXd& tm, double tau) {
+  if (d == 2) return new ChordalTranslationCost<2>(tm, tau);
+  return new ChordalTranslationCost<3>(tm, tau);
+}
+ceres::CostFunction* NewGeodesic2dCost(const Eigen::Vector3d& m, const Eigen::Matrix3d& info) {
+  return new Geodesic2dCost(m, info);
+}
+ceres::CostFunction* NewGeodesic3dCost(const SE3& m, const Eigen::Matrix<double, 6, 6>& info) {
+  return new ceres::AutoDiffCostFunction<Geodesic3dFunctor, 6, 3, 4, 3, 4>(new Geodesic3dFunctor(m, info));
+}
+
+void DcsLoss::Evaluate(double s, double rho[3]) const {
+  if (s <= phi_) {
+    rho[0] = s;
+    rho[1] = 1;
+    rho[2] = 0;
+    return;
+  }
+  const double d = s + phi_;
+  rho[0] = phi_ * (3 * s - phi_) / d;
+  rho[1] = 4 * phi_ * phi_ / (d * d);
+  rho[2] = -8 * phi_ * phi_ / (d * d * d);
+}
+
+}  // namespace auvslam

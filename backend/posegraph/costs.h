@@ -1,0 +1,76 @@
+// Ceres pieces of the pose-graph smoother, all in one translation unit
+// (costs.cc) to keep Ceres compile time down:
+//  - SO(d) as a manifold over the d x d rotation matrix (row-major), Plus(R,
+//    delta) = R Exp(delta);
+//  - the chordal (SE-Sync) residuals sqrt(kappa) vec(R_j - R_i R~_ij) and
+//    sqrt(tau) (t_j - t_i - R_i t~_ij), linear in the matrix entries, with
+//    analytic Jacobians;
+//  - the geodesic 2D residual U e with g2o's error e = [R~^T (R_i^T (t_j -
+//    t_i) - t~); wrap(th_j - th_i - th~)] and Omega = U^T U (U upper
+//    Cholesky factor), analytic Jacobians;
+//  - the geodesic 3D residual U e, e = [t(E); vec(q(E)) with w >= 0],
+//    E = Z^-1 X_i^-1 X_j as in g2o's EDGE_SE3:QUAT (automatic derivatives);
+//  - the DCS kernel (Agarwal et al. 2013) as a Ceres loss.
+#ifndef AUVSLAM_BACKEND_POSEGRAPH_COSTS_H_
+#define AUVSLAM_BACKEND_POSEGRAPH_COSTS_H_
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+
+#include "datasets/se3.h"
+
+namespace auvslam {
+
+// SO(d), d = 2 or 3, over a row-major d x d matrix.
+class RotationMatrixManifold : public ceres::Manifold {
+ public:
+  explicit RotationMatrixManifold(int d) : d_(d) {}
+  int AmbientSize() const override { return d_ * d_; }
+  int TangentSize() const override { return d_ == 2 ? 1 : 3; }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override;
+  bool PlusJacobian(const double* x, double* jacobian) const override;
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override;
+  bool MinusJacobian(const double* x, double* jacobian) const override;
+
+ private:
+  int d_;
+};
+
+// sqrt(kappa) vec(R_j - R_i Rm); parameters R_i, R_j (d*d each).
+ceres::CostFunction* NewChordalRotationCost(int d, const Eigen::MatrixXd& Rm, double kappa);
+// sqrt(tau) (t_j - t_i - R_i tm); parameters t_i, t_j (d each), R_i (d*d).
+ceres::CostFunction* NewChordalTranslationCost(int d, const Eigen::VectorXd& tm, double tau);
+// g2o SE(2) error whitened by U; parameters pose_i, pose_j = [x, y, theta].
+ceres::CostFunction* NewGeodesic2dCost(const Eigen::Vector3d& measurement, const Eigen::Matrix3d& information);
+// g2o SE(3) error whitened by U; parameters t_i (3), q_i (4, Eigen xyzw),
+// t_j, q_j.
+ceres::CostFunction* NewGeodesic3dCost(const SE3& measurement, const Eigen::Matrix<double, 6, 6>& information);
+
+// Absolute position prior on a 2D pose [x, y, theta]: U (p_xy - z).
+ceres::CostFunction* NewPositionPrior2dCost(const Eigen::Vector2d& z, const Eigen::Matrix2d& information);
+// Range to a beacon from a 2D pose [x, y, theta] at known depth dz below
+// (or above) the beacon, with the shared range model [s, c]:
+// (s sqrt(|p_xy - b_xy|^2 + dz^2) + c - r) / sigma. Parameters: pose, model.
+ceres::CostFunction* NewRange2dCost(const Eigen::Vector2d& beacon_xy, double dz, double range, double sigma);
+// Prior on the range model: [(s - 1) / sigma_s, c / sigma_c].
+ceres::CostFunction* NewRangeModelPrior(double sigma_scale, double sigma_bias);
+
+// g2o's SE(2) / SE(3) error of one edge (unwhitened), for chi^2 = e^T Omega e.
+Eigen::Vector3d Geodesic2dError(const Eigen::Vector3d& pi, const Eigen::Vector3d& pj, const Eigen::Vector3d& m);
+Eigen::Matrix<double, 6, 1> Geodesic3dError(const SE3& pi, const SE3& pj, const SE3& m);
+
+// Dynamic covariance scaling as a robust kernel of s = chi^2:
+// rho(s) = s for s <= phi, phi (3 s - phi) / (s + phi) beyond.
+class DcsLoss : public ceres::LossFunction {
+ public:
+  explicit DcsLoss(double phi) : phi_(phi) {}
+  void Evaluate(double s, double rho[3]) const override;
+
+ private:
+  double phi_;
+};
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_BACKEND_POSEGRAPH_COSTS_H_

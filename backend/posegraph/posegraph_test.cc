@@ -1,0 +1,213 @@
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include "backend/posegraph/costs.h"
+#include "backend/posegraph/pose_graph.h"
+#include "backend/posegraph/solver.h"
+#include "datasets/random.h"
+
+namespace auvslam {
+namespace {
+
+SE3 RandomPose(Rng* rng, int d, double scale = 5) {
+  if (d == 2) return FromSE2(rng->Gaussian(0, scale), rng->Gaussian(0, scale), rng->Uniform(-3, 3));
+  Eigen::Quaterniond q(rng->Gaussian(), rng->Gaussian(), rng->Gaussian(), rng->Gaussian());
+  return SE3(q, Eigen::Vector3d(rng->Gaussian(0, scale), rng->Gaussian(0, scale), rng->Gaussian(0, scale)));
+}
+
+Eigen::MatrixXd RandomInformation(Rng* rng, int n) {
+  Eigen::MatrixXd A(n, n);
+  for (int i = 0; i < n * n; ++i) A(i / n, i % n) = rng->Gaussian();
+  return A * A.transpose() + Eigen::MatrixXd::Identity(n, n);  // off-diagonal terms on purpose
+}
+
+bool Check(ceres::CostFunction* cost, std::vector<const ceres::Manifold*> manifolds,
+           std::vector<std::vector<double>>& params) {
+  ceres::NumericDiffOptions nd;
+  ceres::GradientChecker checker(cost, &manifolds, nd);
+  std::vector<double*> ptrs;
+  for (auto& p : params) ptrs.push_back(p.data());
+  ceres::GradientChecker::ProbeResults results;
+  const bool ok = checker.Probe(ptrs.data(), 1e-6, &results);
+  if (!ok) ADD_FAILURE() << results.error_log;
+  delete cost;
+  return ok;
+}
+
+std::vector<double> RowMajor(const Eigen::MatrixXd& R) {
+  std::vector<double> v;
+  for (int a = 0; a < R.rows(); ++a)
+    for (int b = 0; b < R.cols(); ++b) v.push_back(R(a, b));
+  return v;
+}
+
+TEST(PoseGraphCosts, AnalyticJacobiansMatchNumericDifferentiation) {
+  Rng rng(1);
+  RotationMatrixManifold so2(2), so3(3);
+  for (int trial = 0; trial < 50; ++trial) {
+    for (int d : {2, 3}) {
+      const SE3 a = RandomPose(&rng, d), b = RandomPose(&rng, d), m = RandomPose(&rng, d, 1);
+      const Eigen::MatrixXd Ra = d == 2 ? Eigen::MatrixXd(a.rotation().topLeftCorner<2, 2>()) : Eigen::MatrixXd(a.rotation());
+      const Eigen::MatrixXd Rb = d == 2 ? Eigen::MatrixXd(b.rotation().topLeftCorner<2, 2>()) : Eigen::MatrixXd(b.rotation());
+      const Eigen::MatrixXd Rm = d == 2 ? Eigen::MatrixXd(m.rotation().topLeftCorner<2, 2>()) : Eigen::MatrixXd(m.rotation());
+      const ceres::Manifold* so = d == 2 ? static_cast<const ceres::Manifold*>(&so2) : &so3;
+      std::vector<std::vector<double>> p1 = {RowMajor(Ra), RowMajor(Rb)};
+      EXPECT_TRUE(Check(NewChordalRotationCost(d, Rm, 3.7), {so, so}, p1));
+      std::vector<std::vector<double>> p2 = {std::vector<double>(a.translation().data(), a.translation().data() + d),
+                                             std::vector<double>(b.translation().data(), b.translation().data() + d),
+                                             RowMajor(Ra)};
+      EXPECT_TRUE(Check(NewChordalTranslationCost(d, m.translation().head(d), 2.1), {nullptr, nullptr, so}, p2));
+    }
+    // Measurement near the relative pose, so the wrapped angle error stays
+    // away from +-pi (where numeric differences jump by 2 pi).
+    const SE3 a = RandomPose(&rng, 2), b = RandomPose(&rng, 2);
+    const SE3 m = Between(a, b) * FromSE2(rng.Gaussian(0, 0.5), rng.Gaussian(0, 0.5), rng.Gaussian(0, 0.3));
+    std::vector<std::vector<double>> p3 = {{a.translation().x(), a.translation().y(), Yaw(a)},
+                                           {b.translation().x(), b.translation().y(), Yaw(b)}};
+    EXPECT_TRUE(Check(NewGeodesic2dCost(Eigen::Vector3d(m.translation().x(), m.translation().y(), Yaw(m)),
+                                        RandomInformation(&rng, 3)),
+                      {nullptr, nullptr}, p3));
+  }
+}
+
+TEST(PoseGraphCosts, ManifoldPlusMinusRoundTrip) {
+  Rng rng(2);
+  RotationMatrixManifold so3(3);
+  for (int k = 0; k < 100; ++k) {
+    const std::vector<double> x = RowMajor(RandomPose(&rng, 3).rotation());
+    const double delta[3] = {rng.Gaussian(0, 0.3), rng.Gaussian(0, 0.3), rng.Gaussian(0, 0.3)};
+    double y[9], back[3];
+    so3.Plus(x.data(), delta, y);
+    so3.Minus(y, x.data(), back);
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(back[i], delta[i], 1e-10);
+  }
+}
+
+TEST(PoseGraphCosts, UpperCholeskyGivesTheG2oChi2WithCorrelatedInformation) {
+  // r^T r of the whitened residual must equal e^T Omega e for a full Omega
+  // (the lower factor would not, see issue note on Ceres' example).
+  Rng rng(3);
+  for (int k = 0; k < 50; ++k) {
+    const SE3 a = RandomPose(&rng, 2), b = RandomPose(&rng, 2), m = RandomPose(&rng, 2, 1);
+    const Eigen::Matrix3d info = RandomInformation(&rng, 3);
+    const Eigen::Vector3d pa(a.translation().x(), a.translation().y(), Yaw(a)), pb(b.translation().x(), b.translation().y(), Yaw(b));
+    const Eigen::Vector3d mm(m.translation().x(), m.translation().y(), Yaw(m));
+    std::unique_ptr<ceres::CostFunction> c(NewGeodesic2dCost(mm, info));
+    const double* params[2] = {pa.data(), pb.data()};
+    Eigen::Vector3d r;
+    c->Evaluate(params, r.data(), nullptr);
+    const Eigen::Vector3d e = Geodesic2dError(pa, pb, mm);
+    EXPECT_NEAR(r.squaredNorm(), e.dot(info * e), 1e-8 * (1 + e.dot(info * e)));
+  }
+}
+
+PoseGraph SyntheticGraph(int d, int n, double noise, uint64_t seed, PoseGraph* truth) {
+  Rng rng(seed);
+  PoseGraph g;
+  g.dimension = d;
+  g.poses.push_back(SE3());
+  for (int k = 1; k < n; ++k) g.poses.push_back(g.poses.back() * RandomPose(&rng, d, 1.0));
+  *truth = g;
+  const int dof = d == 2 ? 3 : 6;
+  auto add = [&](int i, int j) {
+    PoseGraphEdge e;
+    e.i = i;
+    e.j = j;
+    SE3 m = Between(truth->poses[i], truth->poses[j]);
+    if (noise > 0) {
+      if (d == 2) m = m * FromSE2(rng.Gaussian(0, noise), rng.Gaussian(0, noise), rng.Gaussian(0, noise / 5));
+      else {
+        SE3::Tangent xi;
+        for (int q = 0; q < 6; ++q) xi(q) = rng.Gaussian(0, q < 3 ? noise : noise / 5);
+        m = m * SE3::Exp(xi);
+      }
+    }
+    e.measurement = m;
+    e.information = Eigen::MatrixXd::Identity(dof, dof) * 100;
+    g.edges.push_back(e);
+  };
+  for (int k = 1; k < n; ++k) add(k - 1, k);
+  for (int k = 5; k < n; k += 3) add(static_cast<int>(rng.UniformInt(k - 2)), k);
+  g.has_vertex.assign(n, true);
+  return g;
+}
+
+TEST(ChordalInitialization, RecoversANoiselessGraphExactly) {
+  for (int d : {2, 3}) {
+    PoseGraph truth;
+    PoseGraph g = SyntheticGraph(d, 60, 0.0, 4 + d, &truth);
+    for (auto& p : g.poses) p = SE3();  // forget the guess
+    ASSERT_TRUE(ChordalInitialize(&g).ok());
+    for (int k = 0; k < g.num_poses(); ++k) {
+      EXPECT_LT((g.poses[k].translation() - truth.poses[k].translation()).norm(), 1e-8) << d << "D pose " << k;
+      EXPECT_LT(LogSO3(g.poses[k].rotation().transpose() * truth.poses[k].rotation()).norm(), 1e-8);
+    }
+    EXPECT_NEAR(SESyncObjective(g), 0.0, 1e-12);
+  }
+}
+
+TEST(PoseGraphSolver, ReachesAtLeastTheTruthsCostFromChordalInit) {
+  for (int d : {2, 3}) {
+    for (const char* cost : {"geodesic", "chordal"}) {
+      PoseGraph truth;
+      PoseGraph g = SyntheticGraph(d, 80, 0.05, 10 + d, &truth);
+      truth.edges = g.edges;
+      PoseGraphOptions o;
+      o.init = "chordal";
+      o.cost = cost;
+      PoseGraphSummary sum;
+      ASSERT_TRUE(OptimizePoseGraph(o, &g, &sum).ok());
+      EXPECT_EQ(sum.termination, "CONVERGENCE") << sum.message;
+      const double truth_cost = std::string(cost) == "chordal" ? SESyncObjective(truth) : GeodesicChi2(truth);
+      EXPECT_LE(sum.final_cost, truth_cost * (1 + 1e-9)) << d << "D " << cost;
+      EXPECT_LT(sum.final_cost, sum.initial_cost + 1e-9);
+    }
+  }
+}
+
+TEST(PoseGraphIo, G2oRoundTripAndEdgesOnlyFiles) {
+  PoseGraph truth;
+  PoseGraph g = SyntheticGraph(3, 20, 0.01, 20, &truth);
+  const std::string path = std::filesystem::temp_directory_path() / ("auvslam_pg_" + std::to_string(::getpid()) + ".g2o");
+  std::ofstream(path) << PoseGraphToG2o(g);
+  PoseGraph back;
+  ASSERT_TRUE(ReadPoseGraph(path, &back).ok());
+  ASSERT_EQ(back.num_poses(), 20);
+  ASSERT_EQ(back.edges.size(), g.edges.size());
+  EXPECT_NEAR(GeodesicChi2(back), GeodesicChi2(g), 1e-9 * (1 + GeodesicChi2(g)));
+  // Edges only: odometry-chained guess.
+  std::string text = PoseGraphToG2o(g), edges;
+  std::istringstream ss(text);
+  std::string line;
+  while (std::getline(ss, line))
+    if (line.rfind("EDGE", 0) == 0) edges += line + "\n";
+  std::ofstream(path) << edges;
+  ASSERT_TRUE(ReadPoseGraph(path, &back).ok());
+  EXPECT_EQ(back.num_poses(), 20);
+  // A bad line names its field.
+  std::ofstream(path) << "VERTEX_SE2 0 0 0 0\nEDGE_SE2 0 1 1 0 x 1 0 0 1 0 1\n";
+  const Status s = ReadPoseGraph(path, &back);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find(":2: field 'dtheta'"), std::string::npos) << s.message();
+  std::filesystem::remove(path);
+}
+
+TEST(DcsLoss, MatchesTheDcsScalingFactor) {
+  // DCS weight s^2 = min(1, 2 phi / (phi + chi2))^2 ... the kernel's
+  // derivative rho'(chi2) = 4 phi^2 / (phi + chi2)^2 = (2 phi / (phi + chi2))^2.
+  DcsLoss l(1.0);
+  for (double chi2 : {0.2, 1.0, 3.0, 50.0}) {
+    double rho[3];
+    l.Evaluate(chi2, rho);
+    const double s = std::min(1.0, 2.0 / (1.0 + chi2));
+    EXPECT_NEAR(rho[1], s * s, 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace auvslam
