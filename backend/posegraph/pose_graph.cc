@@ -125,6 +125,8 @@ Status ReadPoseGraph(const std::string& path, PoseGraph* g) {
       g->edges.push_back(e);
     } else if (tag == "FIX" || tag == "PARAMS_SE3OFFSET") {
       continue;
+    } else if (tag == "EQUIV") {
+      return Status::InvalidInput(Where(path, ln, "tag") + "TORO EQUIV (vertex merging) is not supported");
     } else {
       return Status::InvalidInput(Where(path, ln, "tag") + "unknown element '" + tag + "'");
     }

@@ -1,0 +1,134 @@
+// The pipeline with loop-closure constraints: the same constraints file is
+// consumed by the backends; the smoother uses it, dead reckoning ignores it.
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "datasets/sim/simulator.h"
+#include "frontend/constraints_io.h"
+#include "tools/runner.h"
+
+namespace auvslam {
+namespace {
+namespace fs = std::filesystem;
+
+// A short simulated survey with noisy navigation sensors (white noise, no
+// biases: the filter's covariances are consistent), so that dead reckoning
+// drifts by metres.
+const std::string& Drifting() {
+  static const std::string dir = [] {
+    const std::string d = fs::temp_directory_path() / ("auvslam_pipe_" + std::to_string(::getpid()));
+    const std::string cfg = d + ".yaml";
+    std::ofstream(cfg) << "mission: {duration_s: 300}\nterrain: {cell_m: 2}\n"
+                          "sensors: {multibeam: {enabled: false}, dvl: {std_fraction: 0.03, std_floor_mps: 0.02}, "
+                          "attitude: {heading_std_deg: 2.0, rate_std_degps: 0.5}}\n";
+    SimulationRequest r;
+    r.scenario = "bathy-survey";
+    r.config_path = cfg;
+    r.out_dir = d;
+    SimulationSummary sum;
+    const Status s = Simulate(r, &sum);
+    EXPECT_TRUE(s.ok()) << s.message();
+    return d;
+  }();
+  return dir;
+}
+
+LoopConstraint TruthConstraint(double t_from, double t_to, const std::vector<StampedPose>& gt, double bias_m = 0) {
+  auto at = [&](double t) {
+    for (const auto& p : gt)
+      if (std::abs(p.t.seconds() - t) < 1e-6) return p.pose;
+    return SE3();
+  };
+  const SE3 rel = Between(at(t_from), at(t_to));
+  LoopConstraint c;
+  c.t_from = Time::FromSeconds(t_from);
+  c.t_to = Time::FromSeconds(t_to);
+  c.relative << rel.translation().x() + bias_m, rel.translation().y(), 0, 0, 0, RollPitchYawFromQuaternion(rel.quaternion())(2);
+  c.covariance.setZero();
+  c.covariance(0, 0) = c.covariance(1, 1) = 0.01;
+  c.covariance(5, 5) = 1e-4;
+  c.score = 1;
+  return c;
+}
+
+std::string WriteConstraints(const std::vector<LoopConstraint>& cs) {
+  const std::string path = fs::temp_directory_path() / ("auvslam_lc_" + std::to_string(::getpid()) + ".csv");
+  std::ofstream(path) << ConstraintsToCsv(cs);
+  return path;
+}
+
+double Ate(const std::string& backend, const std::string& constraints, const std::string& config = "") {
+  RunRequest r;
+  r.dataset_dir = Drifting();
+  r.backend = backend;
+  r.constraints_path = constraints;
+  r.config_path = config;
+  RunOutcome out;
+  const Status s = RunBackend(r, &out);
+  EXPECT_TRUE(s.ok()) << s.message();
+  return out.metrics.ate_rmse_m;
+}
+
+TEST(Pipeline, TheSmootherUsesConstraintsAndDeadReckoningIgnoresThem) {
+  std::vector<StampedPose> gt;
+  ASSERT_TRUE(ReadTum(Drifting() + "/groundtruth.tum", &gt).ok());
+  std::vector<LoopConstraint> cs;
+  // Loop closures back to the start area.
+  for (double t = 60; t <= 300; t += 30) cs.push_back(TruthConstraint(0.0, t, gt));
+  const std::string path = WriteConstraints(cs);
+  // Round trip of the contract's CSV.
+  std::vector<LoopConstraint> back;
+  ASSERT_TRUE(ReadConstraints(path, &back).ok());
+  ASSERT_EQ(back.size(), cs.size());
+  EXPECT_EQ(back[2].relative, cs[2].relative);
+  EXPECT_EQ(back[2].covariance, cs[2].covariance);
+
+  const double dr = Ate("dr", ""), dr_lc = Ate("dr", path);
+  // Dead reckoning ignores constraints; only its sampling changes (an
+  // increment also ends at each constraint time).
+  EXPECT_NEAR(dr, dr_lc, 0.03 * dr);
+  const double pg = Ate("posegraph", ""), pg_lc = Ate("posegraph", path);
+  EXPECT_NEAR(pg, dr, 0.05 * dr + 1e-3);  // without constraints it is dead reckoning
+  EXPECT_LT(pg_lc, 0.5 * dr) << "dr " << dr << " posegraph " << pg_lc;
+  fs::remove(path);
+}
+
+TEST(Pipeline, RobustKernelResistsAFalseLoopClosure) {
+  std::vector<StampedPose> gt;
+  ASSERT_TRUE(ReadTum(Drifting() + "/groundtruth.tum", &gt).ok());
+  std::vector<LoopConstraint> cs;
+  for (double t = 60; t <= 300; t += 30) cs.push_back(TruthConstraint(0.0, t, gt));
+  cs.push_back(TruthConstraint(100.0, 250.0, gt, 25.0));  // 25 m wrong
+  const std::string path = WriteConstraints(cs);
+  const std::string cfg = path + ".yaml";
+  std::ofstream(cfg) << "backends:\n  posegraph:\n    robust: none\n";
+  const double plain = Ate("posegraph", path, cfg);
+  std::ofstream(cfg) << "backends:\n  posegraph:\n    robust: dcs\n";
+  const double dcs = Ate("posegraph", path, cfg);
+  EXPECT_LT(dcs, 0.5 * plain) << "plain " << plain << " dcs " << dcs;
+  fs::remove(path);
+  fs::remove(cfg);
+}
+
+TEST(ConstraintsFile, BadLinesNameLineAndField) {
+  const std::string path = fs::temp_directory_path() / ("auvslam_lcbad_" + std::to_string(::getpid()) + ".csv");
+  std::string csv = ConstraintsToCsv({});
+  csv += "1,2,0,0,0,0,0,0";
+  for (int k = 0; k < 21; ++k) csv += k == 0 || k == 6 || k == 20 ? ",1" : ",0";
+  csv += ",0.9\n3,2";
+  for (int k = 0; k < 28; ++k) csv += ",0";
+  csv += "\n";
+  std::ofstream(path) << csv;
+  std::vector<LoopConstraint> cs;
+  const Status s = ReadConstraints(path, &cs);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find(path + ":3: field 't_to'"), std::string::npos) << s.message();
+  fs::remove(path);
+}
+
+}  // namespace
+}  // namespace auvslam
