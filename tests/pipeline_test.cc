@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 #include "datasets/sim/simulator.h"
@@ -112,6 +113,48 @@ TEST(Pipeline, RobustKernelResistsAFalseLoopClosure) {
   EXPECT_LT(dcs, 0.5 * plain) << "plain " << plain << " dcs " << dcs;
   fs::remove(path);
   fs::remove(cfg);
+}
+
+TEST(Pipeline, SmootherCovariancesAndOnlineWindowMode) {
+  std::vector<StampedPose> gt;
+  ASSERT_TRUE(ReadTum(Drifting() + "/groundtruth.tum", &gt).ok());
+  std::vector<LoopConstraint> cs;
+  for (double t = 60; t <= 300; t += 30) cs.push_back(TruthConstraint(0.0, t, gt));
+  const std::string path = WriteConstraints(cs);
+  RunRequest r;
+  r.dataset_dir = Drifting();
+  r.backend = "posegraph";
+  r.constraints_path = path;
+  RunOutcome batch;
+  ASSERT_TRUE(RunBackend(r, &batch).ok());
+  int with_cov = 0;
+  for (const auto& p : batch.result.trajectory) {
+    if (!p.covariance) continue;
+    ++with_cov;
+    const Eigen::Matrix<double, 6, 6>& C = *p.covariance;
+    EXPECT_LT((C - C.transpose()).norm(), 1e-12);
+    using Solver6 = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>;
+    EXPECT_GE(Solver6(C).eigenvalues().minCoeff(), -1e-12);
+  }
+  EXPECT_EQ(with_cov, static_cast<int>(batch.result.trajectory.size()));
+  // Uncertainty grows away from the known start between loop closures.
+  EXPECT_GT((*batch.result.trajectory[40].covariance)(0, 0), (*batch.result.trajectory[5].covariance)(0, 0));
+  r.config_path = path + ".yaml";
+  std::ofstream(r.config_path) << "backends:\n  posegraph:\n    window_s: 60\n    window_every: 5\n";
+  RunOutcome online;
+  ASSERT_TRUE(RunBackend(r, &online).ok());
+  EXPECT_GT(online.result.summary.counters["window_solves"], 10);
+  RunRequest d = r;
+  d.backend = "dr";
+  d.config_path.clear();
+  RunOutcome dr;
+  ASSERT_TRUE(RunBackend(d, &dr).ok());
+  // The causal estimate uses each loop closure as it arrives: better than
+  // DR, not better than the batch smoother.
+  EXPECT_LT(online.metrics.ate_rmse_m, dr.metrics.ate_rmse_m);
+  EXPECT_GE(online.metrics.ate_rmse_m, batch.metrics.ate_rmse_m * 0.9);
+  fs::remove(path);
+  fs::remove(r.config_path);
 }
 
 TEST(ConstraintsFile, BadLinesNameLineAndField) {

@@ -310,6 +310,43 @@ class RangeModelPrior : public ceres::SizedCostFunction<2, 2> {
 };
 }  // namespace
 
+namespace {
+class Landmark2dCost : public ceres::SizedCostFunction<2, 3, 2> {
+ public:
+  Landmark2dCost(const Eigen::Vector2d& z, const Eigen::Matrix2d& info) : z_(z), U_(UpperCholesky(info)) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    const double c = std::cos(p[0][2]), s = std::sin(p[0][2]);
+    const Eigen::Vector2d d(p[1][0] - p[0][0], p[1][1] - p[0][1]);
+    Eigen::Matrix2d RT;
+    RT << c, s, -s, c;
+    Eigen::Map<Eigen::Vector2d> res(r);
+    res = U_ * (RT * d - z_);
+    if (J && J[0]) {
+      Eigen::Matrix<double, 2, 3> Jp;
+      Jp.leftCols<2>() = -RT;
+      Eigen::Matrix2d dRT;
+      dRT << -s, c, -c, -s;
+      Jp.col(2) = dRT * d;
+      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> j0(J[0]);
+      j0 = U_ * Jp;
+    }
+    if (J && J[1]) {
+      Eigen::Map<Eigen::Matrix<double, 2, 2, Eigen::RowMajor>> j1(J[1]);
+      j1 = U_ * RT;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d z_;
+  Eigen::Matrix2d U_;
+};
+}  // namespace
+
+ceres::CostFunction* NewLandmark2dCost(const Eigen::Vector2d& z, const Eigen::Matrix2d& info) {
+  return new Landmark2dCost(z, info);
+}
+
 ceres::CostFunction* NewRangeModelPrior(double sigma_scale, double sigma_bias) {
   return new RangeModelPrior(sigma_scale, sigma_bias);
 }

@@ -53,6 +53,9 @@ ceres::CostFunction* NewPositionPrior2dCost(const Eigen::Vector2d& z, const Eige
 // (or above) the beacon, with the shared range model [s, c]:
 // (s sqrt(|p_xy - b_xy|^2 + dz^2) + c - r) / sigma. Parameters: pose, model.
 ceres::CostFunction* NewRange2dCost(const Eigen::Vector2d& beacon_xy, double dz, double range, double sigma);
+// A landmark observed from a 2D pose: U (R(theta)^T (l - t) - z), with
+// Omega = U^T U. Parameters: pose [x, y, theta], landmark [x, y].
+ceres::CostFunction* NewLandmark2dCost(const Eigen::Vector2d& z, const Eigen::Matrix2d& information);
 // Prior on the range model: [(s - 1) / sigma_s, c / sigma_c].
 ceres::CostFunction* NewRangeModelPrior(double sigma_scale, double sigma_bias);
 

@@ -72,6 +72,12 @@ TEST(PoseGraphCosts, AnalyticJacobiansMatchNumericDifferentiation) {
     EXPECT_TRUE(Check(NewGeodesic2dCost(Eigen::Vector3d(m.translation().x(), m.translation().y(), Yaw(m)),
                                         RandomInformation(&rng, 3)),
                       {nullptr, nullptr}, p3));
+    std::vector<std::vector<double>> p4 = {p3[0], {rng.Gaussian(0, 5), rng.Gaussian(0, 5)}};
+    EXPECT_TRUE(Check(NewLandmark2dCost(Eigen::Vector2d(rng.Gaussian(), rng.Gaussian()), RandomInformation(&rng, 2)),
+                      {nullptr, nullptr}, p4));
+    std::vector<std::vector<double>> p5 = {p3[0], {1.0 + rng.Gaussian(0, 0.01), rng.Gaussian()}};
+    EXPECT_TRUE(Check(NewRange2dCost(Eigen::Vector2d(rng.Gaussian(0, 9), rng.Gaussian(0, 9)), 3.0, 20.0, 0.5),
+                      {nullptr, nullptr}, p5));
   }
 }
 
