@@ -210,28 +210,103 @@ class Geodesic2dCost : public ceres::SizedCostFunction<3, 3, 3> {
   Eigen::Matrix3d U_;
 };
 
-struct Geodesic3dFunctor {
-  Geodesic3dFunctor(const SE3& m, const Eigen::Matrix<double, 6, 6>& info)
-      : qm_inv(m.quaternion().conjugate()), tm(m.translation()), U(UpperCholesky(info)) {}
-  template <typename T>
-  bool operator()(const T* ti, const T* qi, const T* tj, const T* qj, T* r) const {
-    Eigen::Map<const Eigen::Matrix<T, 3, 1>> t_i(ti), t_j(tj);
-    Eigen::Map<const Eigen::Quaternion<T>> q_i(qi), q_j(qj);
-    const Eigen::Quaternion<T> qmi = qm_inv.cast<T>();
-    const Eigen::Quaternion<T> qi_inv = q_i.conjugate();
-    const Eigen::Matrix<T, 3, 1> t_ij = qi_inv * (t_j - t_i);
-    Eigen::Quaternion<T> qE = qmi * (qi_inv * q_j);
-    const Eigen::Matrix<T, 3, 1> tE = qmi * (t_ij - tm.cast<T>());
-    if (qE.w() < T(0)) qE.coeffs() = -qE.coeffs();
-    Eigen::Matrix<T, 6, 1> e;
-    e << tE, qE.vec();
-    Eigen::Map<Eigen::Matrix<T, 6, 1>> res(r);
-    res = U.cast<T>() * e;
+// Quaternion product matrices (Eigen storage order x, y, z, w):
+// a (x) b = Left(a) b = Right(b) a.
+Eigen::Matrix4d QuatLeft(const Eigen::Quaterniond& a) {
+  const double x = a.x(), y = a.y(), z = a.z(), w = a.w();
+  Eigen::Matrix4d L;
+  L << w, -z, y, x,
+       z, w, -x, y,
+      -y, x, w, z,
+      -x, -y, -z, w;
+  return L;
+}
+Eigen::Matrix4d QuatRight(const Eigen::Quaterniond& b) {
+  const double x = b.x(), y = b.y(), z = b.z(), w = b.w();
+  Eigen::Matrix4d R;
+  R << w, z, -y, x,
+      -z, w, x, y,
+       y, -x, w, z,
+      -x, -y, -z, w;
+  return R;
+}
+
+// d (R(q)^T v) / d [qx qy qz qw] with R(q) = (w^2 - |u|^2) I + 2 u u^T + 2 w [u]x
+// (exact on unit quaternions, where the manifold keeps q).
+Eigen::Matrix<double, 3, 4> DRotTransposeTimes(const Eigen::Quaterniond& q, const Eigen::Vector3d& v) {
+  const Eigen::Vector3d u = q.vec();
+  const double w = q.w();
+  Eigen::Matrix<double, 3, 4> J;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d e = Eigen::Vector3d::Unit(k);
+    J.col(k) = -2 * u(k) * v + 2 * (e * u.dot(v) + u * v(k)) - 2 * w * e.cross(v);
+  }
+  J.col(3) = 2 * w * v - 2 * u.cross(v);
+  return J;
+}
+
+// g2o EDGE_SE3:QUAT error e = [t(E); vec(q(E)), w >= 0], E = Z^-1 X_i^-1 X_j,
+// whitened by the upper Cholesky factor U; analytic Jacobians with respect
+// to t_i, q_i, t_j, q_j (ambient quaternion coordinates; Ceres applies the
+// quaternion manifold).
+class Geodesic3dCost : public ceres::SizedCostFunction<6, 3, 4, 3, 4> {
+ public:
+  Geodesic3dCost(const SE3& m, const Eigen::Matrix<double, 6, 6>& info)
+      : qm_inv_(m.quaternion().conjugate()), tm_(m.translation()), U_(UpperCholesky(info)) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    const Eigen::Map<const Eigen::Vector3d> ti(p[0]), tj(p[2]);
+    const Eigen::Map<const Eigen::Quaterniond> qi(p[1]), qj(p[3]);
+    const Eigen::Quaterniond qi_inv = qi.conjugate();
+    const Eigen::Vector3d dt = tj - ti;
+    const Eigen::Matrix3d RmT = qm_inv_.toRotationMatrix();
+    const Eigen::Vector3d tE = RmT * (qi_inv * dt - tm_);
+    const Eigen::Quaterniond qE = qm_inv_ * (qi_inv * qj);
+    const double sign = qE.w() < 0 ? -1.0 : 1.0;
+    Eigen::Matrix<double, 6, 1> e;
+    e << tE, sign * qE.vec();
+    Eigen::Map<Eigen::Matrix<double, 6, 1>> res(r);
+    res = U_ * e;
+    if (!J) return true;
+    const Eigen::Matrix3d RiT = qi_inv.toRotationMatrix();
+    // q_E = Left(qm^-1) Right(q_j) conj(q_i) = Left(qm^-1 q_i^-1) q_j.
+    const Eigen::Matrix4d conj = Eigen::Vector4d(-1, -1, -1, 1).asDiagonal();
+    const Eigen::Matrix4d dq_dqi = QuatLeft(qm_inv_) * QuatRight(qj) * conj;
+    const Eigen::Matrix4d dq_dqj = QuatLeft(qm_inv_ * qi_inv);
+    using J63 = Eigen::Matrix<double, 6, 3, Eigen::RowMajor>;
+    using J64 = Eigen::Matrix<double, 6, 4, Eigen::RowMajor>;
+    if (J[0]) {
+      Eigen::Matrix<double, 6, 3> A = Eigen::Matrix<double, 6, 3>::Zero();
+      A.topRows<3>() = -RmT * RiT;
+      Eigen::Map<J63> j(J[0]);
+      j = U_ * A;
+    }
+    if (J[1]) {
+      Eigen::Matrix<double, 6, 4> A;
+      A.topRows<3>() = RmT * DRotTransposeTimes(qi, dt);
+      A.bottomRows<3>() = sign * dq_dqi.topRows<3>();
+      Eigen::Map<J64> j(J[1]);
+      j = U_ * A;
+    }
+    if (J[2]) {
+      Eigen::Matrix<double, 6, 3> A = Eigen::Matrix<double, 6, 3>::Zero();
+      A.topRows<3>() = RmT * RiT;
+      Eigen::Map<J63> j(J[2]);
+      j = U_ * A;
+    }
+    if (J[3]) {
+      Eigen::Matrix<double, 6, 4> A;
+      A.topRows<3>().setZero();
+      A.bottomRows<3>() = sign * dq_dqj.topRows<3>();
+      Eigen::Map<J64> j(J[3]);
+      j = U_ * A;
+    }
     return true;
   }
-  Eigen::Quaterniond qm_inv;
-  Eigen::Vector3d tm;
-  Eigen::Matrix<double, 6, 6> U;
+
+ private:
+  Eigen::Quaterniond qm_inv_;
+  Eigen::Vector3d tm_;
+  Eigen::Matrix<double, 6, 6> U_;
 };
 
 class PositionPrior2dCost : public ceres::SizedCostFunction<2, 3> {
@@ -379,7 +454,7 @@ ceres::CostFunction* NewGeodesic2dCost(const Eigen::Vector3d& m, const Eigen::Ma
   return new Geodesic2dCost(m, info);
 }
 ceres::CostFunction* NewGeodesic3dCost(const SE3& m, const Eigen::Matrix<double, 6, 6>& info) {
-  return new ceres::AutoDiffCostFunction<Geodesic3dFunctor, 6, 3, 4, 3, 4>(new Geodesic3dFunctor(m, info));
+  return new Geodesic3dCost(m, info);
 }
 
 void DcsLoss::Evaluate(double s, double rho[3]) const {
