@@ -4,9 +4,12 @@ add_library(auvslam_frontend
   constraints_io.cc
   frontend.cc
   nav_filter.cc
-  pose_filter.cc)
+  occupancy_grid.cc
+  pose_filter.cc
+  scan_matcher.cc)
 target_link_libraries(auvslam_frontend PUBLIC auvslam_filters)
 
 if(BUILD_TESTING)
   auvslam_test(nav_filter_test auvslam_frontend)
+  auvslam_test(grid_matcher_test auvslam_frontend)
 endif()

@@ -1,0 +1,141 @@
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+#include <gtest/gtest.h>
+
+#include "datasets/random.h"
+#include "datasets/sim/world2d.h"
+#include "frontend/depth_grid.h"
+#include "frontend/occupancy_grid.h"
+#include "frontend/scan_matcher.h"
+
+namespace auvslam {
+namespace {
+
+TEST(OccupancyGrid, LogOddsEqualHandComputedValues) {
+  OccupancyGridOptions o;  // p_hit 0.7, p_miss 0.4, prior 0.5
+  OccupancyGrid g(o, 0, 0, 10, 10);
+  g.InsertRay(Eigen::Vector2d(0.1, 0.1), Eigen::Vector2d(1.1, 0.1), true);  // cells (0..4, 0), hit at (4, 0)
+  const double lhit = std::log(0.7 / 0.3), lmiss = std::log(0.4 / 0.6);
+  EXPECT_NEAR(g.LogOdds(4, 0), lhit, 1e-6);
+  EXPECT_NEAR(g.LogOdds(2, 0), lmiss, 1e-6);
+  EXPECT_NEAR(g.Probability(4, 0), 0.7, 1e-6);  // eq. (8)
+  EXPECT_NEAR(g.LogOdds(5, 0), 0.0, 0);          // untouched: l_0 = 0
+  g.InsertRay(Eigen::Vector2d(0.1, 0.1), Eigen::Vector2d(1.1, 0.1), true);
+  EXPECT_NEAR(g.LogOdds(4, 0), 2 * lhit, 1e-6);
+  g.InsertRay(Eigen::Vector2d(0.1, 0.1), Eigen::Vector2d(1.6, 0.1), true);  // now a miss at (4, 0)
+  EXPECT_NEAR(g.LogOdds(4, 0), 2 * lhit + lmiss, 1e-6);
+  // Clamping.
+  for (int k = 0; k < 50; ++k) g.InsertRay(Eigen::Vector2d(0.1, 0.1), Eigen::Vector2d(0.1, 2.1), true);
+  EXPECT_NEAR(g.LogOdds(0, 8), o.l_max, 1e-6);
+}
+
+TEST(OccupancyGrid, BresenhamCells) {
+  std::vector<std::pair<int, int>> c;
+  BresenhamLine(0, 0, 3, 1, &c);
+  const std::vector<std::pair<int, int>> want = {{0, 0}, {1, 0}, {2, 1}, {3, 1}};
+  EXPECT_EQ(c, want);
+  BresenhamLine(2, 2, 2, -1, &c);
+  EXPECT_EQ(c.size(), 4u);
+  EXPECT_EQ(c.back(), std::make_pair(2, -1));
+}
+
+TEST(DepthGrid, InformationFilterPerCell) {
+  DepthGrid g(0, 0, 1.0, 4, 4);
+  ASSERT_TRUE(g.Update(1.5, 2.5, 10.0, 1.0));
+  ASSERT_TRUE(g.Update(1.2, 2.9, 12.0, 4.0));
+  EXPECT_FALSE(g.Update(9, 9, 1, 1));
+  double d, v;
+  ASSERT_TRUE(g.Get(1, 2, &d, &v));
+  EXPECT_NEAR(d, (10.0 / 1 + 12.0 / 4) / (1 + 0.25), 1e-12);
+  EXPECT_NEAR(v, 1 / 1.25, 1e-12);
+  EXPECT_FALSE(g.Get(0, 0, &d, &v));
+}
+
+World2d TestWorld() {
+  World2d w;
+  w.AddPolygon({{0, 0}, {30, 0}, {30, 20}, {0, 20}});
+  w.AddSegment({10, 0}, {10, 8});
+  w.AddSegment({18, 20}, {18, 13});
+  w.AddSegment({22, 6}, {27, 6});
+  w.AddCircle({6, 14}, 0.8);
+  w.AddCircle({24, 15}, 0.5);
+  return w;
+}
+
+std::vector<Eigen::Vector2d> Scan(const World2d& w, const SE2& pose, double fov, int beams, double max_range, Rng* rng) {
+  std::vector<Eigen::Vector2d> pts;
+  for (int i = 0; i < beams; ++i) {
+    const double b = -fov / 2 + fov * i / (beams - 1);
+    double r, c;
+    if (w.RayCast(pose.translation(), pose.yaw() + b, max_range, &r, &c)) {
+      if (rng) r += rng->Gaussian(0, 0.02);
+      pts.emplace_back(r * std::cos(b), r * std::sin(b));
+    }
+  }
+  return pts;
+}
+
+TEST(ScanMatchers, RecoverAKnownOffsetFromPerturbedStarts) {
+  const World2d world = TestWorld();
+  OccupancyGridOptions go;
+  go.resolution_m = 0.2;
+  OccupancyGrid grid(go, -1, -1, 165, 115);
+  Rng rng(5);
+  // Map from a few known poses (full turns of a 2D sonar).
+  for (const SE2& p : {SE2(5, 5, 0), SE2(15, 10, 1), SE2(25, 10, 2), SE2(6, 17, -1), SE2(20, 4, 3)}) {
+    grid.InsertScan(p, Scan(world, p, 2 * M_PI * 0.999, 720, 40, &rng));
+  }
+  const ScanMatcherOptions defaults;
+  int trial = 0;
+  for (const SE2& truth : {SE2(8, 12, 0.3), SE2(20, 8, 2.0), SE2(14, 15, -1.2)}) {
+    // A forward-looking 130 deg scan, as seed 003's sonar.
+    const std::vector<Eigen::Vector2d> scan = Scan(world, truth, 130 * M_PI / 180, 256, 40, &rng);
+    std::vector<Eigen::Vector2d> world_pts;
+    for (const auto& p : scan) world_pts.push_back(truth * p);
+    const BinaryGrid submap = grid.Binarize(0.6, world_pts, 3.0);
+    for (const char* method : {"exhaustive", "ga", "pso-ga"}) {
+      ScanMatcherOptions o = defaults;
+      o.method = method;
+      auto matcher = ScanMatcher::Create(o);
+      ScanMatchRequest req;
+      req.points_body = &scan;
+      req.prior = truth * SE2(0.6, -0.5, 0.06);
+      req.window = Eigen::Vector3d(1.2, 1.2, 0.12);
+      req.seed = 7 + trial;
+      const ScanMatchResult res = matcher->Match(submap, req);
+      SCOPED_TRACE(std::string(method) + " trial " + std::to_string(trial));
+      EXPECT_TRUE(res.success) << res.score;
+      EXPECT_LT((res.pose.translation() - truth.translation()).norm(), 0.3);
+      EXPECT_LT(std::abs(WrapAngle(res.pose.yaw() - truth.yaw())), 0.03);
+      EXPECT_GT(res.summary.evaluations, 0);
+      // Covariance symmetric positive definite.
+      EXPECT_LT((res.covariance - res.covariance.transpose()).norm(), 1e-15);
+      EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(res.covariance).eigenvalues().minCoeff(), 0.0);
+    }
+    ++trial;
+  }
+}
+
+TEST(ScanMatchers, SameSeedSameResult) {
+  const World2d world = TestWorld();
+  OccupancyGridOptions go;
+  go.resolution_m = 0.2;
+  OccupancyGrid grid(go, -1, -1, 165, 115);
+  grid.InsertScan(SE2(15, 10, 0), Scan(world, SE2(15, 10, 0), 2 * M_PI * 0.999, 720, 40, nullptr));
+  const std::vector<Eigen::Vector2d> scan = Scan(world, SE2(15, 10, 0.1), 2.2, 200, 40, nullptr);
+  ScanMatcherOptions o;
+  auto m = ScanMatcher::Create(o);
+  ScanMatchRequest req;
+  req.points_body = &scan;
+  req.prior = SE2(15.3, 9.8, 0.05);
+  const BinaryGrid map = grid.Binarize(0.6);
+  const ScanMatchResult a = m->Match(map, req), b = m->Match(map, req);
+  EXPECT_EQ(a.pose.x(), b.pose.x());
+  EXPECT_EQ(a.pose.yaw(), b.pose.yaw());
+  req.seed = 99;
+  EXPECT_TRUE(m->Match(map, req).success);
+}
+
+}  // namespace
+}  // namespace auvslam

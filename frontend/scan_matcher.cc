@@ -1,0 +1,234 @@
+#include "frontend/scan_matcher.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "datasets/random.h"
+
+namespace auvslam {
+
+double MatchScore(const BinaryGrid& map, const std::vector<Eigen::Vector2d>& pts, const SE2& pose) {
+  if (pts.empty()) return 0;
+  const double c = std::cos(pose.yaw()), s = std::sin(pose.yaw());
+  int hits = 0;
+  for (const auto& p : pts) {
+    const Eigen::Vector2d w(pose.x() + c * p.x() - s * p.y(), pose.y() + s * p.x() + c * p.y());
+    hits += map.AtPoint(w);
+  }
+  return static_cast<double>(hits) / pts.size();
+}
+
+bool ScanMatcherOptions::IsValid(std::string* error) const {
+  if (method != "exhaustive" && method != "ga" && method != "pso-ga") {
+    *error = "scan matcher method must be exhaustive, ga or pso-ga";
+    return false;
+  }
+  if (population < 4 || generations < 1 || exhaustive_step_cells <= 0 || min_score < 0 || min_score > 1) {
+    *error = "scan matcher: population >= 4, generations >= 1, exhaustive_step_cells > 0, min_score in [0, 1]";
+    return false;
+  }
+  return true;
+}
+
+namespace {
+
+using Pose3 = Eigen::Vector3d;  // x, y, yaw
+
+struct Evaluator {
+  const BinaryGrid& map;
+  const std::vector<Eigen::Vector2d>& pts;
+  long evaluations = 0;
+  // Disagreement (seed 003 fitness): lower is better.
+  double Disagreement(const Pose3& x) {
+    ++evaluations;
+    return 1.0 - MatchScore(map, pts, SE2(x(0), x(1), x(2)));
+  }
+};
+
+// Covariance from the evaluated samples: weights exp(-N (f - f*) / 2) with N
+// the number of points (a likelihood in the number of disagreeing points),
+// floored at the map's resolution.
+Eigen::Matrix3d SampleCovariance(const std::vector<Pose3>& xs, const std::vector<double>& fs, const Pose3& best,
+                                 double best_f, int n_points, double resolution, double yaw_floor) {
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  double wsum = 0;
+  for (size_t k = 0; k < xs.size(); ++k) {
+    const double w = std::exp(-0.5 * n_points * (fs[k] - best_f));
+    Pose3 d = xs[k] - best;
+    d(2) = WrapAngle(d(2));
+    C += w * d * d.transpose();
+    wsum += w;
+  }
+  if (wsum > 0) C /= wsum;
+  const double sr = resolution / 2;
+  C += Eigen::Vector3d(sr * sr, sr * sr, yaw_floor * yaw_floor).asDiagonal();
+  return 0.5 * (C + C.transpose());
+}
+
+class ExhaustiveMatcher : public ScanMatcher {
+ public:
+  explicit ExhaustiveMatcher(const ScanMatcherOptions& o) : o_(o) {}
+  ScanMatchResult Match(const BinaryGrid& map, const ScanMatchRequest& r) const override {
+    const auto t0 = std::chrono::steady_clock::now();
+    Evaluator ev{map, *r.points_body};
+    double max_range = 1.0;
+    for (const auto& p : *r.points_body) max_range = std::max(max_range, p.norm());
+    const double dt = map.resolution_m * o_.exhaustive_step_cells, dyaw = dt / max_range;
+    const Pose3 prior(r.prior.x(), r.prior.y(), r.prior.yaw());
+    const int nx = static_cast<int>(std::ceil(r.window(0) / dt)), ny = static_cast<int>(std::ceil(r.window(1) / dt));
+    const int na = static_cast<int>(std::ceil(r.window(2) / dyaw));
+    Pose3 best = prior;
+    double best_f = 2;
+    for (int a = -na; a <= na; ++a)
+      for (int i = -nx; i <= nx; ++i)
+        for (int j = -ny; j <= ny; ++j) {
+          const Pose3 x = prior + Pose3(i * dt, j * dt, a * dyaw);
+          const double f = ev.Disagreement(x);
+          if (f < best_f) {
+            best_f = f;
+            best = x;
+          }
+        }
+    // The covariance from the neighbourhood of the best pose.
+    std::vector<Pose3> xs;
+    std::vector<double> fs;
+    for (int a = -2; a <= 2; ++a)
+      for (int i = -3; i <= 3; ++i)
+        for (int j = -3; j <= 3; ++j) {
+          const Pose3 x = best + Pose3(i * dt, j * dt, a * dyaw);
+          xs.push_back(x);
+          fs.push_back(ev.Disagreement(x));
+        }
+    ScanMatchResult res;
+    res.pose = SE2(best(0), best(1), best(2));
+    res.score = 1 - best_f;
+    res.success = res.score >= o_.min_score;
+    res.covariance = SampleCovariance(xs, fs, best, best_f, static_cast<int>(r.points_body->size()), map.resolution_m, dyaw / 2);
+    res.summary.iterations = 1;
+    res.summary.evaluations = ev.evaluations;
+    res.summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return res;
+  }
+
+ private:
+  ScanMatcherOptions o_;
+};
+
+// GA and PSO-GA share the population machinery (seed 003 §3.3, Fig. 6).
+class GeneticMatcher : public ScanMatcher {
+ public:
+  GeneticMatcher(const ScanMatcherOptions& o, bool pso) : o_(o), pso_(pso) {}
+  ScanMatchResult Match(const BinaryGrid& map, const ScanMatchRequest& r) const override {
+    const auto t0 = std::chrono::steady_clock::now();
+    Evaluator ev{map, *r.points_body};
+    Rng rng(r.seed);
+    const Pose3 prior(r.prior.x(), r.prior.y(), r.prior.yaw());
+    const Pose3 w = r.window;
+    const int n = o_.population;
+    auto clamp = [&](Pose3 x) {
+      for (int k = 0; k < 3; ++k) x(k) = std::clamp(x(k), prior(k) - w(k), prior(k) + w(k));
+      return x;
+    };
+    // Initial population: uniform in the window, the prior included.
+    std::vector<Pose3> x(n), v(n, Pose3::Zero()), pbest(n);
+    std::vector<double> f(n), pbest_f(n);
+    for (int k = 0; k < n; ++k) {
+      x[k] = k == 0 ? prior : prior + Pose3(rng.Uniform(-w(0), w(0)), rng.Uniform(-w(1), w(1)), rng.Uniform(-w(2), w(2)));
+      f[k] = ev.Disagreement(x[k]);
+      pbest[k] = x[k];
+      pbest_f[k] = f[k];
+    }
+    std::vector<Pose3> all_x(x);
+    std::vector<double> all_f(f);
+    std::vector<int> order(n);
+    int gen = 0;
+    for (; gen < o_.generations; ++gen) {
+      // Rank by fitness; the worse half is dropped.
+      std::iota(order.begin(), order.end(), 0);
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return f[a] < f[b]; });
+      const int half = n / 2;
+      std::vector<Pose3> nx(n), nv(n), npb(n);
+      std::vector<double> nf(n), npbf(n);
+      for (int k = 0; k < half; ++k) {
+        nx[k] = x[order[k]];
+        nf[k] = f[order[k]];
+        nv[k] = v[order[k]];
+        npb[k] = pbest[order[k]];
+        npbf[k] = pbest_f[order[k]];
+      }
+      // Single-point crossover between random survivors refills the population.
+      for (int k = half; k < n; ++k) {
+        const int a = static_cast<int>(rng.UniformInt(half)), b = static_cast<int>(rng.UniformInt(half));
+        const int cut = 1 + static_cast<int>(rng.UniformInt(2));  // genes [0, cut) from a, the rest from b
+        Pose3 child;
+        for (int g = 0; g < 3; ++g) child(g) = g < cut ? nx[a](g) : nx[b](g);
+        nx[k] = child;
+        nf[k] = ev.Disagreement(child);
+        nv[k] = Pose3::Zero();
+        npb[k] = child;
+        npbf[k] = nf[k];
+      }
+      x.swap(nx);
+      f.swap(nf);
+      v.swap(nv);
+      pbest.swap(npb);
+      pbest_f.swap(npbf);
+      const int g_best = static_cast<int>(std::min_element(f.begin(), f.end()) - f.begin());
+      const Pose3 gbest = x[g_best];
+      // Mutation: GA perturbs at random; PSO-GA moves each individual by a
+      // PSO velocity update and keeps the move only where fitness improves.
+      for (int k = 0; k < n; ++k) {
+        if (k == g_best) continue;
+        Pose3 cand;
+        if (pso_) {
+          const Pose3 r1(rng.Uniform(), rng.Uniform(), rng.Uniform()), r2(rng.Uniform(), rng.Uniform(), rng.Uniform());
+          v[k] = o_.pso_inertia * v[k] + o_.pso_c1 * r1.cwiseProduct(pbest[k] - x[k]) +
+                 o_.pso_c2 * r2.cwiseProduct(gbest - x[k]);
+          cand = clamp(x[k] + v[k]);
+        } else {
+          cand = clamp(x[k] + o_.mutation_std_fraction *
+                                  Pose3(rng.Gaussian() * w(0), rng.Gaussian() * w(1), rng.Gaussian() * w(2)));
+        }
+        const double fc = ev.Disagreement(cand);
+        all_x.push_back(cand);
+        all_f.push_back(fc);
+        if (!pso_ || fc <= f[k]) {  // GA always mutates (elitism spares the best); PSO-GA keeps improvements
+          x[k] = cand;
+          f[k] = fc;
+          if (fc < pbest_f[k]) {
+            pbest[k] = cand;
+            pbest_f[k] = fc;
+          }
+        }
+      }
+    }
+    const int b = static_cast<int>(std::min_element(f.begin(), f.end()) - f.begin());
+    ScanMatchResult res;
+    res.pose = SE2(x[b](0), x[b](1), x[b](2));
+    res.score = 1 - f[b];
+    res.success = res.score >= o_.min_score;
+    res.covariance = SampleCovariance(all_x, all_f, x[b], f[b], static_cast<int>(r.points_body->size()),
+                                      map.resolution_m, map.resolution_m / 20.0);
+    res.summary.iterations = gen;
+    res.summary.evaluations = ev.evaluations;
+    res.summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return res;
+  }
+
+ private:
+  ScanMatcherOptions o_;
+  bool pso_;
+};
+
+}  // namespace
+
+std::unique_ptr<ScanMatcher> ScanMatcher::Create(const ScanMatcherOptions& o) {
+  if (o.method == "exhaustive") return std::make_unique<ExhaustiveMatcher>(o);
+  if (o.method == "ga") return std::make_unique<GeneticMatcher>(o, false);
+  if (o.method == "pso-ga") return std::make_unique<GeneticMatcher>(o, true);
+  return nullptr;
+}
+
+}  // namespace auvslam

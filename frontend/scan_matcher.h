@@ -1,0 +1,74 @@
+// 2D scan matching against a binarised occupancy (sub)map, behind one
+// interface: input a scan (points in the body frame), a prior pose and a
+// search window; output the pose, its covariance, the score and a summary.
+//   exhaustive  every pose on a grid over the window (seed 003 Table 1 baseline)
+//   ga          genetic algorithm alone (seed 003 §3.3 baseline)
+//   pso-ga      seed 003 §3.3: worse half dropped, single-point crossover,
+//               PSO-driven mutation that keeps only improving individuals
+// Fitness (seed 003 §3.3) = disagreement between the scan grid placed by an
+// individual and the binarised local submap: the fraction of scan points
+// that do not land on an occupied cell (lower is better).
+#ifndef AUVSLAM_FRONTEND_SCAN_MATCHER_H_
+#define AUVSLAM_FRONTEND_SCAN_MATCHER_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "datasets/se2.h"
+#include "datasets/status.h"
+#include "frontend/occupancy_grid.h"
+
+namespace auvslam {
+
+struct ScanMatchRequest {
+  const std::vector<Eigen::Vector2d>* points_body = nullptr;
+  SE2 prior;
+  Eigen::Vector3d window = Eigen::Vector3d(2.0, 2.0, 0.2);  // +- x_m, y_m, yaw_rad
+  uint64_t seed = 1;  // randomised matchers
+};
+
+struct ScanMatchSummary {
+  int iterations = 0;
+  long evaluations = 0;
+  double time_s = 0;
+};
+
+struct ScanMatchResult {
+  bool success = false;
+  SE2 pose;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+  double score = 0;  // fraction of points on occupied cells, in [0, 1]
+  ScanMatchSummary summary;
+};
+
+struct ScanMatcherOptions {
+  std::string method = "pso-ga";  // exhaustive | ga | pso-ga
+  // Exhaustive: translation step = the map resolution times this, yaw step
+  // chosen so the farthest point moves by one such step.
+  double exhaustive_step_cells = 1.0;
+  // GA / PSO-GA.
+  int population = 40;
+  int generations = 30;
+  double mutation_std_fraction = 0.1;  // GA mutation, of the window
+  double pso_inertia = 0.6, pso_c1 = 1.5, pso_c2 = 1.5;
+  // A match is a success when at least this fraction of points agrees.
+  double min_score = 0.5;
+  bool IsValid(std::string* error) const;
+};
+
+class ScanMatcher {
+ public:
+  virtual ~ScanMatcher() = default;
+  static std::unique_ptr<ScanMatcher> Create(const ScanMatcherOptions& options);
+  virtual ScanMatchResult Match(const BinaryGrid& map, const ScanMatchRequest& request) const = 0;
+};
+
+// Fraction of `points` (placed at `pose`) that fall on occupied cells.
+double MatchScore(const BinaryGrid& map, const std::vector<Eigen::Vector2d>& points, const SE2& pose);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_FRONTEND_SCAN_MATCHER_H_
