@@ -3,6 +3,7 @@
 add_library(auvslam_frontend
   constraints_io.cc
   frontend.cc
+  loop_closure.cc
   nav_filter.cc
   occupancy_grid.cc
   pose_filter.cc

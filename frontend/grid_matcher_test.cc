@@ -139,3 +139,48 @@ TEST(ScanMatchers, SameSeedSameResult) {
 
 }  // namespace
 }  // namespace auvslam
+
+// Loop closures on a simulated harbour mission (real geometry, FLS model
+// with speckle and clutter): the emitted constraints are mostly correct.
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "datasets/sim/simulator.h"
+#include "frontend/loop_closure.h"
+
+namespace auvslam {
+namespace {
+
+TEST(LoopClosures, HarborFlsConstraintsAreCorrect) {
+  const std::string dir = std::filesystem::temp_directory_path() / ("auvslam_lc_" + std::to_string(::getpid()));
+  const std::string cfg = dir + ".yaml";
+  std::ofstream(cfg) << "duration_s: 330\nlaps: 2\n";
+  SimulationRequest req;
+  req.scenario = "harbor-fls";
+  req.config_path = cfg;
+  req.out_dir = dir;
+  req.has_seed = true;
+  req.seed = 3;
+  SimulationSummary ss;
+  ASSERT_TRUE(Simulate(req, &ss).ok());
+  std::vector<LoopConstraint> cs;
+  LoopClosureSummary sum;
+  ASSERT_TRUE(GenerateLoopClosures(dir, FrontendOptions{}, LoopClosureOptions{}, &cs, &sum).ok());
+  ASSERT_TRUE(sum.has_truth);
+  EXPECT_GE(sum.emitted, 5);
+  EXPECT_GE(sum.precision(), 0.9) << sum.correct << " of " << sum.emitted;
+  for (const auto& c : cs) {
+    EXPECT_LT(c.t_from, c.t_to);
+    const Eigen::Matrix3d C = (Eigen::Matrix3d() << c.covariance(0, 0), c.covariance(0, 1), c.covariance(0, 5),
+                               c.covariance(1, 0), c.covariance(1, 1), c.covariance(1, 5), c.covariance(5, 0),
+                               c.covariance(5, 1), c.covariance(5, 5)).finished();
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().minCoeff(), 0.0);
+  }
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove(cfg);
+}
+
+}  // namespace
+}  // namespace auvslam

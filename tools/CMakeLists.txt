@@ -2,6 +2,7 @@
 # comparison runs and reports. The top layer.
 add_library(auvslam_tools
   cli_common.cc
+  cmd_constraints.cc
   cmd_eval.cc
   cmd_import.cc
   cmd_posegraph.cc

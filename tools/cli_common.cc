@@ -33,6 +33,7 @@ int RunAuvslam(int argc, const char* const* argv) {
   add("simulate", "Simulate an AUV mission (bathy-survey, harbor-fls, iceberg) with ground truth.",
       &AddSimulateCommand);
   add("import", "Convert a real log (stpere, goats, plaza, victoria, carmen) to a dataset.", &AddImportCommand);
+  add("constraints", "Loop-closure constraints from map matching (FLS / 2D scans), as CSV.", &AddConstraintsCommand);
   add("run", "Run one backend on a dataset; writes trajectory.tum and metrics.json.", &AddRunCommand);
   add("posegraph", "Optimise a g2o/TORO pose graph (Ceres; geodesic or chordal cost); prints a JSON summary.",
       &AddPoseGraphCommand);

@@ -1,0 +1,70 @@
+// Loop-closure constraints from map matching (issue "frontend"): the
+// forward-looking-sonar (or 2D range) scans are grouped into local submaps
+// on dead reckoning; when the current submap overlaps an older one (decided
+// from the DR positions and their uncertainty) its scans are matched against
+// the older submap's binarised occupancy grid, and a constraint (relative
+// pose, covariance, score) is emitted when the match passes the score gate
+// and the Mahalanobis gate against the DR prior.
+#ifndef AUVSLAM_FRONTEND_LOOP_CLOSURE_H_
+#define AUVSLAM_FRONTEND_LOOP_CLOSURE_H_
+
+#include <string>
+#include <vector>
+
+#include "frontend/frontend.h"
+#include "frontend/occupancy_grid.h"
+#include "frontend/scan_matcher.h"
+
+namespace auvslam {
+
+struct LoopClosureOptions {
+  int scans_per_submap = 25;         // consecutive scans in one submap (5 s of a 5 Hz FLS)
+  int min_submap_gap = 4;            // do not match against the last few submaps
+  double candidate_distance_m = 8.0; // anchors closer than this (+ 3 sigma of DR) are candidates
+  double window_floor_m = 1.0;       // search window: 3 sigma of the DR prior, at least this
+  double window_max_m = 6.0;
+  double window_yaw_rad = 0.15;
+  double min_score = 0.55;           // fraction of scan points on occupied cells
+  double mahalanobis_prob = 0.999;   // gate of the match against the DR prior (chi-square, 3 dof)
+  double min_points = 150;           // scans points in a submap needed to try
+  double map_threshold = 0.6;        // binarisation of the older submap
+  OccupancyGridOptions grid;         // submap grids (resolution 0.25 m)
+  ScanMatcherOptions matcher;        // pso-ga by default
+  uint64_t seed = 1;
+  template <class B> void Bind(B& b) {
+    b.Field("scans_per_submap", &scans_per_submap);
+    b.Field("min_submap_gap", &min_submap_gap);
+    b.Field("candidate_distance_m", &candidate_distance_m);
+    b.Field("window_floor_m", &window_floor_m);
+    b.Field("window_max_m", &window_max_m);
+    b.Field("window_yaw_rad", &window_yaw_rad);
+    b.Field("min_score", &min_score);
+    b.Field("mahalanobis_prob", &mahalanobis_prob);
+    b.Field("min_points", &min_points);
+    b.Field("map_threshold", &map_threshold);
+    b.Field("resolution_m", &grid.resolution_m);
+    b.Field("matcher", &matcher.method);
+    b.Field("population", &matcher.population);
+    b.Field("generations", &matcher.generations);
+  }
+};
+
+struct LoopClosureSummary {
+  int submaps = 0, candidates = 0, matched = 0, emitted = 0;
+  double match_seconds = 0;
+  // With ground truth (groundtruth.tum): emitted constraints within 0.5 m
+  // and 2 deg of the true relative pose count as correct; recall is over the
+  // candidate pairs whose true anchor distance is below candidate_distance_m.
+  bool has_truth = false;
+  int correct = 0, true_pairs = 0;
+  double precision() const { return emitted ? static_cast<double>(correct) / emitted : 0; }
+  double recall() const { return true_pairs ? static_cast<double>(correct) / true_pairs : 0; }
+};
+
+Status GenerateLoopClosures(const std::string& dataset_dir, const FrontendOptions& frontend,
+                            const LoopClosureOptions& options, std::vector<LoopConstraint>* constraints,
+                            LoopClosureSummary* summary);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_FRONTEND_LOOP_CLOSURE_H_
