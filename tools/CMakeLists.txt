@@ -22,3 +22,8 @@ add_executable(auvslam main.cc)
 target_link_libraries(auvslam PRIVATE auvslam_tools)
 # The contract puts the program at build/auvslam.
 set_target_properties(auvslam PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+# Benchmarks (figures in docs/BENCHMARKS.md).
+add_executable(auvslam_matcher_bench bench/matcher_bench.cc)
+target_link_libraries(auvslam_matcher_bench PRIVATE auvslam_frontend)
+set_target_properties(auvslam_matcher_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,0 +1,111 @@
+// Scan-matcher benchmark (docs/BENCHMARKS.md): per matcher, success rate,
+// pose error and time per match against initial offset, on the scans of a
+// dataset with ground truth (harbor-fls FLS first returns, or imported
+// CARMEN laser scans). The map is built from all scans at their reference
+// poses; each test scan is matched from the truth perturbed by a seeded
+// offset of the given size (random direction, yaw offset of size/20 rad).
+// Usage: auvslam_matcher_bench DATASET_DIR [every_nth_scan=10]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "datasets/dataset.h"
+#include "datasets/random.h"
+#include "datasets/se3.h"
+#include "frontend/occupancy_grid.h"
+#include "frontend/scan_matcher.h"
+
+using namespace auvslam;
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: auvslam_matcher_bench DATASET_DIR [every_nth_scan]\n");
+    return 2;
+  }
+  const int every = argc > 2 ? std::atoi(argv[2]) : 10;
+  Status s;
+  auto reader = DatasetReader::Open(argv[1], &s, {StreamKind::kGroundTruth, StreamKind::kFls, StreamKind::kScan2d});
+  if (!reader) {
+    std::fprintf(stderr, "%s\n", s.message().c_str());
+    return 2;
+  }
+  std::vector<std::pair<Time, SE2>> gt;
+  std::vector<std::pair<Time, std::vector<Eigen::Vector2d>>> scans;
+  Event e;
+  while (reader->Next(&e)) {
+    if (auto* g = std::get_if<GroundTruthPose>(&e.record)) {
+      const Eigen::Vector3d rpy = RollPitchYawFromQuaternion(g->orientation);
+      gt.emplace_back(g->t, SE2(g->position_m.x(), g->position_m.y(), rpy(2)));
+    } else if (auto* f = std::get_if<FlsScan>(&e.record)) {
+      std::vector<Eigen::Vector2d> p;
+      for (size_t i = 0; i < f->bearing_rad.size(); ++i)
+        if (f->first_return_m[i] > 0) p.emplace_back(f->first_return_m[i] * std::cos(f->bearing_rad[i]), f->first_return_m[i] * std::sin(f->bearing_rad[i]));
+      scans.emplace_back(f->t, p);
+    } else if (auto* c = std::get_if<RangeScan2d>(&e.record)) {
+      std::vector<Eigen::Vector2d> p;
+      for (size_t i = 0; i < c->ranges_m.size(); ++i) {
+        const double r = c->ranges_m[i], b = c->angle_min_rad + i * c->angle_increment_rad;
+        if (r > 0 && r < c->range_max_m) p.emplace_back(r * std::cos(b), r * std::sin(b));
+      }
+      scans.emplace_back(c->t, p);
+    }
+  }
+  auto truth_at = [&](Time t) {
+    auto it = std::lower_bound(gt.begin(), gt.end(), t, [](const auto& a, Time v) { return a.first < v; });
+    if (it == gt.end()) --it;
+    return it->second;
+  };
+  double lo_x = 1e300, lo_y = 1e300, hi_x = -1e300, hi_y = -1e300;
+  for (const auto& [t, p] : gt) {
+    lo_x = std::min(lo_x, p.x());
+    lo_y = std::min(lo_y, p.y());
+    hi_x = std::max(hi_x, p.x());
+    hi_y = std::max(hi_y, p.y());
+  }
+  OccupancyGridOptions go;
+  go.resolution_m = 0.1;
+  const double pad = 45;
+  OccupancyGrid grid(go, lo_x - pad, lo_y - pad, static_cast<int>((hi_x - lo_x + 2 * pad) / go.resolution_m),
+                     static_cast<int>((hi_y - lo_y + 2 * pad) / go.resolution_m));
+  for (const auto& [t, p] : scans) grid.InsertScan(truth_at(t), p);
+  std::printf("| matcher | offset | success | median error | median time per match | evaluations |\n|---|---|---|---|---|---|\n");
+  for (const char* method : {"exhaustive", "ga", "pso-ga"}) {
+    for (double off : {0.25, 0.5, 1.0, 2.0}) {
+      ScanMatcherOptions o;
+      o.method = method;
+      auto matcher = ScanMatcher::Create(o);
+      Rng rng(17);
+      std::vector<double> errs, times;
+      long evals = 0;
+      int ok = 0, n = 0;
+      for (size_t k = 0; k < scans.size(); k += every) {
+        const auto& [t, pts] = scans[k];
+        if (pts.size() < 20) continue;
+        const SE2 truth = truth_at(t);
+        std::vector<Eigen::Vector2d> world;
+        for (const auto& p : pts) world.push_back(truth * p);
+        const BinaryGrid sub = grid.Binarize(0.6, world, off + 2.0);
+        const double a = rng.Uniform(-M_PI, M_PI);
+        ScanMatchRequest req;
+        req.points_body = &pts;
+        req.prior = SE2(truth.x() + off * std::cos(a), truth.y() + off * std::sin(a), truth.yaw() + (rng.Uniform() < 0.5 ? -1 : 1) * off / 20);
+        req.window = Eigen::Vector3d(off + 0.5, off + 0.5, off / 20 + 0.05);
+        req.seed = k + 1;
+        const ScanMatchResult r = matcher->Match(sub, req);
+        const double err = (r.pose.translation() - truth.translation()).norm();
+        errs.push_back(err);
+        times.push_back(r.summary.time_s);
+        evals += r.summary.evaluations;
+        ok += err < 0.3 && std::abs(WrapAngle(r.pose.yaw() - truth.yaw())) < M_PI / 180;
+        ++n;
+      }
+      std::sort(errs.begin(), errs.end());
+      std::sort(times.begin(), times.end());
+      std::printf("| %s | %.2f m | %.0f %% (%d/%d) | %.3f m | %.2f ms | %ld |\n", method, off, 100.0 * ok / std::max(n, 1), ok, n,
+                  errs.empty() ? 0 : errs[errs.size() / 2], times.empty() ? 0 : 1000 * times[times.size() / 2], n ? evals / n : 0);
+    }
+  }
+  return 0;
+}
