@@ -7,8 +7,9 @@ add_library(auvslam_frontend
   nav_filter.cc
   occupancy_grid.cc
   pose_filter.cc
-  scan_matcher.cc)
-target_link_libraries(auvslam_frontend PUBLIC auvslam_filters)
+  scan_matcher.cc
+  scan_refine.cc)
+target_link_libraries(auvslam_frontend PUBLIC auvslam_filters Ceres::ceres)
 
 if(BUILD_TESTING)
   auvslam_test(nav_filter_test auvslam_frontend)

@@ -94,9 +94,12 @@ TEST(ScanMatchers, RecoverAKnownOffsetFromPerturbedStarts) {
     std::vector<Eigen::Vector2d> world_pts;
     for (const auto& p : scan) world_pts.push_back(truth * p);
     const BinaryGrid submap = grid.Binarize(0.6, world_pts, 3.0);
-    for (const char* method : {"exhaustive", "ga", "pso-ga"}) {
+    // Plain bnb is exact but picks any of the tied best cells; with the
+    // Ceres refinement it is held to the same tolerance.
+    for (const char* method : {"exhaustive", "ga", "pso-ga", "bnb+refine", "pso-ga+refine"}) {
       ScanMatcherOptions o = defaults;
-      o.method = method;
+      o.method = std::string(method).substr(0, std::string(method).find('+'));
+      o.refine = std::string(method).find("+refine") != std::string::npos;
       auto matcher = ScanMatcher::Create(o);
       ScanMatchRequest req;
       req.points_body = &scan;
@@ -115,6 +118,28 @@ TEST(ScanMatchers, RecoverAKnownOffsetFromPerturbedStarts) {
     }
     ++trial;
   }
+}
+
+TEST(ScanMatchers, BranchAndBoundEqualsExhaustiveSearch) {
+  // Same translation/yaw grid, exact search: the same best score.
+  const World2d world = TestWorld();
+  OccupancyGridOptions go;
+  go.resolution_m = 0.2;
+  OccupancyGrid grid(go, -1, -1, 165, 115);
+  Rng rng(8);
+  for (const SE2& p : {SE2(5, 5, 0), SE2(15, 10, 1), SE2(25, 10, 2)}) grid.InsertScan(p, Scan(world, p, 6.27, 720, 40, &rng));
+  const std::vector<Eigen::Vector2d> scan = Scan(world, SE2(14, 9, 0.7), 2.3, 256, 40, &rng);
+  const BinaryGrid map = grid.Binarize(0.6);
+  ScanMatchRequest req;
+  req.points_body = &scan;
+  req.prior = SE2(14.5, 8.6, 0.75);
+  req.window = Eigen::Vector3d(1.0, 1.0, 0.1);
+  ScanMatcherOptions ex, bb;
+  ex.method = "exhaustive";
+  bb.method = "bnb";
+  const ScanMatchResult a = ScanMatcher::Create(ex)->Match(map, req), b = ScanMatcher::Create(bb)->Match(map, req);
+  EXPECT_NEAR(a.score, b.score, 1e-12);
+  EXPECT_LT(b.summary.evaluations, a.summary.evaluations);
 }
 
 TEST(ScanMatchers, SameSeedSameResult) {

@@ -21,8 +21,8 @@ double MatchScore(const BinaryGrid& map, const std::vector<Eigen::Vector2d>& pts
 }
 
 bool ScanMatcherOptions::IsValid(std::string* error) const {
-  if (method != "exhaustive" && method != "ga" && method != "pso-ga") {
-    *error = "scan matcher method must be exhaustive, ga or pso-ga";
+  if (method != "exhaustive" && method != "ga" && method != "pso-ga" && method != "bnb") {
+    *error = "scan matcher method must be exhaustive, ga, pso-ga or bnb";
     return false;
   }
   if (population < 4 || generations < 1 || exhaustive_step_cells <= 0 || min_score < 0 || min_score > 1) {
@@ -222,9 +222,146 @@ class GeneticMatcher : public ScanMatcher {
   bool pso_;
 };
 
+// Multi-resolution branch and bound (Hess et al. 2016, Algorithm 3): for
+// each yaw, translations are searched over tiles of 2^h cells whose score on
+// the precomputed max-grid of level h bounds every pose inside the tile.
+class BranchAndBoundMatcher : public ScanMatcher {
+ public:
+  explicit BranchAndBoundMatcher(const ScanMatcherOptions& o) : o_(o) {}
+  ScanMatchResult Match(const BinaryGrid& map, const ScanMatchRequest& r) const override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<Eigen::Vector2d>& pts = *r.points_body;
+    const int H = std::max(0, o_.bnb_levels);
+    // Max-grids: level h value at (i, j) = max of base cells [i, i + 2^h) x [j, j + 2^h).
+    std::vector<std::vector<uint8_t>> levels(H + 1);
+    levels[0] = map.occupied;
+    for (int h = 1; h <= H; ++h) {
+      const int step = 1 << (h - 1);
+      levels[h].assign(map.occupied.size(), 0);
+      for (int j = 0; j < map.ny; ++j)
+        for (int i = 0; i < map.nx; ++i) {
+          uint8_t v = 0;
+          for (int dj = 0; dj <= step; dj += step)
+            for (int di = 0; di <= step; di += step) {
+              const int a = i + di, b = j + dj;
+              if (a < map.nx && b < map.ny) v = std::max(v, levels[h - 1][static_cast<size_t>(b) * map.nx + a]);
+            }
+          levels[h][static_cast<size_t>(j) * map.nx + i] = v;
+        }
+    }
+    double max_range = 1.0;
+    for (const auto& p : pts) max_range = std::max(max_range, p.norm());
+    const double res = map.resolution_m, dyaw = res / max_range;
+    const int na = static_cast<int>(std::ceil(r.window(2) / dyaw));
+    const int wx = static_cast<int>(std::ceil(r.window(0) / res)), wy = static_cast<int>(std::ceil(r.window(1) / res));
+    long evaluations = 0;
+    // Cell indices of the rotated points (translation offset 0) per yaw.
+    std::vector<std::vector<std::pair<int, int>>> cells(2 * na + 1);
+    for (int a = -na; a <= na; ++a) {
+      const double yaw = r.prior.yaw() + a * dyaw, c = std::cos(yaw), s = std::sin(yaw);
+      auto& v = cells[a + na];
+      v.reserve(pts.size());
+      for (const auto& p : pts) {
+        const double x = r.prior.x() + c * p.x() - s * p.y(), y = r.prior.y() + s * p.x() + c * p.y();
+        v.emplace_back(static_cast<int>(std::floor((x - map.x0_m) / res)), static_cast<int>(std::floor((y - map.y0_m) / res)));
+      }
+    }
+    auto score = [&](int a, int dx, int dy, int h) {
+      ++evaluations;
+      const auto& grid = levels[h];
+      int sum = 0;
+      for (const auto& [ci, cj] : cells[a + na]) {
+        const int i = ci + dx, j = cj + dy;
+        if (i >= 0 && j >= 0 && i < map.nx && j < map.ny) sum += grid[static_cast<size_t>(j) * map.nx + i];
+      }
+      return sum;
+    };
+    struct Candidate {
+      int a, dx, dy, h, score;
+    };
+    std::vector<Candidate> stack;
+    const int top = 1 << H;
+    for (int a = -na; a <= na; ++a)
+      for (int dx = -wx; dx <= wx; dx += top)
+        for (int dy = -wy; dy <= wy; dy += top) stack.push_back({a, dx, dy, H, score(a, dx, dy, H)});
+    std::sort(stack.begin(), stack.end(), [](const Candidate& p, const Candidate& q) { return p.score < q.score; });
+    Candidate best{0, 0, 0, 0, -1};
+    while (!stack.empty()) {  // depth first, best child last (popped first)
+      const Candidate c = stack.back();
+      stack.pop_back();
+      if (c.score <= best.score) continue;
+      if (c.h == 0) {
+        if (c.dx >= -wx && c.dx <= wx && c.dy >= -wy && c.dy <= wy) best = c;
+        continue;
+      }
+      const int half = 1 << (c.h - 1);
+      std::vector<Candidate> kids;
+      for (int ox : {0, half})
+        for (int oy : {0, half}) {
+          const int dx = c.dx + ox, dy = c.dy + oy;
+          if (dx > wx || dy > wy) continue;
+          kids.push_back({c.a, dx, dy, c.h - 1, score(c.a, dx, dy, c.h - 1)});
+        }
+      std::sort(kids.begin(), kids.end(), [](const Candidate& p, const Candidate& q) { return p.score < q.score; });
+      for (const auto& k : kids)
+        if (k.score > best.score) stack.push_back(k);
+    }
+    ScanMatchResult out;
+    const Pose3 bp(r.prior.x() + best.dx * res, r.prior.y() + best.dy * res, r.prior.yaw() + best.a * dyaw);
+    out.pose = SE2(bp(0), bp(1), bp(2));
+    out.score = pts.empty() ? 0 : static_cast<double>(std::max(best.score, 0)) / pts.size();
+    Evaluator ev{map, pts};
+    std::vector<Pose3> xs;
+    std::vector<double> fs;
+    for (int a = -2; a <= 2; ++a)
+      for (int i = -3; i <= 3; ++i)
+        for (int j = -3; j <= 3; ++j) {
+          const Pose3 x = bp + Pose3(i * res, j * res, a * dyaw);
+          xs.push_back(x);
+          fs.push_back(ev.Disagreement(x));
+        }
+    out.covariance = SampleCovariance(xs, fs, bp, 1 - out.score, static_cast<int>(pts.size()), res, dyaw / 2);
+    out.success = out.score >= o_.min_score;
+    out.summary.iterations = 1;
+    out.summary.evaluations = evaluations + ev.evaluations;
+    out.summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  }
+
+ private:
+  ScanMatcherOptions o_;
+};
+
+// Wraps a matcher with the Ceres refinement.
+class RefinedMatcher : public ScanMatcher {
+ public:
+  explicit RefinedMatcher(std::unique_ptr<ScanMatcher> inner) : inner_(std::move(inner)) {}
+  ScanMatchResult Match(const BinaryGrid& map, const ScanMatchRequest& r) const override {
+    ScanMatchResult res = inner_->Match(map, r);
+    const auto t0 = std::chrono::steady_clock::now();
+    const SE2 refined = RefinePose(map, *r.points_body, res.pose);
+    const double s = MatchScore(map, *r.points_body, refined);
+    if (s >= res.score) {
+      res.pose = refined;
+      res.score = s;
+    }
+    res.summary.time_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return res;
+  }
+
+ private:
+  std::unique_ptr<ScanMatcher> inner_;
+};
+
 }  // namespace
 
 std::unique_ptr<ScanMatcher> ScanMatcher::Create(const ScanMatcherOptions& o) {
+  if (o.refine) {
+    ScanMatcherOptions inner = o;
+    inner.refine = false;
+    return std::make_unique<RefinedMatcher>(Create(inner));
+  }
+  if (o.method == "bnb") return std::make_unique<BranchAndBoundMatcher>(o);
   if (o.method == "exhaustive") return std::make_unique<ExhaustiveMatcher>(o);
   if (o.method == "ga") return std::make_unique<GeneticMatcher>(o, false);
   if (o.method == "pso-ga") return std::make_unique<GeneticMatcher>(o, true);

@@ -5,6 +5,10 @@
 //   ga          genetic algorithm alone (seed 003 §3.3 baseline)
 //   pso-ga      seed 003 §3.3: worse half dropped, single-point crossover,
 //               PSO-driven mutation that keeps only improving individuals
+//   bnb         multi-resolution correlative matching with branch and bound
+//               (Olson 2009; Hess et al. 2016): exact over the window's grid
+// Any of them can be followed by a Ceres refinement of the pose on a
+// bicubically interpolated, smoothed map (`refine`).
 // Fitness (seed 003 §3.3) = disagreement between the scan grid placed by an
 // individual and the binarised local submap: the fraction of scan points
 // that do not land on an occupied cell (lower is better).
@@ -45,7 +49,7 @@ struct ScanMatchResult {
 };
 
 struct ScanMatcherOptions {
-  std::string method = "pso-ga";  // exhaustive | ga | pso-ga
+  std::string method = "pso-ga";  // exhaustive | ga | pso-ga | bnb
   // Exhaustive: translation step = the map resolution times this, yaw step
   // chosen so the farthest point moves by one such step.
   double exhaustive_step_cells = 1.0;
@@ -54,6 +58,10 @@ struct ScanMatcherOptions {
   int generations = 30;
   double mutation_std_fraction = 0.1;  // GA mutation, of the window
   double pso_inertia = 0.6, pso_c1 = 1.5, pso_c2 = 1.5;
+  // Branch and bound: number of precomputed resolutions (2^levels cells).
+  int bnb_levels = 5;
+  // Ceres refinement after the search (continuous pose, sub-cell).
+  bool refine = false;
   // A match is a success when at least this fraction of points agrees.
   double min_score = 0.5;
   bool IsValid(std::string* error) const;
@@ -65,6 +73,12 @@ class ScanMatcher {
   static std::unique_ptr<ScanMatcher> Create(const ScanMatcherOptions& options);
   virtual ScanMatchResult Match(const BinaryGrid& map, const ScanMatchRequest& request) const = 0;
 };
+
+// Gauss-Newton/LM refinement (Ceres) of `pose` maximising the bicubic
+// interpolation of the map smoothed by a Gaussian of `blur_cells`:
+// residuals 1 - M(T p) for every point.
+SE2 RefinePose(const BinaryGrid& map, const std::vector<Eigen::Vector2d>& points, const SE2& pose,
+               double blur_cells = 1.0);
 
 // Fraction of `points` (placed at `pose`) that fall on occupied cells.
 double MatchScore(const BinaryGrid& map, const std::vector<Eigen::Vector2d>& points, const SE2& pose);
