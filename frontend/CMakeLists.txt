@@ -3,6 +3,7 @@
 add_library(auvslam_frontend
   constraints_io.cc
   frontend.cc
+  icp.cc
   loop_closure.cc
   nav_filter.cc
   occupancy_grid.cc
@@ -10,6 +11,7 @@ add_library(auvslam_frontend
   scan_matcher.cc
   scan_refine.cc)
 target_link_libraries(auvslam_frontend PUBLIC auvslam_filters Ceres::ceres)
+target_include_directories(auvslam_frontend PUBLIC ${NANOFLANN_INCLUDE_DIR})
 
 if(BUILD_TESTING)
   auvslam_test(nav_filter_test auvslam_frontend)

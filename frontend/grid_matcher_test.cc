@@ -209,3 +209,55 @@ TEST(LoopClosures, HarborFlsConstraintsAreCorrect) {
 
 }  // namespace
 }  // namespace auvslam
+
+#include "frontend/icp.h"
+#include "frontend/kdtree.h"
+
+namespace auvslam {
+namespace {
+
+TEST(KdTree, KnnAndRadiusMatchBruteForce) {
+  Rng rng(11);
+  std::vector<Eigen::Vector3d> pts(500);
+  for (auto& p : pts) p = Eigen::Vector3d(rng.Uniform(0, 10), rng.Uniform(0, 10), rng.Uniform(0, 10));
+  const KdTree<3> tree(pts);
+  const Eigen::Vector3d q(5, 5, 5);
+  std::vector<size_t> idx;
+  std::vector<double> d2;
+  tree.Knn(q, 5, &idx, &d2);
+  std::vector<double> all;
+  for (const auto& p : pts) all.push_back((p - q).squaredNorm());
+  std::sort(all.begin(), all.end());
+  for (int k = 0; k < 5; ++k) EXPECT_NEAR(d2[k], all[k], 1e-12);
+  std::vector<std::pair<size_t, double>> in;
+  tree.Radius(q, 2.0, &in);
+  EXPECT_EQ(in.size(), static_cast<size_t>(std::count_if(all.begin(), all.end(), [](double v) { return v <= 4.0; })));
+}
+
+TEST(Icp, RecoversAKnownSubmapOffset) {
+  // Two overlapping patches of a smooth seabed; the source is displaced by a
+  // known (x, y, z, yaw) and carries sounding noise.
+  auto seabed = [](double x, double y) { return 50 + 2 * std::sin(x / 7) * std::cos(y / 5) + 0.05 * x; };
+  Rng rng(12);
+  std::vector<Eigen::Vector3d> target, source;
+  for (double x = 0; x < 40; x += 0.5)
+    for (double y = 0; y < 30; y += 0.5) target.emplace_back(x, y, seabed(x, y) + rng.Gaussian(0, 0.02));
+  const Eigen::Vector4d truth(1.2, -0.8, 0.3, 0.05);  // maps source into target
+  const double c = std::cos(truth(3)), s = std::sin(truth(3));
+  for (double x = 8; x < 32; x += 0.6)
+    for (double y = 6; y < 24; y += 0.6) {
+      const Eigen::Vector3d q(x, y, seabed(x, y) + rng.Gaussian(0, 0.02));  // in the target frame
+      // p = T^-1 q
+      const double dx = q.x() - truth(0), dy = q.y() - truth(1);
+      source.emplace_back(c * dx + s * dy, -s * dx + c * dy, q.z() - truth(2));
+    }
+  const IcpResult r = PointToPlaneIcp(source, target, Eigen::Vector4d::Zero(), IcpOptions{});
+  ASSERT_TRUE(r.converged);
+  EXPECT_LT((r.delta.head<3>() - truth.head<3>()).norm(), 0.05) << r.delta.transpose();
+  EXPECT_NEAR(r.delta(3), truth(3), 0.005);
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(r.covariance).eigenvalues().minCoeff(), 0.0);
+  EXPECT_LT(r.rmse_m, 0.05);
+}
+
+}  // namespace
+}  // namespace auvslam

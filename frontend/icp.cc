@@ -1,0 +1,75 @@
+#include "frontend/icp.h"
+
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include "frontend/kdtree.h"
+
+namespace auvslam {
+
+IcpResult PointToPlaneIcp(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& tgt,
+                          const Eigen::Vector4d& initial, const IcpOptions& o) {
+  IcpResult res;
+  res.delta = initial;
+  if (src.empty() || tgt.size() < static_cast<size_t>(o.normal_neighbours)) return res;
+  const KdTree<3> tree(tgt);
+  // Target normals by PCA of the k nearest neighbours.
+  std::vector<Eigen::Vector3d> normals(tgt.size());
+  std::vector<size_t> idx;
+  std::vector<double> d2;
+  for (size_t k = 0; k < tgt.size(); ++k) {
+    tree.Knn(tgt[k], o.normal_neighbours, &idx, &d2);
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (size_t i : idx) mean += tgt[i];
+    mean /= idx.size();
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (size_t i : idx) C += (tgt[i] - mean) * (tgt[i] - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    normals[k] = es.eigenvectors().col(0);  // smallest eigenvalue
+  }
+  Eigen::Matrix4d AtA = Eigen::Matrix4d::Identity();
+  double sse = 0;
+  int pairs = 0;
+  for (res.iterations = 0; res.iterations < o.max_iterations; ++res.iterations) {
+    const double c = std::cos(res.delta(3)), s = std::sin(res.delta(3));
+    AtA.setZero();
+    Eigen::Vector4d Atb = Eigen::Vector4d::Zero();
+    sse = 0;
+    pairs = 0;
+    for (const auto& p : src) {
+      const Eigen::Vector3d tp(c * p.x() - s * p.y() + res.delta(0), s * p.x() + c * p.y() + res.delta(1),
+                               p.z() + res.delta(2));
+      tree.Knn(tp, 1, &idx, &d2);
+      if (idx.empty() || d2[0] > o.max_correspondence_m * o.max_correspondence_m) continue;
+      const Eigen::Vector3d& q = tgt[idx[0]];
+      const Eigen::Vector3d& n = normals[idx[0]];
+      const double r = n.dot(tp - q);
+      // d(T p)/d[x, y, z, yaw] = [I | (-s px - c py, c px - s py, 0)].
+      const Eigen::Vector3d dyaw(-s * p.x() - c * p.y(), c * p.x() - s * p.y(), 0);
+      const Eigen::Vector4d J(n.x(), n.y(), n.z(), n.dot(dyaw));
+      AtA += J * J.transpose();
+      Atb -= J * r;
+      sse += r * r;
+      ++pairs;
+    }
+    if (pairs < 4) return res;
+    const Eigen::Vector4d step = AtA.ldlt().solve(Atb);
+    res.delta += step;
+    if (step.head<3>().norm() < o.convergence_m && std::abs(step(3)) < o.convergence_m / 10) {
+      res.converged = true;
+      ++res.iterations;
+      break;
+    }
+  }
+  res.overlap = static_cast<double>(pairs) / src.size();
+  res.rmse_m = pairs ? std::sqrt(sse / pairs) : 0;
+  const double sigma2 = pairs > 4 ? sse / (pairs - 4) : 1.0;
+  res.covariance = sigma2 * AtA.inverse();
+  res.covariance = 0.5 * (res.covariance + res.covariance.transpose());
+  if (res.overlap < o.min_overlap) res.converged = false;
+  return res;
+}
+
+}  // namespace auvslam

@@ -1,0 +1,38 @@
+// Point-to-plane ICP between two multibeam sounding submaps (issue
+// "frontend": submap-to-submap alignment of soundings). Four degrees of
+// freedom — x, y, z and yaw — because roll, pitch and depth are observed by
+// the navigation sensors; normals from the k nearest target points (PCA).
+#ifndef AUVSLAM_FRONTEND_ICP_H_
+#define AUVSLAM_FRONTEND_ICP_H_
+
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace auvslam {
+
+struct IcpOptions {
+  int max_iterations = 30;
+  int normal_neighbours = 8;
+  double max_correspondence_m = 3.0;  // pairs farther apart are ignored
+  double convergence_m = 1e-4;        // stop when the update is smaller
+  double min_overlap = 0.3;           // fraction of source points with a pair
+};
+
+struct IcpResult {
+  bool converged = false;
+  Eigen::Vector4d delta = Eigen::Vector4d::Zero();  // x, y, z, yaw applied to the source
+  Eigen::Matrix4d covariance = Eigen::Matrix4d::Identity();
+  double rmse_m = 0;    // point-to-plane residual
+  double overlap = 0;   // fraction of source points paired
+  int iterations = 0;
+};
+
+// Finds T (x, y, z, yaw) minimising sum (n_q . (T p - q))^2 starting from
+// `initial`; T maps source points into the target frame.
+IcpResult PointToPlaneIcp(const std::vector<Eigen::Vector3d>& source, const std::vector<Eigen::Vector3d>& target,
+                          const Eigen::Vector4d& initial, const IcpOptions& options);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_FRONTEND_ICP_H_
