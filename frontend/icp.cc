@@ -49,8 +49,10 @@ IcpResult PointToPlaneIcp(const std::vector<Eigen::Vector3d>& src, const std::ve
       // d(T p)/d[x, y, z, yaw] = [I | (-s px - c py, c px - s py, 0)].
       const Eigen::Vector3d dyaw(-s * p.x() - c * p.y(), c * p.x() - s * p.y(), 0);
       const Eigen::Vector4d J(n.x(), n.y(), n.z(), n.dot(dyaw));
-      AtA += J * J.transpose();
-      Atb -= J * r;
+      // Huber weights: soundings far off the plane (outliers) count less.
+      const double w = std::abs(r) <= o.huber_m ? 1.0 : o.huber_m / std::abs(r);
+      AtA += w * J * J.transpose();
+      Atb -= w * J * r;
       sse += r * r;
       ++pairs;
     }

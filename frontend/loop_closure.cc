@@ -5,6 +5,7 @@
 
 #include "datasets/se3.h"
 #include "filters/kalman.h"
+#include "frontend/icp.h"
 #include "frontend/pose_filter.h"
 
 namespace auvslam {
@@ -48,6 +49,18 @@ void ExtractPoints(const FrontendEvent& e, std::vector<Eigen::Vector2d>* pts, bo
   }
 }
 
+struct Cloud {
+  Time t_anchor;
+  Eigen::Vector4d anchor;  // x, y, z, yaw
+  Eigen::Matrix4d anchor_cov;
+  std::vector<Eigen::Vector3d> points;  // in the anchor frame (rotated by -yaw, shifted)
+};
+
+Eigen::Vector4d RelativeXyzYaw(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
+  const double c = std::cos(a(3)), s = std::sin(a(3)), dx = b(0) - a(0), dy = b(1) - a(1);
+  return Eigen::Vector4d(c * dx + s * dy, -s * dx + c * dy, b(2) - a(2), WrapAngle(b(3) - a(3)));
+}
+
 }  // namespace
 
 Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, const LoopClosureOptions& o,
@@ -64,11 +77,40 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
   dr.Initialize(start.t, Eigen::Vector4d(start.position_m.x(), start.position_m.y(), start.position_m.z(), start.rpy_rad(2)),
                 Eigen::Matrix4d::Zero());
   std::vector<ScanAt> scans;
+  std::vector<Cloud> clouds;
+  Manifest manifest;
+  if (s = ReadManifest(dir, &manifest); !s.ok()) return s;
+  Eigen::Matrix3d R_mount = Eigen::Matrix3d::Identity();
+  if (const StreamInfo* mb = manifest.Find(StreamKind::kMultibeam))
+    R_mount = QuaternionFromRollPitchYaw(mb->mount.rpy_rad(0), mb->mount.rpy_rad(1), mb->mount.rpy_rad(2)).toRotationMatrix();
+  Eigen::Vector2d rp = start.rpy_rad.head<2>();
+  int pings_in_cloud = 0;
   Frontend frontend(fo, start, {});
   FrontendSummary fsum;
   s = frontend.Run(dir, [&](const FrontendEvent& e) {
     if (auto* inc = std::get_if<OdometryIncrement>(&e)) {
       dr.Predict(inc->increment);
+      rp = inc->rpy_rad.head<2>();
+      return;
+    }
+    if (auto* ping = std::get_if<MultibeamPing>(&e)) {
+      if (clouds.empty() || pings_in_cloud >= o.pings_per_submap) {
+        clouds.push_back({ping->t, dr.pose(), dr.covariance(), {}});
+        pings_in_cloud = 0;
+      }
+      ++pings_in_cloud;
+      Cloud& cl = clouds.back();
+      const Eigen::Vector4d x = dr.pose();
+      const Eigen::Matrix3d R = QuaternionFromRollPitchYaw(rp(0), rp(1), x(3)).toRotationMatrix() * R_mount;
+      const double ca = std::cos(cl.anchor(3)), sa = std::sin(cl.anchor(3));
+      for (size_t b = 0; b < ping->beams.size(); b += std::max(1, o.beam_stride)) {
+        const MultibeamBeam& beam = ping->beams[b];
+        if (beam.quality <= 0 || beam.range_m <= 0) continue;
+        const Eigen::Vector3d d = R * Eigen::Vector3d(std::tan(beam.along_rad), std::tan(beam.across_rad), 1.0).normalized();
+        const Eigen::Vector3d w = x.head<3>() + beam.range_m * d;  // sounding, world frame
+        const double dx = w.x() - cl.anchor(0), dy = w.y() - cl.anchor(1);
+        cl.points.emplace_back(ca * dx + sa * dy, -sa * dx + ca * dy, w.z() - cl.anchor(2));
+      }
       return;
     }
     std::vector<Eigen::Vector2d> pts;
@@ -77,6 +119,75 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
     if (is_scan) scans.push_back({FrontendEventTime(e), dr.pose(), dr.covariance(), std::move(pts)});
   }, &fsum);
   if (!s.ok()) return s;
+  // Multibeam sounding submaps: ICP between overlapping clouds.
+  if (!clouds.empty()) {
+    std::vector<std::pair<Time, SE2>> gt_mb;
+    if (manifest.Has(StreamKind::kGroundTruth)) {
+      auto r = DatasetReader::Open(dir, &s, {StreamKind::kGroundTruth});
+      Event ev;
+      while (r && r->Next(&ev)) {
+        const auto& g = std::get<GroundTruthPose>(ev.record);
+        gt_mb.emplace_back(g.t, SE2(g.position_m.x(), g.position_m.y(), RollPitchYawFromQuaternion(g.orientation)(2)));
+      }
+      sum->has_truth = !gt_mb.empty();
+    }
+    auto gt_at = [&](Time t, SE2* p) {
+      auto it = std::lower_bound(gt_mb.begin(), gt_mb.end(), t, [](const auto& a, Time v) { return a.first < v; });
+      if (it == gt_mb.end()) return false;
+      *p = it->second;
+      return std::abs((it->first - t).seconds()) < 0.2;
+    };
+    sum->submaps = static_cast<int>(clouds.size());
+    const double gate = ChiSquareQuantile(4, o.mahalanobis_prob);
+    const auto t0 = std::chrono::steady_clock::now();
+    IcpOptions io;
+    for (size_t i = 0; i < clouds.size(); ++i) {
+      for (size_t j = 0; j + o.min_submap_gap <= i; ++j) {
+        const Cloud &cur = clouds[i], &old = clouds[j];
+        if (cur.points.size() < o.min_points || old.points.size() < o.min_points) continue;
+        const Eigen::Matrix4d dC = cur.anchor_cov - old.anchor_cov;
+        const double sigma = std::sqrt(std::max(0.0, dC(0, 0) + dC(1, 1)));
+        const double dist = (cur.anchor.head<2>() - old.anchor.head<2>()).norm();
+        SE2 ta, tb;
+        const bool truth_pair = sum->has_truth && gt_at(old.t_anchor, &ta) && gt_at(cur.t_anchor, &tb) &&
+                                (ta.translation() - tb.translation()).norm() < o.multibeam_candidate_distance_m;
+        if (truth_pair) ++sum->true_pairs;
+        if (dist > o.multibeam_candidate_distance_m + 3 * sigma) continue;
+        ++sum->candidates;
+        const Eigen::Vector4d prior = RelativeXyzYaw(old.anchor, cur.anchor);
+        const IcpResult r = PointToPlaneIcp(cur.points, old.points, prior, io);
+        if (!r.converged || r.rmse_m > o.icp_max_rmse_m) continue;
+        ++sum->matched;
+        Eigen::Vector4d d = r.delta - prior;
+        d(3) = WrapAngle(d(3));
+        Eigen::Matrix4d S = r.covariance;
+        S(0, 0) += sigma * sigma / 2 + 1e-6;
+        S(1, 1) += sigma * sigma / 2 + 1e-6;
+        S(2, 2) += std::max(0.0, dC(2, 2)) + 1e-6;
+        S(3, 3) += std::max(0.0, dC(3, 3)) + 1e-8;
+        if (d.dot(S.ldlt().solve(d)) > gate) continue;
+        LoopConstraint c;
+        c.t_from = old.t_anchor;
+        c.t_to = cur.t_anchor;
+        c.relative << r.delta(0), r.delta(1), r.delta(2), 0, 0, r.delta(3);
+        c.covariance.setZero();
+        const int idx[4] = {0, 1, 2, 5};
+        for (int a = 0; a < 4; ++a)
+          for (int b = 0; b < 4; ++b) c.covariance(idx[a], idx[b]) = r.covariance(a, b) + (a == b ? 1e-6 : 0);
+        c.score = r.overlap;
+        out->push_back(c);
+        ++sum->emitted;
+        if (sum->has_truth && gt_at(old.t_anchor, &ta) && gt_at(cur.t_anchor, &tb)) {
+          const SE2 tr = Between(ta, tb);
+          if ((tr.translation() - Eigen::Vector2d(r.delta(0), r.delta(1))).norm() < 0.5 &&
+              std::abs(WrapAngle(tr.yaw() - r.delta(3))) < 2 * M_PI / 180)
+            ++sum->correct;
+        }
+      }
+    }
+    sum->match_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return Status::Ok();
+  }
   // 2. Submaps of consecutive scans, in the frame of their first scan.
   std::vector<Submap> submaps;
   for (size_t k = 0; k < scans.size(); k += o.scans_per_submap) {

@@ -1,5 +1,7 @@
-// Loop-closure constraints from map matching (issue "frontend"): the
-// forward-looking-sonar (or 2D range) scans are grouped into local submaps
+// Loop-closure constraints from map matching (issue "frontend"). Multibeam
+// datasets: the soundings of consecutive pings, georeferenced on dead
+// reckoning, form point-cloud submaps aligned by 4-DOF point-to-plane ICP.
+// Otherwise the forward-looking-sonar (or 2D range) scans are grouped into local submaps
 // on dead reckoning; when the current submap overlaps an older one (decided
 // from the DR positions and their uncertainty) its scans are matched against
 // the older submap's binarised occupancy grid, and a constraint (relative
@@ -28,6 +30,11 @@ struct LoopClosureOptions {
   double mahalanobis_prob = 0.999;   // gate of the match against the DR prior (chi-square, 3 dof)
   double min_points = 150;           // scans points in a submap needed to try
   double map_threshold = 0.6;        // binarisation of the older submap
+  // Multibeam datasets: sounding submaps aligned by point-to-plane ICP.
+  int pings_per_submap = 100;        // consecutive pings (20 s at 5 Hz)
+  int beam_stride = 4;               // every n-th beam enters the submap
+  double multibeam_candidate_distance_m = 25.0;
+  double icp_max_rmse_m = 0.5;
   OccupancyGridOptions grid;         // submap grids (resolution 0.25 m)
   ScanMatcherOptions matcher;        // pso-ga by default
   uint64_t seed = 1;
@@ -43,6 +50,10 @@ struct LoopClosureOptions {
     b.Field("min_points", &min_points);
     b.Field("map_threshold", &map_threshold);
     b.Field("resolution_m", &grid.resolution_m);
+    b.Field("pings_per_submap", &pings_per_submap);
+    b.Field("beam_stride", &beam_stride);
+    b.Field("multibeam_candidate_distance_m", &multibeam_candidate_distance_m);
+    b.Field("icp_max_rmse_m", &icp_max_rmse_m);
     b.Field("matcher", &matcher.method);
     b.Field("population", &matcher.population);
     b.Field("generations", &matcher.generations);
