@@ -283,6 +283,17 @@ Status WriteFixes(const Truth& truth, const FixOptions& o, const Eigen::Vector3d
   return Status::Ok();
 }
 
+// The navigation sensors every scenario carries: attitude, depth, DVL and
+// the optional fixes.
+Status WriteNavigationSensors(const Truth& truth, const SensorOptions& o, const Eigen::Vector3d& ship,
+                              const std::vector<Beacon>& beacons, uint64_t seed, DatasetWriter* w) {
+  Status s;
+  if (s = WriteAttitude(truth, o.attitude, seed, w); !s.ok()) return s;
+  if (s = WriteDepth(truth, o.depth, seed, w); !s.ok()) return s;
+  if (s = WriteDvl(truth, o.dvl, seed, w); !s.ok()) return s;
+  return WriteFixes(truth, o.fixes, ship, beacons, seed, w);
+}
+
 // Multibeam: `cast` returns the true slant range along a world-frame ray.
 using CastFn = std::function<bool(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double* r)>;
 
@@ -542,11 +553,8 @@ Status RunBathySurvey(const BathySurveyOptions& o, const SimulationRequest& req,
   auto w = DatasetWriter::Create(req.out_dir, m, &s);
   if (!w) return s;
   if (s = WriteGroundTruth(truth, o.sensors.groundtruth_rate_hz, w.get()); !s.ok()) return s;
-  if (s = WriteAttitude(truth, o.sensors.attitude, seed, w.get()); !s.ok()) return s;
-  if (s = WriteDepth(truth, o.sensors.depth, seed, w.get()); !s.ok()) return s;
-  if (s = WriteDvl(truth, o.sensors.dvl, seed, w.get()); !s.ok()) return s;
+  if (s = WriteNavigationSensors(truth, o.sensors, ship, m.beacons, seed, w.get()); !s.ok()) return s;
   if (progress) progress(0.15, "navigation sensors");
-  if (s = WriteFixes(truth, o.sensors.fixes, ship, m.beacons, seed, w.get()); !s.ok()) return s;
   if (o.sensors.multibeam.enabled) {
     const double trim = o.sensors.multibeam.trim_swath
                             ? std::max(1e-3, (o.mission.line_spacing_m + o.sensors.multibeam.swath_overlap_m) / 2)
@@ -648,10 +656,7 @@ Status RunHarborFls(const HarborFlsOptions& o, const SimulationRequest& req, Sim
   auto w = DatasetWriter::Create(req.out_dir, m, &s);
   if (!w) return s;
   if (s = WriteGroundTruth(truth, o.sensors.groundtruth_rate_hz, w.get()); !s.ok()) return s;
-  if (s = WriteAttitude(truth, o.sensors.attitude, seed, w.get()); !s.ok()) return s;
-  if (s = WriteDepth(truth, o.sensors.depth, seed, w.get()); !s.ok()) return s;
-  if (s = WriteDvl(truth, o.sensors.dvl, seed, w.get()); !s.ok()) return s;
-  if (s = WriteFixes(truth, o.sensors.fixes, ship, m.beacons, seed, w.get()); !s.ok()) return s;
+  if (s = WriteNavigationSensors(truth, o.sensors, ship, m.beacons, seed, w.get()); !s.ok()) return s;
   if (progress) progress(0.1, "navigation sensors");
   s = WriteFls(truth, o.fls, world, seed, w.get(), [&](double f, const std::string& what) {
     if (progress) progress(0.1 + 0.85 * f, what);
@@ -789,10 +794,7 @@ Status RunIceberg(const IcebergOptions& o, const SimulationRequest& req, Simulat
     return w->Write(r);
   });
   if (!s.ok()) return s;
-  if (s = WriteAttitude(truth, o.sensors.attitude, seed, w.get()); !s.ok()) return s;
-  if (s = WriteDepth(truth, o.sensors.depth, seed, w.get()); !s.ok()) return s;
-  if (s = WriteDvl(truth, o.sensors.dvl, seed, w.get()); !s.ok()) return s;
-  if (s = WriteFixes(truth, o.sensors.fixes, ship, m.beacons, seed, w.get()); !s.ok()) return s;
+  if (s = WriteNavigationSensors(truth, o.sensors, ship, m.beacons, seed, w.get()); !s.ok()) return s;
   if (progress) progress(0.15, "navigation sensors");
   if (o.sensors.multibeam.enabled) {
     // Cast in the ice frame, where the keel is fixed: the same sonar geometry
