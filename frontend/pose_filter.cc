@@ -75,4 +75,13 @@ KalmanUpdateResult PlanarPoseEkf::UpdateRange(const LblRangeRecord& rec, const E
   return r;
 }
 
+KalmanUpdateResult PlanarPoseEkf::UpdatePose(const Eigen::VectorXd& y, const Eigen::MatrixXd& H4,
+                                             const Eigen::MatrixXd& R, double gate) {
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(H4.rows(), x_.size());
+  H.leftCols(4) = H4;
+  const KalmanUpdateResult r = KalmanUpdate(y, H, R, &x_, &P_, gate);
+  x_(3) = WrapAngle(x_(3));
+  return r;
+}
+
 }  // namespace auvslam

@@ -33,6 +33,10 @@ class PlanarPoseEkf {
   // trusted; `gate` > 0 rejects beyond it.
   KalmanUpdateResult UpdateRange(const LblRangeRecord& r, const Eigen::Vector3d& beacon, bool planar,
                                  double gate, double huber_nis = 0.0);
+  // A generic update y = z - h(x) with Jacobian H over the pose [x, y, z,
+  // yaw]; angles in y must be wrapped by the caller.
+  KalmanUpdateResult UpdatePose(const Eigen::VectorXd& y, const Eigen::MatrixXd& H4, const Eigen::MatrixXd& R,
+                                double gate);
   Eigen::Vector4d pose() const { return x_.head<4>(); }
   Eigen::Matrix4d covariance() const { return P_.topLeftCorner<4, 4>(); }
   Time time() const { return t_; }

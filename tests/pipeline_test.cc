@@ -157,6 +157,44 @@ TEST(Pipeline, SmootherCovariancesAndOnlineWindowMode) {
   fs::remove(r.config_path);
 }
 
+TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
+  const std::string dir = fs::temp_directory_path() / ("auvslam_ekf_" + std::to_string(::getpid()));
+  const std::string cfg = dir + ".yaml";
+  // 1.7 laps: the second lap is matched against the first lap's map.
+  std::ofstream(cfg) << "duration_s: 420\n";
+  SimulationRequest sr;
+  sr.scenario = "harbor-fls";
+  sr.config_path = cfg;
+  sr.out_dir = dir;
+  SimulationSummary ss;
+  ASSERT_TRUE(Simulate(sr, &ss).ok());
+  RunRequest r;
+  r.dataset_dir = dir;
+  r.backend = "ekf";
+  r.config_path = cfg + ".run.yaml";
+  std::ofstream(r.config_path) << "backends:\n  ekf:\n    measurement_cov_scale: 100\n";
+  RunOutcome ekf;
+  ASSERT_TRUE(RunBackend(r, &ekf).ok());
+  EXPECT_GT(ekf.result.summary.counters["scan_matches_used"], 500);
+  ASSERT_TRUE(ekf.result.map.has_value());
+  int occupied = 0;
+  for (double p : ekf.result.map->values) occupied += std::isfinite(p) && p > 0.6;
+  EXPECT_GT(occupied, 200);  // walls mapped
+  for (const auto& p : ekf.result.trajectory) {
+    const Eigen::Matrix<double, 6, 6>& C = *p.covariance;
+    ASSERT_LT((C - C.transpose()).norm(), 1e-12);
+  }
+  RunRequest d = r;
+  d.backend = "dr";
+  d.config_path.clear();
+  RunOutcome dr;
+  ASSERT_TRUE(RunBackend(d, &dr).ok());
+  EXPECT_LT(ekf.metrics.ate_rmse_m, dr.metrics.ate_rmse_m) << "ekf " << ekf.metrics.ate_rmse_m << " dr " << dr.metrics.ate_rmse_m;
+  fs::remove_all(dir);
+  fs::remove(cfg);
+  fs::remove(r.config_path);
+}
+
 TEST(ConstraintsFile, BadLinesNameLineAndField) {
   const std::string path = fs::temp_directory_path() / ("auvslam_lcbad_" + std::to_string(::getpid()) + ".csv");
   std::string csv = ConstraintsToCsv({});

@@ -1,0 +1,188 @@
+// `ekf`: EKF-SLAM with forward-looking sonar as in seed 003 (Mu et al.
+// 2022). State [x, y, psi] (plus depth, observed directly): prediction from
+// the frontend's DVL + heading increments, P = F_X P F_X^T + F_U Q F_U^T
+// (eq. 9-12, through PlanarPoseEkf); each FLS scan's first returns (the
+// feature points, §3.2) are matched against the filter's own occupancy grid
+// (PSO-GA by default, §3.3), the matched pose is the measurement with H = I
+// (eq. 14-15) and the matcher's covariance, and the grid is then updated
+// with the corrected pose (eq. 6-8).
+#include <cmath>
+#include <memory>
+
+#include "backend/backend.h"
+#include "datasets/config_binder.h"
+#include "filters/kalman.h"
+#include "frontend/occupancy_grid.h"
+#include "frontend/pose_filter.h"
+#include "frontend/scan_matcher.h"
+
+namespace auvslam {
+namespace {
+
+struct EkfSlamOptions {
+  std::string matcher = "pso-ga";   // pso-ga | ga | exhaustive | bnb
+  double map_size_m = 300;          // square map centred on the start
+  double resolution_m = 0.25;
+  int warmup_scans = 10;            // scans inserted before matching starts
+  double window_min_m = 0.5, window_max_m = 3.0;  // search window: 3 sigma, clamped
+  double window_yaw_min_rad = 0.05, window_yaw_max_rad = 0.2;
+  double min_score = 0.5;
+  double gate_prob = 0.999;         // Mahalanobis gate of the match (3 dof)
+  double measurement_cov_scale = 1.0;
+  template <class B> void Bind(B& b) {
+    b.Field("matcher", &matcher);
+    b.Field("map_size_m", &map_size_m);
+    b.Field("resolution_m", &resolution_m);
+    b.Field("warmup_scans", &warmup_scans);
+    b.Field("window_min_m", &window_min_m);
+    b.Field("window_max_m", &window_max_m);
+    b.Field("window_yaw_min_rad", &window_yaw_min_rad);
+    b.Field("window_yaw_max_rad", &window_yaw_max_rad);
+    b.Field("min_score", &min_score);
+    b.Field("gate_prob", &gate_prob);
+    b.Field("measurement_cov_scale", &measurement_cov_scale);
+  }
+};
+
+class EkfSlamBackend : public Backend {
+ public:
+  Status Start(const BackendContext& c) override {
+    ConfigReader reader(c.config);
+    o_.Bind(reader);
+    Status s = reader.Finish();
+    if (!s.ok()) return s;
+    ScanMatcherOptions mo;
+    mo.method = o_.matcher;
+    mo.min_score = o_.min_score;
+    std::string err;
+    if (!mo.IsValid(&err)) return Status::InvalidInput(c.config.Where("matcher") + err);
+    if (o_.map_size_m <= 0 || o_.resolution_m <= 0)
+      return Status::InvalidInput(c.config.Where("map_size_m") + "map_size_m and resolution_m must be > 0");
+    matcher_ = ScanMatcher::Create(mo);
+    seed_ = c.seed;
+    OccupancyGridOptions go;
+    go.resolution_m = o_.resolution_m;
+    const int n = static_cast<int>(o_.map_size_m / o_.resolution_m);
+    grid_ = std::make_unique<OccupancyGrid>(go, c.start.position_m.x() - o_.map_size_m / 2,
+                                            c.start.position_m.y() - o_.map_size_m / 2, n, n);
+    filter_.Initialize(c.start.t, Eigen::Vector4d(c.start.position_m.x(), c.start.position_m.y(), c.start.position_m.z(),
+                                                  c.start.rpy_rad(2)),
+                       Eigen::Matrix4d::Zero());
+    rp_ = c.start.rpy_rad.head<2>();
+    Record(c.start.t);
+    return Status::Ok();
+  }
+
+  void Process(const FrontendEvent& e) override {
+    std::visit([this](const auto& x) { Handle(x); }, e);
+  }
+
+  Status Finish(BackendResult* result) override {
+    result->trajectory = std::move(trajectory_);
+    GridMap m;
+    m.kind = "occupancy";
+    m.x0_m = grid_->x0() + grid_->resolution() / 2;
+    m.y0_m = grid_->y0() + grid_->resolution() / 2;
+    m.cell_m = grid_->resolution();
+    m.nx = grid_->nx();
+    m.ny = grid_->ny();
+    m.values = grid_->ProbabilityImage();
+    result->map = std::move(m);
+    result->summary.counters["scans"] = scans_;
+    result->summary.counters["scan_matches_used"] = used_;
+    result->summary.counters["scan_matches_rejected"] = rejected_;
+    result->summary.counters["match_seconds"] = match_seconds_;
+    if (nis_n_ > 0) result->summary.counters["nis_mean"] = nis_sum_ / nis_n_;
+    return Status::Ok();
+  }
+
+ private:
+  void Handle(const OdometryIncrement& inc) {
+    filter_.Predict(inc.increment);  // eq. (9)-(12)
+    rp_ = inc.rpy_rad.head<2>();
+    Record(inc.increment.t_to);
+  }
+  void Handle(const FlsScan& f) {
+    std::vector<Eigen::Vector2d> pts;
+    for (size_t i = 0; i < f.bearing_rad.size(); ++i)
+      if (f.first_return_m[i] > 0)
+        pts.emplace_back(f.first_return_m[i] * std::cos(f.bearing_rad[i]), f.first_return_m[i] * std::sin(f.bearing_rad[i]));
+    ++scans_;
+    if (pts.size() < 10) return;
+    const Eigen::Vector4d x = filter_.pose();
+    SE2 pose(x(0), x(1), x(3));
+    if (scans_ > o_.warmup_scans) {
+      std::vector<Eigen::Vector2d> world;
+      for (const auto& p : pts) world.push_back(pose * p);
+      const Eigen::Matrix4d& P = filter_.covariance();
+      const double wxy = std::clamp(3 * std::sqrt(std::max(P(0, 0), P(1, 1))), o_.window_min_m, o_.window_max_m);
+      const double wyaw = std::clamp(3 * std::sqrt(P(3, 3)), o_.window_yaw_min_rad, o_.window_yaw_max_rad);
+      const BinaryGrid sub = grid_->Binarize(0.6, world, wxy + 2.0);  // the local submap (§3.2)
+      ScanMatchRequest req;
+      req.points_body = &pts;
+      req.prior = pose;
+      req.window = Eigen::Vector3d(wxy, wxy, wyaw);
+      req.seed = seed_ * 7919 + static_cast<uint64_t>(scans_);
+      const ScanMatchResult m = matcher_->Match(sub, req);
+      match_seconds_ += m.summary.time_s;
+      if (m.success) {
+        // eq. (14)-(15): z = [x, y, psi], H = I on those states.
+        Eigen::VectorXd y(3);
+        y << m.pose.x() - x(0), m.pose.y() - x(1), WrapAngle(m.pose.yaw() - x(3));
+        Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, 4);
+        H(0, 0) = H(1, 1) = H(2, 3) = 1;
+        const Eigen::MatrixXd R = m.covariance * o_.measurement_cov_scale;
+        const KalmanUpdateResult u = filter_.UpdatePose(y, H, R, ChiSquareQuantile(3, o_.gate_prob));
+        (u.applied ? used_ : rejected_)++;
+        if (u.applied) {
+          nis_sum_ += u.nis;
+          ++nis_n_;
+          const Eigen::Vector4d xc = filter_.pose();
+          pose = SE2(xc(0), xc(1), xc(3));
+          Record(f.t);
+        }
+      } else {
+        ++rejected_;
+      }
+    }
+    grid_->InsertScan(pose, pts);  // map update with the corrected pose
+  }
+  // EKF-SLAM as in seed 003 uses navigation and FLS only.
+  void Handle(const PositionFixRecord&) {}
+  void Handle(const LblRangeRecord&) {}
+  void Handle(const LandmarkObservation&) {}
+  void Handle(const MultibeamPing&) {}
+  void Handle(const RangeScan2d&) {}
+  void Handle(const LoopConstraint&) {}
+
+  void Record(Time t) {
+    const Eigen::Vector4d& x = filter_.pose();
+    TrajectoryPose p;
+    p.t = t;
+    p.pose = SE3::FromRollPitchYaw(x.head<3>(), rp_(0), rp_(1), x(3));
+    Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
+    const int idx[4] = {0, 1, 2, 5};
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) C(idx[i], idx[j]) = filter_.covariance()(i, j);
+    p.covariance = C;
+    if (!trajectory_.empty() && trajectory_.back().t == t) trajectory_.back() = p;
+    else trajectory_.push_back(p);
+  }
+
+  EkfSlamOptions o_;
+  std::unique_ptr<ScanMatcher> matcher_;
+  std::unique_ptr<OccupancyGrid> grid_;
+  PlanarPoseEkf filter_;
+  Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
+  std::vector<TrajectoryPose> trajectory_;
+  uint64_t seed_ = 1;
+  long scans_ = 0, used_ = 0, rejected_ = 0, nis_n_ = 0;
+  double match_seconds_ = 0, nis_sum_ = 0;
+};
+
+}  // namespace
+
+AUVSLAM_REGISTER_BACKEND("ekf", "EKF-SLAM with FLS scan matching (PSO-GA) against its own occupancy grid (seed 003)",
+                         EkfSlamBackend);
+
+}  // namespace auvslam
