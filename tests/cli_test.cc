@@ -54,7 +54,7 @@ TEST(Cli, UsageErrorsExitWithTwo) {
 }
 
 TEST(Cli, EverySubcommandHasHelp) {
-  for (const char* sub : {"validate", "simulate", "run", "eval", "import", "posegraph"}) {
+  for (const char* sub : {"validate", "simulate", "run", "eval", "import", "posegraph", "constraints"}) {
     const RunResult r = RunCli(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
