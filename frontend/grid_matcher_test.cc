@@ -261,3 +261,29 @@ TEST(Icp, RecoversAKnownSubmapOffset) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+TEST(LoopClosures, MultibeamSubmapsAlignedByIcpAreCorrect) {
+  const std::string dir = std::filesystem::temp_directory_path() / ("auvslam_lcmb_" + std::to_string(::getpid()));
+  const std::string cfg = dir + ".yaml";
+  std::ofstream(cfg) << "terrain: {cell_m: 2}\n";
+  SimulationRequest req;
+  req.scenario = "bathy-survey";
+  req.config_path = cfg;
+  req.out_dir = dir;
+  SimulationSummary ss;
+  ASSERT_TRUE(Simulate(req, &ss).ok());
+  std::vector<LoopConstraint> cs;
+  LoopClosureSummary sum;
+  ASSERT_TRUE(GenerateLoopClosures(dir, FrontendOptions{}, LoopClosureOptions{}, &cs, &sum).ok());
+  EXPECT_GE(sum.emitted, 3);
+  EXPECT_GE(sum.precision(), 0.9) << sum.correct << " of " << sum.emitted;
+  for (const auto& c : cs) EXPECT_GT(c.covariance(2, 2), 0.0);  // 4-DOF: z is constrained too
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove(cfg);
+}
+
+}  // namespace
+}  // namespace auvslam

@@ -12,11 +12,11 @@
 namespace auvslam {
 
 struct IcpOptions {
-  int max_iterations = 30;
+  int max_iterations = 50;
   int normal_neighbours = 8;
   double max_correspondence_m = 1.5;  // pairs farther apart are ignored
   double huber_m = 0.3;               // point-to-plane residuals beyond are down-weighted
-  double convergence_m = 1e-4;        // stop when the update is smaller
+  double convergence_m = 2e-3;        // stop when the update is smaller
   double min_overlap = 0.3;           // fraction of source points with a pair
 };
 

@@ -32,7 +32,7 @@ struct LoopClosureOptions {
   double map_threshold = 0.6;        // binarisation of the older submap
   // Multibeam datasets: sounding submaps aligned by point-to-plane ICP.
   int pings_per_submap = 100;        // consecutive pings (20 s at 5 Hz)
-  int beam_stride = 4;               // every n-th beam enters the submap
+  int beam_stride = 2;               // every n-th beam enters the submap
   double multibeam_candidate_distance_m = 25.0;
   double icp_max_rmse_m = 0.5;
   OccupancyGridOptions grid;         // submap grids (resolution 0.25 m)

@@ -127,6 +127,9 @@ class GeneticMatcher : public ScanMatcher {
     const Pose3 prior(r.prior.x(), r.prior.y(), r.prior.yaw());
     const Pose3 w = r.window;
     const int n = o_.population;
+    // Keep the search density when the window grows: generations scale with
+    // the window's extent in units of 1 m (at least the configured number).
+    const int generations = static_cast<int>(std::ceil(o_.generations * std::max(1.0, std::max(w(0), w(1)) / 1.0)));
     auto clamp = [&](Pose3 x) {
       for (int k = 0; k < 3; ++k) x(k) = std::clamp(x(k), prior(k) - w(k), prior(k) + w(k));
       return x;
@@ -144,7 +147,7 @@ class GeneticMatcher : public ScanMatcher {
     std::vector<double> all_f(f);
     std::vector<int> order(n);
     int gen = 0;
-    for (; gen < o_.generations; ++gen) {
+    for (; gen < generations; ++gen) {
       // Rank by fitness; the worse half is dropped.
       std::iota(order.begin(), order.end(), 0);
       std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return f[a] < f[b]; });

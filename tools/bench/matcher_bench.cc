@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <sstream>
+#include <string>
 
 #include "datasets/dataset.h"
 #include "datasets/random.h"
@@ -25,6 +27,14 @@ int main(int argc, char** argv) {
     return 2;
   }
   const int every = argc > 2 ? std::atoi(argv[2]) : 10;
+  // Optional third argument: comma-separated matchers (default all).
+  std::vector<std::string> methods = {"exhaustive", "ga", "pso-ga", "bnb", "pso-ga+refine"};
+  if (argc > 3) {
+    methods.clear();
+    std::string list = argv[3], item;
+    std::stringstream ss(list);
+    while (std::getline(ss, item, ',')) methods.push_back(item);
+  }
   Status s;
   auto reader = DatasetReader::Open(argv[1], &s, {StreamKind::kGroundTruth, StreamKind::kFls, StreamKind::kScan2d});
   if (!reader) {
@@ -71,10 +81,11 @@ int main(int argc, char** argv) {
                      static_cast<int>((hi_y - lo_y + 2 * pad) / go.resolution_m));
   for (const auto& [t, p] : scans) grid.InsertScan(truth_at(t), p);
   std::printf("| matcher | offset | success | median error | median time per match | evaluations |\n|---|---|---|---|---|---|\n");
-  for (const char* method : {"exhaustive", "ga", "pso-ga"}) {
+  for (const std::string& method : methods) {
     for (double off : {0.25, 0.5, 1.0, 2.0}) {
       ScanMatcherOptions o;
-      o.method = method;
+      o.method = method.substr(0, method.find('+'));
+      o.refine = method.find("+refine") != std::string::npos;
       auto matcher = ScanMatcher::Create(o);
       Rng rng(17);
       std::vector<double> errs, times;
@@ -103,7 +114,7 @@ int main(int argc, char** argv) {
       }
       std::sort(errs.begin(), errs.end());
       std::sort(times.begin(), times.end());
-      std::printf("| %s | %.2f m | %.0f %% (%d/%d) | %.3f m | %.2f ms | %ld |\n", method, off, 100.0 * ok / std::max(n, 1), ok, n,
+      std::printf("| %s | %.2f m | %.0f %% (%d/%d) | %.3f m | %.2f ms | %ld |\n", method.c_str(), off, 100.0 * ok / std::max(n, 1), ok, n,
                   errs.empty() ? 0 : errs[errs.size() / 2], times.empty() ? 0 : 1000 * times[times.size() / 2], n ? evals / n : 0);
     }
   }
