@@ -4,6 +4,7 @@
 add_library(auvslam_backend STATIC
   backend.cc
   dr/dr_backend.cc
+  ekf/delayed_state_backend.cc
   ekf/ekf_slam_backend.cc
   posegraph/costs.cc
   posegraph/posegraph_backend.cc

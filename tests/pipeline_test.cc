@@ -95,6 +95,10 @@ TEST(Pipeline, TheSmootherUsesConstraintsAndDeadReckoningIgnoresThem) {
   const double pg = Ate("posegraph", ""), pg_lc = Ate("posegraph", path);
   EXPECT_NEAR(pg, dr, 0.05 * dr + 1e-3);  // without constraints it is dead reckoning
   EXPECT_LT(pg_lc, 0.5 * dr) << "dr " << dr << " posegraph " << pg_lc;
+  // The delayed-state EKF consumes the same constraints.
+  const double kf = Ate("ekf-delayed", ""), kf_lc = Ate("ekf-delayed", path);
+  EXPECT_NEAR(kf, dr, 0.05 * dr + 1e-3);
+  EXPECT_LT(kf_lc, 0.7 * dr) << "dr " << dr << " ekf-delayed " << kf_lc;
   fs::remove(path);
 }
 

@@ -1,0 +1,205 @@
+// `ekf-delayed`: pose-augmented (delayed-state) EKF in the style of Roman &
+// Singh (2005): the state stacks keyframe poses [x, y, yaw] cloned from the
+// current pose every `keyframe_interval_s`, plus the current pose; DR
+// increments predict the current pose, and each loop-closure constraint
+// (the same file every backend reads) updates the joint state with
+// h = relative pose of the current pose in the keyframe at t_from.
+#include <cmath>
+
+#include "backend/backend.h"
+#include "datasets/config_binder.h"
+#include "filters/kalman.h"
+#include "frontend/nav_filter.h"
+
+namespace auvslam {
+namespace {
+
+struct DelayedStateOptions {
+  double keyframe_interval_s = 5.0;
+  double constraint_time_tolerance_s = 2.5;  // a constraint's t_from must be this close to a keyframe
+  double gate_prob = 0.999;                  // chi-square gate (3 dof); 0: none
+  template <class B> void Bind(B& b) {
+    b.Field("keyframe_interval_s", &keyframe_interval_s);
+    b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
+    b.Field("gate_prob", &gate_prob);
+  }
+};
+
+class DelayedStateBackend : public Backend {
+ public:
+  Status Start(const BackendContext& c) override {
+    ConfigReader reader(c.config);
+    o_.Bind(reader);
+    Status s = reader.Finish();
+    if (!s.ok()) return s;
+    if (o_.keyframe_interval_s <= 0) return Status::InvalidInput(c.config.Where("keyframe_interval_s") + "must be > 0");
+    x_ = Eigen::VectorXd(3);
+    x_ << c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2);
+    P_ = Eigen::MatrixXd::Zero(3, 3);
+    z_ = c.start.position_m.z();
+    rp_ = c.start.rpy_rad.head<2>();
+    t_ = c.start.t;
+    AddKeyframe();
+    Record();
+    return Status::Ok();
+  }
+
+  void Process(const FrontendEvent& e) override {
+    std::visit([this](const auto& x) { Handle(x); }, e);
+  }
+
+  Status Finish(BackendResult* result) override {
+    result->trajectory = std::move(trajectory_);
+    result->summary.counters["keyframes"] = static_cast<double>(keyframe_t_.size());
+    result->summary.counters["loop_closures_used"] = used_;
+    result->summary.counters["loop_closures_rejected"] = rejected_;
+    result->summary.counters["state_dimension"] = static_cast<double>(x_.size());
+    return Status::Ok();
+  }
+
+ private:
+  int Cur() const { return static_cast<int>(x_.size()) - 3; }
+
+  void Handle(const OdometryIncrement& inc) {
+    const PlanarIncrement& d = inc.increment;
+    // Predict the current pose block: pose (+) increment (planar part).
+    const int c = Cur();
+    Eigen::Vector4d pose(x_(c), x_(c + 1), z_, x_(c + 2)), out;
+    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.delta.yaw(), d.dz_m);
+    Eigen::Matrix4d Jp, Ju;
+    ComposePlanarPose(pose, u, &out, &Jp, &Ju);
+    const int sel[3] = {0, 1, 3};
+    Eigen::Matrix3d F, G;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        F(i, j) = Jp(sel[i], sel[j]);
+        G(i, j) = Ju(sel[i], j);  // increment order dx, dy, dyaw
+      }
+    const Eigen::Matrix3d Q = d.covariance.topLeftCorner<3, 3>();
+    // P <- A P A^T + B Q B^T with A = diag(I, F) on the current block.
+    const int n = static_cast<int>(x_.size());
+    P_.block(c, 0, 3, n) = F * P_.block(c, 0, 3, n);
+    P_.block(0, c, n, 3) = P_.block(0, c, n, 3) * F.transpose();
+    P_.block<3, 3>(c, c) += G * Q * G.transpose();
+    P_ = 0.5 * (P_ + P_.transpose());
+    x_(c) = out(0);
+    x_(c + 1) = out(1);
+    x_(c + 2) = out(3);
+    z_ = out(2);
+    rp_ = inc.rpy_rad.head<2>();
+    t_ = d.t_to;
+    if ((t_ - keyframe_t_.back()).seconds() >= o_.keyframe_interval_s) AddKeyframe();
+    Record();
+  }
+
+  void Handle(const LoopConstraint& lc) {
+    // The frontend emits an increment ending at t_to just before the constraint.
+    if (std::abs((lc.t_to - t_).seconds()) > 1e-6 + o_.constraint_time_tolerance_s) {
+      ++rejected_;
+      return;
+    }
+    int best = -1;
+    double bd = o_.constraint_time_tolerance_s;
+    for (size_t k = 0; k < keyframe_t_.size(); ++k) {
+      const double dt = std::abs((keyframe_t_[k] - lc.t_from).seconds());
+      if (dt <= bd) {
+        bd = dt;
+        best = static_cast<int>(k);
+      }
+    }
+    if (best < 0) {
+      ++rejected_;
+      return;
+    }
+    const int kf = 3 * best, c = Cur();
+    const Eigen::Vector4d a(x_(kf), x_(kf + 1), 0, x_(kf + 2)), b(x_(c), x_(c + 1), 0, x_(c + 2));
+    Eigen::Vector4d rel;
+    Eigen::Matrix4d Ja, Jb;
+    RelativePlanarPose(a, b, &rel, &Ja, &Jb);  // rows dx, dy, dyaw, dz
+    const int sel[3] = {0, 1, 3};
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, x_.size());
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        H(i, kf + j) = Ja(i, sel[j]);
+        H(i, c + j) = Jb(i, sel[j]);
+      }
+    Eigen::VectorXd y(3);
+    y << lc.relative(0) - rel(0), lc.relative(1) - rel(1), WrapAngle(lc.relative(5) - rel(2));
+    Eigen::Matrix3d R;
+    const int idx[3] = {0, 1, 5};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) R(i, j) = lc.covariance(idx[i], idx[j]);
+    const double gate = o_.gate_prob > 0 ? ChiSquareQuantile(3, o_.gate_prob) : 0.0;
+    const KalmanUpdateResult r = KalmanUpdate(y, H, Eigen::MatrixXd(R), &x_, &P_, gate);
+    for (int k = 2; k < x_.size(); k += 3) x_(k) = WrapAngle(x_(k));
+    (r.applied ? used_ : rejected_)++;
+    if (r.applied) Record();
+  }
+  // The delayed-state EKF consumes DR and constraints only.
+  void Handle(const PositionFixRecord&) {}
+  void Handle(const LblRangeRecord&) {}
+  void Handle(const LandmarkObservation&) {}
+  void Handle(const MultibeamPing&) {}
+  void Handle(const FlsScan&) {}
+  void Handle(const RangeScan2d&) {}
+
+  // Clones the current pose as a new keyframe (state augmentation).
+  void AddKeyframe() {
+    const int n = static_cast<int>(x_.size()), c = Cur();
+    Eigen::VectorXd x(n + 3);
+    x.head(n) = x_;
+    x.tail<3>() = x_.segment<3>(c);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n + 3, n);
+    J.topRows(n).setIdentity();
+    J.block(n, c, 3, 3).setIdentity();
+    // Keep the current pose last: keyframes are x[0 .. n), current at the end;
+    // the clone goes in front of the current block.
+    Eigen::MatrixXd Pn = J * P_ * J.transpose();
+    // Reorder: [keyframes..., clone, current].
+    Eigen::VectorXi perm(n + 3);
+    for (int i = 0; i < c; ++i) perm(i) = i;
+    for (int i = 0; i < 3; ++i) perm(c + i) = n + i;      // clone
+    for (int i = 0; i < 3; ++i) perm(c + 3 + i) = c + i;  // current
+    Eigen::VectorXd xr(n + 3);
+    Eigen::MatrixXd Pr(n + 3, n + 3);
+    for (int i = 0; i < n + 3; ++i) {
+      xr(i) = x(perm(i));
+      for (int j = 0; j < n + 3; ++j) Pr(i, j) = Pn(perm(i), perm(j));
+    }
+    x_ = xr;
+    P_ = Pr;
+    keyframe_t_.push_back(t_);
+  }
+
+  void Record() {
+    const int c = Cur();
+    TrajectoryPose p;
+    p.t = t_;
+    p.pose = SE3::FromRollPitchYaw(Eigen::Vector3d(x_(c), x_(c + 1), z_), rp_(0), rp_(1), x_(c + 2));
+    Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
+    const int idx[3] = {0, 1, 5};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) C(idx[i], idx[j]) = P_(c + i, c + j);
+    p.covariance = C;
+    if (!trajectory_.empty() && trajectory_.back().t == t_) trajectory_.back() = p;
+    else trajectory_.push_back(p);
+  }
+
+  DelayedStateOptions o_;
+  Eigen::VectorXd x_;  // [keyframe poses..., current pose], each [x, y, yaw]
+  Eigen::MatrixXd P_;
+  std::vector<Time> keyframe_t_;
+  double z_ = 0;
+  Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
+  Time t_;
+  std::vector<TrajectoryPose> trajectory_;
+  long used_ = 0, rejected_ = 0;
+};
+
+}  // namespace
+
+AUVSLAM_REGISTER_BACKEND("ekf-delayed",
+                         "delayed-state EKF: keyframe poses in the state, updated by loop-closure constraints",
+                         DelayedStateBackend);
+
+}  // namespace auvslam
