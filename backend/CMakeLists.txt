@@ -6,6 +6,7 @@ add_library(auvslam_backend STATIC
   dr/dr_backend.cc
   ekf/delayed_state_backend.cc
   ekf/ekf_slam_backend.cc
+  ekf/landmark_ekf_backend.cc
   posegraph/costs.cc
   posegraph/posegraph_backend.cc
   posegraph/pose_graph.cc

@@ -79,6 +79,20 @@ Ran Sh(const std::string& args) {
   return r;
 }
 
+TEST(RunCommand, LandmarkEkfOnTheSample) {
+  // The sample sees two landmarks with ids from a 20 m circle.
+  const std::string sample = std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey";
+  const fs::path out = fs::temp_directory_path() / ("auvslam_lm_" + std::to_string(::getpid()));
+  const Ran r = Sh("run --dataset " + sample + " --backend ekf-landmarks --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream in(out.string() + "/metrics.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["landmarks"], 2);
+  EXPECT_GT(j["observations_used"].get<double>(), 100);
+  EXPECT_LT(j["ate_rmse_m"].get<double>(), 0.5);
+  fs::remove_all(out);
+}
+
 TEST(RunCommand, DrAndFusedDrOnTheSample) {
   const std::string sample = std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey";
   const fs::path base = fs::temp_directory_path() / ("auvslam_run_" + std::to_string(::getpid()));

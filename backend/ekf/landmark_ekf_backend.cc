@@ -1,0 +1,225 @@
+// `ekf-landmarks`: EKF-SLAM with point landmarks (state [x, y, yaw, l1x,
+// l1y, ...]). DR increments predict the robot block; each batch of
+// landmark observations taken at one time (relative positions in the body
+// frame, z = R(yaw)^T (l - p)) is associated by the landmark ids
+// (`association: id`; observations without an id are not used yet), fused
+// in one update; first sightings initialise landmarks.
+#include <cmath>
+#include <map>
+
+#include "backend/backend.h"
+#include "datasets/config_binder.h"
+#include "filters/kalman.h"
+#include "frontend/nav_filter.h"
+
+namespace auvslam {
+namespace {
+
+struct LandmarkEkfOptions {
+  std::string association = "id";  // id (NN/JCBB: not yet)
+  double individual_gate_prob = 0.99;
+  double joint_gate_prob = 0.99;
+  double new_landmark_prob = 0.9999;  // unassociated beyond this gate from every landmark: new one
+  double candidate_radius_m = 5.0;    // landmarks predicted farther from an observation are not candidates
+  int max_landmarks = 500;            // the run fails beyond (the dense EKF is O(n^3) per update)
+  template <class B> void Bind(B& b) {
+    b.Field("max_landmarks", &max_landmarks);
+    b.Field("candidate_radius_m", &candidate_radius_m);
+    b.Field("association", &association);
+    b.Field("individual_gate_prob", &individual_gate_prob);
+    b.Field("joint_gate_prob", &joint_gate_prob);
+    b.Field("new_landmark_prob", &new_landmark_prob);
+  }
+};
+
+class LandmarkEkfBackend : public Backend {
+ public:
+  Status Start(const BackendContext& c) override {
+    ConfigReader reader(c.config);
+    o_.Bind(reader);
+    Status s = reader.Finish();
+    if (!s.ok()) return s;
+    if (o_.association != "id")
+      return Status::InvalidInput(c.config.Where("association") +
+                                  "only 'id' for now (NN/JCBB association is in filters/data_association.h; "
+                                  "the dense update is too slow for it on Victoria Park)");
+    x_ = Eigen::VectorXd(3);
+    x_ << c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2);
+    P_ = Eigen::MatrixXd::Zero(3, 3);
+    z_ = c.start.position_m.z();
+    t_ = c.start.t;
+    Record();
+    return Status::Ok();
+  }
+
+  void Process(const FrontendEvent& e) override {
+    if (!std::holds_alternative<LandmarkObservation>(e)) Flush();
+    std::visit([this](const auto& x) { Handle(x); }, e);
+  }
+
+  Status Finish(BackendResult* result) override {
+    Flush();
+    result->trajectory = std::move(trajectory_);
+    if (failed_) {
+      result->summary.status = BackendSummary::Status::kFailed;
+      result->summary.message = "more than max_landmarks = " + std::to_string(o_.max_landmarks) +
+                                " landmarks (association '" + o_.association + "' keeps creating new ones)";
+    }
+    result->summary.counters["landmarks"] = static_cast<double>((x_.size() - 3) / 2);
+    result->summary.counters["observations_used"] = used_;
+    result->summary.counters["observations_new_landmark"] = created_;
+    result->summary.counters["observations_discarded"] = discarded_;
+    result->summary.counters["state_dimension"] = static_cast<double>(x_.size());
+    return Status::Ok();
+  }
+
+ private:
+  void Handle(const OdometryIncrement& inc) {
+    if (failed_) return;
+    const PlanarIncrement& d = inc.increment;
+    Eigen::Vector4d pose(x_(0), x_(1), z_, x_(2)), out;
+    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.delta.yaw(), d.dz_m);
+    Eigen::Matrix4d Jp, Ju;
+    ComposePlanarPose(pose, u, &out, &Jp, &Ju);
+    const int sel[3] = {0, 1, 3};
+    Eigen::Matrix3d F, G;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        F(i, j) = Jp(sel[i], sel[j]);
+        G(i, j) = Ju(sel[i], j);
+      }
+    const int n = static_cast<int>(x_.size());
+    P_.topRows(3) = F * P_.topRows(3);
+    P_.leftCols(3) = P_.leftCols(3) * F.transpose();
+    P_.topLeftCorner<3, 3>() += G * d.covariance.topLeftCorner<3, 3>() * G.transpose();
+    P_ = 0.5 * (P_ + P_.transpose());
+    (void)n;
+    x_ << out(0), out(1), out(3), x_.tail(x_.size() - 3).eval();
+    z_ = out(2);
+    t_ = d.t_to;
+    Record();
+  }
+  void Handle(const LandmarkObservation& l) { batch_.push_back(l); }
+  void Handle(const PositionFixRecord&) {}
+  void Handle(const LblRangeRecord&) {}
+  void Handle(const MultibeamPing&) {}
+  void Handle(const FlsScan&) {}
+  void Handle(const RangeScan2d&) {}
+  void Handle(const LoopConstraint&) {}
+
+  // h = R(yaw)^T (l - p) and its Jacobian over the state.
+  void Predict(int lm, Eigen::Vector2d* h, Eigen::MatrixXd* H) const {
+    const double c = std::cos(x_(2)), s = std::sin(x_(2));
+    Eigen::Matrix2d RT;
+    RT << c, s, -s, c;
+    Eigen::Matrix2d dRT;
+    dRT << -s, c, -c, -s;
+    const Eigen::Vector2d d(x_(3 + 2 * lm) - x_(0), x_(4 + 2 * lm) - x_(1));
+    *h = RT * d;
+    *H = Eigen::MatrixXd::Zero(2, x_.size());
+    H->block<2, 2>(0, 0) = -RT;
+    H->col(2) = dRT * d;
+    H->block<2, 2>(0, 3 + 2 * lm) = RT;
+  }
+
+  void Flush() {
+    if (batch_.empty() || failed_) return;
+    if ((x_.size() - 3) / 2 > o_.max_landmarks) {
+      failed_ = true;
+      batch_.clear();
+      return;
+    }
+    const int m = static_cast<int>(batch_.size());
+    std::vector<int> assign(m, -1);
+    std::vector<bool> make_new(m, false);
+    if (o_.association == "id") {
+      for (int i = 0; i < m; ++i) {
+        auto it = ids_.find(batch_[i].landmark_id);
+        if (batch_[i].landmark_id < 0) {
+          ++discarded_;
+          continue;
+        }
+        if (it != ids_.end()) assign[i] = it->second;
+        else make_new[i] = true;
+      }
+    }
+    // One stacked update for all associated observations.
+    int k = 0;
+    for (int a : assign) k += a >= 0;
+    if (k > 0) {
+      Eigen::VectorXd y(2 * k);
+      Eigen::MatrixXd H(2 * k, x_.size()), R = Eigen::MatrixXd::Zero(2 * k, 2 * k);
+      int r = 0;
+      for (int i = 0; i < m; ++i) {
+        if (assign[i] < 0) continue;
+        Eigen::Vector2d h;
+        Eigen::MatrixXd Hi;
+        Predict(assign[i], &h, &Hi);
+        y.segment<2>(r) = batch_[i].position_body_m - h;
+        H.middleRows(r, 2) = Hi;
+        R.block<2, 2>(r, r) = batch_[i].covariance_m2;
+        r += 2;
+      }
+      const KalmanUpdateResult u = KalmanUpdate(y, H, R, &x_, &P_);
+      x_(2) = WrapAngle(x_(2));
+      if (u.applied) used_ += k;
+    }
+    // New landmarks: l = p + R(yaw) z, covariance by the Jacobians.
+    for (int i = 0; i < m; ++i) {
+      if (!make_new[i]) continue;
+      const double c = std::cos(x_(2)), s = std::sin(x_(2));
+      Eigen::Matrix2d Rm;
+      Rm << c, -s, s, c;
+      const Eigen::Vector2d zb = batch_[i].position_body_m;
+      const Eigen::Vector2d l = x_.head<2>() + Rm * zb;
+      Eigen::Matrix<double, 2, 3> Gr;
+      Gr.leftCols<2>().setIdentity();
+      Gr.col(2) = Eigen::Vector2d(-s * zb.x() - c * zb.y(), c * zb.x() - s * zb.y());
+      const int n = static_cast<int>(x_.size());
+      Eigen::VectorXd xn(n + 2);
+      xn << x_, l;
+      Eigen::MatrixXd Pn = Eigen::MatrixXd::Zero(n + 2, n + 2);
+      Pn.topLeftCorner(n, n) = P_;
+      Pn.block(n, 0, 2, n) = Gr * P_.topRows(3);
+      Pn.block(0, n, n, 2) = Pn.block(n, 0, 2, n).transpose();
+      Pn.block<2, 2>(n, n) = Gr * P_.topLeftCorner<3, 3>() * Gr.transpose() + Rm * batch_[i].covariance_m2 * Rm.transpose();
+      x_ = xn;
+      P_ = Pn;
+      if (batch_[i].landmark_id >= 0) ids_[batch_[i].landmark_id] = (n - 3) / 2;
+      ++created_;
+    }
+    batch_.clear();
+    Record();
+  }
+
+  void Record() {
+    TrajectoryPose p;
+    p.t = t_;
+    p.pose = SE3::FromRollPitchYaw(Eigen::Vector3d(x_(0), x_(1), z_), 0, 0, x_(2));
+    Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
+    const int idx[3] = {0, 1, 5};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) C(idx[i], idx[j]) = P_(i, j);
+    p.covariance = C;
+    if (!trajectory_.empty() && trajectory_.back().t == t_) trajectory_.back() = p;
+    else trajectory_.push_back(p);
+  }
+
+  LandmarkEkfOptions o_;
+  Eigen::VectorXd x_;
+  Eigen::MatrixXd P_;
+  double z_ = 0;
+  Time t_;
+  std::vector<LandmarkObservation> batch_;
+  std::map<int64_t, int> ids_;
+  std::vector<TrajectoryPose> trajectory_;
+  long used_ = 0, created_ = 0, discarded_ = 0;
+  bool failed_ = false;
+};
+
+}  // namespace
+
+AUVSLAM_REGISTER_BACKEND("ekf-landmarks", "EKF-SLAM with point landmarks (association by landmark id)",
+                         LandmarkEkfBackend);
+
+}  // namespace auvslam
