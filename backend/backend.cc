@@ -2,6 +2,23 @@
 
 namespace auvslam {
 
+TrajectoryPose PlanarTrajectoryPose(Time t, const Eigen::Vector3d& xyz, double roll, double pitch, double yaw,
+                                    const Eigen::MatrixXd& cov, const std::vector<int>& idx) {
+  TrajectoryPose p;
+  p.t = t;
+  p.pose = SE3::FromRollPitchYaw(xyz, roll, pitch, yaw);
+  Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
+  for (size_t i = 0; i < idx.size(); ++i)
+    for (size_t j = 0; j < idx.size(); ++j) C(idx[i], idx[j]) = cov(i, j);
+  p.covariance = C;
+  return p;
+}
+
+void AppendOrReplace(std::vector<TrajectoryPose>* trajectory, const TrajectoryPose& p) {
+  if (!trajectory->empty() && trajectory->back().t == p.t) trajectory->back() = p;
+  else trajectory->push_back(p);
+}
+
 BackendRegistry& BackendRegistry::Get() {
   static BackendRegistry registry;
   return registry;

@@ -45,6 +45,15 @@ struct TrajectoryPose {
 
 // A map for the report: a regular grid (bathymetric depth in metres, or
 // occupancy probability), cell (i, j) at x0 + i*cell, y0 + j*cell.
+// A pose of a planar-state backend: translation, roll/pitch (observed by
+// the navigation filter) and yaw, with the state covariance `cov` (k x k)
+// placed at rows/columns `idx` of the 6 x 6 over [x y z roll pitch yaw].
+TrajectoryPose PlanarTrajectoryPose(Time t, const Eigen::Vector3d& xyz, double roll, double pitch, double yaw,
+                                    const Eigen::MatrixXd& cov, const std::vector<int>& idx);
+// Appends `p`, or replaces the last pose when it has the same time (several
+// updates at one instant keep the latest estimate).
+void AppendOrReplace(std::vector<TrajectoryPose>* trajectory, const TrajectoryPose& p);
+
 struct GridMap {
   std::string kind;  // "bathymetry" | "occupancy"
   double x0_m = 0, y0_m = 0, cell_m = 1;

@@ -118,17 +118,8 @@ class DrBackend : public Backend {
 
   void Record(Time t) {
     const Eigen::Vector4d& x = filter_.pose();
-    TrajectoryPose p;
-    p.t = t;
-    p.pose = SE3::FromRollPitchYaw(x.head<3>(), rp_(0), rp_(1), x(3));
-    Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
-    const int idx[4] = {0, 1, 2, 5};
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) C(idx[i], idx[j]) = filter_.covariance()(i, j);
-    p.covariance = C;
-    // Several records at one time (a fix after an increment): keep the last.
-    if (!trajectory_.empty() && trajectory_.back().t == t) trajectory_.back() = p;
-    else trajectory_.push_back(p);
+    AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, x.head<3>(), rp_(0), rp_(1), x(3), filter_.covariance(),
+                                                       {0, 1, 2, 5}));
   }
 
   bool fuse_;

@@ -173,16 +173,8 @@ class DelayedStateBackend : public Backend {
 
   void Record() {
     const int c = Cur();
-    TrajectoryPose p;
-    p.t = t_;
-    p.pose = SE3::FromRollPitchYaw(Eigen::Vector3d(x_(c), x_(c + 1), z_), rp_(0), rp_(1), x_(c + 2));
-    Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
-    const int idx[3] = {0, 1, 5};
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) C(idx[i], idx[j]) = P_(c + i, c + j);
-    p.covariance = C;
-    if (!trajectory_.empty() && trajectory_.back().t == t_) trajectory_.back() = p;
-    else trajectory_.push_back(p);
+    AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t_, Eigen::Vector3d(x_(c), x_(c + 1), z_), rp_(0), rp_(1),
+                                                       x_(c + 2), P_.block(c, c, 3, 3), {0, 1, 5}));
   }
 
   DelayedStateOptions o_;

@@ -94,7 +94,9 @@ class LandmarkEkfBackend : public Backend {
     P_.topLeftCorner<3, 3>() += G * d.covariance.topLeftCorner<3, 3>() * G.transpose();
     P_ = 0.5 * (P_ + P_.transpose());
     (void)n;
-    x_ << out(0), out(1), out(3), x_.tail(x_.size() - 3).eval();
+    x_(0) = out(0);
+    x_(1) = out(1);
+    x_(2) = out(3);
     z_ = out(2);
     t_ = d.t_to;
     Record();
@@ -193,16 +195,8 @@ class LandmarkEkfBackend : public Backend {
   }
 
   void Record() {
-    TrajectoryPose p;
-    p.t = t_;
-    p.pose = SE3::FromRollPitchYaw(Eigen::Vector3d(x_(0), x_(1), z_), 0, 0, x_(2));
-    Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
-    const int idx[3] = {0, 1, 5};
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) C(idx[i], idx[j]) = P_(i, j);
-    p.covariance = C;
-    if (!trajectory_.empty() && trajectory_.back().t == t_) trajectory_.back() = p;
-    else trajectory_.push_back(p);
+    AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t_, Eigen::Vector3d(x_(0), x_(1), z_), 0, 0, x_(2),
+                                                       P_.topLeftCorner(3, 3), {0, 1, 5}));
   }
 
   LandmarkEkfOptions o_;
