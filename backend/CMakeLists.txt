@@ -10,7 +10,9 @@ add_library(auvslam_backend STATIC
   posegraph/costs.cc
   posegraph/posegraph_backend.cc
   posegraph/pose_graph.cc
-  posegraph/solver.cc)
+  posegraph/solver.cc
+  rbpf/dp_grid_map.cc
+  rbpf/rbpf_grid_backend.cc)
 target_link_libraries(auvslam_backend PUBLIC auvslam_frontend Ceres::ceres)
 
 if(BUILD_TESTING)

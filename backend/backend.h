@@ -69,9 +69,16 @@ struct BackendSummary {
   double runtime_s = 0;
 };
 
+// The particle cloud at one instant (particle filters), for reports.
+struct CloudSnapshot {
+  Time t;
+  std::vector<Eigen::Vector2f> xy;  // particle positions, world frame, m
+};
+
 struct BackendResult {
   std::vector<TrajectoryPose> trajectory;
   std::optional<GridMap> map;
+  std::vector<CloudSnapshot> clouds;  // empty unless the backend has particles
   BackendSummary summary;
 };
 

@@ -1,6 +1,6 @@
 # filters/: reusable estimation pieces (EKF/EIF/UKF steps, particle sets and
 # resampling, GP regression). Depends on datasets/ only.
-add_library(auvslam_filters data_association.cc kalman.cc)
+add_library(auvslam_filters ancestry_tree.cc data_association.cc kalman.cc particles.cc)
 target_link_libraries(auvslam_filters PUBLIC auvslam_datasets)
 
 if(BUILD_TESTING)

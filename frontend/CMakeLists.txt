@@ -8,6 +8,7 @@ add_library(auvslam_frontend
   nav_filter.cc
   occupancy_grid.cc
   pose_filter.cc
+  registration_error.cc
   scan_matcher.cc
   scan_refine.cc)
 target_link_libraries(auvslam_frontend PUBLIC auvslam_filters Ceres::ceres)
@@ -16,4 +17,5 @@ target_include_directories(auvslam_frontend PUBLIC ${NANOFLANN_INCLUDE_DIR})
 if(BUILD_TESTING)
   auvslam_test(nav_filter_test auvslam_frontend)
   auvslam_test(grid_matcher_test auvslam_frontend)
+  auvslam_test(registration_error_test auvslam_frontend)
 endif()

@@ -1,4 +1,4 @@
-// auvslam eval --estimate FILE --reference FILE [--align se2|se3|none]
+// auvslam eval --estimate FILE --reference FILE [--align se2|se3|none] [--dataset DIR]
 #include <iostream>
 #include <memory>
 
@@ -12,13 +12,25 @@ namespace auvslam {
 RunFunction AddEvalCommand(CLI::App* sub) {
   auto est = std::make_shared<std::string>(), ref = std::make_shared<std::string>();
   auto align = std::make_shared<std::string>("none");
+  auto dataset = std::make_shared<std::string>();
+  auto reg = std::make_shared<RegistrationErrorOptions>();
   sub->add_option("--estimate", *est, "Estimated trajectory (TUM: t x y z qx qy qz qw)")->required();
   sub->add_option("--reference", *ref, "Reference trajectory (TUM), e.g. a dataset's groundtruth.tum")->required();
   sub->add_option("--align", *align, "Rigid alignment before ATE: none (default), se2, se3")
       ->check(CLI::IsMember({"none", "se2", "se3"}));
+  sub->add_option("--dataset", *dataset,
+                  "Dataset with a multibeam stream: also score the estimate's map registration error "
+                  "(seed 001 Algorithm 5)");
+  sub->add_option("--registration-cell", reg->cell_m, "Registration error: grid cell size, m")
+      ->capture_default_str();
+  sub->add_option("--registration-statistic", reg->statistic,
+                  "Registration error: mean (difference of submap means per cell) or min (Algorithm 5 read literally)")
+      ->check(CLI::IsMember({"min", "mean"}))
+      ->capture_default_str();
   sub->footer("Poses are matched by timestamp (nearest reference within 10 ms, else interpolated).\n"
-              "Prints {\"matched\", \"ate_rmse_m\", \"ate_max_m\", \"rpe_trans_rmse_m\", \"rpe_rot_rmse_deg\"}.");
-  return [est, ref, align]() {
+              "Prints {\"matched\", \"ate_rmse_m\", \"ate_max_m\", \"rpe_trans_rmse_m\", \"rpe_rot_rmse_deg\"}\n"
+              "(+ \"registration_error_m\", \"registration_cells\" with --dataset).");
+  return [est, ref, align, dataset, reg]() {
     std::vector<StampedPose> e, r;
     Status s = ReadTum(*est, &e);
     if (s.ok()) s = ReadTum(*ref, &r);
@@ -34,6 +46,13 @@ RunFunction AddEvalCommand(CLI::App* sub) {
     j["ate_max_m"] = m.ate_max_m;
     j["rpe_trans_rmse_m"] = m.rpe_trans_rmse_m;
     j["rpe_rot_rmse_deg"] = m.rpe_rot_rmse_deg;
+    if (!dataset->empty()) {
+      RegistrationErrorResult r_reg;
+      s = TrajectoryRegistrationError(*dataset, e, *reg, &r_reg);
+      if (!s.ok()) return ReportStatus("eval", s);
+      j["registration_error_m"] = r_reg.mean_m;
+      j["registration_cells"] = r_reg.cells_with_overlap;
+    }
     std::cout << j.dump() << "\n";
     return 0;
   };

@@ -192,4 +192,15 @@ Status ComputeMetrics(const std::vector<StampedPose>& estimate, const std::vecto
   return Status::Ok();
 }
 
+Status TrajectoryRegistrationError(const std::string& dataset_dir, const std::vector<StampedPose>& trajectory,
+                                   const RegistrationErrorOptions& options, RegistrationErrorResult* result) {
+  std::vector<std::pair<Time, SE3>> traj;
+  traj.reserve(trajectory.size());
+  for (const StampedPose& p : trajectory) traj.emplace_back(p.t, p.pose);
+  std::vector<GeoPing> pings;
+  Status s = GeoreferenceDatasetPings(dataset_dir, InterpolatingPoseAt(&traj), &pings);
+  if (!s.ok()) return s;
+  return ComputeRegistrationError(pings, options, result);
+}
+
 }  // namespace auvslam

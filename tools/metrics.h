@@ -12,6 +12,7 @@
 #include "backend/backend.h"
 #include "datasets/se3.h"
 #include "datasets/status.h"
+#include "frontend/registration_error.h"
 
 namespace auvslam {
 
@@ -50,6 +51,11 @@ SE3 AlignTrajectories(const std::vector<Eigen::Vector3d>& est, const std::vector
 
 Status ComputeMetrics(const std::vector<StampedPose>& estimate, const std::vector<StampedPose>& reference,
                       Alignment alignment, TrajectoryMetrics* metrics);
+
+// Map registration error (seed 001 §3.8) of a trajectory: the dataset's
+// multibeam pings georeferenced with it, scored by frontend/'s Algorithm 5.
+Status TrajectoryRegistrationError(const std::string& dataset_dir, const std::vector<StampedPose>& trajectory,
+                                   const RegistrationErrorOptions& options, RegistrationErrorResult* result);
 
 std::vector<StampedPose> ToStamped(const std::vector<TrajectoryPose>& trajectory);
 

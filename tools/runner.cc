@@ -12,6 +12,7 @@
 #include "datasets/dataset.h"
 #include "datasets/number_format.h"
 #include "frontend/constraints_io.h"
+#include "frontend/registration_error.h"
 
 namespace auvslam {
 namespace fs = std::filesystem;
@@ -28,6 +29,7 @@ struct RunConfig {
   int64_t seed = 1;
   bool seed_set = false;
   FrontendOptions frontend;
+  RegistrationErrorOptions registration;
   YamlMap backend_section;  // empty unless the config has backends.<name>
 };
 
@@ -42,6 +44,7 @@ Status LoadRunConfig(const std::string& path, const std::string& backend, RunCon
   }
   ConfigReader reader(root);
   reader.Section("frontend", [&] { rc->frontend.Bind(reader); });
+  reader.Section("registration", [&] { rc->registration.Bind(reader); });
   if (!reader.status().ok()) return reader.status();
   if (root.Has("backends")) {
     YamlMap backends;
@@ -67,6 +70,7 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   if (!s.ok()) return s;
   std::string err;
   if (!rc.frontend.navigation.IsValid(&err)) return Status::InvalidInput(req.config_path + ": " + err);
+  if (!rc.registration.IsValid(&err)) return Status::InvalidInput(req.config_path + ": " + err);
   if (rc.frontend.keyframe_interval_s <= 0)
     return Status::InvalidInput(req.config_path + ": frontend.keyframe_interval_s must be > 0");
   const int64_t seed = req.has_seed ? req.seed : rc.seed;
@@ -119,6 +123,17 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
     j["rpe_rot_rmse_deg"] = out->metrics.rpe_rot_rmse_deg;
     j["final_drift_m"] = out->metrics.final_drift_m;
     if (out->metrics.nees_mean) j["nees_mean"] = *out->metrics.nees_mean;
+  }
+  if (manifest.Has(StreamKind::kMultibeam)) {
+    // Map self-consistency of this trajectory (seed 001 §3.8), the same
+    // computation for every backend.
+    RegistrationErrorResult reg;
+    s = TrajectoryRegistrationError(req.dataset_dir, ToStamped(out->result.trajectory), rc.registration, &reg);
+    if (!s.ok()) return s;
+    j["registration_error_m"] = reg.mean_m;
+    j["registration_cells"] = reg.cells_with_overlap;
+    j["registration_submaps"] = reg.submaps;
+    out->registration = std::move(reg);
   }
   for (const auto& [k, v] : out->result.summary.counters) j[k] = v;
   j["runtime_s"] = out->runtime_s;

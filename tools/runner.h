@@ -8,6 +8,7 @@
 //   backends:
 //     fused-dr: {gate_prob: 0.999}
 //     ekf: {...}
+//   registration: {cell_m: 1, statistic: min, ...}   (frontend/registration_error.h)
 #ifndef AUVSLAM_TOOLS_RUNNER_H_
 #define AUVSLAM_TOOLS_RUNNER_H_
 
@@ -16,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "backend/backend.h"
+#include "frontend/registration_error.h"
 #include "tools/metrics.h"
 
 namespace auvslam {
@@ -36,6 +38,8 @@ struct RunOutcome {
   TrajectoryMetrics metrics;        // unaligned (all backends start at the same pose)
   TrajectoryMetrics metrics_se2;    // after SE(2) alignment
   std::vector<StampedPose> reference;
+  // Map registration error of the trajectory (datasets with multibeam).
+  std::optional<RegistrationErrorResult> registration;
   nlohmann::json metrics_json;
   double runtime_s = 0;
 };

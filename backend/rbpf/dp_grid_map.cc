@@ -1,0 +1,179 @@
+#include "backend/rbpf/dp_grid_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace auvslam {
+
+void DpGridMap::CellOf(double x, double y, int* i, int* j) const {
+  *i = static_cast<int>(std::floor(x / o_.cell_m));
+  *j = static_cast<int>(std::floor(y / o_.cell_m));
+}
+
+const std::vector<DpGridMap::Entry>* DpGridMap::Find(int i, int j) const {
+  const int ti = (i >> kTileBits) - ti0_, tj = (j >> kTileBits) - tj0_;
+  if (ti < 0 || tj < 0 || ti >= ntx_ || tj >= nty_) return nullptr;
+  const Tile* t = tiles_[static_cast<size_t>(tj) * ntx_ + ti].get();
+  if (!t) return nullptr;
+  return &t->cells[((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1))];
+}
+
+std::vector<DpGridMap::Entry>* DpGridMap::FindOrCreate(int i, int j) {
+  const int gi = i >> kTileBits, gj = j >> kTileBits;
+  if (ntx_ == 0 || gi < ti0_ || gj < tj0_ || gi >= ti0_ + ntx_ || gj >= tj0_ + nty_) {
+    // Grow the directory with a margin of 8 tiles around the new tile.
+    const int ni0 = ntx_ ? std::min(ti0_, gi - 8) : gi - 8, nj0 = nty_ ? std::min(tj0_, gj - 8) : gj - 8;
+    const int ni1 = ntx_ ? std::max(ti0_ + ntx_, gi + 9) : gi + 9, nj1 = nty_ ? std::max(tj0_ + nty_, gj + 9) : gj + 9;
+    std::vector<std::unique_ptr<Tile>> grown(static_cast<size_t>(ni1 - ni0) * (nj1 - nj0));
+    for (int b = 0; b < nty_; ++b)
+      for (int a = 0; a < ntx_; ++a)
+        grown[static_cast<size_t>(tj0_ + b - nj0) * (ni1 - ni0) + (ti0_ + a - ni0)] =
+            std::move(tiles_[static_cast<size_t>(b) * ntx_ + a]);
+    tiles_ = std::move(grown);
+    ti0_ = ni0, tj0_ = nj0, ntx_ = ni1 - ni0, nty_ = nj1 - nj0;
+  }
+  auto& t = tiles_[static_cast<size_t>(gj - tj0_) * ntx_ + (gi - ti0_)];
+  if (!t) t = std::make_unique<Tile>();
+  return &t->cells[((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1))];
+}
+
+bool DpGridMap::Estimate(const AncestryTree& tree, AncestryTree::Node leaf, int i, int j, double* depth,
+                         double* info) const {
+  const std::vector<Entry>* c = Find(i, j);
+  if (!c || c->empty()) return false;
+  double I = 0, eta = 0;
+  for (const Entry& e : *c)
+    if (tree.IsAncestorOrSelf(e.node, leaf)) I += e.info, eta += static_cast<double>(e.info) * e.mean;
+  if (I <= 0) return false;
+  *depth = eta / I;
+  *info = I;
+  return true;
+}
+
+int DpGridMap::EntriesIn(int i, int j) const {
+  const std::vector<Entry>* c = Find(i, j);
+  return c ? static_cast<int>(c->size()) : 0;
+}
+
+int DpGridMap::Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy,
+                     const PingGeometry& ping, float* loglik, float* diff) const {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double model_var = o_.model_std_m * o_.model_std_m;
+  const double uniform = o_.outlier_prob / o_.outlier_window_m;
+  int scored = 0;
+  for (size_t b = 0; b < ping.size(); ++b) {
+    int i, j;
+    CellOf(xy.x() + ping.offset[b].x(), xy.y() + ping.offset[b].y(), &i, &j);
+    double depth, info;
+    if (!Estimate(tree, leaf, i, j, &depth, &info)) {
+      loglik[b] = diff[b] = static_cast<float>(nan);
+      continue;
+    }
+    const double s2 = ping.var[b] + 1.0 / info + model_var;
+    const double r = ping.depth[b] - depth;
+    // Robust Gaussian likelihood of the sounding (seed 000 "Weighting").
+    const double g = (1 - o_.outlier_prob) * std::exp(-0.5 * r * r / s2) / std::sqrt(2 * M_PI * s2);
+    loglik[b] = static_cast<float>(std::log(g + uniform));
+    diff[b] = static_cast<float>(std::fabs(r));
+    ++scored;
+  }
+  return scored;
+}
+
+void DpGridMap::Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) {
+  if (static_cast<size_t>(leaf) >= touched_.size()) touched_.resize(leaf + 1);
+  for (size_t b = 0; b < ping.size(); ++b) {
+    int i, j;
+    CellOf(xy.x() + ping.offset[b].x(), xy.y() + ping.offset[b].y(), &i, &j);
+    std::vector<Entry>* c = FindOrCreate(i, j);
+    const float w = 1.0f / ping.var[b];
+    auto it = std::find_if(c->rbegin(), c->rend(), [leaf](const Entry& e) { return e.node == leaf; });
+    if (it == c->rend()) {
+      c->push_back({leaf, w, ping.depth[b]});
+      touched_[leaf].push_back(Key(i, j));
+      ++entries_;
+    } else {
+      it->mean = (it->info * it->mean + w * ping.depth[b]) / (it->info + w);
+      it->info += w;
+    }
+  }
+}
+
+void DpGridMap::Merge(AncestryTree::Node child, AncestryTree::Node into) {
+  const size_t need = static_cast<size_t>(std::max(child, into)) + 1;
+  if (touched_.size() < need) touched_.resize(need);
+  std::vector<uint64_t> cells = std::move(touched_[child]);
+  touched_[child].clear();
+  for (uint64_t key : cells) {
+    const int i = static_cast<int32_t>(key >> 32), j = static_cast<int32_t>(key & 0xffffffffu);
+    std::vector<Entry>* c = FindOrCreate(i, j);
+    auto ce = std::find_if(c->begin(), c->end(), [child](const Entry& e) { return e.node == child; });
+    auto pe = std::find_if(c->begin(), c->end(), [into](const Entry& e) { return e.node == into; });
+    if (pe == c->end()) {
+      ce->node = into;  // relabel: the parent had nothing here
+      touched_[into].push_back(key);
+    } else {
+      const float I = pe->info + ce->info;
+      pe->mean = (pe->info * pe->mean + ce->info * ce->mean) / I;
+      pe->info = I;
+      *ce = c->back();
+      c->pop_back();
+      --entries_;
+    }
+  }
+}
+
+void DpGridMap::Remove(AncestryTree::Node node) {
+  if (static_cast<size_t>(node) >= touched_.size()) return;
+  for (uint64_t key : touched_[node]) {
+    const int i = static_cast<int32_t>(key >> 32), j = static_cast<int32_t>(key & 0xffffffffu);
+    std::vector<Entry>* c = FindOrCreate(i, j);
+    auto e = std::find_if(c->begin(), c->end(), [node](const Entry& x) { return x.node == node; });
+    *e = c->back();
+    c->pop_back();
+    --entries_;
+  }
+  std::vector<uint64_t>().swap(touched_[node]);
+}
+
+GridMap DpGridMap::Render(const AncestryTree& tree, AncestryTree::Node leaf) const {
+  GridMap m;
+  m.kind = "bathymetry";
+  m.cell_m = o_.cell_m;
+  int i0 = std::numeric_limits<int>::max(), j0 = i0, i1 = std::numeric_limits<int>::min(), j1 = i1;
+  for (int tj = 0; tj < nty_; ++tj)
+    for (int ti = 0; ti < ntx_; ++ti) {
+      if (!tiles_[static_cast<size_t>(tj) * ntx_ + ti]) continue;
+      const Tile& t = *tiles_[static_cast<size_t>(tj) * ntx_ + ti];
+      for (int k = 0; k < kTile * kTile; ++k) {
+        if (t.cells[k].empty()) continue;
+        const int i = ((ti + ti0_) << kTileBits) + (k & (kTile - 1)), j = ((tj + tj0_) << kTileBits) + (k >> kTileBits);
+        i0 = std::min(i0, i), i1 = std::max(i1, i), j0 = std::min(j0, j), j1 = std::max(j1, j);
+      }
+    }
+  if (i1 < i0) return m;
+  m.nx = i1 - i0 + 1, m.ny = j1 - j0 + 1;
+  // Cell centres (GridMap convention: cell (i, j) at x0 + i * cell).
+  m.x0_m = (i0 + 0.5) * o_.cell_m, m.y0_m = (j0 + 0.5) * o_.cell_m;
+  m.values.assign(static_cast<size_t>(m.nx) * m.ny, std::numeric_limits<double>::quiet_NaN());
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i) {
+      double d, info;
+      if (Estimate(tree, leaf, i, j, &d, &info)) m.values[static_cast<size_t>(j - j0) * m.nx + (i - i0)] = d;
+    }
+  return m;
+}
+
+size_t DpGridMap::MemoryBytes() const {
+  size_t bytes = tiles_.size() * sizeof(void*);
+  for (const auto& t : tiles_) {
+    if (!t) continue;
+    bytes += sizeof(Tile);
+    for (const auto& c : t->cells) bytes += c.capacity() * sizeof(Entry);
+  }
+  for (const auto& v : touched_) bytes += v.capacity() * sizeof(uint64_t) + sizeof(v);
+  return bytes;
+}
+
+}  // namespace auvslam

@@ -1,0 +1,76 @@
+// Distributed particle grid map (seed 000 "Update"; DPSLAM, Eliazar & Parr
+// 2004; the grid map of BPSLAM, Barkby et al. 2011): ONE shared grid whose
+// cells hold a small 1-D information filter per lineage that updated them.
+// An entry stores only that lineage's own information (info = sum 1/var,
+// mean = information-weighted depth), so a particle's depth estimate in a
+// cell is the information-weighted fusion of the entries of its leaf and
+// its ancestors, and merging a child into its parent is the same fusion.
+#ifndef AUVSLAM_BACKEND_RBPF_DP_GRID_MAP_H_
+#define AUVSLAM_BACKEND_RBPF_DP_GRID_MAP_H_
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "backend/rbpf/particle_map.h"
+
+namespace auvslam {
+
+struct DpGridOptions {
+  double cell_m = 1.0;
+  // Depth variation inside a cell and other model error, added to every
+  // prediction's variance (std, m).
+  double model_std_m = 0.1;
+  // Probability that a sounding is an outlier (robust likelihood: mixture
+  // with a uniform density over `outlier_window_m`).
+  double outlier_prob = 0.01;
+  double outlier_window_m = 20.0;
+};
+
+class DpGridMap : public ParticleMap {
+ public:
+  explicit DpGridMap(const DpGridOptions& options) : o_(options) {}
+
+  int Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping,
+            float* loglik, float* diff) const override;
+  void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) override;
+  GridMap Render(const AncestryTree& tree, AncestryTree::Node leaf) const override;
+  size_t MemoryBytes() const override;
+  size_t Entries() const override { return entries_; }
+  void Merge(AncestryTree::Node child, AncestryTree::Node into) override;
+  void Remove(AncestryTree::Node node) override;
+
+  // A particle's fused estimate in cell (i, j): false when unobserved.
+  bool Estimate(const AncestryTree& tree, AncestryTree::Node leaf, int i, int j, double* depth, double* info) const;
+  void CellOf(double x, double y, int* i, int* j) const;
+  // Number of lineage entries in cell (i, j).
+  int EntriesIn(int i, int j) const;
+
+ private:
+  struct Entry {
+    int32_t node;
+    float info;  // sum of 1 / var, 1/m^2
+    float mean;  // information-weighted mean depth, m
+  };
+  static constexpr int kTileBits = 6, kTile = 1 << kTileBits;
+  struct Tile {
+    std::vector<Entry> cells[kTile * kTile];
+  };
+  const std::vector<Entry>* Find(int i, int j) const;
+  std::vector<Entry>* FindOrCreate(int i, int j);
+  static uint64_t Key(int i, int j) {
+    return (static_cast<uint64_t>(static_cast<uint32_t>(i)) << 32) | static_cast<uint32_t>(j);
+  }
+
+  DpGridOptions o_;
+  // Dense directory of tiles over [ti0, ti0 + ntx) x [tj0, tj0 + nty).
+  int ti0_ = 0, tj0_ = 0, ntx_ = 0, nty_ = 0;
+  std::vector<std::unique_ptr<Tile>> tiles_;
+  // Cells where each node has an entry.
+  std::vector<std::vector<uint64_t>> touched_;
+  size_t entries_ = 0;
+};
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_BACKEND_RBPF_DP_GRID_MAP_H_

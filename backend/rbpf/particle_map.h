@@ -1,0 +1,53 @@
+// The map part of the RBPF backends, replaceable: a ParticleMap scores a
+// ping against one particle's map and inserts a ping into it. Per-node data
+// follows the ancestry tree (filters/ancestry_tree.h) through the Listener
+// callbacks, so particle maps are shared, never copied. The grid map
+// (dp_grid_map.h) is one implementation; seed 001's trajectory map is the
+// other.
+#ifndef AUVSLAM_BACKEND_RBPF_PARTICLE_MAP_H_
+#define AUVSLAM_BACKEND_RBPF_PARTICLE_MAP_H_
+
+#include <cstddef>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "backend/backend.h"
+#include "filters/ancestry_tree.h"
+
+namespace auvslam {
+
+// One ping's soundings relative to the vehicle's horizontal position. The
+// attitude and depth are the shared navigation filter's (seed 001 §3.1), so
+// the geometry is the same for every particle; a particle at (x, y) puts
+// sounding b at (x, y) + offset[b].
+struct PingGeometry {
+  Time t;
+  std::vector<Eigen::Vector2f> offset;  // world-frame horizontal offset, m
+  std::vector<float> depth;             // world depth of the sounding (down), m
+  std::vector<float> var;               // depth variance of the sounding, m^2
+  size_t size() const { return depth.size(); }
+};
+
+class ParticleMap : public AncestryTree::Listener {
+ public:
+  // For each sounding b of `ping` as seen by the particle at `xy` whose
+  // leaf is `leaf`: the log-likelihood of the sounding given the particle's
+  // map in loglik[b] and |observed - predicted| in diff[b], or NaN in both
+  // where the particle's map has not observed that place. Returns how many
+  // soundings were scored. Thread-safe (const).
+  virtual int Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy,
+                    const PingGeometry& ping, float* loglik, float* diff) const = 0;
+  // Adds the ping, placed at `xy`, to the map of `leaf` (leaf data only).
+  virtual void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) = 0;
+  // The map of `leaf` as a grid.
+  virtual GridMap Render(const AncestryTree& tree, AncestryTree::Node leaf) const = 0;
+  // Current memory held by map data, bytes (approximate, allocations).
+  virtual size_t MemoryBytes() const = 0;
+  // Number of per-node entries held (cells x lineages).
+  virtual size_t Entries() const = 0;
+};
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_BACKEND_RBPF_PARTICLE_MAP_H_

@@ -1,0 +1,188 @@
+#include "frontend/registration_error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "datasets/dataset.h"
+
+namespace auvslam {
+
+bool RegistrationErrorOptions::IsValid(std::string* why) const {
+  if (!(cell_m > 0)) return *why = "registration.cell_m must be > 0", false;
+  if (!(revisit_min_s >= 0)) return *why = "registration.revisit_min_s must be >= 0", false;
+  if (!(overlap_fraction > 0 && overlap_fraction <= 1))
+    return *why = "registration.overlap_fraction must be in (0, 1]", false;
+  if (statistic != "min" && statistic != "mean") return *why = "registration.statistic must be min or mean", false;
+  return true;
+}
+
+Status ComputeRegistrationError(const std::vector<GeoPing>& pings, const RegistrationErrorOptions& o,
+                                RegistrationErrorResult* r) {
+  std::string why;
+  if (!o.IsValid(&why)) return Status::InvalidInput(why);
+  *r = RegistrationErrorResult();
+  r->cell_m = o.cell_m;
+  // Grid over the soundings' bounding box.
+  float xmin = std::numeric_limits<float>::max(), ymin = xmin, xmax = -xmin, ymax = -xmin;
+  for (const GeoPing& p : pings)
+    for (const Eigen::Vector3f& s : p.points) {
+      if (!s.allFinite()) continue;
+      xmin = std::min(xmin, s.x()), xmax = std::max(xmax, s.x());
+      ymin = std::min(ymin, s.y()), ymax = std::max(ymax, s.y());
+      ++r->soundings;
+    }
+  if (r->soundings == 0) return Status::Ok();
+  r->x0_m = std::floor(xmin / o.cell_m) * o.cell_m;
+  r->y0_m = std::floor(ymin / o.cell_m) * o.cell_m;
+  r->nx = static_cast<int>(std::floor((xmax - r->x0_m) / o.cell_m)) + 1;
+  r->ny = static_cast<int>(std::floor((ymax - r->y0_m) / o.cell_m)) + 1;
+  const size_t ncells = static_cast<size_t>(r->nx) * r->ny;
+  auto cell_of = [&](const Eigen::Vector3f& s) {
+    const int i = std::clamp(static_cast<int>(std::floor((s.x() - r->x0_m) / o.cell_m)), 0, r->nx - 1);
+    const int j = std::clamp(static_cast<int>(std::floor((s.y() - r->y0_m) / o.cell_m)), 0, r->ny - 1);
+    return static_cast<uint32_t>(static_cast<size_t>(j) * r->nx + i);
+  };
+
+  // 1. Segment into submaps (Algorithm 5 line 3): a new submap every time the
+  // swath is about to overlap terrain explored by an older submap.
+  // When each cell was first observed (by any submap).
+  std::vector<double> first_seen(ncells, std::numeric_limits<double>::infinity());
+  struct Tagged {
+    uint32_t cell;
+    int32_t submap;
+    float z;
+  };
+  std::vector<Tagged> tagged;
+  tagged.reserve(r->soundings);
+  int submap = 0;
+  bool overlapping = false;
+  std::vector<uint32_t> cells;
+  for (const GeoPing& p : pings) {
+    cells.clear();
+    int old_hits = 0;
+    for (const Eigen::Vector3f& s : p.points) {
+      if (!s.allFinite()) continue;
+      const uint32_t c = cell_of(s);
+      cells.push_back(c);
+      if (first_seen[c] < p.t.seconds() - o.revisit_min_s) ++old_hits;
+    }
+    if (cells.empty()) continue;
+    const bool now_overlapping = old_hits >= o.overlap_fraction * cells.size();
+    if (now_overlapping && !overlapping) ++submap;
+    overlapping = now_overlapping;
+    size_t k = 0;
+    for (const Eigen::Vector3f& s : p.points) {
+      if (!s.allFinite()) continue;
+      const uint32_t c = cells[k++];
+      first_seen[c] = std::min(first_seen[c], p.t.seconds());
+      tagged.push_back({c, submap, s.z()});
+    }
+  }
+  r->submaps = submap + 1;
+
+  // 2. Per cell: per submap depth sets; pairwise difference; max over pairs
+  // (Algorithm 5 lines 4-5).
+  std::sort(tagged.begin(), tagged.end(), [](const Tagged& a, const Tagged& b) {
+    if (a.cell != b.cell) return a.cell < b.cell;
+    if (a.submap != b.submap) return a.submap < b.submap;
+    return a.z < b.z;
+  });
+  r->cell_error_m.assign(ncells, std::numeric_limits<float>::quiet_NaN());
+  const bool use_min = o.statistic == "min";
+  struct Run {
+    size_t begin, end;
+    double mean;
+  };
+  std::vector<Run> runs;
+  double sum = 0;
+  for (size_t a = 0; a < tagged.size();) {
+    size_t b = a;
+    while (b < tagged.size() && tagged[b].cell == tagged[a].cell) ++b;
+    runs.clear();
+    for (size_t k = a; k < b;) {
+      size_t e = k;
+      double m = 0;
+      while (e < b && tagged[e].submap == tagged[k].submap) m += tagged[e++].z;
+      runs.push_back({k, e, m / (e - k)});
+      k = e;
+    }
+    if (runs.size() >= 2) {
+      double cell_err = 0;
+      for (size_t u = 0; u < runs.size(); ++u)
+        for (size_t v = u + 1; v < runs.size(); ++v) {
+          double d;
+          if (use_min) {
+            // Minimum |za - zb| of two sorted lists: one merge pass.
+            d = std::numeric_limits<double>::infinity();
+            size_t i = runs[u].begin, j = runs[v].begin;
+            while (i < runs[u].end && j < runs[v].end) {
+              d = std::min(d, static_cast<double>(std::fabs(tagged[i].z - tagged[j].z)));
+              (tagged[i].z < tagged[j].z) ? ++i : ++j;
+            }
+          } else {
+            d = std::fabs(runs[u].mean - runs[v].mean);
+          }
+          cell_err = std::max(cell_err, d);
+        }
+      r->cell_error_m[tagged[a].cell] = static_cast<float>(cell_err);
+      r->errors_m.push_back(cell_err);
+      sum += cell_err;
+      r->max_m = std::max(r->max_m, cell_err);
+    }
+    a = b;
+  }
+  r->cells_with_overlap = static_cast<long>(r->errors_m.size());
+  r->mean_m = r->errors_m.empty() ? 0.0 : sum / r->errors_m.size();
+  return Status::Ok();
+}
+
+void GeoreferencePing(const MultibeamPing& ping, const SE3& body, const SensorMount& mount,
+                      std::vector<Eigen::Vector3f>* points) {
+  points->clear();
+  const Eigen::Matrix3d R = body.rotation() *
+      QuaternionFromRollPitchYaw(mount.rpy_rad(0), mount.rpy_rad(1), mount.rpy_rad(2)).toRotationMatrix();
+  const Eigen::Vector3d origin = body * mount.lever_arm_m;
+  for (const MultibeamBeam& b : ping.beams) {
+    if (b.quality <= 0 || b.range_m <= 0) continue;
+    // Beam direction in the sensor frame (datasets/sensors.h).
+    const Eigen::Vector3d d = Eigen::Vector3d(std::tan(b.along_rad), std::tan(b.across_rad), 1.0).normalized();
+    points->push_back((origin + b.range_m * (R * d)).cast<float>());
+  }
+}
+
+PoseAt InterpolatingPoseAt(const std::vector<std::pair<Time, SE3>>* traj) {
+  return [traj](Time t) -> std::optional<SE3> {
+    if (traj->empty() || t < traj->front().first || traj->back().first < t) return std::nullopt;
+    auto it = std::lower_bound(traj->begin(), traj->end(), t,
+                               [](const std::pair<Time, SE3>& p, Time x) { return p.first < x; });
+    if (it == traj->begin() || it->first == t) return it->second;
+    const auto& [tb, b] = *it;
+    const auto& [ta, a] = *(it - 1);
+    const double s = (t - ta).seconds() / (tb - ta).seconds();
+    return SE3(a.quaternion().slerp(s, b.quaternion()), (1 - s) * a.translation() + s * b.translation());
+  };
+}
+
+Status GeoreferenceDatasetPings(const std::string& dir, const PoseAt& pose_at, std::vector<GeoPing>* pings) {
+  Status s;
+  auto reader = DatasetReader::Open(dir, &s, {StreamKind::kMultibeam});
+  if (!reader) return s;
+  const StreamInfo* info = reader->manifest().Find(StreamKind::kMultibeam);
+  if (!info) return Status::InvalidInput(dir + ": the dataset has no multibeam stream");
+  pings->clear();
+  Event e;
+  while (reader->Next(&e)) {
+    const auto* ping = std::get_if<MultibeamPing>(&e.record);
+    if (!ping) continue;
+    const std::optional<SE3> pose = pose_at(ping->t);
+    if (!pose) continue;
+    GeoPing g;
+    g.t = ping->t;
+    GeoreferencePing(*ping, *pose, info->mount, &g.points);
+    pings->push_back(std::move(g));
+  }
+  return reader->status();
+}
+
+}  // namespace auvslam

@@ -1,0 +1,101 @@
+// Map registration error (seed 001 §3.8, Algorithm 5, after Roman & Singh
+// 2006): a measure of a bathymetric map's self-consistency that needs no
+// ground truth. The soundings, georeferenced with a trajectory, are split
+// into submaps: a new submap starts every time the swath is about to overlap
+// previously explored terrain. In each grid cell seen by two or more
+// submaps, the difference between two submaps is their depth difference in
+// that cell (options.statistic), and the cell's error is the maximum of
+// these over submap pairs. The map's error is the mean over
+// those cells.
+//
+// It scores any trajectory the same way (the evaluation calls it for every
+// backend) and the particle filter's offline final particle selection uses
+// it on each candidate particle's trajectory.
+#ifndef AUVSLAM_FRONTEND_REGISTRATION_ERROR_H_
+#define AUVSLAM_FRONTEND_REGISTRATION_ERROR_H_
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "datasets/manifest.h"
+#include "datasets/se3.h"
+#include "datasets/sensors.h"
+#include "datasets/status.h"
+#include "datasets/time.h"
+
+namespace auvslam {
+
+struct RegistrationErrorOptions {
+  double cell_m = 1.0;  // grid cell size of the error map, m
+  // Terrain first observed more than this long before the current ping
+  // counts as "previously explored" (shorter gaps are the same pass, e.g.
+  // the inside of a turn), s.
+  double revisit_min_s = 60.0;
+  // A ping overlaps previously explored terrain when at least this fraction
+  // of its soundings fall in cells explored by an older submap.
+  double overlap_fraction = 0.05;
+  // "mean" (default): the difference of the two submaps' mean depths in the
+  // cell; "min": Algorithm 5 read literally, the minimum sounding-to-sounding
+  // depth difference. With dense, noisy soundings (several per cell per
+  // submap, 1 % range noise) the minimum is dominated by the noise lottery:
+  // on the default bathy-survey it scores ground truth 0.0438 m and DR
+  // 0.0443 m, indistinguishable; the mean scores them 0.153 and 0.168 m
+  // (docs/METRICS.md).
+  std::string statistic = "mean";
+  template <class B> void Bind(B& b) {
+    b.Field("cell_m", &cell_m);
+    b.Field("revisit_min_s", &revisit_min_s);
+    b.Field("overlap_fraction", &overlap_fraction);
+    b.Field("statistic", &statistic);
+  }
+  bool IsValid(std::string* why) const;
+};
+
+// One ping's soundings in the world frame (x, y, z down), in ping order.
+struct GeoPing {
+  Time t;
+  std::vector<Eigen::Vector3f> points;
+};
+
+struct RegistrationErrorResult {
+  double mean_m = 0;        // mean of the cell errors (0 when no overlap)
+  double max_m = 0;
+  long cells_with_overlap = 0;
+  int submaps = 0;
+  long soundings = 0;
+  // Per-cell error map (NaN where fewer than two submaps), cell (i, j)
+  // centred at x0 + (i + 0.5) cell, y0 + (j + 0.5) cell; row-major by j.
+  double x0_m = 0, y0_m = 0, cell_m = 1;
+  int nx = 0, ny = 0;
+  std::vector<float> cell_error_m;
+  std::vector<double> errors_m;  // the cell errors, for histograms
+};
+
+// Algorithm 5 on georeferenced pings (time-ordered).
+Status ComputeRegistrationError(const std::vector<GeoPing>& pings, const RegistrationErrorOptions& options,
+                                RegistrationErrorResult* result);
+
+// Vehicle pose (body in world) at a time, or nothing outside the trajectory.
+using PoseAt = std::function<std::optional<SE3>(Time)>;
+
+// Soundings of one ping in the world frame: body pose * mount * beam.
+// Beams with quality <= 0 or range <= 0 are skipped.
+void GeoreferencePing(const MultibeamPing& ping, const SE3& body_in_world, const SensorMount& mount,
+                      std::vector<Eigen::Vector3f>* points);
+
+// Interpolates a time-ordered trajectory (linear in translation, slerp in
+// rotation); nothing outside [first, last].
+PoseAt InterpolatingPoseAt(const std::vector<std::pair<Time, SE3>>* trajectory);
+
+// Reads the dataset's multibeam stream and georeferences every ping with
+// `pose_at` (pings outside the trajectory are skipped). Error when the
+// dataset has no multibeam stream.
+Status GeoreferenceDatasetPings(const std::string& dataset_dir, const PoseAt& pose_at, std::vector<GeoPing>* pings);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_FRONTEND_REGISTRATION_ERROR_H_
