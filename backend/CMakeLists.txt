@@ -12,9 +12,11 @@ add_library(auvslam_backend STATIC
   posegraph/pose_graph.cc
   posegraph/solver.cc
   rbpf/dp_grid_map.cc
+  rbpf/particle_history.cc
   rbpf/rbpf_grid_backend.cc)
 target_link_libraries(auvslam_backend PUBLIC auvslam_frontend Ceres::ceres)
 
 if(BUILD_TESTING)
   add_subdirectory(posegraph)
+  add_subdirectory(rbpf)
 endif()

@@ -89,6 +89,7 @@ Status ComputeRegistrationError(const std::vector<GeoPing>& pings, const Registr
     return a.z < b.z;
   });
   r->cell_error_m.assign(ncells, std::numeric_limits<float>::quiet_NaN());
+  r->depth_m.assign(ncells, std::numeric_limits<float>::quiet_NaN());
   const bool use_min = o.statistic == "min";
   struct Run {
     size_t begin, end;
@@ -100,6 +101,9 @@ Status ComputeRegistrationError(const std::vector<GeoPing>& pings, const Registr
     size_t b = a;
     while (b < tagged.size() && tagged[b].cell == tagged[a].cell) ++b;
     runs.clear();
+    double zsum = 0;
+    for (size_t k = a; k < b; ++k) zsum += tagged[k].z;
+    r->depth_m[tagged[a].cell] = static_cast<float>(zsum / (b - a));
     for (size_t k = a; k < b;) {
       size_t e = k;
       double m = 0;

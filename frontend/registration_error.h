@@ -72,6 +72,8 @@ struct RegistrationErrorResult {
   double x0_m = 0, y0_m = 0, cell_m = 1;
   int nx = 0, ny = 0;
   std::vector<float> cell_error_m;
+  std::vector<float> depth_m;    // mean sounding depth per cell (NaN: none), the map
+
   std::vector<double> errors_m;  // the cell errors, for histograms
 };
 

@@ -1,7 +1,9 @@
 # tools/: the `auvslam` command line (one file per subcommand), metrics,
 # comparison runs and reports. The top layer.
 add_library(auvslam_tools
+  batch.cc
   cli_common.cc
+  cmd_compare.cc
   cmd_constraints.cc
   cmd_eval.cc
   cmd_import.cc
@@ -12,6 +14,7 @@ add_library(auvslam_tools
   cmd_simulate.cc
   cmd_validate.cc
   progress.cc
+  report.cc
   svg.cc)
 # Backends register themselves at static-init time: link their library whole.
 target_link_libraries(auvslam_tools PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,auvslam_backend>"

@@ -38,6 +38,8 @@ int RunAuvslam(int argc, const char* const* argv) {
   add("posegraph", "Optimise a g2o/TORO pose graph (Ceres; geodesic or chordal cost); prints a JSON summary.",
       &AddPoseGraphCommand);
   add("eval", "Trajectory metrics of an estimate against a reference, as JSON.", &AddEvalCommand);
+  add("compare", "Run several backends on the same data and constraints over seeds; writes a report.",
+      &AddCompareCommand);
 
   try {
     app.parse(argc, argv);

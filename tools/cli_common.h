@@ -20,6 +20,7 @@ using RunFunction = std::function<int()>;
 RunFunction AddValidateCommand(CLI::App* sub);
 RunFunction AddSimulateCommand(CLI::App* sub);
 RunFunction AddRunCommand(CLI::App* sub);
+RunFunction AddCompareCommand(CLI::App* sub);
 RunFunction AddConstraintsCommand(CLI::App* sub);
 RunFunction AddPoseGraphCommand(CLI::App* sub);
 RunFunction AddImportCommand(CLI::App* sub);

@@ -12,7 +12,9 @@
 #include "datasets/dataset.h"
 #include "datasets/number_format.h"
 #include "frontend/constraints_io.h"
+#include "frontend/loop_closure.h"
 #include "frontend/registration_error.h"
+#include "tools/report.h"
 
 namespace auvslam {
 namespace fs = std::filesystem;
@@ -45,6 +47,9 @@ Status LoadRunConfig(const std::string& path, const std::string& backend, RunCon
   ConfigReader reader(root);
   reader.Section("frontend", [&] { rc->frontend.Bind(reader); });
   reader.Section("registration", [&] { rc->registration.Bind(reader); });
+  // Read (and checked) by compare and constraints; a run ignores it.
+  LoopClosureOptions loop_closure;
+  reader.Section("loop_closure", [&] { loop_closure.Bind(reader); });
   if (!reader.status().ok()) return reader.status();
   if (root.Has("backends")) {
     YamlMap backends;
@@ -102,6 +107,7 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   if (out->result.trajectory.empty()) return Status::RunFailed(req.backend + ": produced no trajectory");
 
   nlohmann::json j;
+  out->world_frame = manifest.world_frame;
   j["backend"] = req.backend;
   j["dataset"] = manifest.name;
   j["dataset_dir"] = req.dataset_dir;
@@ -155,6 +161,7 @@ Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& out) {
   if (ec) return Status::RunFailed(staging.string() + ": cannot create: " + ec.message());
   Status s = WriteTum((staging / "trajectory.tum").string(), ToStamped(out.result.trajectory));
   if (s.ok()) s = WriteFileAtomically((staging / "metrics.json").string(), out.metrics_json.dump(2) + "\n");
+  if (s.ok()) s = WriteFileAtomically((staging / "report_data.json").string(), ReportData(out).dump() + "\n");
   if (s.ok() && out.result.map) {
     const GridMap& m = *out.result.map;
     std::string text;

@@ -42,6 +42,7 @@ struct RunOutcome {
   std::optional<RegistrationErrorResult> registration;
   nlohmann::json metrics_json;
   double runtime_s = 0;
+  std::string world_frame = "ned";  // the dataset's (report axes)
 };
 
 Status RunBackend(const RunRequest& request, RunOutcome* outcome);

@@ -6,6 +6,14 @@
 
 namespace auvslam {
 
+namespace {
+// Entries of a cell are kept sorted by node id.
+template <class V>
+auto LowerBound(V& c, int32_t node) {
+  return std::lower_bound(c.begin(), c.end(), node, [](const auto& e, int32_t n) { return e.node < n; });
+}
+}  // namespace
+
 void DpGridMap::CellOf(double x, double y, int* i, int* j) const {
   *i = static_cast<int>(std::floor(x / o_.cell_m));
   *j = static_cast<int>(std::floor(y / o_.cell_m));
@@ -81,17 +89,15 @@ int DpGridMap::Score(const AncestryTree& tree, AncestryTree::Node leaf, const Ei
   return scored;
 }
 
-void DpGridMap::Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) {
-  if (static_cast<size_t>(leaf) >= touched_.size()) touched_.resize(leaf + 1);
+void DpGridMap::Insert(AncestryTree::Node node, const Eigen::Vector2d& xy, const PingGeometry& ping) {
   for (size_t b = 0; b < ping.size(); ++b) {
     int i, j;
     CellOf(xy.x() + ping.offset[b].x(), xy.y() + ping.offset[b].y(), &i, &j);
     std::vector<Entry>* c = FindOrCreate(i, j);
     const float w = 1.0f / ping.var[b];
-    auto it = std::find_if(c->rbegin(), c->rend(), [leaf](const Entry& e) { return e.node == leaf; });
-    if (it == c->rend()) {
-      c->push_back({leaf, w, ping.depth[b]});
-      touched_[leaf].push_back(Key(i, j));
+    auto it = LowerBound(*c, node);
+    if (it == c->end() || it->node != node) {
+      c->insert(it, {node, w, ping.depth[b]});
       ++entries_;
     } else {
       it->mean = (it->info * it->mean + w * ping.depth[b]) / (it->info + w);
@@ -100,41 +106,44 @@ void DpGridMap::Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const
   }
 }
 
+template <class F>
+void DpGridMap::ForEachCellOf(AncestryTree::Node node, const F& f) {
+  history_->ForEachInsertedPing(node, [&](int p, const Eigen::Vector2f& xy) {
+    const PingGeometry& g = history_->ping(p);
+    for (size_t b = 0; b < g.size(); ++b) {
+      int i, j;
+      CellOf(xy.x() + g.offset[b].x(), xy.y() + g.offset[b].y(), &i, &j);
+      f(FindOrCreate(i, j));
+    }
+  });
+}
+
 void DpGridMap::Merge(AncestryTree::Node child, AncestryTree::Node into) {
-  const size_t need = static_cast<size_t>(std::max(child, into)) + 1;
-  if (touched_.size() < need) touched_.resize(need);
-  std::vector<uint64_t> cells = std::move(touched_[child]);
-  touched_[child].clear();
-  for (uint64_t key : cells) {
-    const int i = static_cast<int32_t>(key >> 32), j = static_cast<int32_t>(key & 0xffffffffu);
-    std::vector<Entry>* c = FindOrCreate(i, j);
-    auto ce = std::find_if(c->begin(), c->end(), [child](const Entry& e) { return e.node == child; });
-    auto pe = std::find_if(c->begin(), c->end(), [into](const Entry& e) { return e.node == into; });
-    if (pe == c->end()) {
-      ce->node = into;  // relabel: the parent had nothing here
-      touched_[into].push_back(key);
+  ForEachCellOf(child, [&](std::vector<Entry>* c) {
+    auto ce = LowerBound(*c, child);
+    if (ce == c->end() || ce->node != child) return;  // already moved (a repeat)
+    const Entry moved = *ce;
+    c->erase(ce);
+    auto pe = LowerBound(*c, into);
+    if (pe == c->end() || pe->node != into) {
+      c->insert(pe, {into, moved.info, moved.mean});  // the parent had nothing here
     } else {
-      const float I = pe->info + ce->info;
-      pe->mean = (pe->info * pe->mean + ce->info * ce->mean) / I;
+      const float I = pe->info + moved.info;
+      pe->mean = (pe->info * pe->mean + moved.info * moved.mean) / I;
       pe->info = I;
-      *ce = c->back();
-      c->pop_back();
       --entries_;
     }
-  }
+  });
 }
 
 void DpGridMap::Remove(AncestryTree::Node node) {
-  if (static_cast<size_t>(node) >= touched_.size()) return;
-  for (uint64_t key : touched_[node]) {
-    const int i = static_cast<int32_t>(key >> 32), j = static_cast<int32_t>(key & 0xffffffffu);
-    std::vector<Entry>* c = FindOrCreate(i, j);
-    auto e = std::find_if(c->begin(), c->end(), [node](const Entry& x) { return x.node == node; });
-    *e = c->back();
-    c->pop_back();
+  ForEachCellOf(node, [&](std::vector<Entry>* c) {
+    auto e = LowerBound(*c, node);
+    if (e == c->end() || e->node != node) return;
+    c->erase(e);
     --entries_;
-  }
-  std::vector<uint64_t>().swap(touched_[node]);
+    if (c->capacity() > 2 * c->size() + 8) c->shrink_to_fit();
+  });
 }
 
 GridMap DpGridMap::Render(const AncestryTree& tree, AncestryTree::Node leaf) const {
@@ -172,7 +181,6 @@ size_t DpGridMap::MemoryBytes() const {
     bytes += sizeof(Tile);
     for (const auto& c : t->cells) bytes += c.capacity() * sizeof(Entry);
   }
-  for (const auto& v : touched_) bytes += v.capacity() * sizeof(uint64_t) + sizeof(v);
   return bytes;
 }
 

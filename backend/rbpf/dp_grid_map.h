@@ -5,6 +5,11 @@
 // mean = information-weighted depth), so a particle's depth estimate in a
 // cell is the information-weighted fusion of the entries of its leaf and
 // its ancestors, and merging a child into its parent is the same fusion.
+// A ping enters the map once per lineage node that owned the vehicle
+// position at that ping (particles sharing that ancestor share the entry).
+// The cells a node wrote are recomputed from the shared history (its
+// trajectory segment and the ping log) when it is merged or pruned, so the
+// map keeps no per-node lists.
 #ifndef AUVSLAM_BACKEND_RBPF_DP_GRID_MAP_H_
 #define AUVSLAM_BACKEND_RBPF_DP_GRID_MAP_H_
 
@@ -12,6 +17,7 @@
 #include <memory>
 #include <vector>
 
+#include "backend/rbpf/particle_history.h"
 #include "backend/rbpf/particle_map.h"
 
 namespace auvslam {
@@ -29,7 +35,9 @@ struct DpGridOptions {
 
 class DpGridMap : public ParticleMap {
  public:
-  explicit DpGridMap(const DpGridOptions& options) : o_(options) {}
+  // `history` must outlive the map and must still hold a node's segment
+  // when Merge/Remove is called for it.
+  DpGridMap(const DpGridOptions& options, const ParticleHistory* history) : o_(options), history_(history) {}
 
   int Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping,
             float* loglik, float* diff) const override;
@@ -58,16 +66,14 @@ class DpGridMap : public ParticleMap {
   };
   const std::vector<Entry>* Find(int i, int j) const;
   std::vector<Entry>* FindOrCreate(int i, int j);
-  static uint64_t Key(int i, int j) {
-    return (static_cast<uint64_t>(static_cast<uint32_t>(i)) << 32) | static_cast<uint32_t>(j);
-  }
+  // Calls f(cell entries) for every cell `node` wrote (with repeats).
+  template <class F> void ForEachCellOf(AncestryTree::Node node, const F& f);
 
   DpGridOptions o_;
   // Dense directory of tiles over [ti0, ti0 + ntx) x [tj0, tj0 + nty).
   int ti0_ = 0, tj0_ = 0, ntx_ = 0, nty_ = 0;
   std::vector<std::unique_ptr<Tile>> tiles_;
-  // Cells where each node has an entry.
-  std::vector<std::vector<uint64_t>> touched_;
+  const ParticleHistory* history_;
   size_t entries_ = 0;
 };
 

@@ -21,6 +21,7 @@
 
 #include "backend/backend.h"
 #include "backend/rbpf/dp_grid_map.h"
+#include "backend/rbpf/particle_history.h"
 #include "datasets/config_binder.h"
 #include "datasets/parallel.h"
 #include "datasets/random.h"
@@ -42,8 +43,12 @@ struct RbpfGridOptions {
   int beam_stride = 1;                    // use every k-th beam
   double range_std_fraction = 0.01;       // sounding range std / range (seed 001: 1-1.5 %)
   double cell_m = 1.0;
-  double model_std_m = 0.1;               // in-cell relief and model error, m
+  double model_std_m = 0.2;               // in-cell relief and model error, m
   double outlier_prob = 0.01;
+  // Exponent on each ping's joint likelihood (1: the soundings are
+  // independent, as seed 000 models them; < 1 tempers the weights for
+  // soundings that share attitude and map-quantisation errors).
+  double likelihood_exponent = 1.0;
   double map_delay_s = 5.0;               // a ping enters the map this long after it is weighted
   double motion_noise_scale = 1.0;        // multiplies the increment covariance before sampling
   std::string final_selection = "offline";  // offline | online | weight
@@ -60,6 +65,7 @@ struct RbpfGridOptions {
     b.Field("cell_m", &cell_m);
     b.Field("model_std_m", &model_std_m);
     b.Field("outlier_prob", &outlier_prob);
+    b.Field("likelihood_exponent", &likelihood_exponent);
     b.Field("map_delay_s", &map_delay_s);
     b.Field("motion_noise_scale", &motion_noise_scale);
     b.Field("final_selection", &final_selection);
@@ -70,21 +76,6 @@ struct RbpfGridOptions {
 
 constexpr int kHistBins = 64;
 constexpr double kHistBinM = 0.05;
-
-// Per-node trajectory segments: a node's positions at consecutive steps
-// starting at `first_step`; a particle's trajectory is its root-to-leaf
-// segments concatenated (seed 001 §3.2, Fig. 1).
-struct Segments {
-  struct Segment {
-    uint32_t first_step = 0;
-    std::vector<Eigen::Vector2f> xy;
-  };
-  std::vector<Segment> by_node;
-  Segment& at(AncestryTree::Node n) {
-    if (static_cast<size_t>(n) >= by_node.size()) by_node.resize(n + 1);
-    return by_node[n];
-  }
-};
 
 class RbpfGridBackend : public Backend, private AncestryTree::Listener {
  public:
@@ -105,6 +96,7 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     if (!(o_.cell_m > 0)) return bad("cell_m", "must be > 0");
     if (!(o_.model_std_m >= 0)) return bad("model_std_m", "must be >= 0");
     if (!(o_.outlier_prob >= 0 && o_.outlier_prob < 1)) return bad("outlier_prob", "must be in [0, 1)");
+    if (!(o_.likelihood_exponent > 0 && o_.likelihood_exponent <= 1)) return bad("likelihood_exponent", "must be in (0, 1]");
     if (!(o_.map_delay_s >= 0)) return bad("map_delay_s", "must be >= 0");
     if (!(o_.motion_noise_scale >= 0)) return bad("motion_noise_scale", "must be >= 0");
     if (o_.final_selection != "offline" && o_.final_selection != "online" && o_.final_selection != "weight")
@@ -120,7 +112,7 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     go.cell_m = o_.cell_m;
     go.model_std_m = o_.model_std_m;
     go.outlier_prob = o_.outlier_prob;
-    map_ = std::make_unique<DpGridMap>(go);
+    map_ = std::make_unique<DpGridMap>(go, &history_);
     const int n = o_.particles;
     tree_.Reset(n);
     xy_.assign(n, c.start.position_m.head<2>());
@@ -138,9 +130,9 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
   }
 
   Status Finish(BackendResult* result) override {
-    while (!pending_.empty()) InsertOldestPending();
+    while (history_.inserted() < history_.pings()) InsertPing(history_.inserted());
     const int best = SelectParticle();
-    const std::vector<Eigen::Vector2f> path = Trajectory(best);
+    const std::vector<Eigen::Vector2f> path = history_.Path(tree_, tree_.leaf(best));
     for (size_t k = 0; k < steps_.size(); ++k) {
       const Step& st = steps_[k];
       Eigen::Matrix2d cov;
@@ -158,6 +150,7 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     c["pings"] = pings_;
     c["map_entries"] = static_cast<double>(map_->Entries());
     c["map_peak_mb"] = peak_map_bytes_ / 1048576.0;
+    c["history_mb"] = history_.MemoryBytes() / 1048576.0;
     c["tree_nodes"] = tree_.live_nodes();
     c["selected_particle"] = best;
     if (selection_error_m_ >= 0) c["selection_registration_error_m"] = selection_error_m_;
@@ -170,10 +163,6 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     double z;
     Eigen::Vector3f rpy;
     float cov[3];  // cloud covariance xx, xy, yy
-  };
-  struct Pending {
-    std::shared_ptr<const PingGeometry> ping;
-    std::vector<Eigen::Vector2f> xy;  // per particle, at the ping
   };
 
   // Motion: every particle samples its increment from the navigation
@@ -201,18 +190,13 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
   void Handle(const MultibeamPing& ping) {
     ++pings_;
     auto geo = std::make_shared<PingGeometry>(Geometry(ping));
-    while (!pending_.empty() && pending_.front().ping->t.seconds() < ping.t.seconds() - o_.map_delay_s)
-      InsertOldestPending();
+    // Pings older than the delay enter the maps (not the ones just taken:
+    // a ping is never weighted against its own neighbours in time).
+    while (history_.inserted() < history_.pings() &&
+           history_.ping(history_.inserted()).t.seconds() < ping.t.seconds() - o_.map_delay_s)
+      InsertPing(history_.inserted());
+    history_.AddPing(geo);
     if (geo->size() > 0) Weight(*geo);
-    Pending pend;
-    pend.ping = geo;
-    pend.xy.resize(xy_.size());
-    for (size_t i = 0; i < xy_.size(); ++i) pend.xy[i] = xy_[i].cast<float>();
-    pending_.push_back(std::move(pend));
-    if (o_.final_selection == "offline") {
-      log_.push_back(geo);
-      log_step_.push_back(static_cast<uint32_t>(steps_.size() - 1));
-    }
   }
   // The grid RBPF uses multibeam pings only; everything else is ignored
   // explicitly (fixes are for fused-dr; constraints for the smoother).
@@ -280,7 +264,7 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     }
     // Algorithm 3 line 18: a particle without enough overlap is not
     // preferred: it gets the lowest weight of those that have it.
-    for (int i = 0; i < n; ++i) logw_[i] += qualifies[i] ? L[i] : lmin;
+    for (int i = 0; i < n; ++i) logw_[i] += o_.likelihood_exponent * (qualifies[i] ? L[i] : lmin);
     ++weightings_;
     const std::vector<double> w = NormalizeLogWeights(logw_);
     if (EffectiveSampleSize(w) < o_.ess_threshold * n) Resample(w);
@@ -295,45 +279,37 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
       xy[k] = xy_[parents[k]];
       std::copy_n(&hist_[static_cast<size_t>(parents[k]) * kHistBins], kHistBins, &hist[static_cast<size_t>(k) * kHistBins]);
     }
-    for (Pending& p : pending_) {
-      std::vector<Eigen::Vector2f> q(n);
-      for (int k = 0; k < n; ++k) q[k] = p.xy[parents[k]];
-      p.xy = std::move(q);
-    }
-    // New leaves start their trajectory segment at the next step.
+    // New leaves start their trajectory segments at the next step.
     tree_.Resample(parents, this);
-    for (int k = 0; k < n; ++k) {
-      Segments::Segment& s = segments_.at(tree_.leaf(k));
-      if (s.xy.empty()) s.first_step = static_cast<uint32_t>(steps_.size());
-    }
     xy_ = std::move(xy);
     hist_ = std::move(hist);
     std::fill(logw_.begin(), logw_.end(), 0.0);
     ++resamplings_;
   }
 
-  void InsertOldestPending() {
-    const Pending& p = pending_.front();
-    for (size_t i = 0; i < xy_.size(); ++i) map_->Insert(tree_.leaf(static_cast<int>(i)), p.xy[i].cast<double>(), *p.ping);
-    pending_.pop_front();
-    if (pings_ % 64 == 0 || pending_.empty()) peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
+  // A logged ping enters the map of every lineage node that owned the
+  // vehicle position at that ping, once per node.
+  void InsertPing(int p) {
+    const uint32_t step = history_.ping_step(p);
+    if (stamp_.size() < static_cast<size_t>(tree_.capacity())) stamp_.resize(tree_.capacity(), -1);
+    for (int k = 0; k < tree_.particles(); ++k) {
+      const AncestryTree::Node owner = history_.OwnerOf(tree_, tree_.leaf(k), step);
+      if (owner == AncestryTree::kNone || stamp_[owner] == p) continue;
+      stamp_[owner] = p;
+      map_->Insert(owner, history_.PositionAt(owner, step).cast<double>(), history_.ping(p));
+    }
+    history_.SetInserted(p + 1);
+    if (p % 64 == 0) peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
   }
 
-  // Tree listener: the map's entries and the trajectory segments follow.
+  // Tree listener: the map first (it reads the segments), then the history.
   void Merge(AncestryTree::Node child, AncestryTree::Node into) override {
     map_->Merge(child, into);
-    Segments::Segment& c = segments_.at(child);
-    Segments::Segment& p = segments_.at(into);
-    if (p.xy.empty()) p.first_step = c.first_step;
-    p.xy.insert(p.xy.end(), c.xy.begin(), c.xy.end());
-    std::vector<Eigen::Vector2f>().swap(c.xy);
-    c.first_step = 0;
+    history_.Merge(child, into);
   }
   void Remove(AncestryTree::Node node) override {
     map_->Remove(node);
-    Segments::Segment& s = segments_.at(node);
-    std::vector<Eigen::Vector2f>().swap(s.xy);
-    s.first_step = 0;
+    history_.Remove(node);
   }
 
   void RecordStep(Time t) {
@@ -344,43 +320,20 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
     for (const auto& x : xy_) C += (x - m) * (x - m).transpose();
     C /= std::max(1, n - 1);
+    const Step st{t, depth_, rpy_.cast<float>(), {float(C(0, 0)), float(C(0, 1)), float(C(1, 1))}};
     if (!steps_.empty() && steps_.back().t == t) {
-      // Same instant (an increment right after a resampling): replace.
-      for (int k = 0; k < n; ++k) {
-        Segments::Segment& s = segments_.at(tree_.leaf(k));
-        if (!s.xy.empty()) s.xy.back() = xy_[k].cast<float>();  // new leaves start at the next step
-      }
-      steps_.back() = {t, depth_, rpy_.cast<float>(), {float(C(0, 0)), float(C(0, 1)), float(C(1, 1))}};
-      return;
+      steps_.back() = st;  // same instant again: replace
+    } else {
+      steps_.push_back(st);
+      history_.AddStep();
     }
-    steps_.push_back({t, depth_, rpy_.cast<float>(), {float(C(0, 0)), float(C(0, 1)), float(C(1, 1))}});
-    for (int k = 0; k < n; ++k) {
-      Segments::Segment& s = segments_.at(tree_.leaf(k));
-      if (s.xy.empty()) s.first_step = static_cast<uint32_t>(steps_.size() - 1);
-      s.xy.push_back(xy_[k].cast<float>());
-    }
+    for (int k = 0; k < n; ++k) history_.Record(tree_.leaf(k), xy_[k].cast<float>());
     if (o_.snapshot_interval_s > 0 && (clouds_.empty() || t.seconds() >= clouds_.back().t.seconds() + o_.snapshot_interval_s)) {
       CloudSnapshot snap;
       snap.t = t;
       for (const auto& x : xy_) snap.xy.push_back(x.cast<float>());
       clouds_.push_back(std::move(snap));
     }
-  }
-
-  // Particle k's position at every step: its lineage's segments, root first.
-  std::vector<Eigen::Vector2f> Trajectory(int k) {
-    std::vector<Eigen::Vector2f> path;
-    path.reserve(steps_.size());
-    std::vector<AncestryTree::Node> lineage = tree_.Path(tree_.leaf(k));
-    std::reverse(lineage.begin(), lineage.end());
-    for (AncestryTree::Node n : lineage) {
-      const Segments::Segment& s = segments_.at(n);
-      if (s.xy.empty()) continue;
-      if (s.first_step != path.size()) path.resize(s.first_step, path.empty() ? Eigen::Vector2f::Zero() : path.back());
-      path.insert(path.end(), s.xy.begin(), s.xy.end());
-    }
-    path.resize(steps_.size(), path.empty() ? Eigen::Vector2f::Zero() : path.back());
-    return path;
   }
 
   // Mean of the `n_errors` largest values of a particle's error measures
@@ -425,11 +378,11 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     RegistrationErrorOptions ro;
     ro.cell_m = o_.cell_m;
     for (int c = 0; c < k; ++c) {
-      const std::vector<Eigen::Vector2f> path = Trajectory(order[c]);
-      std::vector<GeoPing> pings(log_.size());
-      for (size_t p = 0; p < log_.size(); ++p) {
-        const PingGeometry& g = *log_[p];
-        const Eigen::Vector2f x = path[log_step_[p]];
+      const std::vector<Eigen::Vector2f> path = history_.Path(tree_, tree_.leaf(order[c]));
+      std::vector<GeoPing> pings(history_.pings());
+      for (int p = 0; p < history_.pings(); ++p) {
+        const PingGeometry& g = history_.ping(p);
+        const Eigen::Vector2f x = path[history_.ping_step(p)];
         pings[p].t = g.t;
         for (size_t b = 0; b < g.size(); ++b)
           pings[p].points.emplace_back(x.x() + g.offset[b].x(), x.y() + g.offset[b].y(), g.depth[b]);
@@ -454,18 +407,16 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
   Eigen::Matrix3d R_mount_ = Eigen::Matrix3d::Identity();
   int threads_ = 1;
   Rng rng_{1};
+  ParticleHistory history_;  // segments + the shared ping log (the map reads it)
   std::unique_ptr<ParticleMap> map_;
   AncestryTree tree_;
-  Segments segments_;
+  std::vector<int> stamp_;
   std::vector<Eigen::Vector2d> xy_;
   std::vector<double> logw_;
   std::vector<uint32_t> hist_;
   Eigen::Vector3d rpy_ = Eigen::Vector3d::Zero();
   double yaw_ = 0, depth_ = 0, depth_std_ = 0;
   std::vector<Step> steps_;
-  std::deque<Pending> pending_;
-  std::vector<std::shared_ptr<const PingGeometry>> log_;  // the shared multibeam log (offline selection)
-  std::vector<uint32_t> log_step_;
   std::vector<CloudSnapshot> clouds_;
   std::vector<float> loglik_, diff_;
   std::vector<int> counts_;

@@ -1,0 +1,1 @@
+auvslam_test(dp_grid_map_test auvslam_backend)

@@ -1,0 +1,69 @@
+#include "backend/rbpf/particle_history.h"
+
+#include <algorithm>
+
+namespace auvslam {
+
+void ParticleHistory::Record(Node leaf, const Eigen::Vector2f& xy) {
+  Segment& s = At(leaf);
+  const uint32_t step = steps() - 1;
+  if (s.xy.empty()) s.first_step = step;
+  if (s.first_step + s.xy.size() == step + 1) s.xy.back() = xy;  // same step again
+  else s.xy.push_back(xy);
+}
+
+int ParticleHistory::AddPing(std::shared_ptr<const PingGeometry> ping) {
+  pings_.push_back(std::move(ping));
+  ping_step_.push_back(steps() - 1);
+  step_ping_.back() = static_cast<int32_t>(pings_.size() - 1);
+  return static_cast<int>(pings_.size() - 1);
+}
+
+ParticleHistory::Node ParticleHistory::OwnerOf(const AncestryTree& tree, Node n, uint32_t step) const {
+  for (; n != AncestryTree::kNone; n = tree.parent(n)) {
+    if (static_cast<size_t>(n) >= seg_.size()) continue;
+    const Segment& s = seg_[n];
+    if (!s.xy.empty() && s.first_step <= step && step < s.first_step + s.xy.size()) return n;
+  }
+  return AncestryTree::kNone;
+}
+
+void ParticleHistory::Merge(Node child, Node into) {
+  Segment& c = At(child);
+  Segment& p = At(into);
+  if (p.xy.empty()) p.first_step = c.first_step;
+  p.xy.insert(p.xy.end(), c.xy.begin(), c.xy.end());
+  std::vector<Eigen::Vector2f>().swap(c.xy);
+  c.first_step = 0;
+}
+
+void ParticleHistory::Remove(Node node) {
+  Segment& s = At(node);
+  std::vector<Eigen::Vector2f>().swap(s.xy);
+  s.first_step = 0;
+}
+
+std::vector<Eigen::Vector2f> ParticleHistory::Path(const AncestryTree& tree, Node leaf) const {
+  std::vector<Node> lineage = tree.Path(leaf);
+  std::reverse(lineage.begin(), lineage.end());
+  std::vector<Eigen::Vector2f> path;
+  path.reserve(steps());
+  for (Node n : lineage) {
+    if (static_cast<size_t>(n) >= seg_.size() || seg_[n].xy.empty()) continue;
+    const Segment& s = seg_[n];
+    if (s.first_step > path.size()) path.resize(s.first_step, path.empty() ? Eigen::Vector2f::Zero() : path.back());
+    path.resize(s.first_step);
+    path.insert(path.end(), s.xy.begin(), s.xy.end());
+  }
+  path.resize(steps(), path.empty() ? Eigen::Vector2f::Zero() : path.back());
+  return path;
+}
+
+size_t ParticleHistory::MemoryBytes() const {
+  size_t b = seg_.capacity() * sizeof(Segment) + step_ping_.capacity() * 4 + ping_step_.capacity() * 4;
+  for (const Segment& s : seg_) b += s.xy.capacity() * sizeof(Eigen::Vector2f);
+  for (const auto& p : pings_) b += p->size() * 16 + sizeof(PingGeometry);
+  return b;
+}
+
+}  // namespace auvslam
