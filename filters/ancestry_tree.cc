@@ -5,15 +5,8 @@
 namespace auvslam {
 
 AncestryTree::Node AncestryTree::NewNode(Node parent) {
-  Node n;
-  if (!free_.empty()) {
-    n = free_.back();
-    free_.pop_back();
-  } else {
-    n = static_cast<Node>(nodes_.size());
-    nodes_.emplace_back();
-  }
-  nodes_[n] = Record();
+  const Node n = static_cast<Node>(nodes_.size());
+  nodes_.emplace_back();
   nodes_[n].parent = parent;
   nodes_[n].alive = true;
   if (parent != kNone) nodes_[parent].children.push_back(n);
@@ -23,13 +16,30 @@ AncestryTree::Node AncestryTree::NewNode(Node parent) {
 
 void AncestryTree::Free(Node n) {
   nodes_[n] = Record();
-  free_.push_back(n);
   --live_;
+}
+
+void AncestryTree::Compact(Listener* listener) {
+  std::vector<Node> new_id(nodes_.size(), kNone);
+  Node next = 0;
+  for (size_t n = 0; n < nodes_.size(); ++n)
+    if (nodes_[n].alive) new_id[n] = next++;
+  std::vector<Record> compact(next);
+  for (size_t n = 0; n < nodes_.size(); ++n) {
+    if (!nodes_[n].alive) continue;
+    Record& r = compact[new_id[n]];
+    r = std::move(nodes_[n]);
+    if (r.parent != kNone) r.parent = new_id[r.parent];
+    for (Node& c : r.children) c = new_id[c];
+  }
+  nodes_ = std::move(compact);
+  root_ = new_id[root_];
+  for (Node& l : leaf_) l = new_id[l];
+  listener->Relabel(new_id);
 }
 
 void AncestryTree::Reset(int particles) {
   nodes_.clear();
-  free_.clear();
   live_ = 0;
   root_ = NewNode(kNone);
   leaf_.assign(particles, kNone);
@@ -78,6 +88,8 @@ void AncestryTree::Resample(const std::vector<int>& parents, Listener* listener)
     }
     for (Node c : nodes_[n].children) stack.push_back(c);
   }
+  listener->Settle();
+  if (nodes_.size() > std::max<size_t>(1024, 64 * leaf_.size())) Compact(listener);
   Renumber();
 }
 

@@ -7,6 +7,11 @@
 // and merges every node that is left with a single child into that child's
 // parent position, so the tree stays at most 2N - 1 nodes and nothing is
 // ever copied per particle. The listener moves or frees the data.
+//
+// Node ids grow monotonically (a new node always has the largest id, which
+// lets maps append its entries at the end of id-sorted lists); when the id
+// space exceeds 64 N the live nodes are renumbered in the same order
+// (Listener::Relabel).
 #ifndef AUVSLAM_FILTERS_ANCESTRY_TREE_H_
 #define AUVSLAM_FILTERS_ANCESTRY_TREE_H_
 
@@ -29,6 +34,12 @@ class AncestryTree {
     virtual void Merge(Node child, Node into) = 0;
     // `node` has no surviving descendant; its data must be freed.
     virtual void Remove(Node node) = 0;
+    // Ids are renumbered: new_id[old] (kNone for ids not alive). The order
+    // of live ids is kept.
+    virtual void Relabel(const std::vector<Node>& new_id) = 0;
+    // End of one Resample's changes (before any Relabel): a listener may
+    // apply deferred work here.
+    virtual void Settle() {}
   };
 
   // A root (the shared prior: holds whatever all particles inherit) with
@@ -41,7 +52,7 @@ class AncestryTree {
   Node leaf(int particle) const { return leaf_[particle]; }
   Node parent(Node n) const { return nodes_[n].parent; }
   const std::vector<Node>& children(Node n) const { return nodes_[n].children; }
-  // The largest node id + 1 (ids are reused; arrays indexed by node use it).
+  // The largest node id + 1 (arrays indexed by node use it).
   int capacity() const { return static_cast<int>(nodes_.size()); }
   int live_nodes() const { return live_; }
   bool alive(Node n) const { return n >= 0 && n < capacity() && nodes_[n].alive; }
@@ -66,8 +77,8 @@ class AncestryTree {
   void Free(Node n);
   void Renumber();
 
+  void Compact(Listener* listener);
   std::vector<Record> nodes_;
-  std::vector<Node> free_;
   std::vector<Node> leaf_;
   std::vector<int> pre_, post_;
   Node root_ = kNone;

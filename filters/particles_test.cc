@@ -50,6 +50,17 @@ class RecordingListener : public AncestryTree::Listener {
   std::vector<int> removed;
   void Merge(AncestryTree::Node c, AncestryTree::Node into) override { merged.push_back({c, into}); }
   void Remove(AncestryTree::Node n) override { removed.push_back(n); }
+  void Relabel(const std::vector<AncestryTree::Node>& new_id) override {
+    ++relabels;
+    // Order preserved, dead ids dropped.
+    AncestryTree::Node last = -1;
+    for (AncestryTree::Node v : new_id)
+      if (v != AncestryTree::kNone) {
+        EXPECT_EQ(v, last + 1);
+        last = v;
+      }
+  }
+  int relabels = 0;
 };
 
 TEST(AncestryTree, PrunesDeadLineagesAndMergesSingleChildren) {
@@ -105,7 +116,9 @@ TEST(AncestryTree, StaysCompactUnderRandomResampling) {
         const bool walk = std::find(path.begin(), path.end(), v) != path.end();
         ASSERT_EQ(walk, t.IsAncestorOrSelf(v, t.leaf(k)));
       }
+    ASSERT_LE(t.capacity(), 64 * n + n + 1);
   }
+  EXPECT_GT(rec.relabels, 0);  // 300 x 16 new ids: the id space was compacted
 }
 
 }  // namespace

@@ -110,6 +110,8 @@ Status Frontend::Run(const std::string& dir, const Sink& sink, FrontendSummary* 
       out.rpy_rad = x.segment<3>(NavigationEkf::kRoll);
       out.depth_m = x(NavigationEkf::kZ);
       out.depth_std_m = std::sqrt(ekf.covariance()(NavigationEkf::kZ, NavigationEkf::kZ));
+      if (sum->attitude_updates > 0)
+        out.yaw_std_rad = std::sqrt(ekf.covariance()(NavigationEkf::kYaw, NavigationEkf::kYaw));
       out.velocity_body_mps = x.segment<3>(NavigationEkf::kU);
       ekf.StartIncrement();
     } else {

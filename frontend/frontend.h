@@ -26,6 +26,9 @@ struct OdometryIncrement {
   Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();  // DR attitude at t_to
   double depth_m = 0;                                   // DR depth at t_to
   double depth_std_m = 0;
+  // Std of the DR heading when an attitude sensor observes it absolutely;
+  // 0 for odometry-only logs (heading is then only known relatively).
+  double yaw_std_rad = 0;
   Eigen::Vector3d velocity_body_mps = Eigen::Vector3d::Zero();
   Time t() const { return increment.t_to; }
 };

@@ -172,8 +172,12 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
         c.relative << r.delta(0), r.delta(1), r.delta(2), 0, 0, r.delta(3);
         c.covariance.setZero();
         const int idx[4] = {0, 1, 2, 5};
+        Eigen::Matrix4d C = r.covariance;
+        const double floor[4] = {o.icp_min_std_m, o.icp_min_std_m, o.icp_min_std_m,
+                                 o.icp_min_yaw_std_deg * M_PI / 180};
+        for (int a = 0; a < 4; ++a) C(a, a) = std::max(C(a, a), floor[a] * floor[a]);
         for (int a = 0; a < 4; ++a)
-          for (int b = 0; b < 4; ++b) c.covariance(idx[a], idx[b]) = r.covariance(a, b) + (a == b ? 1e-6 : 0);
+          for (int b = 0; b < 4; ++b) c.covariance(idx[a], idx[b]) = C(a, b) + (a == b ? 1e-6 : 0);
         c.score = r.overlap;
         out->push_back(c);
         ++sum->emitted;

@@ -35,6 +35,13 @@ struct LoopClosureOptions {
   int beam_stride = 2;               // every n-th beam enters the submap
   double multibeam_candidate_distance_m = 25.0;
   double icp_max_rmse_m = 0.5;
+  // Floors on an ICP constraint's standard deviations. ICP's covariance
+  // sigma^2 (A^T A)^-1 only knows the sounding noise, not the submaps' own
+  // dead-reckoning distortion: on the default bathy-survey its 1.5-2.8 cm
+  // and 0.08-0.17 deg were 2-6 and 2-6 times smaller than the actual errors
+  // (docs/BENCHMARKS.md), which bent the smoother away from the truth.
+  double icp_min_std_m = 0.1;
+  double icp_min_yaw_std_deg = 0.5;
   OccupancyGridOptions grid;         // submap grids (resolution 0.25 m)
   ScanMatcherOptions matcher;        // pso-ga by default
   uint64_t seed = 1;
@@ -54,6 +61,8 @@ struct LoopClosureOptions {
     b.Field("beam_stride", &beam_stride);
     b.Field("multibeam_candidate_distance_m", &multibeam_candidate_distance_m);
     b.Field("icp_max_rmse_m", &icp_max_rmse_m);
+    b.Field("icp_min_std_m", &icp_min_std_m);
+    b.Field("icp_min_yaw_std_deg", &icp_min_yaw_std_deg);
     b.Field("matcher", &matcher.method);
     b.Field("population", &matcher.population);
     b.Field("generations", &matcher.generations);

@@ -8,6 +8,8 @@ PACKAGES=(
   libeigen3-dev libceres-dev libsuitesparse-dev libnanoflann-dev
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev zlib1g-dev
+  chromium
+  slurmctld slurmd slurm-client munge
 )
 
 missing=()

@@ -365,6 +365,30 @@ ceres::CostFunction* NewRange2dCost(const Eigen::Vector2d& b, double dz, double 
 }
 
 namespace {
+// Absolute heading of a pose: r = wrap(yaw - z) / sigma.
+class HeadingPrior2dCost : public ceres::SizedCostFunction<1, 3> {
+ public:
+  HeadingPrior2dCost(double z, double sigma) : z_(z), w_(1 / sigma) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    r[0] = w_ * WrapAngle(p[0][2] - z_);
+    if (J && J[0]) {
+      J[0][0] = 0;
+      J[0][1] = 0;
+      J[0][2] = w_;
+    }
+    return true;
+  }
+
+ private:
+  double z_, w_;
+};
+}  // namespace
+
+ceres::CostFunction* NewHeadingPrior2dCost(double yaw_rad, double sigma_rad) {
+  return new HeadingPrior2dCost(yaw_rad, sigma_rad);
+}
+
+namespace {
 class RangeModelPrior : public ceres::SizedCostFunction<2, 2> {
  public:
   RangeModelPrior(double ss, double sc) : ws_(1 / ss), wc_(1 / sc) {}

@@ -57,6 +57,8 @@ ceres::CostFunction* NewRange2dCost(const Eigen::Vector2d& beacon_xy, double dz,
 // Omega = U^T U. Parameters: pose [x, y, theta], landmark [x, y].
 ceres::CostFunction* NewLandmark2dCost(const Eigen::Vector2d& z, const Eigen::Matrix2d& information);
 // Prior on the range model: [(s - 1) / sigma_s, c / sigma_c].
+// Absolute heading of a [x, y, yaw] pose (attitude sensors observe it).
+ceres::CostFunction* NewHeadingPrior2dCost(double yaw_rad, double sigma_rad);
 ceres::CostFunction* NewRangeModelPrior(double sigma_scale, double sigma_bias);
 
 // g2o's SE(2) / SE(3) error of one edge (unwhitened), for chi^2 = e^T Omega e.

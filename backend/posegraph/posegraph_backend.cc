@@ -29,6 +29,10 @@ struct PoseGraphBackendOptions {
   bool use_fixes = true;          // GPS/USBL position priors
   bool use_lbl = true;            // LBL range factors
   bool use_landmarks = true;      // landmark observations with known ids
+  // Absolute heading priors on every node where an attitude sensor
+  // observes the heading (the navigation filter's yaw and its std, floored).
+  bool use_heading = true;
+  double heading_min_std_deg = 0.1;
   double constraint_time_tolerance_s = 1.0;  // a constraint end must be this close to a node
   int max_iterations = 100;
   double range_scale_std = 0.02;   // prior std of the shared range scale
@@ -43,6 +47,8 @@ struct PoseGraphBackendOptions {
     b.Field("use_fixes", &use_fixes);
     b.Field("use_lbl", &use_lbl);
     b.Field("use_landmarks", &use_landmarks);
+    b.Field("use_heading", &use_heading);
+    b.Field("heading_min_std_deg", &heading_min_std_deg);
     b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
     b.Field("max_iterations", &max_iterations);
     b.Field("range_scale_std", &range_scale_std);
@@ -137,6 +143,7 @@ class PoseGraphBackend : public Backend {
     std::array<double, 3> x;  // x, y, yaw (optimised)
     double z = 0;
     Eigen::Vector2d rp = Eigen::Vector2d::Zero();
+    double yaw_obs = 0, yaw_std = 0;  // absolute heading observed (std 0: not)
   };
   struct Odo {
     int from, to;
@@ -166,6 +173,8 @@ class PoseGraphBackend : public Backend {
     n.x = {pose.x(), pose.y(), pose.yaw()};
     n.z = inc.depth_m;
     n.rp = inc.rpy_rad.head<2>();
+    n.yaw_obs = inc.rpy_rad(2);
+    n.yaw_std = inc.yaw_std_rad;
     Odo od;
     od.from = static_cast<int>(nodes_.size()) - 1;
     od.to = od.from + 1;
@@ -237,6 +246,13 @@ class PoseGraphBackend : public Backend {
       if (!touches(od.from, od.to)) continue;
       problem->AddResidualBlock(NewGeodesic2dCost(od.delta, od.cov.inverse()), nullptr, nodes_[od.from].x.data(),
                                 nodes_[od.to].x.data());
+    }
+    if (o_.use_heading) {
+      const double floor = o_.heading_min_std_deg * M_PI / 180;
+      for (size_t k = std::max(1, lo); k < nodes_.size(); ++k)
+        if (nodes_[k].yaw_std > 0)
+          problem->AddResidualBlock(NewHeadingPrior2dCost(nodes_[k].yaw_obs, std::max(nodes_[k].yaw_std, floor)),
+                                    nullptr, nodes_[k].x.data());
     }
     for (const LoopConstraint& lc : constraints_) {
       if (lc.t_to > nodes_.back().t) continue;  // not arrived yet (online mode)

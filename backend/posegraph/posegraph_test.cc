@@ -78,7 +78,19 @@ TEST(PoseGraphCosts, AnalyticJacobiansMatchNumericDifferentiation) {
     std::vector<std::vector<double>> p5 = {p3[0], {1.0 + rng.Gaussian(0, 0.01), rng.Gaussian()}};
     EXPECT_TRUE(Check(NewRange2dCost(Eigen::Vector2d(rng.Gaussian(0, 9), rng.Gaussian(0, 9)), 3.0, 20.0, 0.5),
                       {nullptr, nullptr}, p5));
+    std::vector<std::vector<double>> p6 = {p3[0]};
+    EXPECT_TRUE(Check(NewHeadingPrior2dCost(Yaw(a) + rng.Gaussian(0, 0.5), 0.01), {nullptr}, p6));
   }
+}
+
+TEST(PoseGraphCosts, HeadingPriorWrapsTheAngle) {
+  auto* cost = NewHeadingPrior2dCost(M_PI - 0.01, 0.1);
+  const double x[3] = {0, 0, -M_PI + 0.01};
+  const double* p[1] = {x};
+  double r;
+  cost->Evaluate(p, &r, nullptr);
+  EXPECT_NEAR(r, 0.02 / 0.1, 1e-9);  // 0.02 rad across the wrap, not 2 pi - 0.02
+  delete cost;
 }
 
 TEST(PoseGraphCosts, ManifoldPlusMinusRoundTrip) {

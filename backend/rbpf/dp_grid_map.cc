@@ -27,7 +27,7 @@ const std::vector<DpGridMap::Entry>* DpGridMap::Find(int i, int j) const {
   return &t->cells[((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1))];
 }
 
-std::vector<DpGridMap::Entry>* DpGridMap::FindOrCreate(int i, int j) {
+std::vector<DpGridMap::Entry>* DpGridMap::FindOrCreate(int i, int j, Tile** tile, int* index) {
   const int gi = i >> kTileBits, gj = j >> kTileBits;
   if (ntx_ == 0 || gi < ti0_ || gj < tj0_ || gi >= ti0_ + ntx_ || gj >= tj0_ + nty_) {
     // Grow the directory with a margin of 8 tiles around the new tile.
@@ -43,7 +43,9 @@ std::vector<DpGridMap::Entry>* DpGridMap::FindOrCreate(int i, int j) {
   }
   auto& t = tiles_[static_cast<size_t>(gj - tj0_) * ntx_ + (gi - ti0_)];
   if (!t) t = std::make_unique<Tile>();
-  return &t->cells[((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1))];
+  const int k = ((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1));
+  if (tile) *tile = t.get(), *index = k;
+  return &t->cells[k];
 }
 
 bool DpGridMap::Estimate(const AncestryTree& tree, AncestryTree::Node leaf, int i, int j, double* depth,
@@ -95,7 +97,13 @@ void DpGridMap::Insert(AncestryTree::Node node, const Eigen::Vector2d& xy, const
     CellOf(xy.x() + ping.offset[b].x(), xy.y() + ping.offset[b].y(), &i, &j);
     std::vector<Entry>* c = FindOrCreate(i, j);
     const float w = 1.0f / ping.var[b];
-    auto it = LowerBound(*c, node);
+    // Fast path: the youngest writer appends (owners arrive in id order).
+    if (c->empty() || c->back().node < node) {
+      c->push_back({node, w, ping.depth[b]});
+      ++entries_;
+      continue;
+    }
+    auto it = c->back().node == node ? c->end() - 1 : LowerBound(*c, node);
     if (it == c->end() || it->node != node) {
       c->insert(it, {node, w, ping.depth[b]});
       ++entries_;
@@ -113,13 +121,16 @@ void DpGridMap::ForEachCellOf(AncestryTree::Node node, const F& f) {
     for (size_t b = 0; b < g.size(); ++b) {
       int i, j;
       CellOf(xy.x() + g.offset[b].x(), xy.y() + g.offset[b].y(), &i, &j);
-      f(FindOrCreate(i, j));
+      Tile* tile;
+      int k;
+      std::vector<Entry>* c = FindOrCreate(i, j, &tile, &k);
+      f(c, tile, k);
     }
   });
 }
 
 void DpGridMap::Merge(AncestryTree::Node child, AncestryTree::Node into) {
-  ForEachCellOf(child, [&](std::vector<Entry>* c) {
+  ForEachCellOf(child, [&](std::vector<Entry>* c, Tile*, int) {
     auto ce = LowerBound(*c, child);
     if (ce == c->end() || ce->node != child) return;  // already moved (a repeat)
     const Entry moved = *ce;
@@ -137,13 +148,41 @@ void DpGridMap::Merge(AncestryTree::Node child, AncestryTree::Node into) {
 }
 
 void DpGridMap::Remove(AncestryTree::Node node) {
-  ForEachCellOf(node, [&](std::vector<Entry>* c) {
-    auto e = LowerBound(*c, node);
-    if (e == c->end() || e->node != node) return;
-    c->erase(e);
-    --entries_;
-    if (c->capacity() > 2 * c->size() + 8) c->shrink_to_fit();
+  if (dead_.size() <= static_cast<size_t>(node)) dead_.resize(node + 1, 0);
+  dead_[node] = 1;
+  ForEachCellOf(node, [&](std::vector<Entry>* c, Tile* t, int k) {
+    if (t->mark[k] == epoch_) return;  // listed already
+    t->mark[k] = epoch_;
+    dirty_.push_back(c);
   });
+}
+
+void DpGridMap::Settle() {
+  ++epoch_;
+  for (std::vector<Entry>* c : dirty_) {
+    const size_t before = c->size();
+    c->erase(std::remove_if(c->begin(), c->end(),
+                            [&](const Entry& e) { return static_cast<size_t>(e.node) < dead_.size() && dead_[e.node]; }),
+             c->end());
+    entries_ -= before - c->size();
+    if (c->capacity() > 2 * c->size() + 8) c->shrink_to_fit();
+  }
+  dirty_.clear();
+  std::fill(dead_.begin(), dead_.end(), 0);
+}
+
+void DpGridMap::Relabel(const std::vector<AncestryTree::Node>& new_id) {
+  Settle();
+  for (auto& t : tiles_) {
+    if (!t) continue;
+    for (auto& c : t->cells) {
+      for (Entry& e : c) e.node = new_id[e.node];
+      const size_t before = c.size();
+      c.erase(std::remove_if(c.begin(), c.end(), [](const Entry& e) { return e.node == AncestryTree::kNone; }), c.end());
+      entries_ -= before - c.size();
+    }
+  }
+  dead_.clear();
 }
 
 GridMap DpGridMap::Render(const AncestryTree& tree, AncestryTree::Node leaf) const {

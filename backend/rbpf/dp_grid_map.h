@@ -46,7 +46,10 @@ class DpGridMap : public ParticleMap {
   size_t MemoryBytes() const override;
   size_t Entries() const override { return entries_; }
   void Merge(AncestryTree::Node child, AncestryTree::Node into) override;
+  // Pruned nodes' entries are dropped in one pass per cell at Settle().
   void Remove(AncestryTree::Node node) override;
+  void Settle() override;
+  void Relabel(const std::vector<AncestryTree::Node>& new_id) override;
 
   // A particle's fused estimate in cell (i, j): false when unobserved.
   bool Estimate(const AncestryTree& tree, AncestryTree::Node leaf, int i, int j, double* depth, double* info) const;
@@ -63,10 +66,12 @@ class DpGridMap : public ParticleMap {
   static constexpr int kTileBits = 6, kTile = 1 << kTileBits;
   struct Tile {
     std::vector<Entry> cells[kTile * kTile];
+    uint32_t mark[kTile * kTile] = {};  // Settle() epoch that last listed the cell
   };
   const std::vector<Entry>* Find(int i, int j) const;
-  std::vector<Entry>* FindOrCreate(int i, int j);
-  // Calls f(cell entries) for every cell `node` wrote (with repeats).
+  std::vector<Entry>* FindOrCreate(int i, int j, Tile** tile = nullptr, int* index = nullptr);
+  // Calls f(cell entries, tile, index in tile) for every cell `node` wrote
+  // (with repeats).
   template <class F> void ForEachCellOf(AncestryTree::Node node, const F& f);
 
   DpGridOptions o_;
@@ -74,6 +79,9 @@ class DpGridMap : public ParticleMap {
   int ti0_ = 0, tj0_ = 0, ntx_ = 0, nty_ = 0;
   std::vector<std::unique_ptr<Tile>> tiles_;
   const ParticleHistory* history_;
+  std::vector<std::vector<Entry>*> dirty_;  // cells holding entries of pruned nodes
+  std::vector<char> dead_;                  // by node id, until Settle()
+  uint32_t epoch_ = 1;
   size_t entries_ = 0;
 };
 

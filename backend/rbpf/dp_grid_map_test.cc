@@ -26,6 +26,13 @@ class Forward : public AncestryTree::Listener {
     map_->Remove(n);
     history_->Remove(n);
   }
+  void Settle() override { map_->Settle(); }
+  void Relabel(const std::vector<AncestryTree::Node>& new_id) override {
+    map_->Relabel(new_id);
+    history_->Relabel(new_id);
+    ++relabels;
+  }
+  int relabels = 0;
 
  private:
   DpGridMap* map_;
@@ -46,7 +53,7 @@ TEST(DpGridMap, TreeMapEqualsBruteForcePerParticleMaps) {
   std::vector<std::map<Cell, std::pair<double, double>>> brute(n);  // info, eta
   std::vector<std::vector<Eigen::Vector2f>> path(n);               // brute-force trajectories
   Rng rng(11);
-  for (int step = 0; step < 90; ++step) {
+  for (int step = 0; step < 420; ++step) {
     history.AddStep();
     for (int k = 0; k < n; ++k) {
       const Eigen::Vector2f xy(rng.Uniform(0, 8), rng.Uniform(0, 8));
@@ -81,7 +88,7 @@ TEST(DpGridMap, TreeMapEqualsBruteForcePerParticleMaps) {
       }
       history.SetInserted(p + 1);
     }
-    if (step % 3 == 2) {
+    if (step % 2 == 1) {
       std::vector<double> w(n);
       for (double& x : w) x = std::pow(rng.Uniform(), 3) + 1e-3;
       double sum = 0;
@@ -137,6 +144,7 @@ TEST(DpGridMap, TreeMapEqualsBruteForcePerParticleMaps) {
       }
   }
   EXPECT_LT(tree.live_nodes(), 2 * n);
+  EXPECT_GT(forward.relabels, 0);  // the ids were compacted on the way
 }
 
 TEST(DpGridMap, LikelihoodPrefersTheParticleThatFitsTheMap) {

@@ -43,6 +43,16 @@ void ParticleHistory::Remove(Node node) {
   s.first_step = 0;
 }
 
+void ParticleHistory::Relabel(const std::vector<Node>& new_id) {
+  std::vector<Segment> seg;
+  for (size_t n = 0; n < seg_.size() && n < new_id.size(); ++n) {
+    if (new_id[n] == AncestryTree::kNone) continue;
+    if (seg.size() <= static_cast<size_t>(new_id[n])) seg.resize(new_id[n] + 1);
+    seg[new_id[n]] = std::move(seg_[n]);
+  }
+  seg_ = std::move(seg);
+}
+
 std::vector<Eigen::Vector2f> ParticleHistory::Path(const AncestryTree& tree, Node leaf) const {
   std::vector<Node> lineage = tree.Path(leaf);
   std::reverse(lineage.begin(), lineage.end());

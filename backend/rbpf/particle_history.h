@@ -58,6 +58,7 @@ class ParticleHistory {
   // Tree changes (call after the map has handled them: it reads the segments).
   void Merge(Node child, Node into);
   void Remove(Node node);
+  void Relabel(const std::vector<Node>& new_id);
 
   // Position at every step of the particle with leaf `leaf`.
   std::vector<Eigen::Vector2f> Path(const AncestryTree& tree, Node leaf) const;

@@ -292,12 +292,18 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
   void InsertPing(int p) {
     const uint32_t step = history_.ping_step(p);
     if (stamp_.size() < static_cast<size_t>(tree_.capacity())) stamp_.resize(tree_.capacity(), -1);
+    owners_.clear();
     for (int k = 0; k < tree_.particles(); ++k) {
       const AncestryTree::Node owner = history_.OwnerOf(tree_, tree_.leaf(k), step);
       if (owner == AncestryTree::kNone || stamp_[owner] == p) continue;
       stamp_[owner] = p;
-      map_->Insert(owner, history_.PositionAt(owner, step).cast<double>(), history_.ping(p));
+      owners_.push_back(owner);
     }
+    // In id order: the youngest nodes' entries append at the end of the
+    // cells' id-sorted lists.
+    std::sort(owners_.begin(), owners_.end());
+    for (AncestryTree::Node owner : owners_)
+      map_->Insert(owner, history_.PositionAt(owner, step).cast<double>(), history_.ping(p));
     history_.SetInserted(p + 1);
     if (p % 64 == 0) peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
   }
@@ -310,6 +316,12 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
   void Remove(AncestryTree::Node node) override {
     map_->Remove(node);
     history_.Remove(node);
+  }
+  void Settle() override { map_->Settle(); }
+  void Relabel(const std::vector<AncestryTree::Node>& new_id) override {
+    map_->Relabel(new_id);
+    history_.Relabel(new_id);
+    std::fill(stamp_.begin(), stamp_.end(), -1);
   }
 
   void RecordStep(Time t) {
@@ -411,6 +423,7 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
   std::unique_ptr<ParticleMap> map_;
   AncestryTree tree_;
   std::vector<int> stamp_;
+  std::vector<AncestryTree::Node> owners_;
   std::vector<Eigen::Vector2d> xy_;
   std::vector<double> logw_;
   std::vector<uint32_t> hist_;
