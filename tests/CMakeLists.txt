@@ -7,3 +7,10 @@ add_dependencies(run_test auvslam)
 auvslam_test(pipeline_test auvslam_tools)
 auvslam_test(posegraph_cli_test auvslam_tools)
 add_dependencies(posegraph_cli_test auvslam)
+
+# End-to-end shell tests: the comparison report rendered by headless
+# Chromium, and a sweep through a real single-node Slurm cluster.
+add_test(NAME compare_report COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report/compare_report_test.sh $<TARGET_FILE:auvslam>)
+set_tests_properties(compare_report PROPERTIES TIMEOUT 600)
+add_test(NAME sweep_slurm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/sweep_slurm_test.sh $<TARGET_FILE:auvslam> ${PROJECT_SOURCE_DIR})
+set_tests_properties(sweep_slurm PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)

@@ -1,6 +1,7 @@
 // The `auvslam` program as a user runs it: exit codes, messages, --help, and
 // the bad-input table of tests/data/bad/ (one case per rule of format v1).
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -54,7 +55,7 @@ TEST(Cli, UsageErrorsExitWithTwo) {
 }
 
 TEST(Cli, EverySubcommandHasHelp) {
-  for (const char* sub : {"validate", "simulate", "run", "eval", "import", "posegraph", "constraints"}) {
+  for (const char* sub : {"validate", "simulate", "run", "eval", "import", "posegraph", "constraints", "compare", "sweep"}) {
     const RunResult r = RunCli(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
@@ -177,6 +178,32 @@ TEST(SampleDataset, CommittedSampleEqualsItsGenerator) {
   fs::remove_all(out);
 }
 
+// A bad sweep plan is refused before anything runs, naming file, line and
+// field; nothing is written.
+TEST(Cli, SweepRejectsBadPlans) {
+  const fs::path dir = fs::temp_directory_path() / ("auvslam_sweep_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto plan = [&](const std::string& text) {
+    std::ofstream(dir / "plan.yaml") << text;
+    return RunCli("sweep --plan " + (dir / "plan.yaml").string() + " --out " + (dir / "out").string());
+  };
+  const std::string ds = "dataset: " + Src("datasets/samples/mini-survey") + "\n";
+  RunResult r = plan(ds + "backends: [dr]\nseeds: [1]\nbogus: 3\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("plan.yaml:4: field 'bogus': unknown key"), std::string::npos) << r.out;
+  r = plan(ds + "backends: [no-such]\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("unknown backend 'no-such'"), std::string::npos) << r.out;
+  r = plan(ds + "backends: [rbpf-grid]\nparameters:\n  backends.rbpf-grid.particle: [5, 10]\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("backends.rbpf-grid.particle (line 4)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("particle"), std::string::npos) << r.out;
+  r = plan(ds + "backends: [rbpf-grid]\nparameters:\n  backends.rbpf-grid.particles: [5, -1]\n");
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  fs::remove_all(dir);
+}
+
 TEST(Repository, CiRunsExactlyTheReadmeTestCommand) {
   std::ifstream readme(Src("README.md")), ci(Src(".ci/run"));
   ASSERT_TRUE(readme && ci);
@@ -192,6 +219,9 @@ TEST(Repository, CiRunsExactlyTheReadmeTestCommand) {
   }
   ASSERT_EQ(commands.size(), 2u) << "the Quick start has exactly two commands";
   EXPECT_NE(commands[1].find("ctest"), std::string::npos);
+  // The main job is the demo comparison on the simulated bathy-survey.
+  EXPECT_NE(commands[0].find("simulate --scenario bathy-survey"), std::string::npos);
+  EXPECT_NE(commands[0].find("auvslam compare"), std::string::npos);
   while (std::getline(ci, line))
     if (line.rfind("bash scripts/install-deps.sh", 0) == 0) ci_cmd = line;
   EXPECT_EQ(ci_cmd, commands[1]);

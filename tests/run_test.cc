@@ -132,5 +132,35 @@ TEST(RunCommand, DrAndFusedDrOnTheSample) {
   fs::remove_all(base);
 }
 
+// BPSLAM grid on the default bathy-survey (seed 1): better than dead
+// reckoning in ATE (at most half) and in map registration error, and the
+// same result whatever the number of threads.
+TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_rbpf_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  const std::string ds = (base / "bathy").string();
+  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --out " + ds).code, 0);
+  auto metrics = [&](const std::string& backend, int threads) {
+    const std::string out = (base / (backend + std::to_string(threads))).string();
+    const Ran r = Sh("run --dataset " + ds + " --backend " + backend + " --threads " + std::to_string(threads) +
+                     " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json dr = metrics("dr", 1), pf1 = metrics("rbpf-grid", 1), pf2 = metrics("rbpf-grid", 2);
+  EXPECT_LT(pf1["ate_rmse_m"].get<double>(), 0.5 * dr["ate_rmse_m"].get<double>());
+  EXPECT_LT(pf1["registration_error_m"].get<double>(), dr["registration_error_m"].get<double>());
+  EXPECT_GT(pf1["resamplings"].get<double>(), 0);
+  // Thread-count independence: identical trajectories.
+  std::ifstream a((base / "rbpf-grid1" / "trajectory.tum").string()), b((base / "rbpf-grid2" / "trajectory.tum").string());
+  const std::string ta((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+  const std::string tb((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+  EXPECT_FALSE(ta.empty());
+  EXPECT_EQ(ta, tb);
+  EXPECT_EQ(pf1["ate_rmse_m"], pf2["ate_rmse_m"]);
+  fs::remove_all(base);
+}
+
 }  // namespace
 }  // namespace auvslam

@@ -12,13 +12,15 @@ add_library(auvslam_tools
   metrics.cc
   runner.cc
   cmd_simulate.cc
+  cmd_sweep.cc
+  sweep.cc
   cmd_validate.cc
   progress.cc
   report.cc
   svg.cc)
 # Backends register themselves at static-init time: link their library whole.
 target_link_libraries(auvslam_tools PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,auvslam_backend>"
-                      CLI11::CLI11 nlohmann_json::nlohmann_json)
+                      CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(auvslam_tools PUBLIC AUVSLAM_VERSION="${PROJECT_VERSION}")
 
 add_executable(auvslam main.cc)

@@ -40,6 +40,8 @@ int RunAuvslam(int argc, const char* const* argv) {
   add("eval", "Trajectory metrics of an estimate against a reference, as JSON.", &AddEvalCommand);
   add("compare", "Run several backends on the same data and constraints over seeds; writes a report.",
       &AddCompareCommand);
+  add("sweep", "Parameter sweeps over seeds, locally or as a Slurm job array; merged summary and report.",
+      &AddSweepCommand);
 
   try {
     app.parse(argc, argv);

@@ -21,6 +21,7 @@ RunFunction AddValidateCommand(CLI::App* sub);
 RunFunction AddSimulateCommand(CLI::App* sub);
 RunFunction AddRunCommand(CLI::App* sub);
 RunFunction AddCompareCommand(CLI::App* sub);
+RunFunction AddSweepCommand(CLI::App* sub);
 RunFunction AddConstraintsCommand(CLI::App* sub);
 RunFunction AddPoseGraphCommand(CLI::App* sub);
 RunFunction AddImportCommand(CLI::App* sub);

@@ -67,6 +67,25 @@ Status LoadRunConfig(const std::string& path, const std::string& backend, RunCon
 
 }  // namespace
 
+Status ValidateRunRequest(const RunRequest& req) {
+  auto backend = BackendRegistry::Get().Create(req.backend);
+  if (!backend) return Status::InvalidInput("unknown backend '" + req.backend + "'");
+  RunConfig rc;
+  Status s = LoadRunConfig(req.config_path, req.backend, &rc);
+  if (!s.ok()) return s;
+  std::string err;
+  if (!rc.frontend.navigation.IsValid(&err) || !rc.registration.IsValid(&err))
+    return Status::InvalidInput(req.config_path + ": " + err);
+  Manifest manifest;
+  if (s = ReadManifest(req.dataset_dir, &manifest); !s.ok()) return s;
+  BackendContext ctx;
+  ctx.dataset_dir = req.dataset_dir;
+  ctx.manifest = &manifest;
+  ctx.config = rc.backend_section;
+  if (s = FindStartPose(req.dataset_dir, &ctx.start); !s.ok()) return s;
+  return backend->Start(ctx);
+}
+
 Status RunBackend(const RunRequest& req, RunOutcome* out) {
   auto backend = BackendRegistry::Get().Create(req.backend);
   if (!backend) return Status::InvalidInput("unknown backend '" + req.backend + "'");

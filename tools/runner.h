@@ -46,6 +46,9 @@ struct RunOutcome {
 };
 
 Status RunBackend(const RunRequest& request, RunOutcome* outcome);
+// Checks a run request without running it: the config (strict keys, the
+// backend's own section through its Start()) and the dataset's manifest.
+Status ValidateRunRequest(const RunRequest& request);
 // Writes the run's files into `out_dir` atomically (staging directory, then
 // rename; an existing run directory is replaced, anything else refused).
 Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& outcome);

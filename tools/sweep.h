@@ -1,0 +1,65 @@
+// Parameter sweeps: a plan names a dataset, backends, seeds and parameters
+// with lists of values; every combination of values is a point, and every
+// point runs every backend over every seed. Points run locally (forked, all
+// cores) or as a Slurm job array (one task per run plus a merge job); both
+// write the same run directories and merge into the same summary.
+//
+// Plan (YAML, strict; paths relative to the plan file):
+//   dataset: ../data/bathy-survey   # dataset directory
+//   backends: [rbpf-grid]           # or one name
+//   seeds: [1, 2, 3]                # or `runs: 3` for seeds 1..3
+//   config: base.yaml               # optional run config the points start from
+//   parameters:                     # dotted keys into the run config
+//     backends.rbpf-grid.particles: [10, 20, 40]
+#ifndef AUVSLAM_TOOLS_SWEEP_H_
+#define AUVSLAM_TOOLS_SWEEP_H_
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/status.h"
+#include "tools/batch.h"
+
+namespace auvslam {
+
+struct SweepPlan {
+  std::string plan_path;   // absolute
+  std::string dataset;     // absolute
+  std::vector<std::string> backends;
+  std::vector<int64_t> seeds;
+  std::string base_config;  // absolute, or empty
+  struct Parameter {
+    std::string key;                  // dotted path in the run config
+    std::vector<std::string> values;  // YAML scalars as written
+    int line = 0;
+  };
+  std::vector<Parameter> parameters;
+  size_t points() const;
+  size_t tasks() const { return points() * backends.size() * seeds.size(); }
+  // The value index of each parameter at point p (first parameter slowest).
+  std::vector<size_t> PointValues(size_t p) const;
+};
+
+Status LoadSweepPlan(const std::string& path, SweepPlan* plan);
+
+// The run config of point p (the base config with the point's values).
+Status PointConfigYaml(const SweepPlan& plan, size_t point, std::string* yaml);
+
+// Writes OUT/points/pNNN/config.yaml for every point, checks each against
+// every backend (strict keys), and returns the runs (task order).
+Status PrepareSweep(const SweepPlan& plan, const std::string& out_dir, std::vector<PlannedRun>* runs);
+
+// Reads every point's runs under OUT and writes OUT/summary.json,
+// OUT/summary.csv and OUT/report.html.
+Status MergeSweep(const SweepPlan& plan, const std::string& out_dir);
+
+// Writes DIR/array.sbatch (one array task per run), DIR/merge.sbatch and
+// DIR/submit.sh (submits both, the merge depending on the array).
+Status EmitSlurm(const SweepPlan& plan, const std::string& out_dir, const std::string& slurm_dir,
+                 const std::string& auvslam_binary);
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_TOOLS_SWEEP_H_
