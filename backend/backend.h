@@ -21,6 +21,7 @@
 #include "datasets/se3.h"
 #include "datasets/status.h"
 #include "datasets/yaml_config.h"
+#include "filters/kalman.h"
 #include "frontend/frontend.h"
 
 namespace auvslam {
@@ -59,6 +60,23 @@ struct GridMap {
   double x0_m = 0, y0_m = 0, cell_m = 1;
   int nx = 0, ny = 0;
   std::vector<double> values;  // row-major by j; NaN = unobserved
+};
+
+// Innovation consistency of a filter backend: the mean of NIS / dof over
+// the applied updates (1 for a consistent filter; 95 % bounds of the mean
+// of n values of chi2(d)/d: 1 +- 1.96 sqrt(2 / (d n))). Reported as
+// nis_per_dof_mean and nis_updates.
+struct NisStats {
+  double sum = 0;
+  long n = 0;
+  void Add(const KalmanUpdateResult& r) {
+    if (r.applied && r.dof > 0) sum += r.nis / r.dof, ++n;
+  }
+  void Report(std::map<std::string, double>* counters) const {
+    if (n == 0) return;
+    (*counters)["nis_per_dof_mean"] = sum / n;
+    (*counters)["nis_updates"] = static_cast<double>(n);
+  }
 };
 
 struct BackendSummary {

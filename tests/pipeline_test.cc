@@ -92,8 +92,15 @@ TEST(Pipeline, TheSmootherUsesConstraintsAndDeadReckoningIgnoresThem) {
   // Dead reckoning ignores constraints; only its sampling changes (an
   // increment also ends at each constraint time).
   EXPECT_NEAR(dr, dr_lc, 0.03 * dr);
-  const double pg = Ate("posegraph", ""), pg_lc = Ate("posegraph", path);
-  EXPECT_NEAR(pg, dr, 0.05 * dr + 1e-3);  // without constraints it is dead reckoning
+  const std::string no_heading = path + ".noheading.yaml";
+  std::ofstream(no_heading) << "backends:\n  posegraph:\n    use_heading: false\n";
+  const double pg_odo = Ate("posegraph", "", no_heading), pg = Ate("posegraph", ""), pg_lc = Ate("posegraph", path);
+  // Without constraints and heading priors it is dead reckoning; the
+  // heading priors (the attitude sensor's white 2 deg noise, smoothed over
+  // the whole mission) can only help.
+  EXPECT_NEAR(pg_odo, dr, 0.05 * dr + 1e-3);
+  EXPECT_LT(pg, dr);
+  fs::remove(no_heading);
   EXPECT_LT(pg_lc, 0.5 * dr) << "dr " << dr << " posegraph " << pg_lc;
   // The delayed-state EKF consumes the same constraints.
   const double kf = Ate("ekf-delayed", ""), kf_lc = Ate("ekf-delayed", path);

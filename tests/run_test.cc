@@ -35,6 +35,50 @@ TEST(Metrics, HandComputedAteRpeAndDrift) {
   EXPECT_NEAR(m.rpe_rot_rmse_deg, 0.0, 1e-12);
 }
 
+// A 1 % scale error: every distance segment is 1 % long, no rotation error.
+TEST(Metrics, DistanceSegmentRpeOfAScaleError) {
+  std::vector<StampedPose> est, ref;
+  for (int k = 0; k <= 100; ++k) {
+    ref.push_back(P(k, k, 0));
+    est.push_back(P(k, 1.01 * k, 0));
+  }
+  TrajectoryMetrics m;
+  ASSERT_TRUE(ComputeMetrics(est, ref, Alignment::kNone, &m, {10, 50, 200}).ok());
+  ASSERT_EQ(m.segments.size(), 2u);  // 200 m is longer than the path
+  EXPECT_EQ(m.segments[0].pairs, 91);  // i = 0..90 reach i + 10
+  EXPECT_EQ(m.segments[1].pairs, 51);
+  EXPECT_NEAR(m.segments[0].trans_pct, 1.0, 1e-9);
+  EXPECT_NEAR(m.segments[1].trans_pct, 1.0, 1e-9);
+  EXPECT_NEAR(m.rpe_dist_trans_pct, 1.0, 1e-9);
+  EXPECT_NEAR(m.rpe_dist_rot_deg_per_100m, 0.0, 1e-9);
+}
+
+// Relations (Kümmerle et al. 2009): the estimate's relative poses against
+// hand-written true relations; interpolated times; bad lines named.
+TEST(Metrics, RelationErrorAgainstHandComputedValues) {
+  std::vector<StampedPose> est;
+  for (int k = 0; k <= 10; ++k) est.push_back(P(k, k, 0));  // straight along x, 1 m/s
+  const fs::path f = fs::temp_directory_path() / ("auvslam_rel_" + std::to_string(::getpid()) + ".relations");
+  std::ofstream(f) << "# t_i t_j x y z roll pitch yaw\n"
+                      "0 2 2 0 0 0 0 0\n"         // exact
+                      "1 4.5 3.5 0.3 0 0 0 0\n"   // 0.3 m off sideways (t_j interpolated)
+                      "2 3 1 0 0 0 0 0.1\n"       // 0.1 rad off
+                      "9 20 1 0 0 0 0 0\n";      // outside the estimate: skipped
+  RelationMetrics r;
+  ASSERT_TRUE(ComputeRelationError(est, f.string(), &r).ok());
+  EXPECT_EQ(r.relations, 3);
+  // Third relation: same translation, yaw 0.1 off: E = truth^-1 est has
+  // translation R^T (t_est - t_true) = 0 and angle 0.1.
+  EXPECT_NEAR(r.trans_mean_m, (0 + 0.3 + 0) / 3, 1e-9);
+  EXPECT_NEAR(r.trans_rmse_m, std::sqrt(0.09 / 3), 1e-9);
+  EXPECT_NEAR(r.rot_mean_deg, 0.1 * 180 / M_PI / 3, 1e-9);
+  std::ofstream(f) << "0 2 2 0 0 0 zero 0\n";
+  const Status bad = ComputeRelationError(est, f.string(), &r);
+  EXPECT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find(":1: field 'pitch'"), std::string::npos) << bad.message();
+  fs::remove(f);
+}
+
 TEST(Metrics, AlignmentRemovesARigidMotion) {
   std::vector<StampedPose> ref, est;
   const SE3 T = SE3::FromRollPitchYaw(Eigen::Vector3d(5, -3, 0), 0, 0, 0.7);

@@ -14,6 +14,7 @@ RunFunction AddEvalCommand(CLI::App* sub) {
   auto align = std::make_shared<std::string>("none");
   auto dataset = std::make_shared<std::string>();
   auto reg = std::make_shared<RegistrationErrorOptions>();
+  auto relations = std::make_shared<std::string>();
   sub->add_option("--estimate", *est, "Estimated trajectory (TUM: t x y z qx qy qz qw)")->required();
   sub->add_option("--reference", *ref, "Reference trajectory (TUM), e.g. a dataset's groundtruth.tum")->required();
   sub->add_option("--align", *align, "Rigid alignment before ATE: none (default), se2, se3")
@@ -27,10 +28,13 @@ RunFunction AddEvalCommand(CLI::App* sub) {
                   "Registration error: mean (difference of submap means per cell) or min (Algorithm 5 read literally)")
       ->check(CLI::IsMember({"min", "mean"}))
       ->capture_default_str();
+  sub->add_option("--relations", *relations,
+                  "Relations file (t_i t_j x y z roll pitch yaw per line, Kümmerle et al. 2009): also the "
+                  "relation error");
   sub->footer("Poses are matched by timestamp (nearest reference within 10 ms, else interpolated).\n"
               "Prints {\"matched\", \"ate_rmse_m\", \"ate_max_m\", \"rpe_trans_rmse_m\", \"rpe_rot_rmse_deg\"}\n"
               "(+ \"registration_error_m\", \"registration_cells\" with --dataset).");
-  return [est, ref, align, dataset, reg]() {
+  return [est, ref, align, dataset, reg, relations]() {
     std::vector<StampedPose> e, r;
     Status s = ReadTum(*est, &e);
     if (s.ok()) s = ReadTum(*ref, &r);
@@ -46,6 +50,25 @@ RunFunction AddEvalCommand(CLI::App* sub) {
     j["ate_max_m"] = m.ate_max_m;
     j["rpe_trans_rmse_m"] = m.rpe_trans_rmse_m;
     j["rpe_rot_rmse_deg"] = m.rpe_rot_rmse_deg;
+    if (!m.segments.empty()) {
+      j["rpe_dist_trans_pct"] = m.rpe_dist_trans_pct;
+      j["rpe_dist_rot_deg_per_100m"] = m.rpe_dist_rot_deg_per_100m;
+      nlohmann::json segs = nlohmann::json::array();
+      for (const auto& sg : m.segments)
+        segs.push_back({{"length_m", sg.length_m}, {"pairs", sg.pairs}, {"trans_pct", sg.trans_pct},
+                        {"rot_deg_per_100m", sg.rot_deg_per_100m}});
+      j["rpe_segments"] = segs;
+    }
+    if (!relations->empty()) {
+      RelationMetrics rm;
+      s = ComputeRelationError(e, *relations, &rm);
+      if (!s.ok()) return ReportStatus("eval", s);
+      j["relations"] = rm.relations;
+      j["relation_trans_mean_m"] = rm.trans_mean_m;
+      j["relation_trans_rmse_m"] = rm.trans_rmse_m;
+      j["relation_rot_mean_deg"] = rm.rot_mean_deg;
+      j["relation_rot_rmse_deg"] = rm.rot_rmse_deg;
+    }
     if (!dataset->empty()) {
       RegistrationErrorResult r_reg;
       s = TrajectoryRegistrationError(*dataset, e, *reg, &r_reg);

@@ -136,7 +136,7 @@ SE3 AlignTrajectories(const std::vector<Eigen::Vector3d>& est, const std::vector
 }
 
 Status ComputeMetrics(const std::vector<StampedPose>& estimate, const std::vector<StampedPose>& reference,
-                      Alignment alignment, TrajectoryMetrics* m) {
+                      Alignment alignment, TrajectoryMetrics* m, const std::vector<double>& segment_lengths_m) {
   std::vector<StampedPose> em, rm;
   Associate(estimate, reference, 0.010, &em, &rm);
   *m = TrajectoryMetrics();
@@ -175,6 +175,36 @@ Status ComputeMetrics(const std::vector<StampedPose>& estimate, const std::vecto
     m->rpe_trans_rmse_m = std::sqrt(st / k);
     m->rpe_rot_rmse_deg = std::sqrt(sr / k);
   }
+  // RPE over distance segments (KITTI): path length along the reference.
+  {
+    std::vector<double> dist(em.size(), 0.0);
+    for (size_t i = 1; i < em.size(); ++i) dist[i] = dist[i - 1] + (pr[i] - pr[i - 1]).norm();
+    std::vector<double> lengths = segment_lengths_m;
+    if (lengths.empty()) lengths = {10, 25, 50, 100, 200, 400, 800};
+    double tp = 0, rp = 0;
+    int used = 0;
+    for (double d : lengths) {
+      if (!(d > 0) || d > dist.back()) continue;
+      TrajectoryMetrics::Segment seg;
+      seg.length_m = d;
+      size_t j = 0;
+      for (size_t i = 0; i < em.size(); ++i) {
+        j = std::max(j, i + 1);
+        while (j < em.size() && dist[j] - dist[i] < d) ++j;
+        if (j >= em.size()) break;
+        const SE3 E = Between(rm[i].pose, rm[j].pose).inverse() * Between(em[i].pose, em[j].pose);
+        seg.trans_pct += E.translation().norm() / d * 100;
+        seg.rot_deg_per_100m += LogSO3(E.rotation()).norm() * 180.0 / M_PI / d * 100;
+        ++seg.pairs;
+      }
+      if (seg.pairs == 0) continue;
+      seg.trans_pct /= seg.pairs;
+      seg.rot_deg_per_100m /= seg.pairs;
+      tp += seg.trans_pct, rp += seg.rot_deg_per_100m, ++used;
+      m->segments.push_back(seg);
+    }
+    if (used > 0) m->rpe_dist_trans_pct = tp / used, m->rpe_dist_rot_deg_per_100m = rp / used;
+  }
   // NEES of the horizontal position, when covariances exist (unaligned).
   if (alignment == Alignment::kNone) {
     double nees = 0;
@@ -189,6 +219,63 @@ Status ComputeMetrics(const std::vector<StampedPose>& estimate, const std::vecto
     }
     if (n > 0) m->nees_mean = nees / n;
   }
+  return Status::Ok();
+}
+
+Status ComputeRelationError(const std::vector<StampedPose>& estimate, const std::string& path, RelationMetrics* m) {
+  *m = RelationMetrics();
+  std::ifstream in(path);
+  if (!in) return Status::InvalidInput(path + ": cannot open the relations file");
+  std::string line;
+  int lineno = 0;
+  double st = 0, st2 = 0, sr = 0, sr2 = 0;
+  auto pose_at = [&](double t, SE3* out) {
+    auto it = std::lower_bound(estimate.begin(), estimate.end(), t,
+                               [](const StampedPose& p, double x) { return p.t.seconds() < x; });
+    if (it == estimate.end()) return false;
+    if (std::fabs(it->t.seconds() - t) < 1e-9 || it == estimate.begin()) {
+      if (std::fabs(it->t.seconds() - t) > 0.010) return false;
+      *out = it->pose;
+      return true;
+    }
+    const StampedPose& a = *(it - 1);
+    const StampedPose& b = *it;
+    const double s = (t - a.t.seconds()) / (b.t.seconds() - a.t.seconds());
+    *out = SE3(a.pose.quaternion().slerp(s, b.pose.quaternion()),
+               (1 - s) * a.pose.translation() + s * b.pose.translation());
+    return true;
+  };
+  static const char* kFields[] = {"t_i", "t_j", "x", "y", "z", "roll", "pitch", "yaw"};
+  while (std::getline(in, line)) {
+    ++lineno;
+    const size_t c = line.find_first_not_of(" \t\r");
+    if (c == std::string::npos || line[c] == '#') continue;
+    std::istringstream ss(line);
+    double v[8];
+    for (int k = 0; k < 8; ++k) {
+      std::string tok;
+      if (!(ss >> tok))
+        return Status::InvalidInput(path + ":" + std::to_string(lineno) + ": field '" + kFields[k] + "': missing (8 values per line)");
+      char* end = nullptr;
+      v[k] = std::strtod(tok.c_str(), &end);
+      if (!end || *end || !std::isfinite(v[k]))
+        return Status::InvalidInput(path + ":" + std::to_string(lineno) + ": field '" + kFields[k] + "': not a finite number: " + tok);
+    }
+    std::string extra;
+    if (ss >> extra) return Status::InvalidInput(path + ":" + std::to_string(lineno) + ": more than 8 values");
+    SE3 pi, pj;
+    if (!pose_at(v[0], &pi) || !pose_at(v[1], &pj)) continue;
+    const SE3 truth = SE3::FromRollPitchYaw(Eigen::Vector3d(v[2], v[3], v[4]), v[5], v[6], v[7]);
+    const SE3 E = truth.inverse() * Between(pi, pj);
+    const double et = E.translation().norm(), er = LogSO3(E.rotation()).norm() * 180.0 / M_PI;
+    st += et, st2 += et * et, sr += er, sr2 += er * er;
+    ++m->relations;
+  }
+  if (m->relations == 0) return Status::InvalidInput(path + ": no relation falls inside the estimate's time span");
+  m->trans_mean_m = st / m->relations;
+  m->trans_rmse_m = std::sqrt(st2 / m->relations);
+  m->rot_mean_deg = sr / m->relations;
+  m->rot_rmse_deg = std::sqrt(sr2 / m->relations);
   return Status::Ok();
 }
 

@@ -31,6 +31,18 @@ struct TrajectoryMetrics {
   double rpe_trans_rmse_m = 0, rpe_rot_rmse_deg = 0;
   double final_drift_m = 0;  // unaligned, last matched pose
   std::optional<double> nees_mean;  // horizontal position NEES (2 dof), unaligned only
+  // RPE over distance segments (KITTI style): for every matched pose i and
+  // segment length d, the first j with path length(i, j) >= d (reference);
+  // per length the mean translation error / d (%) and rotation error / d.
+  struct Segment {
+    double length_m = 0;
+    long pairs = 0;
+    double trans_pct = 0;         // mean ||trans(E_ij)|| / d * 100
+    double rot_deg_per_100m = 0;  // mean angle(E_ij) / d * 100
+  };
+  std::vector<Segment> segments;
+  double rpe_dist_trans_pct = 0;  // mean over the lengths that had pairs
+  double rpe_dist_rot_deg_per_100m = 0;
   std::vector<double> times_s, errors_m;  // per matched pose, for plots
 };
 
@@ -49,8 +61,22 @@ void Associate(const std::vector<StampedPose>& estimate, const std::vector<Stamp
 SE3 AlignTrajectories(const std::vector<Eigen::Vector3d>& est, const std::vector<Eigen::Vector3d>& ref,
                       Alignment alignment);
 
+// `segment_lengths_m` empty: 10, 25, 50, 100, 200, 400, 800 m (those
+// shorter than the reference path).
 Status ComputeMetrics(const std::vector<StampedPose>& estimate, const std::vector<StampedPose>& reference,
-                      Alignment alignment, TrajectoryMetrics* metrics);
+                      Alignment alignment, TrajectoryMetrics* metrics,
+                      const std::vector<double>& segment_lengths_m = {});
+
+// Relation error (Kümmerle et al. 2009): relations t_i t_j x y z roll pitch
+// yaw (the true pose at t_j in the frame at t_i, one per line, '#'
+// comments); the estimate's relative pose at the same times (interpolated)
+// against each: mean and RMS translation error, mean and RMS angle.
+struct RelationMetrics {
+  long relations = 0;  // relations whose both times fall inside the estimate
+  double trans_mean_m = 0, trans_rmse_m = 0, rot_mean_deg = 0, rot_rmse_deg = 0;
+};
+Status ComputeRelationError(const std::vector<StampedPose>& estimate, const std::string& relations_path,
+                            RelationMetrics* metrics);
 
 // Map registration error (seed 001 §3.8) of a trajectory: the dataset's
 // multibeam pings georeferenced with it, scored by frontend/'s Algorithm 5.

@@ -147,6 +147,10 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
     j["rpe_trans_rmse_m"] = out->metrics.rpe_trans_rmse_m;
     j["rpe_rot_rmse_deg"] = out->metrics.rpe_rot_rmse_deg;
     j["final_drift_m"] = out->metrics.final_drift_m;
+    if (!out->metrics.segments.empty()) {
+      j["rpe_dist_trans_pct"] = out->metrics.rpe_dist_trans_pct;
+      j["rpe_dist_rot_deg_per_100m"] = out->metrics.rpe_dist_rot_deg_per_100m;
+    }
     if (out->metrics.nees_mean) j["nees_mean"] = *out->metrics.nees_mean;
   }
   if (manifest.Has(StreamKind::kMultibeam)) {

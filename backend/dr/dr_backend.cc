@@ -71,6 +71,7 @@ class DrBackend : public Backend {
 
   Status Finish(BackendResult* result) override {
     result->trajectory = std::move(trajectory_);
+    nis_.Report(&result->summary.counters);
     result->summary.counters["fixes_used"] = fixes_used_;
     result->summary.counters["fixes_rejected"] = fixes_rejected_;
     result->summary.counters["ranges_used"] = ranges_used_;
@@ -96,6 +97,7 @@ class DrBackend : public Backend {
     if ((gps && !options_.use_gps) || (!gps && !options_.use_usbl)) return;
     const double gate = options_.gate_prob > 0 ? ChiSquareQuantile(gps ? 2 : 3, options_.gate_prob) : 0.0;
     const auto r = filter_.UpdateFix(f, gate);
+    nis_.Add(r);
     (r.applied ? fixes_used_ : fixes_rejected_)++;
     if (r.applied) Record(f.t);
   }
@@ -106,6 +108,7 @@ class DrBackend : public Backend {
     const double gate = options_.gate_prob > 0 ? ChiSquareQuantile(1, options_.gate_prob) : 0.0;
     const double huber = options_.huber_prob > 0 ? ChiSquareQuantile(1, options_.huber_prob) : 0.0;
     const auto r = filter_.UpdateRange(rec, b->position_m, planar_, gate, huber);
+    nis_.Add(r);
     (r.applied ? ranges_used_ : ranges_rejected_)++;
     if (r.applied) Record(rec.t);
   }
@@ -129,6 +132,7 @@ class DrBackend : public Backend {
   PlanarPoseEkf filter_;
   Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
   std::vector<TrajectoryPose> trajectory_;
+  NisStats nis_;
   long fixes_used_ = 0, fixes_rejected_ = 0, ranges_used_ = 0, ranges_rejected_ = 0;
 };
 

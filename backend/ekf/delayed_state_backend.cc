@@ -49,6 +49,7 @@ class DelayedStateBackend : public Backend {
   }
 
   Status Finish(BackendResult* result) override {
+    nis_.Report(&result->summary.counters);
     result->trajectory = std::move(trajectory_);
     result->summary.counters["keyframes"] = static_cast<double>(keyframe_t_.size());
     result->summary.counters["loop_closures_used"] = used_;
@@ -131,6 +132,7 @@ class DelayedStateBackend : public Backend {
       for (int j = 0; j < 3; ++j) R(i, j) = lc.covariance(idx[i], idx[j]);
     const double gate = o_.gate_prob > 0 ? ChiSquareQuantile(3, o_.gate_prob) : 0.0;
     const KalmanUpdateResult r = KalmanUpdate(y, H, Eigen::MatrixXd(R), &x_, &P_, gate);
+    nis_.Add(r);
     for (int k = 2; k < x_.size(); k += 3) x_(k) = WrapAngle(x_(k));
     (r.applied ? used_ : rejected_)++;
     if (r.applied) Record();
@@ -185,6 +187,7 @@ class DelayedStateBackend : public Backend {
   Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
   Time t_;
   std::vector<TrajectoryPose> trajectory_;
+  NisStats nis_;
   long used_ = 0, rejected_ = 0;
 };
 

@@ -58,6 +58,7 @@ class LandmarkEkfBackend : public Backend {
   }
 
   Status Finish(BackendResult* result) override {
+    nis_.Report(&result->summary.counters);
     Flush();
     result->trajectory = std::move(trajectory_);
     if (failed_) {
@@ -163,6 +164,7 @@ class LandmarkEkfBackend : public Backend {
         r += 2;
       }
       const KalmanUpdateResult u = KalmanUpdate(y, H, R, &x_, &P_);
+      nis_.Add(u);
       x_(2) = WrapAngle(x_(2));
       if (u.applied) used_ += k;
     }
@@ -207,6 +209,7 @@ class LandmarkEkfBackend : public Backend {
   std::vector<LandmarkObservation> batch_;
   std::map<int64_t, int> ids_;
   std::vector<TrajectoryPose> trajectory_;
+  NisStats nis_;
   long used_ = 0, created_ = 0, discarded_ = 0;
   bool failed_ = false;
 };

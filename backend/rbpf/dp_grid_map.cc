@@ -1,5 +1,7 @@
 #include "backend/rbpf/dp_grid_map.h"
 
+#include "datasets/parallel.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -27,20 +29,23 @@ const std::vector<DpGridMap::Entry>* DpGridMap::Find(int i, int j) const {
   return &t->cells[((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1))];
 }
 
+void DpGridMap::Reserve(int i0, int j0, int i1, int j1) {
+  const int gi0 = i0 >> kTileBits, gj0 = j0 >> kTileBits, gi1 = i1 >> kTileBits, gj1 = j1 >> kTileBits;
+  if (ntx_ > 0 && gi0 >= ti0_ && gj0 >= tj0_ && gi1 < ti0_ + ntx_ && gj1 < tj0_ + nty_) return;
+  // Grow with a margin of 8 tiles.
+  const int ni0 = ntx_ ? std::min(ti0_, gi0 - 8) : gi0 - 8, nj0 = nty_ ? std::min(tj0_, gj0 - 8) : gj0 - 8;
+  const int ni1 = ntx_ ? std::max(ti0_ + ntx_, gi1 + 9) : gi1 + 9, nj1 = nty_ ? std::max(tj0_ + nty_, gj1 + 9) : gj1 + 9;
+  std::vector<std::unique_ptr<Tile>> grown(static_cast<size_t>(ni1 - ni0) * (nj1 - nj0));
+  for (int b = 0; b < nty_; ++b)
+    for (int a = 0; a < ntx_; ++a)
+      grown[static_cast<size_t>(tj0_ + b - nj0) * (ni1 - ni0) + (ti0_ + a - ni0)] = std::move(tiles_[static_cast<size_t>(b) * ntx_ + a]);
+  tiles_ = std::move(grown);
+  ti0_ = ni0, tj0_ = nj0, ntx_ = ni1 - ni0, nty_ = nj1 - nj0;
+}
+
 std::vector<DpGridMap::Entry>* DpGridMap::FindOrCreate(int i, int j, Tile** tile, int* index) {
+  Reserve(i, j, i, j);
   const int gi = i >> kTileBits, gj = j >> kTileBits;
-  if (ntx_ == 0 || gi < ti0_ || gj < tj0_ || gi >= ti0_ + ntx_ || gj >= tj0_ + nty_) {
-    // Grow the directory with a margin of 8 tiles around the new tile.
-    const int ni0 = ntx_ ? std::min(ti0_, gi - 8) : gi - 8, nj0 = nty_ ? std::min(tj0_, gj - 8) : gj - 8;
-    const int ni1 = ntx_ ? std::max(ti0_ + ntx_, gi + 9) : gi + 9, nj1 = nty_ ? std::max(tj0_ + nty_, gj + 9) : gj + 9;
-    std::vector<std::unique_ptr<Tile>> grown(static_cast<size_t>(ni1 - ni0) * (nj1 - nj0));
-    for (int b = 0; b < nty_; ++b)
-      for (int a = 0; a < ntx_; ++a)
-        grown[static_cast<size_t>(tj0_ + b - nj0) * (ni1 - ni0) + (ti0_ + a - ni0)] =
-            std::move(tiles_[static_cast<size_t>(b) * ntx_ + a]);
-    tiles_ = std::move(grown);
-    ti0_ = ni0, tj0_ = nj0, ntx_ = ni1 - ni0, nty_ = nj1 - nj0;
-  }
   auto& t = tiles_[static_cast<size_t>(gj - tj0_) * ntx_ + (gi - ti0_)];
   if (!t) t = std::make_unique<Tile>();
   const int k = ((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1));
@@ -91,27 +96,57 @@ int DpGridMap::Score(const AncestryTree& tree, AncestryTree::Node leaf, const Ei
   return scored;
 }
 
+int DpGridMap::AddTo(std::vector<Entry>* c, AncestryTree::Node node, float w, float depth) {
+  // Fast path: the youngest writer appends (owners arrive in id order).
+  if (c->empty() || c->back().node < node) {
+    c->push_back({node, w, depth});
+    return 1;
+  }
+  auto it = c->back().node == node ? c->end() - 1 : LowerBound(*c, node);
+  if (it == c->end() || it->node != node) {
+    c->insert(it, {node, w, depth});
+    return 1;
+  }
+  it->mean = (it->info * it->mean + w * depth) / (it->info + w);
+  it->info += w;
+  return 0;
+}
+
 void DpGridMap::Insert(AncestryTree::Node node, const Eigen::Vector2d& xy, const PingGeometry& ping) {
   for (size_t b = 0; b < ping.size(); ++b) {
     int i, j;
     CellOf(xy.x() + ping.offset[b].x(), xy.y() + ping.offset[b].y(), &i, &j);
-    std::vector<Entry>* c = FindOrCreate(i, j);
-    const float w = 1.0f / ping.var[b];
-    // Fast path: the youngest writer appends (owners arrive in id order).
-    if (c->empty() || c->back().node < node) {
-      c->push_back({node, w, ping.depth[b]});
-      ++entries_;
-      continue;
-    }
-    auto it = c->back().node == node ? c->end() - 1 : LowerBound(*c, node);
-    if (it == c->end() || it->node != node) {
-      c->insert(it, {node, w, ping.depth[b]});
-      ++entries_;
-    } else {
-      it->mean = (it->info * it->mean + w * ping.depth[b]) / (it->info + w);
-      it->info += w;
-    }
+    entries_ += AddTo(FindOrCreate(i, j), node, 1.0f / ping.var[b], ping.depth[b]);
   }
+}
+
+void DpGridMap::InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>>& owners,
+                           const PingGeometry& ping, int threads) {
+  const size_t B = ping.size();
+  if (owners.empty() || B == 0) return;
+  std::vector<int> ci(owners.size() * B), cj(owners.size() * B);
+  int i0 = std::numeric_limits<int>::max(), j0 = i0, i1 = std::numeric_limits<int>::min(), j1 = i1;
+  for (size_t o = 0; o < owners.size(); ++o)
+    for (size_t b = 0; b < B; ++b) {
+      int i, j;
+      CellOf(owners[o].second.x() + ping.offset[b].x(), owners[o].second.y() + ping.offset[b].y(), &i, &j);
+      ci[o * B + b] = i, cj[o * B + b] = j;
+      i0 = std::min(i0, i), i1 = std::max(i1, i), j0 = std::min(j0, j), j1 = std::max(j1, j);
+    }
+  Reserve(i0, j0, i1, j1);  // no directory growth inside the threads
+  const int T = std::max(1, threads);
+  std::vector<long> added(T, 0);
+  ParallelFor(T, T, [&](int tb, int te) {
+    for (int t = tb; t < te; ++t)
+      for (size_t o = 0; o < owners.size(); ++o)
+        for (size_t b = 0; b < B; ++b) {
+          const int i = ci[o * B + b], j = cj[o * B + b];
+          // Tile columns are dealt round-robin to the threads.
+          if (((((i >> kTileBits) - ti0_) % T) + T) % T != t) continue;
+          added[t] += AddTo(FindOrCreate(i, j), owners[o].first, 1.0f / ping.var[b], ping.depth[b]);
+        }
+  });
+  for (long a : added) entries_ += a;
 }
 
 template <class F>

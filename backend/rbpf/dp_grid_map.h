@@ -42,6 +42,10 @@ class DpGridMap : public ParticleMap {
   int Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping,
             float* loglik, float* diff) const override;
   void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) override;
+  // Threads own interleaved tile columns; each cell sees the same inserts
+  // in the same order whatever the thread count.
+  void InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>>& owners, const PingGeometry& ping,
+                  int threads) override;
   GridMap Render(const AncestryTree& tree, AncestryTree::Node leaf) const override;
   size_t MemoryBytes() const override;
   size_t Entries() const override { return entries_; }
@@ -69,6 +73,10 @@ class DpGridMap : public ParticleMap {
     uint32_t mark[kTile * kTile] = {};  // Settle() epoch that last listed the cell
   };
   const std::vector<Entry>* Find(int i, int j) const;
+  // Grows the tile directory to cover cells [i0, i1] x [j0, j1].
+  void Reserve(int i0, int j0, int i1, int j1);
+  // Adds one sounding to `node`'s entry of cell c; returns 1 for a new entry.
+  static int AddTo(std::vector<Entry>* c, AncestryTree::Node node, float w, float depth);
   std::vector<Entry>* FindOrCreate(int i, int j, Tile** tile = nullptr, int* index = nullptr);
   // Calls f(cell entries, tile, index in tile) for every cell `node` wrote
   // (with repeats).

@@ -40,6 +40,13 @@ class ParticleMap : public AncestryTree::Listener {
                     const PingGeometry& ping, float* loglik, float* diff) const = 0;
   // Adds the ping, placed at `xy`, to the map of `leaf` (leaf data only).
   virtual void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) = 0;
+  // Inserts the ping for several nodes, in the given order (nodes distinct),
+  // on up to `threads` threads; the result must not depend on `threads`.
+  virtual void InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>>& owners,
+                          const PingGeometry& ping, int threads) {
+    (void)threads;
+    for (const auto& [node, xy] : owners) Insert(node, xy, ping);
+  }
   // The map of `leaf` as a grid.
   virtual GridMap Render(const AncestryTree& tree, AncestryTree::Node leaf) const = 0;
   // Current memory held by map data, bytes (approximate, allocations).

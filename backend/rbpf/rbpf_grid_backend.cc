@@ -302,8 +302,9 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     // In id order: the youngest nodes' entries append at the end of the
     // cells' id-sorted lists.
     std::sort(owners_.begin(), owners_.end());
-    for (AncestryTree::Node owner : owners_)
-      map_->Insert(owner, history_.PositionAt(owner, step).cast<double>(), history_.ping(p));
+    placed_.clear();
+    for (AncestryTree::Node owner : owners_) placed_.emplace_back(owner, history_.PositionAt(owner, step).cast<double>());
+    map_->InsertMany(placed_, history_.ping(p), threads_);
     history_.SetInserted(p + 1);
     if (p % 64 == 0) peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
   }
@@ -424,6 +425,7 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
   AncestryTree tree_;
   std::vector<int> stamp_;
   std::vector<AncestryTree::Node> owners_;
+  std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>> placed_;
   std::vector<Eigen::Vector2d> xy_;
   std::vector<double> logw_;
   std::vector<uint32_t> hist_;

@@ -1,0 +1,38 @@
+#!/bin/bash
+# rbpf-grid benchmarks (docs/BENCHMARKS.md): time and memory against the
+# particle count N on a 1-hour survey (6 lines of 900 m, multibeam 128 beams
+# at 1 Hz), and the 11-hour TAG-scale survey (datasets/sim/configs/
+# bathy-survey-11h.yaml) with N = 640. Usage: rbpf_benchmarks.sh [WORKDIR]
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
+A="$ROOT/build/auvslam"
+W=${1:-/tmp/auvslam-rbpf-bench}
+mkdir -p "$W"
+cat > "$W/survey-1h.yaml" <<CFG
+mission: {lines: 6, line_length_m: 900, line_spacing_m: 50, cross_lines: 1}
+sensors: {multibeam: {rate_hz: 1}}
+CFG
+[ -d "$W/survey-1h" ] || "$A" simulate --scenario bathy-survey --config "$W/survey-1h.yaml" --seed 1 --out "$W/survey-1h" 2>/dev/null
+[ -d "$W/survey-11h" ] || "$A" simulate --scenario bathy-survey --config "$ROOT/datasets/sim/configs/bathy-survey-11h.yaml" --seed 1 --out "$W/survey-11h" 2>/dev/null
+# 2 m cells: at 1 Hz the pings are 1.5 m apart and the outer beams 2 m.
+cat > "$W/base.yaml" <<CFG
+backends:
+  rbpf-grid: {cell_m: 2}
+CFG
+cat > "$W/particles.yaml" <<PLAN
+dataset: survey-1h
+backends: [rbpf-grid, dr]
+seeds: [1]
+config: base.yaml
+parameters:
+  backends.rbpf-grid.particles: [10, 20, 40, 80, 160, 320, 640]
+PLAN
+"$A" sweep --plan "$W/particles.yaml" --out "$W/particles" --jobs 1
+grep -E '^p[0-9]+,[0-9]+,rbpf-grid,(runtime_s|peak_rss_mb|ate_rmse_m|registration_error_m),' "$W/particles/summary.csv"
+printf "backends:\n  rbpf-grid: {particles: 640, cell_m: 2}\n" > "$W/n640.yaml"
+/usr/bin/time -v "$A" run --dataset "$W/survey-11h" --backend rbpf-grid --threads 2 --config "$W/n640.yaml" \
+  --out "$W/run-11h" > "$W/run-11h.json" 2> "$W/run-11h.time"
+"$A" run --dataset "$W/survey-11h" --backend dr --out "$W/run-11h-dr" > /dev/null 2>&1
+grep -E '"(ate_rmse_m|registration_error_m|runtime_s|peak_rss_mb|map_peak_mb|resamplings)"' "$W/run-11h.json"
+grep -E 'Elapsed|Maximum resident' "$W/run-11h.time"
+grep -E '"(ate_rmse_m|registration_error_m)"' "$W/run-11h-dr/metrics.json"
