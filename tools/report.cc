@@ -108,14 +108,21 @@ std::string Figure(const std::string& id, const std::string& caption, const std:
 
 std::string HeatmapFigure(const std::string& id, const std::string& title, const json& g, const std::string& unit,
                           const std::string& caption, const json& overlay = json()) {
-  std::vector<double> v;
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  std::vector<double> v, finite;
   for (const json& x : g["values"]) {
     v.push_back(x.is_null() ? std::numeric_limits<double>::quiet_NaN() : x.get<double>());
-    if (!x.is_null()) lo = std::min(lo, v.back()), hi = std::max(hi, v.back());
+    if (!x.is_null()) finite.push_back(v.back());
   }
+  // Colour range: 2nd to 98th percentile (outlier soundings do not wash
+  // the map out); errors start at 0.
+  double lo = 0, hi = 1;
+  if (!finite.empty()) {
+    std::sort(finite.begin(), finite.end());
+    lo = finite[static_cast<size_t>(0.02 * (finite.size() - 1))];
+    hi = finite[static_cast<size_t>(0.98 * (finite.size() - 1))];
+  }
+  if (unit == "m error") lo = 0;
   if (!(hi > lo)) hi = lo + 1e-3;
-  if (unit == "m error") lo = 0, hi = std::max(hi * 0.6, 1e-3);  // errors: from 0, clip the tail
   const int nx = g["nx"], ny = g["ny"];
   const double x0 = g["x0"], y0 = g["y0"], c = g["cell"];
   SvgPlot p(520, 440, title);
@@ -180,15 +187,28 @@ json ReportData(const RunOutcome& out) {
     json clouds = json::array();
     const size_t n = out.result.clouds.size();
     const size_t step = std::max<size_t>(1, (n + 7) / 8);
+    // Each particle's offset from the ground truth at the snapshot (from the
+    // cloud's mean without a reference): the spread and bias the filter
+    // carries, at a scale where they are visible.
     for (size_t k = 0; k < n; k += step) {
       const CloudSnapshot& c = out.result.clouds[k];
+      Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+      for (const auto& x : c.xy) centre += x.cast<double>();
+      centre /= std::max<size_t>(1, c.xy.size());
+      bool from_truth = false;
+      if (out.has_reference && !out.reference.empty()) {
+        auto it = std::lower_bound(out.reference.begin(), out.reference.end(), c.t,
+                                   [](const StampedPose& p, Time t) { return p.t < t; });
+        if (it == out.reference.end()) --it;
+        if (std::fabs((it->t - c.t).seconds()) < 0.5) centre = it->pose.translation().head<2>(), from_truth = true;
+      }
       json pts = json::array();
       const size_t s = std::max<size_t>(1, (c.xy.size() + 399) / 400);
       for (size_t i = 0; i < c.xy.size(); i += s) {
-        const Eigen::Vector2d v = View(c.xy[i].x(), c.xy[i].y(), ned);
+        const Eigen::Vector2d v = View(c.xy[i].x() - centre.x(), c.xy[i].y() - centre.y(), ned);
         pts.push_back({v.x(), v.y()});
       }
-      clouds.push_back({{"t", c.t.seconds()}, {"xy", pts}});
+      clouds.push_back({{"t", c.t.seconds()}, {"offsets", pts}, {"from_truth", from_truth}});
     }
     d["clouds"] = clouds;
   }
@@ -377,28 +397,33 @@ std::string ReportHtml(const std::string& title, const std::string& dataset_dir,
                             "The map returned by " + b + ".");
     }
   }
-  // 6. Particle clouds.
+  // 6. Particle clouds: offsets of the particles from the truth.
   for (const auto& [b, r] : first) {
     if (!r->plots.contains("clouds")) continue;
+    const json& clouds = r->plots["clouds"];
     SvgPlot p(620, 520, "Particle clouds: " + b);
-    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-    for (const json& c : r->plots["clouds"]) Extend(Points(c["xy"], 0, 1), &x0, &x1, &y0, &y1);
-    if (!reference.is_null()) Extend(Points(reference), &x0, &x1, &y0, &y1);
-    if (!(x1 > x0)) continue;
-    p.SetRange(x0 - 5, x1 + 5, y0 - 5, y1 + 5, true);
-    p.SetLabels("east [m]", "north [m]");
-    if (!reference.is_null()) p.AddLine(Points(reference), "#999999", 1.0, "ground truth", true);
+    double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+    for (const json& c : clouds) Extend(Points(c["offsets"], 0, 1), &x0, &x1, &y0, &y1);
+    const double m = std::max({-x0, x1, -y0, y1, 0.05}) * 1.1;
+    p.SetRange(-m, m, -m, m, true);
+    const bool truth = !clouds.empty() && clouds[0].value("from_truth", false);
+    p.SetLabels(truth ? "east offset from ground truth [m]" : "east offset from the cloud mean [m]",
+                truth ? "north offset [m]" : "north offset [m]");
+    p.AddPoints({{0.0, 0.0}}, "#000000", 3.0, truth ? "ground truth" : "cloud mean");
+    const int n = static_cast<int>(clouds.size());
     int k = 0;
-    const int n = static_cast<int>(r->plots["clouds"].size());
-    for (const json& c : r->plots["clouds"])
-      p.AddPoints(Points(c["xy"], 0, 1), Viridis(n > 1 ? k++ / double(n - 1) : 0), 1.5,
-                  k == 1 || k == n ? "t = " + Fmt(c["t"].get<double>(), 4) + " s" : "");
-    figs += Figure("clouds-" + b, "Particle cloud snapshots of " + b +
-                                      " over the mission (colour: time). Each cloud's spread is the filter's "
-                                      "uncertainty at that instant.",
+    for (const json& c : clouds) {
+      const bool labelled = k == 0 || k == n - 1;
+      p.AddPoints(Points(c["offsets"], 0, 1), Viridis(n > 1 ? k / double(n - 1) : 0), 1.8,
+                  labelled ? "t = " + Fmt(c["t"].get<double>(), 4) + " s" : "");
+      ++k;
+    }
+    figs += Figure("clouds-" + b, "Particle cloud snapshots of " + b + " over the mission (colour: time, " +
+                                      std::to_string(n) + " snapshots), as offsets from " +
+                                      (truth ? "the ground-truth position" : "the cloud mean") +
+                                      ": the spread is the filter's uncertainty, the offset its error.",
                    p.ToString());
   }
-
   // The table.
   static const char* kColumns[][2] = {
       {"ate_rmse_m", "ATE RMSE [m]"},        {"ate_rmse_se2_m", "ATE SE(2) [m]"}, {"ate_max_m", "ATE max [m]"},
