@@ -104,6 +104,7 @@ int RunCompare(const CompareRequest& req) {
 
   // One set of loop-closure constraints for every backend.
   std::string constraints = req.constraints;
+  nlohmann::json constraints_json;  // loop-closure precision / recall, when computed here
   if (constraints.empty() && Has(manifest, {StreamKind::kFls, StreamKind::kScan2d, StreamKind::kMultibeam})) {
     std::vector<LoopConstraint> cs;
     LoopClosureSummary sum;
@@ -114,6 +115,16 @@ int RunCompare(const CompareRequest& req) {
     std::cerr << "compare: " << sum.emitted << " constraints";
     if (sum.has_truth) std::cerr << " (precision " << sum.precision() << ", recall " << sum.recall() << ")";
     std::cerr << "\n";
+    constraints_json = {{"constraints", sum.emitted}, {"submaps", sum.submaps}, {"candidates", sum.candidates},
+                        {"matched", sum.matched}, {"match_seconds", sum.match_seconds}};
+    if (sum.has_truth) {
+      constraints_json["correct"] = sum.correct;
+      constraints_json["precision"] = sum.precision();
+      constraints_json["recall"] = sum.recall();
+      constraints_json["true_pairs"] = sum.true_pairs;
+    }
+    if (s = WriteFileAtomically((staging / "constraints.json").string(), constraints_json.dump(2) + "\n"); !s.ok())
+      return fail(s);
   }
 
   std::vector<PlannedRun> plan;
@@ -155,7 +166,7 @@ int RunCompare(const CompareRequest& req) {
   if (s.ok()) s = WriteFileAtomically((staging / "summary.csv").string(), SummaryCsv(summary));
   if (s.ok())
     s = WriteFileAtomically((staging / "report.html").string(),
-                            ReportHtml("auvslam compare: " + manifest.name, req.dataset, runs, summary));
+                            ReportHtml("auvslam compare: " + manifest.name, req.dataset, runs, summary, constraints_json));
   if (!s.ok()) return fail(s);
   // Replace an earlier compare output as a whole.
   fs::path old;

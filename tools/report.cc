@@ -279,7 +279,7 @@ std::string SummaryCsv(const json& summary) {
 }
 
 std::string ReportHtml(const std::string& title, const std::string& dataset_dir, const std::vector<RunRecord>& runs,
-                       const json& summary) {
+                       const json& summary, const json& constraints) {
   std::vector<std::string> backends;
   for (const auto& [b, _] : summary.items()) backends.push_back(b);
   std::map<std::string, const RunRecord*> first;  // first run (lowest seed) per backend
@@ -380,6 +380,35 @@ std::string ReportHtml(const std::string& title, const std::string& dataset_dir,
                      p.ToString());
     }
   }
+  // 4b. Position-error histograms (all matched poses of the first run).
+  {
+    std::vector<std::pair<std::string, std::vector<double>>> errs;
+    double emax = 0;
+    for (const auto& [b, r] : first) {
+      if (!r->plots.contains("error_over_time")) continue;
+      std::vector<double> e;
+      for (const json& x : r->plots["error_over_time"]) e.push_back(x[1].get<double>()), emax = std::max(emax, e.back());
+      errs.push_back({b, e});
+    }
+    if (!errs.empty() && emax > 0) {
+      const int bins = 40;
+      const double w = emax / bins;
+      SvgPlot p(720, 340, "Position error histogram (first run)");
+      double hmax = 0;
+      std::vector<std::pair<std::string, std::vector<Eigen::Vector2d>>> curves;
+      for (const auto& [b, e] : errs) {
+        std::vector<double> h(bins, 0.0);
+        for (double x : e) h[std::min(bins - 1, static_cast<int>(x / w))] += 1.0 / e.size();
+        std::vector<Eigen::Vector2d> c;
+        for (int k = 0; k < bins; ++k) c.emplace_back((k + 0.5) * w, h[k]), hmax = std::max(hmax, h[k]);
+        curves.push_back({b, c});
+      }
+      p.SetRange(0, emax, 0, hmax * 1.05);
+      p.SetLabels("horizontal position error [m]", "fraction of poses");
+      for (const auto& [b, c] : curves) p.AddLine(c, colour(b), 1.5, b);
+      figs += Figure("error-histogram", "Distribution of the position errors over the mission.", p.ToString());
+    }
+  }
   // 5. Per backend: bathymetry (or the backend's own map) and registration-error map.
   for (const auto& [b, r] : first) {
     if (r->plots.contains("registration")) {
@@ -451,7 +480,16 @@ std::string ReportHtml(const std::string& title, const std::string& dataset_dir,
       "td:first-child,th:first-child{text-align:left}figure{display:inline-block;margin:8px;vertical-align:top}"
       "figcaption{font-size:85%;max-width:700px;color:#444}</style></head><body>\n<h1>" + Html(title) +
       "</h1>\n<p>Dataset <code>" + Html(dataset_dir) + "</code>; " + std::to_string(runs.size()) +
-      " runs. All backends saw the same frontend output and the same loop-closure constraints. "
+      " runs. All backends saw the same frontend output and the same loop-closure constraints" +
+      (constraints.is_object() && constraints.contains("constraints")
+           ? " (" + std::to_string(constraints["constraints"].get<long>()) + " constraints" +
+                 (constraints.contains("precision")
+                      ? ", precision " + Fmt(constraints["precision"].get<double>()) + " and recall " +
+                            Fmt(constraints["recall"].get<double>()) + " against ground truth"
+                      : std::string()) +
+                 ")"
+           : std::string()) +
+      ". "
       "Errors are against the dataset's ground truth; formulas in docs/METRICS.md. Mean ± sample standard deviation "
       "over seeds.</p>\n<h2>Summary</h2>\n" + table + "<h2>Plots</h2>\n" + figs + "</body></html>\n";
   return html;

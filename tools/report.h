@@ -36,8 +36,10 @@ nlohmann::json Summarize(const std::vector<RunRecord>& runs);
 std::string SummaryCsv(const nlohmann::json& summary);
 
 // The self-contained report page (inline SVG, no scripts, no network).
+// `constraints` (may be null): the loop-closure summary (counts, precision,
+// recall against ground truth) shown above the table.
 std::string ReportHtml(const std::string& title, const std::string& dataset_dir, const std::vector<RunRecord>& runs,
-                       const nlohmann::json& summary);
+                       const nlohmann::json& summary, const nlohmann::json& constraints = nlohmann::json());
 
 }  // namespace auvslam
 

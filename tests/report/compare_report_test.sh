@@ -11,7 +11,7 @@ command -v chromium >/dev/null || { echo "FAIL: chromium not installed (scripts/
 
 "$AUVSLAM" simulate --scenario bathy-survey --out "$T/bathy" 2>/dev/null >/dev/null
 "$AUVSLAM" compare --dataset "$T/bathy" --out "$T/cmp" --jobs 2 2>"$T/compare.log" | tee "$T/compare.out"
-for f in summary.csv summary.json report.html constraints.csv; do
+for f in summary.csv summary.json report.html constraints.csv constraints.json; do
   [ -s "$T/cmp/$f" ] || { echo "FAIL: $f missing"; exit 1; }
 done
 backends=$(tail -n +2 "$T/cmp/summary.csv" | cut -d, -f1 | sort -u | wc -l)
@@ -25,7 +25,7 @@ if grep -Eq '<script|src="http|href="http|@import' "$T/cmp/report.html"; then ec
 expected=$(grep -o '<figure id="plot-[a-z0-9-]*"' "$T/cmp/report.html" | sort -u)
 n=$(echo "$expected" | grep -c plot-)
 [ "$n" -ge 5 ] || { echo "FAIL: only $n plots"; exit 1; }
-for id in trajectories error-over-time ate registration runtime memory registration-histogram clouds-rbpf-grid map-rbpf-grid regerr-dr; do
+for id in trajectories error-over-time error-histogram ate registration runtime memory registration-histogram clouds-rbpf-grid map-rbpf-grid regerr-dr; do
   echo "$expected" | grep -q "\"plot-$id\"" || { echo "FAIL: plot-$id missing"; exit 1; }
 done
 # Render in headless Chromium; every figure must be in the rendered DOM
