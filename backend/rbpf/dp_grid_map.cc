@@ -71,8 +71,26 @@ int DpGridMap::EntriesIn(int i, int j) const {
   return c ? static_cast<int>(c->size()) : 0;
 }
 
+void DpGridMap::ActiveSoundings(const PingGeometry& ping, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
+                                std::vector<char>* active) const {
+  active->assign(ping.size(), 0);
+  for (size_t b = 0; b < ping.size(); ++b) {
+    int i0, j0, i1, j1;
+    CellOf(lo.x() + ping.offset[b].x(), lo.y() + ping.offset[b].y(), &i0, &j0);
+    CellOf(hi.x() + ping.offset[b].x(), hi.y() + ping.offset[b].y(), &i1, &j1);
+    for (int i = i0; i <= i1 && !(*active)[b]; ++i)
+      for (int j = j0; j <= j1; ++j) {
+        const std::vector<Entry>* c = Find(i, j);
+        if (c && !c->empty()) {
+          (*active)[b] = 1;
+          break;
+        }
+      }
+  }
+}
+
 int DpGridMap::Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy,
-                     const PingGeometry& ping, float* loglik, float* diff) const {
+                     const PingGeometry& ping, float* loglik, float* diff, const char* active) const {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double model_var = o_.model_std_m * o_.model_std_m;
   const double uniform = o_.outlier_prob / o_.outlier_window_m;
@@ -81,7 +99,7 @@ int DpGridMap::Score(const AncestryTree& tree, AncestryTree::Node leaf, const Ei
     int i, j;
     CellOf(xy.x() + ping.offset[b].x(), xy.y() + ping.offset[b].y(), &i, &j);
     double depth, info;
-    if (!Estimate(tree, leaf, i, j, &depth, &info)) {
+    if ((active && !active[b]) || !Estimate(tree, leaf, i, j, &depth, &info)) {
       loglik[b] = diff[b] = static_cast<float>(nan);
       continue;
     }

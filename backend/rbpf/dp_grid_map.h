@@ -26,7 +26,7 @@ struct DpGridOptions {
   double cell_m = 1.0;
   // Depth variation inside a cell and other model error, added to every
   // prediction's variance (std, m).
-  double model_std_m = 0.1;
+  double model_std_m = 0.2;
   // Probability that a sounding is an outlier (robust likelihood: mixture
   // with a uniform density over `outlier_window_m`).
   double outlier_prob = 0.01;
@@ -40,7 +40,9 @@ class DpGridMap : public ParticleMap {
   DpGridMap(const DpGridOptions& options, const ParticleHistory* history) : o_(options), history_(history) {}
 
   int Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping,
-            float* loglik, float* diff) const override;
+            float* loglik, float* diff, const char* active = nullptr) const override;
+  void ActiveSoundings(const PingGeometry& ping, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
+                       std::vector<char>* active) const override;
   void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) override;
   // Threads own interleaved tile columns; each cell sees the same inserts
   // in the same order whatever the thread count.

@@ -36,8 +36,18 @@ class ParticleMap : public AncestryTree::Listener {
   // map in loglik[b] and |observed - predicted| in diff[b], or NaN in both
   // where the particle's map has not observed that place. Returns how many
   // soundings were scored. Thread-safe (const).
+  // `active` (optional, one flag per sounding): soundings flagged 0 are not
+  // looked up (NaN), see ActiveSoundings.
   virtual int Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy,
-                    const PingGeometry& ping, float* loglik, float* diff) const = 0;
+                    const PingGeometry& ping, float* loglik, float* diff, const char* active = nullptr) const = 0;
+  // Flags the soundings that could fall on observed map for some particle
+  // inside [lo, hi] (the cloud's bounding box); 0 only where no lineage has
+  // observed any cell the sounding can reach, so skipping them is exact.
+  virtual void ActiveSoundings(const PingGeometry& ping, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
+                               std::vector<char>* active) const {
+    (void)lo, (void)hi;
+    active->assign(ping.size(), 1);
+  }
   // Adds the ping, placed at `xy`, to the map of `leaf` (leaf data only).
   virtual void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) = 0;
   // Inserts the ping for several nodes, in the given order (nodes distinct),

@@ -233,12 +233,18 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
     loglik_.resize(static_cast<size_t>(n) * B);
     diff_.resize(static_cast<size_t>(n) * B);
     counts_.assign(n, 0);
+    const int bmin = std::max(1, static_cast<int>(std::ceil(B * o_.overlap_fraction)));
+    // Soundings no particle can place on observed map are skipped; when
+    // fewer than B_min remain no particle can qualify (exact shortcut).
+    Eigen::Vector2d lo = xy_[0], hi = xy_[0];
+    for (const auto& x : xy_) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+    map_->ActiveSoundings(g, lo, hi, &active_);
+    if (std::accumulate(active_.begin(), active_.end(), 0) < bmin) return;
     ParallelFor(n, threads_, [&](int b, int e) {
       for (int i = b; i < e; ++i)
         counts_[i] = map_->Score(tree_, tree_.leaf(i), xy_[i], g, &loglik_[static_cast<size_t>(i) * B],
-                                 &diff_[static_cast<size_t>(i) * B]);
+                                 &diff_[static_cast<size_t>(i) * B], active_.data());
     });
-    const int bmin = std::max(1, static_cast<int>(std::ceil(B * o_.overlap_fraction)));
     std::vector<char> qualifies(n, 0);
     int nq = 0;
     for (int i = 0; i < n; ++i) nq += (qualifies[i] = counts_[i] >= bmin);
@@ -435,6 +441,7 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
   std::vector<CloudSnapshot> clouds_;
   std::vector<float> loglik_, diff_;
   std::vector<int> counts_;
+  std::vector<char> active_;
   long resamplings_ = 0, weightings_ = 0, pings_ = 0;
   size_t peak_map_bytes_ = 0;
   double selection_error_m_ = -1;
