@@ -6,10 +6,13 @@
 
 #include <cmath>
 #include <filesystem>
+#include <vector>
 #include <fstream>
 #include <sstream>
 
 #include <gtest/gtest.h>
+
+#include "tests/temp_paths.h"
 
 #include "datasets/dataset.h"
 #include "datasets/se2.h"
@@ -20,9 +23,8 @@ namespace fs = std::filesystem;
 
 std::string Data(const std::string& rel) { return std::string(AUVSLAM_SOURCE_DIR) + "/tests/data/import/" + rel; }
 std::string Tmp(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("auvslam_imp_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  return p.string();
+  static TempPaths temps;  // removed at exit
+  return temps.Make("auvslam_imp", name);
 }
 std::string Slurp(const std::string& p) {
   std::ifstream in(p, std::ios::binary);

@@ -33,6 +33,15 @@ const std::string& Drifting() {
     SimulationSummary sum;
     const Status s = Simulate(r, &sum);
     EXPECT_TRUE(s.ok()) << s.message();
+    // Removed when the test program exits.
+    static struct Cleanup {
+      std::string dir, cfg;
+      ~Cleanup() {
+        std::error_code ec;
+        fs::remove_all(dir, ec);
+        fs::remove(cfg, ec);
+      }
+    } cleanup{d, cfg};
     return d;
   }();
   return dir;

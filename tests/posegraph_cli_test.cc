@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/temp_paths.h"
+
 namespace {
 namespace fs = std::filesystem;
 
@@ -29,7 +31,10 @@ nlohmann::json Posegraph(const std::string& args, int* code = nullptr) {
 }
 
 const std::string kShared = std::string(AUVSLAM_SOURCE_DIR) + "/../shared/datasets/";
-std::string Tmp(const std::string& n) { return fs::temp_directory_path() / ("auvslam_pgc_" + n + std::to_string(::getpid()) + ".g2o"); }
+std::string Tmp(const std::string& n) {
+  static auvslam::TempPaths temps;  // removed at exit
+  return temps.Make("auvslam_pgc", n) + ".g2o";
+}
 
 TEST(PosegraphCli, ChordalReachesTheSeSyncOptimaAndTheFileRescores) {
   const std::pair<const char*, double> kOptima[] = {{"intel", 5.235e1}, {"MIT", 6.115e1}, {"CSAIL", 3.170e1}, {"manhattan", 6.432e3}};

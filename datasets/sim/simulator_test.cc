@@ -6,11 +6,14 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <vector>
 #include <fstream>
 #include <map>
 #include <sstream>
 
 #include <gtest/gtest.h>
+
+#include "tests/temp_paths.h"
 
 #include "datasets/dataset.h"
 #include "datasets/se2.h"
@@ -21,9 +24,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string Tmp(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("auvslam_sim_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  return p.string();
+  static TempPaths temps;  // removed at exit
+  return temps.Make("auvslam_sim", name);
 }
 
 std::string WriteConfig(const std::string& name, const std::string& yaml) {
