@@ -1,10 +1,11 @@
 # filters/: reusable estimation pieces (EKF/EIF/UKF steps, particle sets and
 # resampling, GP regression). Depends on datasets/ only.
-add_library(auvslam_filters ancestry_tree.cc data_association.cc kalman.cc particles.cc)
+add_library(auvslam_filters ancestry_tree.cc data_association.cc kalman.cc particles.cc unscented.cc)
 target_link_libraries(auvslam_filters PUBLIC auvslam_datasets)
 
 if(BUILD_TESTING)
   auvslam_test(kalman_test auvslam_filters)
   auvslam_test(data_association_test auvslam_filters)
   auvslam_test(particles_test auvslam_filters)
+  auvslam_test(unscented_test auvslam_filters)
 endif()

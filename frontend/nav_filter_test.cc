@@ -225,3 +225,40 @@ TEST(PlanarPoseEkf, RangeUpdatesPullTowardsTheBeacons) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// The UKF prediction (seed 003 §4.2) agrees with the EKF's when the
+// increments are small and certain, and keeps the covariance symmetric PSD
+// with the heading wrapped when they are not.
+TEST(PlanarPoseEkf, UnscentedPredictionAgreesWithTheLinearisedOne) {
+  PlanarPoseEkf ekf, ukf;
+  Eigen::Matrix4d P0 = Eigen::Vector4d(0.01, 0.02, 0.001, 1e-4).asDiagonal();
+  ekf.Initialize(Time::FromSeconds(0), Eigen::Vector4d(1, 2, 10, 3.1), P0);
+  ukf.Initialize(Time::FromSeconds(0), Eigen::Vector4d(1, 2, 10, 3.1), P0);
+  PlanarIncrement inc;
+  inc.delta = SE2(0.5, 0.01, 0.02);
+  inc.dz_m = 0.01;
+  inc.covariance = Eigen::Vector4d(1e-6, 1e-6, 1e-8, 1e-6).asDiagonal();
+  for (int k = 0; k < 50; ++k) {
+    inc.t_from = Time::FromSeconds(k);
+    inc.t_to = Time::FromSeconds(k + 1);
+    ekf.Predict(inc);
+    ASSERT_TRUE(ukf.PredictUnscented(inc));
+  }
+  Eigen::Vector4d d = ukf.pose() - ekf.pose();
+  d(3) = WrapAngle(d(3));
+  EXPECT_LT(d.norm(), 2e-3);  // second-order effects of the 1e-2 rad yaw spread over 25 m
+  EXPECT_LT((ukf.covariance() - ekf.covariance()).norm(), 0.05 * ekf.covariance().norm());
+  EXPECT_LT(std::fabs(ukf.pose()(3)), M_PI + 1e-12);  // 3.1 + 50 * 0.02 wrapped
+  // Large uncertainty: still symmetric positive semidefinite.
+  inc.covariance = Eigen::Vector4d(0.5, 0.5, 0.3, 0.1).asDiagonal();
+  for (int k = 0; k < 20; ++k) ASSERT_TRUE(ukf.PredictUnscented(inc));
+  const Eigen::Matrix4d C = ukf.covariance();
+  EXPECT_LT((C - C.transpose()).norm(), 1e-12);
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(C).eigenvalues().minCoeff(), 0);
+}
+
+}  // namespace
+}  // namespace auvslam

@@ -1,5 +1,7 @@
 #include "frontend/pose_filter.h"
 
+#include "filters/unscented.h"
+
 #include <cmath>
 
 #include "datasets/se2.h"
@@ -37,6 +39,30 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   P_ = 0.5 * (Pn + Pn.transpose());
   x_.head<4>() = out;
   t_ = inc.t_to;
+}
+
+bool PlanarPoseEkf::PredictUnscented(const PlanarIncrement& inc) {
+  const int n = static_cast<int>(x_.size());
+  Eigen::VectorXd z(n + 4);
+  z << x_, inc.delta.x(), inc.delta.y(), inc.delta.yaw(), inc.dz_m;
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(n + 4, n + 4);
+  C.topLeftCorner(n, n) = P_;
+  C.bottomRightCorner<4, 4>() = inc.covariance;
+  auto f = [n](const Eigen::VectorXd& s) {
+    Eigen::Vector4d out;
+    Eigen::Matrix4d Jp, Ju;
+    ComposePlanarPose(s.head<4>(), s.segment<4>(n), &out, &Jp, &Ju);
+    Eigen::VectorXd y = s.head(n);
+    y.head<4>() = out;
+    return y;
+  };
+  UnscentedResult r;
+  if (!UnscentedTransform(z, C, f, {3}, UnscentedOptions(), &r)) return false;
+  x_ = r.mean;
+  x_(3) = WrapAngle(x_(3));
+  P_ = r.covariance;
+  t_ = inc.t_to;
+  return true;
 }
 
 KalmanUpdateResult PlanarPoseEkf::UpdateFix(const PositionFixRecord& f, double gate) {

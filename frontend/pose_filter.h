@@ -25,6 +25,10 @@ class PlanarPoseEkf {
   double range_scale() const { return scale_index_ >= 0 ? x_(scale_index_) : 1.0; }
   double range_bias() const { return bias_index_ >= 0 ? x_(bias_index_) : 0.0; }
   void Predict(const PlanarIncrement& inc);
+  // The same motion model through the unscented transform (the UKF variant
+  // of seed 003 §4.2): sigma points of [state, increment] composed exactly.
+  // False (state unchanged) if the covariance has no Cholesky factor.
+  bool PredictUnscented(const PlanarIncrement& inc);
   // GPS: x, y; USBL: x, y, z. `gate` = NIS threshold (0: none).
   KalmanUpdateResult UpdateFix(const PositionFixRecord& fix, double gate);
   // Range to a beacon; `planar` uses the horizontal distance only (2D logs).

@@ -21,6 +21,10 @@ namespace {
 
 struct EkfSlamOptions {
   std::string matcher = "pso-ga";   // pso-ga | ga | exhaustive | bnb
+  // ekf: eq. (9)-(12) linearised; ukf: the prediction through the unscented
+  // transform (seed 003 §4.2). The scan-match update has H = I (linear), so
+  // the Kalman update is the same for both.
+  std::string filter = "ekf";
   double map_size_m = 300;          // square map centred on the start
   double resolution_m = 0.25;
   int warmup_scans = 10;            // scans inserted before matching starts
@@ -31,6 +35,7 @@ struct EkfSlamOptions {
   double measurement_cov_scale = 1.0;
   template <class B> void Bind(B& b) {
     b.Field("matcher", &matcher);
+    b.Field("filter", &filter);
     b.Field("map_size_m", &map_size_m);
     b.Field("resolution_m", &resolution_m);
     b.Field("warmup_scans", &warmup_scans);
@@ -51,6 +56,7 @@ class EkfSlamBackend : public Backend {
     o_.Bind(reader);
     Status s = reader.Finish();
     if (!s.ok()) return s;
+    if (o_.filter != "ekf" && o_.filter != "ukf") return Status::InvalidInput(c.config.Where("filter") + "must be ekf or ukf");
     ScanMatcherOptions mo;
     mo.method = o_.matcher;
     mo.min_score = o_.min_score;
@@ -98,7 +104,7 @@ class EkfSlamBackend : public Backend {
 
  private:
   void Handle(const OdometryIncrement& inc) {
-    filter_.Predict(inc.increment);  // eq. (9)-(12)
+    if (o_.filter != "ukf" || !filter_.PredictUnscented(inc.increment)) filter_.Predict(inc.increment);  // eq. (9)-(12)
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }
