@@ -11,6 +11,7 @@ add_library(auvslam_tools
   cmd_run.cc
   metrics.cc
   runner.cc
+  staged_output.cc
   cmd_simulate.cc
   cmd_sweep.cc
   sweep.cc

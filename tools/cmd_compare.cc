@@ -18,6 +18,7 @@
 #include "tools/batch.h"
 #include "tools/cli_common.h"
 #include "tools/report.h"
+#include "tools/staged_output.h"
 
 namespace auvslam {
 namespace fs = std::filesystem;
@@ -86,21 +87,15 @@ int RunCompare(const CompareRequest& req) {
     if (!r.status().ok()) return ReportStatus("compare", r.status());
   }
 
-  // Staging directory beside the output; renamed into place at the end.
+  // Everything goes to a staging directory, moved into place at the end.
+  std::unique_ptr<StagedOutput> output;
+  if (s = StagedOutput::Begin(req.out, "summary.json", "a compare output", &output); !s.ok())
+    return ReportStatus("compare", s);
+  const fs::path staging = output->staging();
   std::error_code ec;
-  if (fs::exists(req.out, ec) && !fs::is_empty(req.out, ec) && !fs::exists(fs::path(req.out) / "summary.json", ec))
-    return ReportStatus("compare", Status::InvalidInput(req.out + ": exists, is not empty and is not a compare "
-                                                                  "output; refusing to replace it"));
-  const fs::path target = fs::absolute(req.out).lexically_normal();
-  const fs::path staging = target.parent_path() / ("." + target.filename().string() + ".writing-" + std::to_string(::getpid()));
-  fs::remove_all(staging, ec);
   fs::create_directories(staging / "runs", ec);
   fs::create_directories(staging / "logs", ec);
-  if (ec) return ReportStatus("compare", Status::RunFailed(staging.string() + ": cannot create: " + ec.message()));
-  auto fail = [&](const Status& st) {
-    fs::remove_all(staging, ec);
-    return ReportStatus("compare", st);
-  };
+  auto fail = [&](const Status& st) { return ReportStatus("compare", st); };  // staging removed with `output`
 
   // One set of loop-closure constraints for every backend.
   std::string constraints = req.constraints;
@@ -168,15 +163,8 @@ int RunCompare(const CompareRequest& req) {
     s = WriteFileAtomically((staging / "report.html").string(),
                             ReportHtml("auvslam compare: " + manifest.name, req.dataset, runs, summary, constraints_json));
   if (!s.ok()) return fail(s);
-  // Replace an earlier compare output as a whole.
-  fs::path old;
-  if (fs::exists(target, ec)) {
-    old = target.parent_path() / ("." + target.filename().string() + ".old-" + std::to_string(::getpid()));
-    fs::rename(target, old, ec);
-  }
-  fs::rename(staging, target, ec);
-  if (ec) return fail(Status::RunFailed(req.out + ": cannot move the output into place: " + ec.message()));
-  if (!old.empty()) fs::remove_all(old, ec);
+  if (s = output->Commit(); !s.ok()) return fail(s);
+  const fs::path target = output->target();
   // The table on stdout.
   std::cout << "backend            ATE[m]   registration[m]  runtime[s]\n";
   for (const auto& [b, m] : summary.items()) {

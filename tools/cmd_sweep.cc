@@ -9,6 +9,7 @@
 
 #include "tools/batch.h"
 #include "tools/cli_common.h"
+#include "tools/staged_output.h"
 #include "tools/sweep.h"
 
 namespace auvslam {
@@ -56,32 +57,19 @@ int RunSweep(const SweepRequest& req) {
               << fs::absolute(req.slurm_dir).string() << "/submit.sh\n";
     return 0;
   }
-  // Local: staging beside OUT, renamed into place when everything worked.
-  std::error_code ec;
-  if (fs::exists(req.out, ec) && !fs::is_empty(req.out, ec) && !fs::exists(fs::path(req.out) / "summary.json", ec))
-    return ReportStatus("sweep", Status::InvalidInput(req.out + ": exists, is not empty and is not a sweep output; "
-                                                                "refusing to replace it"));
-  const fs::path target = fs::absolute(req.out).lexically_normal();
-  const fs::path staging = target.parent_path() / ("." + target.filename().string() + ".writing-" + std::to_string(::getpid()));
-  fs::remove_all(staging, ec);
-  auto fail = [&](const Status& st) {
-    fs::remove_all(staging, ec);
-    return ReportStatus("sweep", st);
-  };
+  // Local: a staging directory, moved into place when everything worked.
+  std::unique_ptr<StagedOutput> output;
+  if (s = StagedOutput::Begin(req.out, "summary.json", "a sweep output", &output); !s.ok()) return ReportStatus("sweep", s);
+  const fs::path staging = output->staging();
+  auto fail = [&](const Status& st) { return ReportStatus("sweep", st); };  // staging removed with `output`
   if (s = PrepareSweep(plan, staging.string(), &runs); !s.ok()) return fail(s);
   const int jobs = req.jobs > 0 ? req.jobs : std::max(1u, std::thread::hardware_concurrency());
   const std::vector<int> codes = ExecuteRuns(runs, jobs, "sweep");
   for (size_t k = 0; k < runs.size(); ++k)
     if (codes[k] != 0) return fail(Status::RunFailed("run " + runs[k].label + " failed (exit " + std::to_string(codes[k]) + ")"));
   if (s = MergeSweep(plan, staging.string()); !s.ok()) return fail(s);
-  fs::path old;
-  if (fs::exists(target, ec)) {
-    old = target.parent_path() / ("." + target.filename().string() + ".old-" + std::to_string(::getpid()));
-    fs::rename(target, old, ec);
-  }
-  fs::rename(staging, target, ec);
-  if (ec) return fail(Status::RunFailed(req.out + ": cannot move the output into place: " + ec.message()));
-  if (!old.empty()) fs::remove_all(old, ec);
+  if (s = output->Commit(); !s.ok()) return fail(s);
+  const fs::path target = output->target();
   std::cout << "summary: " << (target / "summary.csv").string() << "\nreport: " << (target / "report.html").string() << "\n";
   return 0;
 }

@@ -15,6 +15,7 @@
 #include "frontend/loop_closure.h"
 #include "frontend/registration_error.h"
 #include "tools/report.h"
+#include "tools/staged_output.h"
 
 namespace auvslam {
 namespace fs = std::filesystem;
@@ -172,16 +173,9 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
 }
 
 Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& out) {
-  std::error_code ec;
-  if (fs::exists(out_dir, ec) && !fs::is_empty(out_dir, ec) && !fs::exists(fs::path(out_dir) / "metrics.json", ec))
-    return Status::InvalidInput(out_dir + ": exists, is not empty and is not a run directory; refusing to replace it");
-  const fs::path target = fs::absolute(out_dir).lexically_normal();
-  const fs::path parent = target.has_filename() ? target.parent_path() : target.parent_path().parent_path();
-  const std::string base = target.has_filename() ? target.filename().string() : target.parent_path().filename().string();
-  const fs::path staging = parent / ("." + base + ".writing-" + std::to_string(::getpid()));
-  fs::remove_all(staging, ec);
-  fs::create_directories(staging, ec);
-  if (ec) return Status::RunFailed(staging.string() + ": cannot create: " + ec.message());
+  std::unique_ptr<StagedOutput> output;
+  if (Status st = StagedOutput::Begin(out_dir, "metrics.json", "a run directory", &output); !st.ok()) return st;
+  const fs::path staging = output->staging();
   Status s = WriteTum((staging / "trajectory.tum").string(), ToStamped(out.result.trajectory));
   if (s.ok()) s = WriteFileAtomically((staging / "metrics.json").string(), out.metrics_json.dump(2) + "\n");
   if (s.ok()) s = WriteFileAtomically((staging / "report_data.json").string(), ReportData(out).dump() + "\n");
@@ -232,20 +226,8 @@ Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& out) {
     }
     s = WriteFileAtomically((staging / "covariance.csv").string(), c);
   }
-  if (!s.ok()) {
-    fs::remove_all(staging, ec);
-    return s;
-  }
-  fs::path old;
-  if (fs::exists(target, ec)) {
-    old = parent / ("." + base + ".old-" + std::to_string(::getpid()));
-    fs::remove_all(old, ec);
-    fs::rename(target, old, ec);
-  }
-  fs::rename(staging, target, ec);
-  if (ec) return Status::RunFailed(out_dir + ": cannot move the run into place: " + ec.message());
-  if (!old.empty()) fs::remove_all(old, ec);
-  return Status::Ok();
+  if (!s.ok()) return s;  // the staging directory goes with `output`
+  return output->Commit();
 }
 
 }  // namespace auvslam

@@ -1,0 +1,40 @@
+// An output directory written all at once (CONTRACTS.md: nothing is written
+// to an output path unless the command succeeds). Files go to a staging
+// directory beside the target; Commit() moves it into place, replacing an
+// earlier output of the same kind (recognised by its marker file); without
+// Commit() the destructor removes the staging directory. Used by `run`,
+// `compare` and `sweep`.
+#ifndef AUVSLAM_TOOLS_STAGED_OUTPUT_H_
+#define AUVSLAM_TOOLS_STAGED_OUTPUT_H_
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "datasets/status.h"
+
+namespace auvslam {
+
+class StagedOutput {
+ public:
+  // Refuses an existing, non-empty `out_dir` without `marker` in it (it is
+  // not an earlier output of this kind); `kind` names it in the message.
+  static Status Begin(const std::string& out_dir, const std::string& marker, const std::string& kind,
+                      std::unique_ptr<StagedOutput>* out);
+  ~StagedOutput();
+  StagedOutput(const StagedOutput&) = delete;
+  StagedOutput& operator=(const StagedOutput&) = delete;
+
+  const std::filesystem::path& staging() const { return staging_; }
+  const std::filesystem::path& target() const { return target_; }
+  Status Commit();
+
+ private:
+  StagedOutput() = default;
+  std::filesystem::path target_, staging_;
+  bool committed_ = false;
+};
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_TOOLS_STAGED_OUTPUT_H_
