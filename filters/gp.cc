@@ -1,0 +1,115 @@
+#include "filters/gp.h"
+
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/CholmodSupport>
+#include <Eigen/Sparse>
+
+namespace auvslam {
+
+double SparseKernel(double d, double l, double s0) {
+  if (d >= l) return 0.0;
+  const double u = d / l, c = std::cos(2 * M_PI * u), s = std::sin(2 * M_PI * u);
+  return s0 * ((2 + c) / 3 * (1 - u) + s / (2 * M_PI));  // eq. (3)
+}
+
+double SparseKernelDl(double d, double l, double s0) {
+  if (d >= l) return 0.0;
+  const double u = d / l, c = std::cos(2 * M_PI * u), s = std::sin(2 * M_PI * u);
+  const double dfdu = -2 * M_PI * s / 3 * (1 - u) - (2 + c) / 3 + c;
+  return s0 * dfdu * (-d / (l * l));
+}
+
+struct GaussianProcess2d::Impl {
+  Solver solver = Solver::kDense;
+  Eigen::MatrixXd K;  // K + W (dense)
+  Eigen::LLT<Eigen::MatrixXd> dense;
+  Eigen::SparseMatrix<double> Ks;
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> sparse;
+  Eigen::VectorXd y;  // centred values
+  double logdet = 0;
+  Eigen::VectorXd Solve(const Eigen::VectorXd& b) const {
+    if (solver == Solver::kDense) return dense.solve(b);
+    return sparse.solve(b);
+  }
+  // v^T v with v = L \ b, i.e. b^T (K + W)^-1 b.
+  double Quad(const Eigen::VectorXd& b) const { return b.dot(Solve(b)); }
+};
+
+GaussianProcess2d::GaussianProcess2d() : impl_(std::make_unique<Impl>()) {}
+GaussianProcess2d::~GaussianProcess2d() = default;
+
+Status GaussianProcess2d::Fit(const std::vector<Eigen::Vector2d>& X, const Eigen::VectorXd& z,
+                              const Eigen::VectorXd& var, const GpHyperparameters& h, Solver solver) {
+  const int n = static_cast<int>(X.size());
+  if (n == 0 || z.size() != n || (var.size() != 0 && var.size() != n))
+    return Status::InvalidInput("GP: training sizes disagree");
+  if (!(h.length_m > 0 && h.sigma0 > 0 && h.noise_std_m >= 0)) return Status::InvalidInput("GP: bad hyperparameters");
+  X_ = X;
+  h_ = h;
+  var_ = var.size() ? var : Eigen::VectorXd::Zero(n);
+  mean_ = z.mean();  // m(X) = training mean (§3.4)
+  impl_->y = z.array() - mean_;
+  impl_->solver = solver;
+  const double noise = h.noise_std_m * h.noise_std_m;
+  std::vector<Eigen::Triplet<double>> trip;
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j) {
+      const double k = SparseKernel((X[i] - X[j]).norm(), h.length_m, h.sigma0) + (i == j ? noise + var_(i) : 0.0);
+      if (k == 0.0) continue;
+      trip.emplace_back(i, j, k);
+      if (i != j) trip.emplace_back(j, i, k);
+    }
+  nonzeros_ = trip.size();
+  if (solver == Solver::kDense) {
+    impl_->K = Eigen::MatrixXd::Zero(n, n);
+    for (const auto& t : trip) impl_->K(t.row(), t.col()) = t.value();
+    impl_->dense.compute(impl_->K);
+    if (impl_->dense.info() != Eigen::Success) return Status::InvalidInput("GP: K + W is not positive definite");
+    const Eigen::MatrixXd L = impl_->dense.matrixL();
+    impl_->logdet = 2 * L.diagonal().array().log().sum();
+  } else {
+    impl_->Ks.resize(n, n);
+    impl_->Ks.setFromTriplets(trip.begin(), trip.end());
+    impl_->sparse.compute(impl_->Ks);
+    if (impl_->sparse.info() != Eigen::Success) return Status::InvalidInput("GP: K + W is not positive definite");
+    impl_->logdet = impl_->sparse.logDeterminant();
+  }
+  alpha_ = impl_->Solve(impl_->y);  // Algorithm 2 line 2
+  return Status::Ok();
+}
+
+void GaussianProcess2d::Predict(const Eigen::Vector2d& x, double* mean, double* variance) const {
+  const int n = static_cast<int>(X_.size());
+  Eigen::VectorXd ks(n);
+  for (int i = 0; i < n; ++i) ks(i) = SparseKernel((X_[i] - x).norm(), h_.length_m, h_.sigma0);
+  *mean = mean_ + ks.dot(alpha_);                                           // line 3
+  *variance = SparseKernel(0, h_.length_m, h_.sigma0) - impl_->Quad(ks);    // lines 4-5
+}
+
+double GaussianProcess2d::LogMarginalLikelihood(Eigen::Vector3d* gradient) const {
+  const int n = static_cast<int>(X_.size());
+  const double lml = -0.5 * impl_->y.dot(alpha_) - 0.5 * impl_->logdet - 0.5 * n * std::log(2 * M_PI);  // line 6
+  if (gradient) {
+    // 1/2 tr((alpha alpha^T - K^-1) dK), with K^-1 formed densely (learning
+    // runs on small recent patches).
+    const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
+    Eigen::MatrixXd Kinv(n, n);
+    if (impl_->solver == Solver::kDense) Kinv = impl_->dense.solve(I);
+    else Kinv = impl_->sparse.solve(I);
+    const Eigen::MatrixXd A = alpha_ * alpha_.transpose() - Kinv;
+    double gl = 0, gs = 0;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const double d = (X_[i] - X_[j]).norm();
+        if (d >= h_.length_m) continue;
+        gl += A(i, j) * SparseKernelDl(d, h_.length_m, h_.sigma0);
+        gs += A(i, j) * SparseKernel(d, h_.length_m, 1.0);
+      }
+    *gradient = Eigen::Vector3d(0.5 * gl, 0.5 * gs, 0.5 * A.trace() * 2 * h_.noise_std_m);
+  }
+  return lml;
+}
+
+}  // namespace auvslam
