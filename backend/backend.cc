@@ -24,8 +24,15 @@ BackendRegistry& BackendRegistry::Get() {
   return registry;
 }
 
-bool BackendRegistry::Register(const std::string& name, const std::string& description, BackendFactory f) {
-  return entries_.emplace(name, Entry{description, std::move(f)}).second;
+bool BackendRegistry::Register(const std::string& name, const std::string& description, BackendFactory f,
+                               BackendApplies applies) {
+  return entries_.emplace(name, Entry{description, std::move(f), std::move(applies)}).second;
+}
+
+bool BackendRegistry::Applies(const std::string& name, const Manifest& manifest) const {
+  auto it = entries_.find(name);
+  if (it == entries_.end()) return false;
+  return !it->second.applies || it->second.applies(manifest);
 }
 
 std::unique_ptr<Backend> BackendRegistry::Create(const std::string& name) const {

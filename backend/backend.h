@@ -117,19 +117,26 @@ class Backend {
 };
 
 using BackendFactory = std::function<std::unique_ptr<Backend>()>;
+// Whether a backend has what it needs in a dataset (its streams); `compare`
+// runs, by default, every registered backend that applies.
+using BackendApplies = std::function<bool(const Manifest&)>;
 
 class BackendRegistry {
  public:
   static BackendRegistry& Get();
-  bool Register(const std::string& name, const std::string& description, BackendFactory factory);
+  // `applies` empty: the backend applies to every dataset.
+  bool Register(const std::string& name, const std::string& description, BackendFactory factory,
+                BackendApplies applies = nullptr);
   std::unique_ptr<Backend> Create(const std::string& name) const;
   std::vector<std::string> Names() const;
   std::string Description(const std::string& name) const;
+  bool Applies(const std::string& name, const Manifest& manifest) const;
 
  private:
   struct Entry {
     std::string description;
     BackendFactory factory;
+    BackendApplies applies;
   };
   std::map<std::string, Entry> entries_;
 };
@@ -139,6 +146,11 @@ class BackendRegistry {
 #define AUVSLAM_REGISTER_BACKEND(NAME, DESCRIPTION, CLASS)                                 \
   static const bool auvslam_backend_registered_##CLASS = ::auvslam::BackendRegistry::Get().Register( \
       NAME, DESCRIPTION, [] { return std::unique_ptr<::auvslam::Backend>(new CLASS()); })
+// The same, for a backend that needs some streams: APPLIES is a callable
+// bool(const Manifest&).
+#define AUVSLAM_REGISTER_BACKEND_IF(NAME, DESCRIPTION, CLASS, APPLIES)                          \
+  static const bool auvslam_backend_registered_##CLASS = ::auvslam::BackendRegistry::Get().Register( \
+      NAME, DESCRIPTION, [] { return std::unique_ptr<::auvslam::Backend>(new CLASS()); }, APPLIES)
 
 }  // namespace auvslam
 

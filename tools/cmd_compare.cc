@@ -37,21 +37,13 @@ bool Has(const Manifest& m, std::initializer_list<StreamKind> kinds) {
   return false;
 }
 
-// The backends that apply to a dataset, by the streams it carries.
+// Every registered backend that applies to the dataset's streams
+// (BackendRegistry::Applies), so backends added later join by default.
 std::vector<std::string> DefaultBackends(const Manifest& m) {
-  std::vector<std::string> b = {"dr"};
-  if (Has(m, {StreamKind::kGps, StreamKind::kUsbl, StreamKind::kLbl})) b.push_back("fused-dr");
-  if (Has(m, {StreamKind::kFls, StreamKind::kScan2d})) b.push_back("ekf");
-  if (Has(m, {StreamKind::kFls, StreamKind::kScan2d, StreamKind::kMultibeam})) b.push_back("ekf-delayed");
-  if (m.Has(StreamKind::kLandmarks)) b.push_back("ekf-landmarks");
-  if (m.Has(StreamKind::kMultibeam)) b.push_back("rbpf-grid");
-  b.push_back("posegraph");
-  // Any backend registered later that the rules above do not know runs
-  // only when asked for with --backends.
-  std::vector<std::string> known;
-  for (const std::string& n : b)
-    if (BackendRegistry::Get().Create(n)) known.push_back(n);
-  return known;
+  std::vector<std::string> b;
+  for (const std::string& n : BackendRegistry::Get().Names())
+    if (BackendRegistry::Get().Applies(n, m)) b.push_back(n);
+  return b;
 }
 
 std::vector<std::string> Split(const std::string& s) {
@@ -166,10 +158,16 @@ int RunCompare(const CompareRequest& req) {
   if (s = output->Commit(); !s.ok()) return fail(s);
   const fs::path target = output->target();
   // The table on stdout.
-  std::cout << "backend            ATE[m]   registration[m]  runtime[s]\n";
+  std::cout << "backend            ATE[m]  registration[m]   runtime[s]\n";
   for (const auto& [b, m] : summary.items()) {
-    auto v = [&](const char* k) { return m.contains(k) ? m[k]["mean"].get<double>() : std::nan(""); };
-    std::printf("%-16s %8.3f %12.4f %12.1f\n", b.c_str(), v("ate_rmse_m"), v("registration_error_m"), v("runtime_s"));
+    auto v = [&](const char* k, const char* fmt) {
+      if (!m.contains(k)) return std::string("-");
+      char buf[32];
+      std::snprintf(buf, sizeof(buf), fmt, m[k]["mean"].get<double>());
+      return std::string(buf);
+    };
+    std::printf("%-16s %8s %16s %12s\n", b.c_str(), v("ate_rmse_m", "%.3f").c_str(),
+                v("registration_error_m", "%.4f").c_str(), v("runtime_s", "%.1f").c_str());
   }
   std::cout << "report: " << (target / "report.html").string() << "\n";
   return 0;
@@ -182,9 +180,9 @@ RunFunction AddCompareCommand(CLI::App* sub) {
   sub->add_option("--dataset", req->dataset, "Dataset directory (format v1)")->required();
   sub->add_option("--out", req->out, "Output directory: summary.csv, summary.json, report.html, runs/")->required();
   sub->add_option("--backends", req->backends,
-                  "Comma-separated backends (default: those that apply to the dataset's streams: dr; fused-dr "
-                  "with fixes; ekf with FLS/2D scans; ekf-delayed with scans or multibeam; ekf-landmarks with "
-                  "landmarks; rbpf-grid with multibeam; posegraph)");
+                  "Comma-separated backends (default: every registered backend that applies to the dataset's "
+                  "streams: dr and posegraph always; fused-dr with fixes; ekf with FLS/2D scans; ekf-delayed with "
+                  "scans or multibeam; ekf-landmarks with landmarks; rbpf-grid with multibeam)");
   sub->add_option("--runs", req->runs, "Runs (seeds seed, seed+1, ...) per backend")->check(CLI::Range(1, 10000))
       ->capture_default_str();
   sub->add_option("--config", req->config, "Run config YAML (seed, frontend, loop_closure, registration, backends.NAME)");

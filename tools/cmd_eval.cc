@@ -73,7 +73,7 @@ RunFunction AddEvalCommand(CLI::App* sub) {
       RegistrationErrorResult r_reg;
       s = TrajectoryRegistrationError(*dataset, e, *reg, &r_reg);
       if (!s.ok()) return ReportStatus("eval", s);
-      j["registration_error_m"] = r_reg.mean_m;
+      if (r_reg.cells_with_overlap > 0) j["registration_error_m"] = r_reg.mean_m;  // else no overlap
       j["registration_cells"] = r_reg.cells_with_overlap;
     }
     std::cout << j.dump() << "\n";

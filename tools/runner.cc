@@ -160,7 +160,8 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
     RegistrationErrorResult reg;
     s = TrajectoryRegistrationError(req.dataset_dir, ToStamped(out->result.trajectory), rc.registration, &reg);
     if (!s.ok()) return s;
-    j["registration_error_m"] = reg.mean_m;
+    // No overlapping submaps: no registration error to report (not 0).
+    if (reg.cells_with_overlap > 0) j["registration_error_m"] = reg.mean_m;
     j["registration_cells"] = reg.cells_with_overlap;
     j["registration_submaps"] = reg.submaps;
     out->registration = std::move(reg);

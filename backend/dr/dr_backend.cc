@@ -148,6 +148,9 @@ class FusedDr : public DrBackend {
 }  // namespace
 
 AUVSLAM_REGISTER_BACKEND("dr", "dead reckoning: the frontend's DVL/attitude/depth EKF (or odometry) alone", PlainDr);
-AUVSLAM_REGISTER_BACKEND("fused-dr", "dead reckoning fused with GPS/USBL fixes and LBL ranges (one EKF)", FusedDr);
+AUVSLAM_REGISTER_BACKEND_IF("fused-dr", "dead reckoning fused with GPS/USBL fixes and LBL ranges (one EKF)", FusedDr,
+                            [](const Manifest& m) {
+                              return m.Has(StreamKind::kGps) || m.Has(StreamKind::kUsbl) || m.Has(StreamKind::kLbl);
+                            });
 
 }  // namespace auvslam

@@ -193,8 +193,8 @@ class DelayedStateBackend : public Backend {
 
 }  // namespace
 
-AUVSLAM_REGISTER_BACKEND("ekf-delayed",
+AUVSLAM_REGISTER_BACKEND_IF("ekf-delayed",
                          "delayed-state EKF: keyframe poses in the state, updated by loop-closure constraints",
-                         DelayedStateBackend);
+                         DelayedStateBackend, [](const Manifest& m) { return m.Has(StreamKind::kFls) || m.Has(StreamKind::kScan2d) || m.Has(StreamKind::kMultibeam); });
 
 }  // namespace auvslam

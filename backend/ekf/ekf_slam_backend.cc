@@ -180,7 +180,7 @@ class EkfSlamBackend : public Backend {
 
 }  // namespace
 
-AUVSLAM_REGISTER_BACKEND("ekf", "EKF-SLAM with FLS scan matching (PSO-GA) against its own occupancy grid (seed 003)",
-                         EkfSlamBackend);
+AUVSLAM_REGISTER_BACKEND_IF("ekf", "EKF-SLAM with FLS scan matching (PSO-GA) against its own occupancy grid (seed 003)",
+                         EkfSlamBackend, [](const Manifest& m) { return m.Has(StreamKind::kFls) || m.Has(StreamKind::kScan2d); });
 
 }  // namespace auvslam

@@ -216,7 +216,7 @@ class LandmarkEkfBackend : public Backend {
 
 }  // namespace
 
-AUVSLAM_REGISTER_BACKEND("ekf-landmarks", "EKF-SLAM with point landmarks (association by landmark id)",
-                         LandmarkEkfBackend);
+AUVSLAM_REGISTER_BACKEND_IF("ekf-landmarks", "EKF-SLAM with point landmarks (association by landmark id)",
+                         LandmarkEkfBackend, [](const Manifest& m) { return m.Has(StreamKind::kLandmarks); });
 
 }  // namespace auvslam

@@ -449,8 +449,8 @@ class RbpfGridBackend : public Backend, private AncestryTree::Listener {
 
 }  // namespace
 
-AUVSLAM_REGISTER_BACKEND("rbpf-grid",
+AUVSLAM_REGISTER_BACKEND_IF("rbpf-grid",
                          "bathymetric RBPF-SLAM with a distributed-particle grid map (BPSLAM grid, seeds 000/001)",
-                         RbpfGridBackend);
+                         RbpfGridBackend, [](const Manifest& m) { return m.Has(StreamKind::kMultibeam); });
 
 }  // namespace auvslam
