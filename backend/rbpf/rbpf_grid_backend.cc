@@ -15,7 +15,6 @@
 // weight; its lineage's trajectory and map are the result.
 #include <algorithm>
 #include <cmath>
-#include <deque>
 #include <memory>
 #include <numeric>
 
