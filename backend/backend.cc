@@ -14,6 +14,11 @@ TrajectoryPose PlanarTrajectoryPose(Time t, const Eigen::Vector3d& xyz, double r
   return p;
 }
 
+TrajectoryPose PlanarTrajectoryPose(Time t, const PlanarPoseEkf& f, const Eigen::Vector2d& rp) {
+  const Eigen::Vector4d x = f.pose();
+  return PlanarTrajectoryPose(t, x.head<3>(), rp(0), rp(1), x(3), f.covariance(), {0, 1, 2, 5});
+}
+
 void AppendOrReplace(std::vector<TrajectoryPose>* trajectory, const TrajectoryPose& p) {
   if (!trajectory->empty() && trajectory->back().t == p.t) trajectory->back() = p;
   else trajectory->push_back(p);

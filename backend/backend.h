@@ -23,6 +23,7 @@
 #include "datasets/yaml_config.h"
 #include "filters/kalman.h"
 #include "frontend/frontend.h"
+#include "frontend/pose_filter.h"
 
 namespace auvslam {
 
@@ -51,6 +52,9 @@ struct TrajectoryPose {
 // placed at rows/columns `idx` of the 6 x 6 over [x y z roll pitch yaw].
 TrajectoryPose PlanarTrajectoryPose(Time t, const Eigen::Vector3d& xyz, double roll, double pitch, double yaw,
                                     const Eigen::MatrixXd& cov, const std::vector<int>& idx);
+// The same for a PlanarPoseEkf's pose [x, y, z, yaw] and covariance, with
+// roll and pitch from the navigation filter.
+TrajectoryPose PlanarTrajectoryPose(Time t, const PlanarPoseEkf& filter, const Eigen::Vector2d& roll_pitch);
 // Appends `p`, or replaces the last pose when it has the same time (several
 // updates at one instant keep the latest estimate).
 void AppendOrReplace(std::vector<TrajectoryPose>* trajectory, const TrajectoryPose& p);

@@ -86,6 +86,15 @@ class ConfigWriter {
   int indent_ = 0;
 };
 
+// Reads a config section (may be empty: all defaults) into `options`
+// strictly (unknown keys, wrong types: errors naming file, line and key).
+template <typename Options>
+Status LoadOptions(const YamlMap& map, Options* options) {
+  ConfigReader reader(map);
+  options->Bind(reader);
+  return reader.Finish();
+}
+
 // Reads `path` (empty: no file, all defaults) into `options` strictly.
 template <typename Options>
 Status LoadOptions(const std::string& path, Options* options) {
@@ -93,9 +102,7 @@ Status LoadOptions(const std::string& path, Options* options) {
   YamlMap map;
   Status s = YamlMap::LoadFile(path, &map);
   if (!s.ok()) return s;
-  ConfigReader reader(map);
-  options->Bind(reader);
-  return reader.Finish();
+  return LoadOptions(map, options);
 }
 
 template <typename Options>

@@ -46,10 +46,7 @@ class DrBackend : public Backend {
     manifest_ = c.manifest;
     planar_ = c.manifest->world_frame == "planar";
     if (fuse_) {
-      ConfigReader reader(c.config);
-      options_.Bind(reader);
-      Status s = reader.Finish();
-      if (!s.ok()) return s;
+      if (Status s = LoadOptions(c.config, &options_); !s.ok()) return s;
       if (options_.gate_prob != 0 && (options_.gate_prob < 0.9 || options_.gate_prob >= 1))
         return Status::InvalidInput(c.config.Where("gate_prob") + "must be 0 or in [0.9, 1)");
     } else if (!c.config.Keys().empty()) {
@@ -119,11 +116,7 @@ class DrBackend : public Backend {
   void Handle(const RangeScan2d&) {}
   void Handle(const LoopConstraint&) {}
 
-  void Record(Time t) {
-    const Eigen::Vector4d& x = filter_.pose();
-    AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, x.head<3>(), rp_(0), rp_(1), x(3), filter_.covariance(),
-                                                       {0, 1, 2, 5}));
-  }
+  void Record(Time t) { AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, filter_, rp_)); }
 
   bool fuse_;
   bool planar_ = false;

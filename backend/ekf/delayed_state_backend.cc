@@ -28,10 +28,7 @@ struct DelayedStateOptions {
 class DelayedStateBackend : public Backend {
  public:
   Status Start(const BackendContext& c) override {
-    ConfigReader reader(c.config);
-    o_.Bind(reader);
-    Status s = reader.Finish();
-    if (!s.ok()) return s;
+    if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.keyframe_interval_s <= 0) return Status::InvalidInput(c.config.Where("keyframe_interval_s") + "must be > 0");
     x_ = Eigen::VectorXd(3);
     x_ << c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2);

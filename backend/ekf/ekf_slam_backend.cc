@@ -52,10 +52,7 @@ struct EkfSlamOptions {
 class EkfSlamBackend : public Backend {
  public:
   Status Start(const BackendContext& c) override {
-    ConfigReader reader(c.config);
-    o_.Bind(reader);
-    Status s = reader.Finish();
-    if (!s.ok()) return s;
+    if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.filter != "ekf" && o_.filter != "ukf") return Status::InvalidInput(c.config.Where("filter") + "must be ekf or ukf");
     ScanMatcherOptions mo;
     mo.method = o_.matcher;
@@ -161,11 +158,7 @@ class EkfSlamBackend : public Backend {
   void Handle(const RangeScan2d&) {}
   void Handle(const LoopConstraint&) {}
 
-  void Record(Time t) {
-    const Eigen::Vector4d& x = filter_.pose();
-    AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, x.head<3>(), rp_(0), rp_(1), x(3), filter_.covariance(),
-                                                       {0, 1, 2, 5}));
-  }
+  void Record(Time t) { AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, filter_, rp_)); }
 
   EkfSlamOptions o_;
   std::unique_ptr<ScanMatcher> matcher_;

@@ -35,10 +35,7 @@ struct LandmarkEkfOptions {
 class LandmarkEkfBackend : public Backend {
  public:
   Status Start(const BackendContext& c) override {
-    ConfigReader reader(c.config);
-    o_.Bind(reader);
-    Status s = reader.Finish();
-    if (!s.ok()) return s;
+    if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.association != "id")
       return Status::InvalidInput(c.config.Where("association") +
                                   "only 'id' for now (NN/JCBB association is in filters/data_association.h; "

@@ -63,10 +63,7 @@ struct PoseGraphBackendOptions {
 class PoseGraphBackend : public Backend {
  public:
   Status Start(const BackendContext& c) override {
-    ConfigReader reader(c.config);
-    o_.Bind(reader);
-    Status s = reader.Finish();
-    if (!s.ok()) return s;
+    if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.robust != "none" && o_.robust != "huber" && o_.robust != "cauchy" && o_.robust != "dcs")
       return Status::InvalidInput(c.config.Where("robust") + "expected none, huber, cauchy or dcs");
     if (o_.window_s < 0 || o_.window_every < 1 || o_.max_iterations < 1)

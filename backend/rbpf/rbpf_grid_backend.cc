@@ -79,10 +79,7 @@ constexpr double kHistBinM = 0.05;
 class RbpfGridBackend : public Backend, private AncestryTree::Listener {
  public:
   Status Start(const BackendContext& c) override {
-    ConfigReader reader(c.config);
-    o_.Bind(reader);
-    Status s = reader.Finish();
-    if (!s.ok()) return s;
+    if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     auto bad = [&](const char* key, const char* why) { return Status::InvalidInput(c.config.Where(key) + why); };
     if (o_.particles < 1 || o_.particles > 100000) return bad("particles", "must be in [1, 100000]");
     if (!ParseResamplingScheme(o_.resampling, &scheme_)) return bad("resampling", "must be systematic, stratified or multinomial");
