@@ -13,6 +13,7 @@ add_library(auvslam_backend STATIC
   posegraph/solver.cc
   rbpf/dp_grid_map.cc
   rbpf/particle_history.cc
+  rbpf/rbpf_filter.cc
   rbpf/rbpf_grid_backend.cc)
 target_link_libraries(auvslam_backend PUBLIC auvslam_frontend Ceres::ceres)
 

@@ -12,8 +12,9 @@ void ParticleHistory::Record(Node leaf, const Eigen::Vector2f& xy) {
   else s.xy.push_back(xy);
 }
 
-int ParticleHistory::AddPing(std::shared_ptr<const PingGeometry> ping) {
+int ParticleHistory::AddPing(std::shared_ptr<const PingGeometry> ping, const PingPlace& place) {
   pings_.push_back(std::move(ping));
+  place_.push_back(place);
   ping_step_.push_back(steps() - 1);
   step_ping_.back() = static_cast<int32_t>(pings_.size() - 1);
   return static_cast<int>(pings_.size() - 1);
@@ -70,7 +71,8 @@ std::vector<Eigen::Vector2f> ParticleHistory::Path(const AncestryTree& tree, Nod
 }
 
 size_t ParticleHistory::MemoryBytes() const {
-  size_t b = seg_.capacity() * sizeof(Segment) + step_ping_.capacity() * 4 + ping_step_.capacity() * 4;
+  size_t b = seg_.capacity() * sizeof(Segment) + step_ping_.capacity() * 4 + ping_step_.capacity() * 4 +
+             place_.capacity() * sizeof(PingPlace);
   for (const Segment& s : seg_) b += s.xy.capacity() * sizeof(Eigen::Vector2f);
   for (const auto& p : pings_) b += p->size() * 16 + sizeof(PingGeometry);
   return b;

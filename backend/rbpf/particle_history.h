@@ -19,9 +19,19 @@
 
 namespace auvslam {
 
+// Where the cloud was when a ping was taken: every particle's position at
+// that step, now and later (descendants inherit it), lies within
+// cloud_radius_m of cloud_mean. `dr` is the dead-reckoned position.
+struct PingPlace {
+  Eigen::Vector2f cloud_mean = Eigen::Vector2f::Zero();
+  float cloud_radius_m = 0;
+  Eigen::Vector2f dr = Eigen::Vector2f::Zero();
+};
+
 class ParticleHistory {
  public:
   using Node = AncestryTree::Node;
+  using PingPlace = ::auvslam::PingPlace;
 
   // Starts a new step (an instant at which every particle's position is
   // recorded); returns its index.
@@ -31,7 +41,8 @@ class ParticleHistory {
   // at the same step replaces it.
   void Record(Node leaf, const Eigen::Vector2f& xy);
   // Logs a ping taken at the current step; returns its index.
-  int AddPing(std::shared_ptr<const PingGeometry> ping);
+  int AddPing(std::shared_ptr<const PingGeometry> ping, const PingPlace& place = PingPlace());
+  const PingPlace& place(int k) const { return place_[k]; }
   int pings() const { return static_cast<int>(pings_.size()); }
   const PingGeometry& ping(int k) const { return *pings_[k]; }
   uint32_t ping_step(int k) const { return ping_step_[k]; }
@@ -76,6 +87,7 @@ class ParticleHistory {
   std::vector<Segment> seg_;
   std::vector<int32_t> step_ping_;  // per step: the ping taken then, or -1
   std::vector<uint32_t> ping_step_;
+  std::vector<PingPlace> place_;
   std::vector<std::shared_ptr<const PingGeometry>> pings_;
   int inserted_ = 0;
 };

@@ -40,6 +40,15 @@ class ParticleMap : public AncestryTree::Listener {
   // looked up (NaN), see ActiveSoundings.
   virtual int Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy,
                     const PingGeometry& ping, float* loglik, float* diff, const char* active = nullptr) const = 0;
+  // Called once per ping before the particles are scored (not
+  // concurrently with Score), with every particle's leaf and position: a
+  // map may share work between particles here. Returns false when the map
+  // declines to weight this ping at all (seed 001 Algorithm 3 line 21).
+  virtual bool Prepare(const AncestryTree& tree, const std::vector<Eigen::Vector2d>& xy, const PingGeometry& ping,
+                       int threads) {
+    (void)tree, (void)xy, (void)ping, (void)threads;
+    return true;
+  }
   // Flags the soundings that could fall on observed map for some particle
   // inside [lo, hi] (the cloud's bounding box); 0 only where no lineage has
   // observed any cell the sounding can reach, so skipping them is exact.
