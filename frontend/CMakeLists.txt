@@ -9,6 +9,7 @@ add_library(auvslam_frontend
   occupancy_grid.cc
   pose_filter.cc
   registration_error.cc
+  swath_raytrace.cc
   scan_matcher.cc
   scan_refine.cc)
 target_link_libraries(auvslam_frontend PUBLIC auvslam_filters Ceres::ceres)
@@ -18,4 +19,5 @@ if(BUILD_TESTING)
   auvslam_test(nav_filter_test auvslam_frontend)
   auvslam_test(grid_matcher_test auvslam_frontend)
   auvslam_test(registration_error_test auvslam_frontend)
+  auvslam_test(swath_raytrace_test auvslam_frontend)
 endif()
