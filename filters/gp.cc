@@ -1,5 +1,6 @@
 #include "filters/gp.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Cholesky>
@@ -110,6 +111,62 @@ double GaussianProcess2d::LogMarginalLikelihood(Eigen::Vector3d* gradient) const
     *gradient = Eigen::Vector3d(0.5 * gl, 0.5 * gs, 0.5 * A.trace() * 2 * h_.noise_std_m);
   }
   return lml;
+}
+
+Status LearnGpHyperparameters(const std::vector<Eigen::Vector2d>& X, const Eigen::VectorXd& z,
+                              const Eigen::VectorXd& var, const GpHyperparameters& initial,
+                              const GpLearnOptions& o, GpLearnResult* result) {
+  // theta = log(l, s0, noise); d LML / d log t = t * d LML / d t.
+  auto clamp = [&](Eigen::Vector3d t) {
+    t(0) = std::clamp(t(0), std::log(o.min_length_m), std::log(o.max_length_m));
+    t(2) = std::max(t(2), std::log(o.min_noise_std_m));
+    t(1) = std::clamp(t(1), -20.0, 20.0);
+    return t;
+  };
+  auto hyper = [](const Eigen::Vector3d& t) {
+    GpHyperparameters h;
+    h.length_m = std::exp(t(0)), h.sigma0 = std::exp(t(1)), h.noise_std_m = std::exp(t(2));
+    return h;
+  };
+  auto evaluate = [&](const Eigen::Vector3d& t, double* lml, Eigen::Vector3d* grad) {
+    GaussianProcess2d gp;
+    const GpHyperparameters h = hyper(t);
+    if (!gp.Fit(X, z, var, h, GaussianProcess2d::Solver::kDense).ok()) return false;
+    Eigen::Vector3d g;
+    *lml = gp.LogMarginalLikelihood(grad ? &g : nullptr);
+    if (grad) *grad = g.cwiseProduct(Eigen::Vector3d(h.length_m, h.sigma0, h.noise_std_m));
+    return std::isfinite(*lml);
+  };
+  Eigen::Vector3d t = clamp(Eigen::Vector3d(std::log(initial.length_m), std::log(initial.sigma0),
+                                            std::log(std::max(initial.noise_std_m, o.min_noise_std_m))));
+  double f;
+  Eigen::Vector3d g;
+  if (!evaluate(t, &f, &g)) return Status::InvalidInput("GP learning: the initial hyperparameters do not fit");
+  const double n = static_cast<double>(X.size());
+  double step = 0.5 / std::max(1e-12, g.norm());  // first step: 0.5 in log space
+  int it = 0;
+  for (; it < o.max_iterations; ++it) {
+    // Backtracking (Armijo) along the projected gradient.
+    bool improved = false;
+    for (int k = 0; k < 20 && !improved; ++k, step *= 0.5) {
+      const Eigen::Vector3d tn = clamp(t + step * g);
+      double fn;
+      Eigen::Vector3d gn;
+      if ((tn - t).norm() < 1e-9) break;
+      if (evaluate(tn, &fn, &gn) && fn > f + 1e-4 * g.dot(tn - t)) {
+        const double gain = fn - f;
+        t = tn, f = fn, g = gn;
+        improved = true;
+        step *= 4;  // try longer next time
+        if (gain < o.tolerance * n) it = o.max_iterations;
+      }
+    }
+    if (!improved) break;
+  }
+  result->h = hyper(t);
+  result->log_marginal_likelihood = f;
+  result->iterations = std::min(it, o.max_iterations);
+  return Status::Ok();
 }
 
 }  // namespace auvslam

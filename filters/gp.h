@@ -56,6 +56,24 @@ class GaussianProcess2d {
   size_t nonzeros_ = 0;
 };
 
+// Hyperparameter learning (seed 001 §3.4): maximises log p(z | X) over
+// (l, s0, noise_std) by gradient ascent in log space with a backtracking
+// line search, within the bounds below. Deterministic.
+struct GpLearnOptions {
+  int max_iterations = 40;
+  double min_length_m = 0.5, max_length_m = 200.0;
+  double min_noise_std_m = 1e-3;
+  double tolerance = 1e-4;  // stop when the LML gains less than this per point
+};
+struct GpLearnResult {
+  GpHyperparameters h;
+  double log_marginal_likelihood = 0;
+  int iterations = 0;
+};
+Status LearnGpHyperparameters(const std::vector<Eigen::Vector2d>& X, const Eigen::VectorXd& z,
+                              const Eigen::VectorXd& var, const GpHyperparameters& initial,
+                              const GpLearnOptions& options, GpLearnResult* result);
+
 }  // namespace auvslam
 
 #endif  // AUVSLAM_FILTERS_GP_H_

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <gtest/gtest.h>
 
@@ -139,6 +140,37 @@ TEST(GaussianProcess2d, InterpolatesASmoothSurface) {
       worst = std::max(worst, std::fabs(m - (100 + std::sin(x / 4) + 0.5 * std::cos(y / 3))));
     }
   EXPECT_LT(worst, 0.06);  // noise std 0.05 on the samples
+}
+
+// Learning recovers the hyperparameters of data drawn from a GP with
+// known ones, from a distant start, and ends at a (local) optimum.
+TEST(GaussianProcess2d, LearningRecoversKnownHyperparameters) {
+  const int n = 300;
+  Rng rng(11);
+  std::vector<Eigen::Vector2d> X;
+  for (int i = 0; i < n; ++i) X.emplace_back(rng.Uniform(0, 30), rng.Uniform(0, 30));
+  GpHyperparameters truth;
+  truth.length_m = 6, truth.sigma0 = 1.0, truth.noise_std_m = 0.1;
+  Eigen::MatrixXd K(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      K(i, j) = SparseKernel((X[i] - X[j]).norm(), truth.length_m, truth.sigma0) + (i == j ? 0.01 : 0.0);
+  const Eigen::MatrixXd L = K.llt().matrixL();
+  Eigen::VectorXd w(n);
+  for (int i = 0; i < n; ++i) w(i) = rng.Gaussian();
+  const Eigen::VectorXd z = (L * w).array() + 50.0;
+  GpHyperparameters start;
+  start.length_m = 20, start.sigma0 = 0.1, start.noise_std_m = 0.5;
+  GpLearnResult r;
+  ASSERT_TRUE(LearnGpHyperparameters(X, z, Eigen::VectorXd(), start, GpLearnOptions(), &r).ok());
+  EXPECT_NEAR(r.h.length_m, truth.length_m, 0.3 * truth.length_m);
+  EXPECT_NEAR(r.h.sigma0, truth.sigma0, 0.6 * truth.sigma0);
+  EXPECT_NEAR(r.h.noise_std_m, truth.noise_std_m, 0.04);
+  GaussianProcess2d at_truth, at_start;
+  ASSERT_TRUE(at_truth.Fit(X, z, Eigen::VectorXd(), truth, GaussianProcess2d::Solver::kDense).ok());
+  ASSERT_TRUE(at_start.Fit(X, z, Eigen::VectorXd(), start, GaussianProcess2d::Solver::kDense).ok());
+  EXPECT_GE(r.log_marginal_likelihood, at_truth.LogMarginalLikelihood() - 1e-6);
+  EXPECT_GT(r.log_marginal_likelihood, at_start.LogMarginalLikelihood() + 10);
 }
 
 }  // namespace
