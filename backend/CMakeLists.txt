@@ -14,7 +14,9 @@ add_library(auvslam_backend STATIC
   rbpf/dp_grid_map.cc
   rbpf/particle_history.cc
   rbpf/rbpf_filter.cc
-  rbpf/rbpf_grid_backend.cc)
+  rbpf/rbpf_grid_backend.cc
+  rbpf/rbpf_traj_backend.cc
+  rbpf/trajectory_map.cc)
 target_link_libraries(auvslam_backend PUBLIC auvslam_frontend Ceres::ceres)
 
 if(BUILD_TESTING)

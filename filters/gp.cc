@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <Eigen/Cholesky>
 #include <Eigen/CholmodSupport>
@@ -13,6 +14,16 @@ double SparseKernel(double d, double l, double s0) {
   if (d >= l) return 0.0;
   const double u = d / l, c = std::cos(2 * M_PI * u), s = std::sin(2 * M_PI * u);
   return s0 * ((2 + c) / 3 * (1 - u) + s / (2 * M_PI));  // eq. (3)
+}
+
+const std::vector<double>& SparseKernelTable() {
+  static const std::vector<double> table = [] {
+    constexpr int kN = 4096;
+    std::vector<double> t(kN + 2);
+    for (int k = 0; k <= kN + 1; ++k) t[k] = SparseKernel(static_cast<double>(k) / kN, 1.0, 1.0);
+    return t;
+  }();
+  return table;
 }
 
 double SparseKernelDl(double d, double l, double s0) {
@@ -38,6 +49,10 @@ struct GaussianProcess2d::Impl {
   double Quad(const Eigen::VectorXd& b) const { return b.dot(Solve(b)); }
 };
 
+double GaussianProcess2d::K(double d) const {
+  return tabulated_ ? SparseKernelTabulated(d, h_.length_m, h_.sigma0) : SparseKernel(d, h_.length_m, h_.sigma0);
+}
+
 GaussianProcess2d::GaussianProcess2d() : impl_(std::make_unique<Impl>()) {}
 GaussianProcess2d::~GaussianProcess2d() = default;
 
@@ -57,7 +72,7 @@ Status GaussianProcess2d::Fit(const std::vector<Eigen::Vector2d>& X, const Eigen
   std::vector<Eigen::Triplet<double>> trip;
   for (int i = 0; i < n; ++i)
     for (int j = i; j < n; ++j) {
-      const double k = SparseKernel((X[i] - X[j]).norm(), h.length_m, h.sigma0) + (i == j ? noise + var_(i) : 0.0);
+      const double k = K((X[i] - X[j]).norm()) + (i == j ? noise + var_(i) : 0.0);
       if (k == 0.0) continue;
       trip.emplace_back(i, j, k);
       if (i != j) trip.emplace_back(j, i, k);
@@ -84,9 +99,26 @@ Status GaussianProcess2d::Fit(const std::vector<Eigen::Vector2d>& X, const Eigen
 void GaussianProcess2d::Predict(const Eigen::Vector2d& x, double* mean, double* variance) const {
   const int n = static_cast<int>(X_.size());
   Eigen::VectorXd ks(n);
-  for (int i = 0; i < n; ++i) ks(i) = SparseKernel((X_[i] - x).norm(), h_.length_m, h_.sigma0);
+  for (int i = 0; i < n; ++i) ks(i) = K((X_[i] - x).norm());
   *mean = mean_ + ks.dot(alpha_);                                           // line 3
   *variance = SparseKernel(0, h_.length_m, h_.sigma0) - impl_->Quad(ks);    // lines 4-5
+}
+
+void GaussianProcess2d::PredictMany(const std::vector<Eigen::Vector2d>& x, Eigen::VectorXd* mean,
+                                    Eigen::VectorXd* variance) const {
+  const int n = static_cast<int>(X_.size()), m = static_cast<int>(x.size());
+  Eigen::MatrixXd Ks(n, m);
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < n; ++i) Ks(i, j) = K((X_[i] - x[j]).norm());
+  if (mean) *mean = (Ks.transpose() * alpha_).array() + mean_;
+  const double k0 = SparseKernel(0, h_.length_m, h_.sigma0);
+  variance->resize(m);
+  if (impl_->solver == Solver::kDense) {
+    const Eigen::MatrixXd V = impl_->dense.matrixL().solve(Ks);  // v = L \ k*
+    for (int j = 0; j < m; ++j) (*variance)(j) = k0 - V.col(j).squaredNorm();
+  } else {
+    for (int j = 0; j < m; ++j) (*variance)(j) = k0 - impl_->Quad(Ks.col(j));
+  }
 }
 
 double GaussianProcess2d::LogMarginalLikelihood(Eigen::Vector3d* gradient) const {

@@ -28,6 +28,16 @@ struct GpHyperparameters {
 
 // eq. (3) and its derivatives with respect to l and s0.
 double SparseKernel(double d, double l, double sigma0);
+// eq. (3) from a table of 4096 intervals in d / l, linear between nodes:
+// within 3e-7 * sigma0 of SparseKernel, for the hot loops of regression.
+const std::vector<double>& SparseKernelTable();
+inline double SparseKernelTabulated(double d, double l, double sigma0) {
+  static const std::vector<double>& table = SparseKernelTable();
+  const double u = d / l * 4096;
+  if (u >= 4096) return 0.0;
+  const int k = static_cast<int>(u);
+  return sigma0 * (table[k] + (u - k) * (table[k + 1] - table[k]));
+}
 double SparseKernelDl(double d, double l, double sigma0);
 
 class GaussianProcess2d {
@@ -35,16 +45,26 @@ class GaussianProcess2d {
   enum class Solver { kDense, kSparseCholmod };
   GaussianProcess2d();
   ~GaussianProcess2d();
+  // Use SparseKernelTabulated instead of the formula (set before Fit; for
+  // hot loops where 3e-7 relative kernel error is immaterial).
+  void set_tabulated_kernel(bool on) { tabulated_ = on; }
   // Trains on points X (x, y), values z with per-point variances `var`
   // (may be empty: noise only). Error if the system is not positive definite.
   Status Fit(const std::vector<Eigen::Vector2d>& X, const Eigen::VectorXd& z, const Eigen::VectorXd& var,
              const GpHyperparameters& h, Solver solver);
   // Predictive mean and variance of g at x (Algorithm 2 lines 3-5).
   void Predict(const Eigen::Vector2d& x, double* mean, double* variance) const;
+  // The same at many points at once (line 4 as one triangular solve with
+  // many right-hand sides); `mean` may be null.
+  void PredictMany(const std::vector<Eigen::Vector2d>& x, Eigen::VectorXd* mean, Eigen::VectorXd* variance) const;
   // log p(z | X) (Algorithm 2 line 6) and, optionally, its gradient with
   // respect to (l, s0, noise_std) (1/2 tr((alpha alpha^T - K^-1) dK/dtheta)).
   double LogMarginalLikelihood(Eigen::Vector3d* gradient = nullptr) const;
   size_t nonzeros() const { return nonzeros_; }
+  // (K + W)^-1 (z - mean) and the mean function's value: the predictive
+  // mean at x is training_mean() + sum_i k(|x - X_i|) alpha()(i).
+  const Eigen::VectorXd& alpha() const { return alpha_; }
+  double training_mean() const { return mean_; }
 
  private:
   struct Impl;
@@ -54,6 +74,8 @@ class GaussianProcess2d {
   double mean_ = 0;
   GpHyperparameters h_;
   size_t nonzeros_ = 0;
+  bool tabulated_ = false;
+  double K(double d) const;
 };
 
 // Hyperparameter learning (seed 001 §3.4): maximises log p(z | X) over

@@ -173,5 +173,32 @@ TEST(GaussianProcess2d, LearningRecoversKnownHyperparameters) {
   EXPECT_GT(r.log_marginal_likelihood, at_start.LogMarginalLikelihood() + 10);
 }
 
+TEST(SparseKernel, TabulatedMatchesTheFormula) {
+  double worst = 0;
+  for (double d = 0; d < 12; d += 0.00123) worst = std::max(worst, std::fabs(SparseKernelTabulated(d, 10, 2) - SparseKernel(d, 10, 2)));
+  EXPECT_LT(worst, 2 * 3e-7);
+  EXPECT_EQ(SparseKernelTabulated(10, 10, 2), 0.0);
+}
+
+TEST(GaussianProcess2d, PredictManyEqualsPredict) {
+  const Data d = Sample(120, 20, 9);
+  GpHyperparameters h;
+  h.length_m = 6;
+  for (auto solver : {GaussianProcess2d::Solver::kDense, GaussianProcess2d::Solver::kSparseCholmod}) {
+    GaussianProcess2d gp;
+    ASSERT_TRUE(gp.Fit(d.X, d.z, d.var, h, solver).ok());
+    std::vector<Eigen::Vector2d> x;
+    for (int k = 0; k < 30; ++k) x.emplace_back(0.7 * k, 20 - 0.6 * k);
+    Eigen::VectorXd m, v;
+    gp.PredictMany(x, &m, &v);
+    for (int k = 0; k < 30; ++k) {
+      double mk, vk;
+      gp.Predict(x[k], &mk, &vk);
+      EXPECT_NEAR(m(k), mk, 1e-9);
+      EXPECT_NEAR(v(k), vk, 1e-9);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace auvslam

@@ -43,9 +43,8 @@ TEST(SwathRaytrace, RecoversAPlaneExactlyWithoutNoise) {
     // fan's edges where the depth lines leave the fan (extrapolation).
     EXPECT_LT(std::fabs(err), 2 * std) << b;
     if (std::fabs(beams[b].across_rad) <= 55 * M_PI / 180) {
-      // Inside the fan: the GP's constant mean and smoothing bias the
-      // curved range profile r = 20 / cos(alpha) by a few cm at nadir.
-      EXPECT_NEAR(err, 0.0, 0.1) << b;
+      // Inside the fan: exact up to the sampling resolution.
+      EXPECT_NEAR(err, 0.0, 0.03) << b;
       // Depth-only uncertainty, no larger than the projected range noise.
       EXPECT_LT(std, 1.2 * beams[b].range_std_m * std::cos(beams[b].across_rad)) << b;
     }
@@ -71,7 +70,9 @@ TEST(SwathRaytrace, CorrelatedBeamsReduceTheDepthErrorOfANoisyRolledSwath) {
       ++n;
     }
   }
-  EXPECT_GT(traced, 0.95 * n);
+  // The most oblique beams (up to 70 degrees from the vertical with the
+  // roll) may fall back to the projection.
+  EXPECT_GT(traced, 0.9 * n);
   // The GP pools neighbouring beams: the depth error shrinks.
   EXPECT_LT(std::sqrt(se_ray / n), 0.8 * std::sqrt(se_proj / n));
 }

@@ -122,6 +122,9 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   if (!s.ok()) return s;
   if (s = backend->Finish(&out->result); !s.ok()) return s;
   out->runtime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Peak memory of the run itself, before the evaluation (the registration
+  // error georeferences every sounding again) adds its own.
+  const double peak_run_mb = PeakRssMb();
   if (out->result.summary.status == BackendSummary::Status::kFailed)
     return Status::RunFailed(req.backend + ": " + out->result.summary.message);
   if (out->result.trajectory.empty()) return Status::RunFailed(req.backend + ": produced no trajectory");
@@ -168,6 +171,7 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   }
   for (const auto& [k, v] : out->result.summary.counters) j[k] = v;
   j["runtime_s"] = out->runtime_s;
+  j["peak_rss_run_mb"] = peak_run_mb;
   j["peak_rss_mb"] = PeakRssMb();
   out->metrics_json = j;
   return Status::Ok();

@@ -1,1 +1,2 @@
 auvslam_test(dp_grid_map_test auvslam_backend)
+auvslam_test(trajectory_map_test auvslam_backend)

@@ -1,6 +1,7 @@
 #include "backend/rbpf/particle_history.h"
 
 #include <algorithm>
+#include <limits>
 
 namespace auvslam {
 
@@ -52,6 +53,25 @@ void ParticleHistory::Relabel(const std::vector<Node>& new_id) {
     seg[new_id[n]] = std::move(seg_[n]);
   }
   seg_ = std::move(seg);
+}
+
+void ParticleHistory::PositionsAt(const AncestryTree& tree, Node leaf, const std::vector<uint32_t>& steps,
+                                  Eigen::Vector2f* out) const {
+  // The lineage's segments, root first: disjoint and in step order (a
+  // child's segment starts after its parent's), so one forward walk.
+  std::vector<const Segment*> segs;
+  for (Node n = leaf; n != AncestryTree::kNone; n = tree.parent(n))
+    if (static_cast<size_t>(n) < seg_.size() && !seg_[n].xy.empty()) segs.push_back(&seg_[n]);
+  std::reverse(segs.begin(), segs.end());
+  size_t j = 0;
+  for (size_t k = 0; k < steps.size(); ++k) {
+    while (j + 1 < segs.size() && segs[j + 1]->first_step <= steps[k]) ++j;
+    const Segment* s = j < segs.size() ? segs[j] : nullptr;
+    if (s && s->first_step <= steps[k] && steps[k] < s->first_step + s->xy.size())
+      out[k] = s->xy[steps[k] - s->first_step];
+    else
+      out[k] = Eigen::Vector2f::Constant(std::numeric_limits<float>::quiet_NaN());
+  }
 }
 
 std::vector<Eigen::Vector2f> ParticleHistory::Path(const AncestryTree& tree, Node leaf) const {

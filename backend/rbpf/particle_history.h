@@ -71,6 +71,10 @@ class ParticleHistory {
   void Remove(Node node);
   void Relabel(const std::vector<Node>& new_id);
 
+  // Positions of `leaf`'s lineage at `steps` (ascending), as OwnerOf and
+  // PositionAt would give them, walking the lineage once.
+  void PositionsAt(const AncestryTree& tree, Node leaf, const std::vector<uint32_t>& steps,
+                   Eigen::Vector2f* out) const;
   // Position at every step of the particle with leaf `leaf`.
   std::vector<Eigen::Vector2f> Path(const AncestryTree& tree, Node leaf) const;
   size_t MemoryBytes() const;

@@ -1,0 +1,584 @@
+#include "backend/rbpf/trajectory_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "datasets/parallel.h"
+
+namespace auvslam {
+namespace {
+
+uint64_t Mix(uint64_t h, uint64_t v) {  // splitmix64 of the combination
+  uint64_t z = h ^ (v + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2));
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+uint64_t Bits(double x) {
+  uint64_t b;
+  static_assert(sizeof(b) == sizeof(x));
+  std::memcpy(&b, &x, sizeof(b));
+  return b;
+}
+// Nearest multiple of q (equal values a rounding error apart stay equal
+// unless they straddle a half-step).
+uint64_t Quantize(double x, double q) { return static_cast<uint64_t>(static_cast<int64_t>(std::llround(x / q))); }
+uint64_t CellKey(int64_t i, int64_t j) {
+  return (static_cast<uint64_t>(static_cast<uint32_t>(i)) << 32) | static_cast<uint32_t>(j);
+}
+
+// Exact squared Euclidean distance transform along one line (Felzenszwalb
+// & Huttenlocher 2012): d[q] = min_p (q - p)^2 + f[p].
+void Edt1d(const std::vector<double>& f, std::vector<double>* d, std::vector<int>* v, std::vector<double>* z) {
+  const int n = static_cast<int>(f.size());
+  d->resize(n), v->resize(n), z->resize(n + 1);
+  int k = 0;
+  (*v)[0] = 0, (*z)[0] = -1e300, (*z)[1] = 1e300;
+  for (int q = 1; q < n; ++q) {
+    double s;
+    while (true) {
+      const int p = (*v)[k];
+      s = ((f[q] + q * q) - (f[p] + p * p)) / (2.0 * q - 2.0 * p);
+      if (s <= (*z)[k] && k > 0) --k;
+      else break;
+    }
+    if (s <= (*z)[k]) {  // k == 0 and the new parabola dominates
+      (*v)[0] = q, (*z)[0] = -1e300, (*z)[1] = 1e300;
+      continue;
+    }
+    ++k;
+    (*v)[k] = q, (*z)[k] = s, (*z)[k + 1] = 1e300;
+  }
+  k = 0;
+  for (int q = 0; q < n; ++q) {
+    while ((*z)[k + 1] < q) ++k;
+    const int p = (*v)[k];
+    (*d)[q] = (q - p) * (q - p) + f[p];
+  }
+}
+
+}  // namespace
+
+// One GP over the training soundings near one tile (in the tile's frame),
+// kept as lattices: the predictive mean (bilinear, spacing l / 16) and
+// variance (spacing variance_lattice_fraction * l) over the tile widened
+// by tau_train * l / 2 on each side, and the distance from each cell of a
+// fine grid to the nearest raw training sounding (for Algorithm 3 line 9).
+struct TrajectoryMap::Fit {
+  bool has = false;
+  double x0 = 0, y0 = 0;  // lattice origin (the widened tile's corner)
+  double side = 0;
+  int mean_n = 0, var_n = 0, dist_n = 0;
+  double mean_step = 1, var_step = 1, dist_cell = 1;
+  std::vector<float> mean, var;
+  std::vector<uint16_t> dist;  // in units of dist_cell / 16 (saturates)
+
+  bool empty() const { return !has; }
+  size_t Bytes() const { return sizeof(*this) + mean.capacity() * 4 + var.capacity() * 4 + dist.capacity() * 2; }
+  static double Bilinear(const std::vector<float>& a, int n, double step, double u0, double v0) {
+    const double u = std::clamp(u0 / step, 0.0, n - 1.000001), v = std::clamp(v0 / step, 0.0, n - 1.000001);
+    const int i = static_cast<int>(u), j = static_cast<int>(v);
+    const double fu = u - i, fv = v - j;
+    auto at = [&](int p, int q) { return static_cast<double>(a[static_cast<size_t>(q) * n + p]); };
+    return (1 - fv) * ((1 - fu) * at(i, j) + fu * at(i + 1, j)) + fv * ((1 - fu) * at(i, j + 1) + fu * at(i + 1, j + 1));
+  }
+  double Mean(const Eigen::Vector2d& x) const { return Bilinear(mean, mean_n, mean_step, x.x() - x0, x.y() - y0); }
+  double Variance(const Eigen::Vector2d& x) const { return Bilinear(var, var_n, var_step, x.x() - x0, x.y() - y0); }
+  double Distance(const Eigen::Vector2d& x) const {
+    const int i = static_cast<int>(std::floor((x.x() - x0) / dist_cell)), j = static_cast<int>(std::floor((x.y() - y0) / dist_cell));
+    if (i < 0 || j < 0 || i >= dist_n || j >= dist_n) return std::numeric_limits<double>::infinity();
+    return dist[static_cast<size_t>(j) * dist_n + i] * (dist_cell / 16);
+  }
+};
+
+TrajectoryMap::~TrajectoryMap() = default;
+
+void TrajectoryMap::Index(int p) {
+  const PingGeometry& g = history_->ping(p);
+  const PingPlace& pl = history_->place(p);
+  if (footprint_.size() <= static_cast<size_t>(p)) footprint_.resize(p + 1, Eigen::Vector4f::Zero());
+  Eigen::Vector4f fp(std::numeric_limits<float>::infinity(), std::numeric_limits<float>::infinity(),
+                     -std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity());
+  std::vector<uint64_t> cells;
+  for (size_t b = 0; b < g.size(); ++b) {
+    const Eigen::Vector2f x = pl.cloud_mean + g.offset[b];
+    fp = Eigen::Vector4f(std::min(fp(0), x.x()), std::min(fp(1), x.y()), std::max(fp(2), x.x()), std::max(fp(3), x.y()));
+    cells.push_back(CellKey(static_cast<int64_t>(std::floor(x.x() / index_cell_m_)),
+                            static_cast<int64_t>(std::floor(x.y() / index_cell_m_))));
+  }
+  std::sort(cells.begin(), cells.end());
+  cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+  for (uint64_t c : cells) index_[c].push_back(p);
+  footprint_[p] = fp;
+  max_radius_ = std::max(max_radius_, pl.cloud_radius_m);
+  soundings_ += g.size();
+}
+
+void TrajectoryMap::Insert(AncestryTree::Node, const Eigen::Vector2d&, const PingGeometry&) {
+  const int p = history_->inserted();
+  if (p < static_cast<int>(footprint_.size()) && footprint_[p] != Eigen::Vector4f::Zero()) return;  // once per ping
+  Index(p);
+}
+
+void TrajectoryMap::InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>>&, const PingGeometry&,
+                               int) {
+  Index(history_->inserted());
+}
+
+// §3.4: learn (l, s0, noise) on recent DR-georeferenced soundings.
+void TrajectoryMap::Relearn(Time t) {
+  const int last = history_->pings() - 1;
+  if (last < 0) return;
+  const Eigen::Vector2f centre = history_->place(last).dr;
+  const float half = static_cast<float>(o_.relearn_patch_m / 2);
+  std::vector<Eigen::Vector2d> X;
+  std::vector<double> z, var;
+  for (int p = last; p >= 0 && history_->ping(p).t.seconds() >= t.seconds() - o_.relearn_window_s; --p) {
+    const PingGeometry& g = history_->ping(p);
+    const Eigen::Vector2f dr = history_->place(p).dr;
+    for (size_t b = 0; b < g.size(); ++b) {
+      const Eigen::Vector2f x = dr + g.offset[b];
+      if (std::fabs(x.x() - centre.x()) > half || std::fabs(x.y() - centre.y()) > half) continue;
+      X.emplace_back(x.cast<double>());
+      z.push_back(g.depth[b]);
+      var.push_back(g.var[b]);
+    }
+  }
+  if (X.size() < 50) return;  // too little terrain yet: try again next ping
+  // Thin deterministically to the point budget.
+  const size_t stride = (X.size() + o_.relearn_max_points - 1) / o_.relearn_max_points;
+  std::vector<Eigen::Vector2d> Xs;
+  Eigen::VectorXd zs((X.size() + stride - 1) / stride), vs(zs.size());
+  for (size_t k = 0, m = 0; k < X.size(); k += stride, ++m) Xs.push_back(X[k]), zs(m) = z[k], vs(m) = var[k];
+  GpLearnOptions lo;
+  lo.max_length_m = 50.0;
+  GpLearnResult r;
+  GpHyperparameters start = learned_ ? h_ : o_.initial;
+  start.sigma0 = learned_ ? h_.sigma0 : std::max(1e-3, (zs.array() - zs.mean()).square().mean());
+  last_learn_s_ = t.seconds();
+  ++c_.relearns;
+  if (!LearnGpHyperparameters(Xs, zs, vs, start, lo, &r).ok()) return;
+  h_ = r.h;
+  learned_ = true;
+}
+
+std::shared_ptr<const TrajectoryMap::Fit> TrajectoryMap::BuildFit(int64_t tx, int64_t ty, const std::vector<int>& pings,
+                                                                  const std::vector<Eigen::Vector2f>& pos) const {
+  auto fit = std::make_shared<Fit>();
+  const double l = h_.length_m, reach = o_.tau_train * l;
+  const double wx0 = tx * l - reach, wy0 = ty * l - reach, side = l + 2 * reach;
+  // The lattices cover the tile widened by reach / 2 (Score's guard).
+  fit->x0 = tx * l - reach / 2, fit->y0 = ty * l - reach / 2, fit->side = l + reach;
+  // Cells of prox / 8: a test point's distance to the map is known to
+  // within prox * sqrt(2) / 8.
+  fit->dist_cell = std::max(0.02, std::max(o_.tau_lc * l, o_.observed_radius_m) / 8);
+  fit->dist_n = static_cast<int>(std::ceil(fit->side / fit->dist_cell));
+  std::vector<char> covered(static_cast<size_t>(fit->dist_n) * fit->dist_n, 0);
+  // Average the soundings into cells of train_cell_fraction * l.
+  const double cell = o_.train_cell_fraction * l;
+  const int nc = std::max(1, static_cast<int>(std::ceil(side / cell)));
+  struct Acc {
+    double w = 0, wx = 0, wy = 0, wz = 0;
+  };
+  std::vector<Acc> acc(static_cast<size_t>(nc) * nc);
+  for (size_t k = 0; k < pings.size(); ++k) {
+    const PingGeometry& g = history_->ping(pings[k]);
+    for (size_t b = 0; b < g.size(); ++b) {
+      const double x = pos[k].x() + g.offset[b].x(), y = pos[k].y() + g.offset[b].y();
+      const int i = static_cast<int>(std::floor((x - wx0) / cell)), j = static_cast<int>(std::floor((y - wy0) / cell));
+      if (i < 0 || j < 0 || i >= nc || j >= nc) continue;
+      Acc& a = acc[static_cast<size_t>(j) * nc + i];
+      const double w = 1.0 / g.var[b];
+      a.w += w, a.wx += w * x, a.wy += w * y, a.wz += w * g.depth[b];
+      const int di = static_cast<int>(std::floor((x - fit->x0) / fit->dist_cell));
+      const int dj = static_cast<int>(std::floor((y - fit->y0) / fit->dist_cell));
+      if (di >= 0 && dj >= 0 && di < fit->dist_n && dj < fit->dist_n) covered[static_cast<size_t>(dj) * fit->dist_n + di] = 1;
+    }
+  }
+  std::vector<Eigen::Vector2d> X;
+  std::vector<double> z, var;
+  for (const Acc& a : acc)
+    if (a.w > 0) X.emplace_back(a.wx / a.w, a.wy / a.w), z.push_back(a.wz / a.w), var.push_back(1.0 / a.w);
+  if (X.size() < 3) return fit;  // empty: nothing to predict from
+  GaussianProcess2d gp;
+  gp.set_tabulated_kernel(true);
+  const auto solver = X.size() > 1500 ? GaussianProcess2d::Solver::kSparseCholmod : GaussianProcess2d::Solver::kDense;
+  if (!gp.Fit(X, Eigen::Map<Eigen::VectorXd>(z.data(), z.size()), Eigen::Map<Eigen::VectorXd>(var.data(), var.size()),
+              h_, solver).ok())
+    return fit;
+  // Mean lattice (Algorithm 2 line 3).
+  fit->mean_n = 17 + static_cast<int>(std::ceil(16 * o_.tau_train));
+  fit->mean_step = fit->side / (fit->mean_n - 1);
+  const double g0 = gp.training_mean();
+  fit->mean.resize(static_cast<size_t>(fit->mean_n) * fit->mean_n);
+  {
+    const std::vector<float> ax(gp.alpha().data(), gp.alpha().data() + gp.alpha().size());
+    for (int j = 0; j < fit->mean_n; ++j)
+      for (int i = 0; i < fit->mean_n; ++i) {
+        const Eigen::Vector2d p(fit->x0 + i * fit->mean_step, fit->y0 + j * fit->mean_step);
+        double sum = 0;
+        for (size_t k = 0; k < X.size(); ++k) {
+          const double d2 = (X[k] - p).squaredNorm();
+          if (d2 < l * l) sum += SparseKernelTabulated(std::sqrt(d2), l, h_.sigma0) * ax[k];
+        }
+        fit->mean[static_cast<size_t>(j) * fit->mean_n + i] = static_cast<float>(g0 + sum);
+      }
+  }
+  // Variance lattice (lines 4-5).
+  fit->var_n = static_cast<int>(std::ceil((1 + o_.tau_train) / o_.variance_lattice_fraction)) + 1;
+  fit->var_step = fit->side / (fit->var_n - 1);
+  std::vector<Eigen::Vector2d> nodes;
+  for (int j = 0; j < fit->var_n; ++j)
+    for (int i = 0; i < fit->var_n; ++i) nodes.emplace_back(fit->x0 + i * fit->var_step, fit->y0 + j * fit->var_step);
+  Eigen::VectorXd v;
+  gp.PredictMany(nodes, nullptr, &v);
+  fit->var.resize(nodes.size());
+  for (size_t k = 0; k < nodes.size(); ++k) fit->var[k] = static_cast<float>(std::max(v(k), 0.0));
+  // Distance from each fine cell to the nearest covered one (exact EDT).
+  const int dn = fit->dist_n;
+  std::vector<double> grid(static_cast<size_t>(dn) * dn), f(dn), d;
+  std::vector<int> vv;
+  std::vector<double> zz;
+  for (size_t k = 0; k < grid.size(); ++k) grid[k] = covered[k] ? 0.0 : 1e20;
+  for (int j = 0; j < dn; ++j) {
+    for (int i = 0; i < dn; ++i) f[i] = grid[static_cast<size_t>(j) * dn + i];
+    Edt1d(f, &d, &vv, &zz);
+    for (int i = 0; i < dn; ++i) grid[static_cast<size_t>(j) * dn + i] = d[i];
+  }
+  for (int i = 0; i < dn; ++i) {
+    for (int j = 0; j < dn; ++j) f[j] = grid[static_cast<size_t>(j) * dn + i];
+    Edt1d(f, &d, &vv, &zz);
+    for (int j = 0; j < dn; ++j) grid[static_cast<size_t>(j) * dn + i] = d[j];
+  }
+  fit->dist.resize(grid.size());
+  for (size_t k = 0; k < grid.size(); ++k) fit->dist[k] = static_cast<uint16_t>(std::min(65535.0, std::sqrt(grid[k]) * 16));
+  fit->has = true;
+  return fit;
+}
+
+bool TrajectoryMap::Prepare(const AncestryTree& tree, const std::vector<Eigen::Vector2d>& xy, const PingGeometry& ping,
+                            int threads) {
+  ++c_.prepared;
+  groups_.clear();
+  have_training_ = false;
+  const double t = ping.t.seconds();
+  if (!o_.learn) {
+    h_ = o_.initial;
+    learned_ = true;
+  } else if (!learned_ || t - last_learn_s_ >= o_.relearn_interval_s) {
+    Relearn(ping.t);
+  }
+  if (!learned_ || std::log(h_.length_m) > o_.log_l_max) return false;  // Algorithm 3 line 4
+  const int n = static_cast<int>(xy.size());
+  const double l = h_.length_m, reach = o_.tau_train * l;
+  particle_of_leaf_.clear();
+  for (int i = 0; i < n; ++i) particle_of_leaf_[tree.leaf(i)] = i;
+
+  // Old pings whose soundings may lie within reach of some test point.
+  Eigen::Vector2d lo = xy[0], hi = xy[0];
+  for (const auto& x : xy) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+  Eigen::Vector2d olo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), ohi = -olo;
+  for (const auto& o : ping.offset) olo = olo.cwiseMin(o.cast<double>()), ohi = ohi.cwiseMax(o.cast<double>());
+  if (ping.size() == 0) return true;
+  const double grow = reach + 2 * max_radius_ + l;
+  const Eigen::Vector2d qlo = lo + olo - Eigen::Vector2d::Constant(grow), qhi = hi + ohi + Eigen::Vector2d::Constant(grow);
+  std::vector<int> cand;
+  for (int64_t j = static_cast<int64_t>(std::floor(qlo.y() / index_cell_m_));
+       j <= static_cast<int64_t>(std::floor(qhi.y() / index_cell_m_)); ++j)
+    for (int64_t i = static_cast<int64_t>(std::floor(qlo.x() / index_cell_m_));
+         i <= static_cast<int64_t>(std::floor(qhi.x() / index_cell_m_)); ++i) {
+      auto it = index_.find(CellKey(i, j));
+      if (it == index_.end()) continue;
+      for (int p : it->second) {
+        if (history_->ping(p).t.seconds() > t - o_.loop_min_age_s) break;  // ascending: the rest are younger
+        const Eigen::Vector4f& f = footprint_[p];
+        if (f(2) < qlo.x() || f(0) > qhi.x() || f(3) < qlo.y() || f(1) > qhi.y()) continue;
+        cand.push_back(p);
+      }
+    }
+  std::sort(cand.begin(), cand.end());
+  cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
+  if (cand.empty()) return true;
+  const int K = static_cast<int>(cand.size());
+
+  // Runs of pings: blocks of rigid_chunk_pings consecutive log indices
+  // (fixed blocks, so the same old pings get the same translations from
+  // one ping to the next); a run's translation is taken at its block's
+  // middle ping (the anchor).
+  const int CP = o_.rigid_chunk_pings;
+  std::vector<int> chunk_of(K), anchor;
+  for (int k = 0; k < K; ++k) {
+    if (k == 0 || cand[k] / CP != cand[k - 1] / CP)
+      anchor.push_back(std::min(cand[k] / CP * CP + CP / 2, history_->pings() - 1));
+    chunk_of[k] = static_cast<int>(anchor.size()) - 1;
+  }
+  const int C = static_cast<int>(anchor.size());
+  std::vector<uint32_t> steps(K), anchor_steps(C);
+  for (int k = 0; k < K; ++k) steps[k] = history_->ping_step(cand[k]);
+  for (int c = 0; c < C; ++c) anchor_steps[c] = history_->ping_step(anchor[c]);
+
+  // Every particle's positions at those pings. Particles with identical
+  // positions (the same lineage there) form exact groups; an exact group
+  // whose positions differ from the cloud's mean by one translation per run
+  // (within rigid_tolerance_m) joins the groups with the same relative
+  // translations between runs, evaluated shifted by its first translation.
+  std::vector<Eigen::Vector2f> pos(static_cast<size_t>(n) * K), apos(static_cast<size_t>(n) * C);
+  std::vector<uint64_t> exact(n);
+  ParallelFor(n, threads, [&](int b, int e) {
+    for (int i = b; i < e; ++i) {
+      Eigen::Vector2f* p = &pos[static_cast<size_t>(i) * K];
+      Eigen::Vector2f* a = &apos[static_cast<size_t>(i) * C];
+      history_->PositionsAt(tree, tree.leaf(i), steps, p);
+      history_->PositionsAt(tree, tree.leaf(i), anchor_steps, a);
+      uint64_t h = 0x510e527fade682d1ULL;
+      auto add = [&h](const Eigen::Vector2f& v) {
+        uint32_t bx, by;
+        std::memcpy(&bx, &v.x(), 4);
+        std::memcpy(&by, &v.y(), 4);
+        h = Mix(h, (static_cast<uint64_t>(bx) << 32) | by);
+      };
+      for (int k = 0; k < K; ++k) add(p[k]);
+      for (int c = 0; c < C; ++c) add(a[c]);
+      exact[i] = h;
+    }
+  });
+  std::unordered_map<uint64_t, int> q_of;  // exact key -> exact group
+  std::vector<int> reps;
+  for (int i = 0; i < n; ++i)
+    if (q_of.emplace(exact[i], static_cast<int>(reps.size())).second) reps.push_back(i);
+  const int Q = static_cast<int>(reps.size());
+  std::vector<uint64_t> key_of_rep(Q);
+  std::vector<Eigen::Vector2f> d_of_rep(static_cast<size_t>(Q) * C, Eigen::Vector2f::Zero());  // translations
+  const double tol = o_.rigid_tolerance_m, quantum = tol / 2;
+  ParallelFor(Q, threads, [&](int b, int e) {
+    for (int q = b; q < e; ++q) {
+      const Eigen::Vector2f* p = &pos[static_cast<size_t>(reps[q]) * K];
+      const Eigen::Vector2f* a = &apos[static_cast<size_t>(reps[q]) * C];
+      Eigen::Vector2f* d = &d_of_rep[static_cast<size_t>(q) * C];
+      for (int c = 0; c < C; ++c) d[c] = a[c] - history_->place(anchor[c]).dr;
+      bool rigid = true;
+      for (int k = 0; k < K && rigid; ++k)
+        rigid = (p[k] - history_->place(cand[k]).dr - d[chunk_of[k]]).norm() <= tol;
+      if (rigid) {
+        uint64_t h = 0x6a09e667f3bcc908ULL;
+        for (int c = 1; c < C; ++c) {
+          const Eigen::Vector2f r = d[c] - d[0];
+          h = Mix(Mix(h, Quantize(r.x(), quantum)), Quantize(r.y(), quantum));
+        }
+        key_of_rep[q] = h & 0x7fffffffffffffffULL;
+      } else {
+        key_of_rep[q] = exact[reps[q]] | 0x8000000000000000ULL;  // its own fit, unshifted
+        std::fill(d, d + C, Eigen::Vector2f::Zero());
+      }
+    }
+  });
+  std::vector<uint64_t> key(n);
+  std::vector<int> q_of_particle(n);
+  shift_.assign(n, Eigen::Vector2d::Zero());
+  for (int i = 0; i < n; ++i) {
+    const int q = q_of.at(exact[i]);
+    q_of_particle[i] = q;
+    key[i] = key_of_rep[q];
+    shift_[i] = d_of_rep[static_cast<size_t>(q) * C].cast<double>();
+  }
+  group_of_.assign(n, -1);
+  std::vector<int> rep;
+  {
+    std::unordered_map<uint64_t, int> by_key;
+    for (int i = 0; i < n; ++i) {
+      auto [it, added] = by_key.emplace(key[i], static_cast<int>(rep.size()));
+      if (added) rep.push_back(i);
+      group_of_[i] = it->second;
+    }
+  }
+  const int G = static_cast<int>(rep.size());
+  groups_.resize(G);
+  c_.groups += G;
+  // The tiles each group's test points fall in (group frame), and per
+  // (group, tile) the old pings near it with their group-frame positions.
+  struct Need {
+    int group;
+    int64_t tx, ty;
+    std::vector<int> pings;
+    std::vector<Eigen::Vector2f> pos;  // tile frame
+    Eigen::Vector2d offset;             // group frame -> tile frame
+    uint64_t key;
+  };
+  std::vector<Need> needs;
+  for (int g = 0; g < G; ++g) {
+    std::vector<uint64_t> tiles;
+    for (int i = 0; i < n; ++i) {
+      if (group_of_[i] != g) continue;
+      for (size_t b = 0; b < ping.size(); ++b) {
+        const Eigen::Vector2d x = xy[i] + ping.offset[b].cast<double>() - shift_[i];
+        tiles.push_back(CellKey(static_cast<int64_t>(std::floor(x.x() / l)), static_cast<int64_t>(std::floor(x.y() / l))));
+      }
+    }
+    std::sort(tiles.begin(), tiles.end());
+    tiles.erase(std::unique(tiles.begin(), tiles.end()), tiles.end());
+    const int r = rep[g];
+    const Eigen::Vector2f* d = &d_of_rep[static_cast<size_t>(q_of_particle[r]) * C];
+    for (uint64_t tk : tiles) {
+      Need need;
+      need.group = g;
+      need.tx = static_cast<int32_t>(tk >> 32);
+      need.ty = static_cast<int32_t>(tk & 0xffffffffu);
+      const float wx0 = static_cast<float>(need.tx * l - reach), wy0 = static_cast<float>(need.ty * l - reach);
+      const float wx1 = static_cast<float>((need.tx + 1) * l + reach), wy1 = static_cast<float>((need.ty + 1) * l + reach);
+      int first_chunk = -1;
+      for (int k = 0; k < K; ++k) {
+        const Eigen::Vector2f gp = pos[static_cast<size_t>(r) * K + k] - d[0];  // group frame
+        if (!std::isfinite(gp.x())) continue;
+        const Eigen::Vector2f delta = gp - history_->place(cand[k]).cloud_mean;
+        const Eigen::Vector4f& f = footprint_[cand[k]];
+        if (f(2) + delta.x() < wx0 || f(0) + delta.x() > wx1 || f(3) + delta.y() < wy0 || f(1) + delta.y() > wy1) continue;
+        if (first_chunk < 0) first_chunk = chunk_of[k];
+        need.pings.push_back(cand[k]);
+        need.pos.push_back(pos[static_cast<size_t>(r) * K + k]);
+      }
+      if (need.pings.empty()) continue;
+      // The tile's own frame: shifted by the translation of its first run,
+      // so its content (and cache key) does not depend on which other old
+      // pings are in view.
+      const Eigen::Vector2f own = d[first_chunk];
+      need.offset = (own - d[0]).cast<double>();
+      uint64_t h = Mix(Mix(Mix(tk, Bits(l)), Bits(h_.sigma0)), Bits(h_.noise_std_m));
+      for (size_t k = 0; k < need.pings.size(); ++k) {
+        need.pos[k] -= own;
+        h = Mix(Mix(Mix(h, static_cast<uint64_t>(need.pings[k])), Quantize(need.pos[k].x(), 1e-4)),
+                Quantize(need.pos[k].y(), 1e-4));
+      }
+      need.key = h;
+      needs.push_back(std::move(need));
+    }
+  }
+  // Fits from the cache, the missing ones built in parallel.
+  std::vector<std::shared_ptr<const Fit>> fits(needs.size());
+  std::vector<int> missing;
+  std::unordered_map<uint64_t, int> first_need;
+  for (size_t k = 0; k < needs.size(); ++k) {
+    auto it = cache_.find(needs[k].key);
+    if (it != cache_.end()) {
+      it->second.used = ++clock_;
+      fits[k] = it->second.fit;
+      ++c_.cache_hits;
+    } else if (first_need.emplace(needs[k].key, static_cast<int>(k)).second) {
+      missing.push_back(static_cast<int>(k));
+    }
+  }
+  ParallelFor(static_cast<int>(missing.size()), threads, [&](int b, int e) {
+    for (int m = b; m < e; ++m) {
+      const Need& need = needs[missing[m]];
+      fits[missing[m]] = BuildFit(need.tx, need.ty, need.pings, need.pos);
+    }
+  });
+  for (int m : missing) {
+    c_.fits += 1;
+    c_.own_fits += key[rep[needs[m].group]] >> 63;
+    cache_bytes_ += fits[m]->Bytes();
+    cache_[needs[m].key] = Cached{fits[m], ++clock_};
+  }
+  for (size_t k = 0; k < needs.size(); ++k) {
+    if (!fits[k]) fits[k] = fits[first_need.at(needs[k].key)];
+    groups_[needs[k].group].tiles[CellKey(needs[k].tx, needs[k].ty)] = {fits[k], needs[k].offset};
+  }
+  // Evict the least recently used fits beyond the budget.
+  if (cache_bytes_ > o_.cache_mb * 1048576.0) {
+    std::vector<std::pair<uint64_t, uint64_t>> age;
+    for (const auto& [k, v] : cache_) age.emplace_back(v.used, k);
+    std::sort(age.begin(), age.end());
+    for (const auto& [used, k] : age) {
+      if (cache_bytes_ <= 0.75 * o_.cache_mb * 1048576.0) break;
+      cache_bytes_ -= cache_[k].fit->Bytes();
+      cache_.erase(k);
+    }
+  }
+  have_training_ = true;
+  return true;
+}
+
+int TrajectoryMap::Score(const AncestryTree&, AncestryTree::Node leaf, const Eigen::Vector2d& xy,
+                         const PingGeometry& ping, float* loglik, float* diff, const char* active) const {
+  const int B = static_cast<int>(ping.size());
+  std::fill(loglik, loglik + B, std::numeric_limits<float>::quiet_NaN());
+  std::fill(diff, diff + B, std::numeric_limits<float>::quiet_NaN());
+  if (!have_training_) return 0;
+  const auto it = particle_of_leaf_.find(leaf);
+  if (it == particle_of_leaf_.end()) return 0;
+  const int i = it->second;
+  const Group& g = groups_[group_of_[i]];
+  if (g.tiles.empty()) return 0;
+  const double l = h_.length_m;
+  const double prox = std::max(o_.tau_lc * l, o_.observed_radius_m);
+  const double noise2 = h_.noise_std_m * h_.noise_std_m + o_.model_std_m * o_.model_std_m;
+  const double uniform = o_.outlier_prob / o_.outlier_window_m;
+  int n = 0;
+  for (int b = 0; b < B; ++b) {
+    if (active && !active[b]) continue;
+    const Eigen::Vector2d xg = xy + ping.offset[b].cast<double>() - shift_[i];  // group frame
+    const int64_t tx = static_cast<int64_t>(std::floor(xg.x() / l)), ty = static_cast<int64_t>(std::floor(xg.y() / l));
+    const auto t = g.tiles.find(CellKey(tx, ty));
+    if (t == g.tiles.end() || t->second.fit->empty()) continue;
+    const Eigen::Vector2d x = xg - t->second.offset;  // tile frame
+    // Far from the tile (old runs translated differently): outside the
+    // window's guaranteed training coverage.
+    if (x.x() < (tx - 0.5 * o_.tau_train) * l || x.x() > (tx + 1 + 0.5 * o_.tau_train) * l ||
+        x.y() < (ty - 0.5 * o_.tau_train) * l || x.y() > (ty + 1 + 0.5 * o_.tau_train) * l)
+      continue;
+    const Fit& fit = *t->second.fit;
+    if (fit.Distance(x) > prox) continue;  // Algorithm 3 line 9
+    const double mean = fit.Mean(x);
+    const double s2 = ping.var[b] + noise2 + fit.Variance(x);
+    const double r = ping.depth[b] - mean;
+    // eq. (5), robust.
+    const double p = (1 - o_.outlier_prob) * std::exp(-0.5 * r * r / s2) / std::sqrt(2 * M_PI * s2) + uniform;
+    loglik[b] = static_cast<float>(std::log(p));
+    diff[b] = static_cast<float>(std::fabs(r));
+    ++n;
+  }
+  return n;
+}
+
+GridMap TrajectoryMap::Render(const AncestryTree& tree, AncestryTree::Node leaf) const {
+  GridMap m;
+  m.kind = "bathymetry";
+  m.cell_m = 1.0;
+  const std::vector<Eigen::Vector2f> path = history_->Path(tree, leaf);
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (int p = 0; p < history_->pings(); ++p) {
+    const PingGeometry& g = history_->ping(p);
+    const Eigen::Vector2f v = path[history_->ping_step(p)];
+    for (size_t b = 0; b < g.size(); ++b) {
+      x0 = std::min<double>(x0, v.x() + g.offset[b].x()), x1 = std::max<double>(x1, v.x() + g.offset[b].x());
+      y0 = std::min<double>(y0, v.y() + g.offset[b].y()), y1 = std::max<double>(y1, v.y() + g.offset[b].y());
+    }
+  }
+  if (!(x1 >= x0)) return m;
+  m.x0_m = std::floor(x0), m.y0_m = std::floor(y0);
+  m.nx = static_cast<int>(std::floor(x1 - m.x0_m)) + 1;
+  m.ny = static_cast<int>(std::floor(y1 - m.y0_m)) + 1;
+  std::vector<double> sum(static_cast<size_t>(m.nx) * m.ny, 0.0), cnt(sum.size(), 0.0);
+  for (int p = 0; p < history_->pings(); ++p) {
+    const PingGeometry& g = history_->ping(p);
+    const Eigen::Vector2f v = path[history_->ping_step(p)];
+    for (size_t b = 0; b < g.size(); ++b) {
+      const int i = std::clamp(static_cast<int>(v.x() + g.offset[b].x() - m.x0_m), 0, m.nx - 1);
+      const int j = std::clamp(static_cast<int>(v.y() + g.offset[b].y() - m.y0_m), 0, m.ny - 1);
+      sum[static_cast<size_t>(j) * m.nx + i] += g.depth[b];
+      cnt[static_cast<size_t>(j) * m.nx + i] += 1;
+    }
+  }
+  m.values.resize(sum.size());
+  for (size_t k = 0; k < sum.size(); ++k) m.values[k] = cnt[k] > 0 ? sum[k] / cnt[k] : std::numeric_limits<double>::quiet_NaN();
+  return m;
+}
+
+size_t TrajectoryMap::MemoryBytes() const {
+  size_t b = cache_bytes_ + footprint_.capacity() * sizeof(Eigen::Vector4f);
+  for (const auto& [k, v] : index_) b += 48 + v.capacity() * 4;
+  return b;
+}
+
+}  // namespace auvslam

@@ -1,0 +1,158 @@
+// BPSLAM's trajectory map (seed 001 §3.2-3.5): a particle's map is its
+// trajectory (segments of it and its ancestors, ParticleHistory) linked to
+// the one shared log of swaths; nothing else is stored per particle. Depths
+// are predicted by GP regression (§3.4, the sparse kernel of eq. 3) on the
+// particle's own past soundings near the new ones, and a sounding is
+// scored by eq. (5).
+//
+// How the work is shared between particles without changing the answer
+// beyond a stated tolerance:
+// - Training data are old soundings (at least loop_min_age_s older than the
+//   ping: weighting is a loop closure, §3.5) within tau_train * l of the
+//   test locations. They are gathered per square tile of side l, from the
+//   soundings within tau_train * l of the tile, so every test point in the
+//   tile has at least the paper's training subset.
+// - A particle's old soundings sit where its trajectory put them. Over a
+//   run of consecutive old pings, particles whose positions differ from the
+//   dead-reckoned ones by one translation (within rigid_tolerance_m) see
+//   the same training set up to that translation, and a GP is translation
+//   invariant: they share one fit, each evaluating it at its test points
+//   minus its translation. Lineages that coalesced before the old pings
+//   (the usual case after resampling) agree exactly. Particles whose old
+//   positions do not fit a translation get a fit of their own.
+// - Training soundings are averaged into cells of train_cell_fraction * l
+//   (information-weighted depth, mean position) before the fit, so the
+//   fit's size is bounded by the area, not by the ping rate.
+// - A fit is cached by its content (tile, l, pings and their positions), so
+//   consecutive pings over the same old terrain reuse it.
+// - The predictive mean is exact at each particle's test point; the
+//   predictive variance is bilinear on a lattice of spacing
+//   variance_lattice_fraction * l over the tile.
+#ifndef AUVSLAM_BACKEND_RBPF_TRAJECTORY_MAP_H_
+#define AUVSLAM_BACKEND_RBPF_TRAJECTORY_MAP_H_
+
+#include <cstdint>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "backend/rbpf/particle_history.h"
+#include "backend/rbpf/particle_map.h"
+#include "filters/gp.h"
+
+namespace auvslam {
+
+struct TrajectoryMapOptions {
+  // Algorithm 3 line 4: no weighting while the learned length scale
+  // exceeds l_max (flat terrain). §4.1: "the maximum log length scale
+  // allowed for loop closing is set to (l_max = 7)", i.e. log(l / 1 m) <= 7,
+  // l <= 1097 m. (§4.3.2's "minimum proximity of 2.1 m" = 0.3 x 7 reads it
+  // in metres instead; the paper is ambiguous, the issue asks for the log.)
+  double log_l_max = 7.0;
+  // Line 9: a sounding is predicted only within tau_lc * l of the particle's
+  // map (0.3 as §4.3.2); never closer than observed_radius_m, so tau_lc = 0
+  // means interpolation only (inside the observed footprint).
+  double tau_lc = 0.3;
+  double observed_radius_m = 1.0;
+  double tau_train = 1.0;  // line 10: training subset within tau_train * l
+  double loop_min_age_s = 60.0;
+  // §3.4 relearning: every tau_relearn seconds, on the soundings of the
+  // last relearn_window_s seconds (DR-georeferenced) inside a square of
+  // relearn_patch_m around the DR position, thinned to relearn_max_points.
+  double relearn_interval_s = 300.0;
+  double relearn_window_s = 60.0;
+  double relearn_patch_m = 40.0;
+  int relearn_max_points = 300;
+  GpHyperparameters initial = {5.0, 1.0, 0.05};  // start of the first learning
+  bool learn = true;  // false: keep `initial` for the whole mission
+  double train_cell_fraction = 0.25;
+  double rigid_tolerance_m = 0.02;  // positions within about 3x this of the exact ones
+  int rigid_chunk_pings = 25;  // old pings per translation
+  double variance_lattice_fraction = 0.125;
+  double cache_mb = 128;
+  // Error between passes that neither the soundings' variance nor the GP
+  // explains (attitude, heave and sound-speed errors that differ between
+  // passes), added to eq. (5)'s variance as a std, m.
+  double model_std_m = 0.1;
+  // Robust likelihood: eq. (5) mixed with a uniform density over
+  // outlier_window_m with this probability.
+  double outlier_prob = 0.01;
+  double outlier_window_m = 20.0;
+};
+
+class TrajectoryMap : public ParticleMap {
+ public:
+  TrajectoryMap(const TrajectoryMapOptions& options, const ParticleHistory* history) : o_(options), history_(history) {}
+  ~TrajectoryMap() override;
+
+  bool Prepare(const AncestryTree& tree, const std::vector<Eigen::Vector2d>& xy, const PingGeometry& ping,
+               int threads) override;
+  int Score(const AncestryTree& tree, AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping,
+            float* loglik, float* diff, const char* active = nullptr) const override;
+  // The map is the history: inserting a ping only indexes it (the ping
+  // being inserted is history->inserted()).
+  void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) override;
+  void InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>>& owners, const PingGeometry& ping,
+                  int threads) override;
+  GridMap Render(const AncestryTree& tree, AncestryTree::Node leaf) const override;
+  size_t MemoryBytes() const override;
+  size_t Entries() const override { return soundings_; }
+  // Per-node data is the history's; nothing to do here.
+  void Merge(AncestryTree::Node, AncestryTree::Node) override {}
+  void Remove(AncestryTree::Node) override {}
+  void Relabel(const std::vector<AncestryTree::Node>&) override {}
+
+  const GpHyperparameters& hyperparameters() const { return h_; }
+  bool learned() const { return learned_; }
+  struct Counters {
+    long relearns = 0, fits = 0, cache_hits = 0, own_fits = 0, groups = 0, prepared = 0;
+  };
+  const Counters& counters() const { return c_; }
+
+  struct Fit;  // one GP over one tile's training soundings
+
+ private:
+  void Relearn(Time t);
+  std::shared_ptr<const Fit> BuildFit(int64_t tile_x, int64_t tile_y, const std::vector<int>& pings,
+                                      const std::vector<Eigen::Vector2f>& pos) const;
+  void Index(int ping);
+
+  TrajectoryMapOptions o_;
+  const ParticleHistory* history_;
+  GpHyperparameters h_;
+  bool learned_ = false;
+  double last_learn_s_ = -1e300;
+  // Coarse index of the logged pings by where their soundings fell under
+  // the cloud's mean: cell -> pings (ascending).
+  double index_cell_m_ = 16.0;
+  std::unordered_map<uint64_t, std::vector<int>> index_;
+  std::vector<Eigen::Vector4f> footprint_;  // per ping: min x, min y, max x, max y (cloud-mean frame)
+  float max_radius_ = 0;
+  size_t soundings_ = 0;
+  // Fit cache (content key -> fit), least recently used evicted.
+  struct Cached {
+    std::shared_ptr<const Fit> fit;
+    uint64_t used = 0;
+  };
+  std::unordered_map<uint64_t, Cached> cache_;
+  size_t cache_bytes_ = 0;
+  uint64_t clock_ = 0;
+  // Prepared for the current ping (read by Score).
+  struct TileFit {
+    std::shared_ptr<const Fit> fit;
+    Eigen::Vector2d offset;  // group frame -> the fit's frame
+  };
+  struct Group {
+    std::unordered_map<uint64_t, TileFit> tiles;
+  };
+  std::vector<Group> groups_;
+  std::vector<int> group_of_;                   // per particle
+  std::vector<Eigen::Vector2d> shift_;          // per particle: test point -> group frame
+  std::unordered_map<AncestryTree::Node, int> particle_of_leaf_;
+  bool have_training_ = false;
+  Counters c_;
+};
+
+}  // namespace auvslam
+
+#endif  // AUVSLAM_BACKEND_RBPF_TRAJECTORY_MAP_H_
