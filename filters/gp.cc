@@ -49,10 +49,6 @@ struct GaussianProcess2d::Impl {
   double Quad(const Eigen::VectorXd& b) const { return b.dot(Solve(b)); }
 };
 
-double GaussianProcess2d::K(double d) const {
-  return tabulated_ ? SparseKernelTabulated(d, h_.length_m, h_.sigma0) : SparseKernel(d, h_.length_m, h_.sigma0);
-}
-
 GaussianProcess2d::GaussianProcess2d() : impl_(std::make_unique<Impl>()) {}
 GaussianProcess2d::~GaussianProcess2d() = default;
 

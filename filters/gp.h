@@ -75,7 +75,9 @@ class GaussianProcess2d {
   GpHyperparameters h_;
   size_t nonzeros_ = 0;
   bool tabulated_ = false;
-  double K(double d) const;
+  double K(double d) const {
+    return tabulated_ ? SparseKernelTabulated(d, h_.length_m, h_.sigma0) : SparseKernel(d, h_.length_m, h_.sigma0);
+  }
 };
 
 // Hyperparameter learning (seed 001 §3.4): maximises log p(z | X) over

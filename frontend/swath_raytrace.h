@@ -36,7 +36,7 @@ struct SwathRaytraceOptions {
   double train_window = 2.0;
   // Samples along each depth line: at least this many, and at most 8 times
   // as many, spaced at a third of the projected depth noise.
-  int samples = 33;
+  int samples = 17;
   // The depth line spans the depths the training beams project to, widened
   // by max(min_half_window_m, half_window_sigmas * range std), m.
   double half_window_sigmas = 5.0;

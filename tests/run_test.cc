@@ -206,5 +206,35 @@ TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
   fs::remove_all(base);
 }
 
+// rbpf-traj on the default bathy-survey: its map is more self-consistent
+// than dead reckoning's and its trajectory closer to the truth, it
+// resamples, and its result does not depend on the thread count.
+TEST(RunCommand, RbpfTrajImprovesTheMapAndIsThreadIndependent) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_traj_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  const std::string ds = (base / "bathy").string();
+  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --out " + ds).code, 0);
+  auto metrics = [&](const std::string& backend, int threads) {
+    const std::string out = (base / (backend + std::to_string(threads))).string();
+    const Ran r = Sh("run --dataset " + ds + " --backend " + backend + " --threads " + std::to_string(threads) +
+                     " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json dr = metrics("dr", 1), pf1 = metrics("rbpf-traj", 1), pf2 = metrics("rbpf-traj", 2);
+  EXPECT_LT(pf1["registration_error_m"].get<double>(), dr["registration_error_m"].get<double>());
+  EXPECT_LT(pf1["ate_rmse_m"].get<double>(), dr["ate_rmse_m"].get<double>());
+  EXPECT_GT(pf1["resamplings"].get<double>(), 0);
+  EXPECT_GT(pf1["gp_fits"].get<double>(), 0);
+  EXPECT_GT(pf1["raytraced_fraction"].get<double>(), 0.9);
+  std::ifstream a((base / "rbpf-traj1" / "trajectory.tum").string()), b((base / "rbpf-traj2" / "trajectory.tum").string());
+  const std::string ta((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+  const std::string tb((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+  EXPECT_FALSE(ta.empty());
+  EXPECT_EQ(ta, tb);
+  fs::remove_all(base);
+}
+
 }  // namespace
 }  // namespace auvslam

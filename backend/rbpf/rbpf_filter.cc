@@ -328,11 +328,20 @@ int RbpfBackendBase::SelectParticle() {
   }
   // Offline (Algorithm 5) over the best-weighted candidates.
   const int k = std::min(n, o_.offline_candidates);
-  std::vector<RegistrationErrorResult> results(k);
+  // Only each candidate's cell errors are kept (the maps of a long mission
+  // are large); candidates with the same trajectory are scored once.
+  std::vector<std::vector<double>> errors(k);
+  std::vector<std::vector<Eigen::Vector2f>> paths;
+  std::vector<int> path_of(k);
   RegistrationErrorOptions ro;
   ro.cell_m = SelectionCellM();
   for (int c = 0; c < k; ++c) {
-    const std::vector<Eigen::Vector2f> path = history_.Path(tree_, tree_.leaf(order[c]));
+    std::vector<Eigen::Vector2f> path = history_.Path(tree_, tree_.leaf(order[c]));
+    const auto same = std::find(paths.begin(), paths.end(), path);
+    if (same != paths.end()) {
+      errors[c] = errors[path_of[same - paths.begin()]];
+      continue;
+    }
     std::vector<GeoPing> pings(history_.pings());
     for (int p = 0; p < history_.pings(); ++p) {
       const PingGeometry& g = history_.ping(p);
@@ -341,14 +350,18 @@ int RbpfBackendBase::SelectParticle() {
       for (size_t b = 0; b < g.size(); ++b)
         pings[p].points.emplace_back(x.x() + g.offset[b].x(), x.y() + g.offset[b].y(), g.depth[b]);
     }
-    ComputeRegistrationError(pings, ro, &results[c]);
+    RegistrationErrorResult r;
+    ComputeRegistrationError(pings, ro, &r);
+    errors[c] = std::move(r.errors_m);
+    path_of[paths.size()] = c;
+    paths.push_back(std::move(path));
   }
   size_t n_errors = std::numeric_limits<size_t>::max();
-  for (const auto& r : results) n_errors = std::min(n_errors, r.errors_m.size());
+  for (const auto& e : errors) n_errors = std::min(n_errors, e.size());
   int best = order[0];
   double best_score = std::numeric_limits<double>::infinity();
   for (int c = 0; c < k; ++c) {
-    const double score = MeanOfLargest(results[c].errors_m, n_errors);
+    const double score = MeanOfLargest(errors[c], n_errors);
     if (score < best_score) best_score = score, best = order[c];
   }
   selection_error_m_ = n_errors > 0 ? best_score : -1;

@@ -25,6 +25,7 @@ struct RbpfTrajOptions {
   template <class B> void Bind(B& b) {
     filter.Bind(b);
     b.Field("log_l_max", &map.log_l_max);
+    b.Field("min_signal_std_m", &map.min_signal_std_m);
     b.Field("tau_lc", &map.tau_lc);
     b.Field("observed_radius_m", &map.observed_radius_m);
     b.Field("tau_train", &map.tau_train);
@@ -39,7 +40,7 @@ struct RbpfTrajOptions {
     b.Field("initial_noise_std_m", &map.initial.noise_std_m);
     b.Field("train_cell_fraction", &map.train_cell_fraction);
     b.Field("rigid_tolerance_m", &map.rigid_tolerance_m);
-    b.Field("rigid_chunk_pings", &map.rigid_chunk_pings);
+    b.Field("rigid_run_s", &map.rigid_run_s);
     b.Field("variance_lattice_fraction", &map.variance_lattice_fraction);
     b.Field("cache_mb", &map.cache_mb);
     b.Field("model_std_m", &map.model_std_m);
@@ -56,6 +57,7 @@ class RbpfTrajBackend : public RbpfBackendBase {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     auto bad = [&](const char* key, const char* why) { return Status::InvalidInput(c.config.Where(key) + why); };
     const TrajectoryMapOptions& m = o_.map;
+    if (!(m.min_signal_std_m >= 0)) return bad("min_signal_std_m", "must be >= 0");
     if (!(m.tau_lc >= 0)) return bad("tau_lc", "must be >= 0");
     if (!(m.observed_radius_m > 0)) return bad("observed_radius_m", "must be > 0");
     if (!(m.tau_train > 0)) return bad("tau_train", "must be > 0");
@@ -69,7 +71,7 @@ class RbpfTrajBackend : public RbpfBackendBase {
     if (!(m.initial.noise_std_m >= 0)) return bad("initial_noise_std_m", "must be >= 0");
     if (!(m.train_cell_fraction > 0 && m.train_cell_fraction <= 1)) return bad("train_cell_fraction", "must be in (0, 1]");
     if (!(m.rigid_tolerance_m > 0)) return bad("rigid_tolerance_m", "must be > 0");
-    if (m.rigid_chunk_pings < 1) return bad("rigid_chunk_pings", "must be >= 1");
+    if (!(m.rigid_run_s > 0)) return bad("rigid_run_s", "must be > 0");
     if (!(m.variance_lattice_fraction > 0 && m.variance_lattice_fraction <= 1))
       return bad("variance_lattice_fraction", "must be in (0, 1]");
     if (!(m.cache_mb > 0)) return bad("cache_mb", "must be > 0");

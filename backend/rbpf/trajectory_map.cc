@@ -25,6 +25,9 @@ uint64_t Bits(double x) {
 // Nearest multiple of q (equal values a rounding error apart stay equal
 // unless they straddle a half-step).
 uint64_t Quantize(double x, double q) { return static_cast<uint64_t>(static_cast<int64_t>(std::llround(x / q))); }
+// Fits shared by at least this many particles get a mean lattice.
+constexpr int kLatticeMembers = 8;
+
 uint64_t CellKey(int64_t i, int64_t j) {
   return (static_cast<uint64_t>(static_cast<uint32_t>(i)) << 32) | static_cast<uint32_t>(j);
 }
@@ -61,30 +64,62 @@ void Edt1d(const std::vector<double>& f, std::vector<double>* d, std::vector<int
 
 }  // namespace
 
-// One GP over the training soundings near one tile (in the tile's frame),
-// kept as lattices: the predictive mean (bilinear, spacing l / 16) and
-// variance (spacing variance_lattice_fraction * l) over the tile widened
-// by tau_train * l / 2 on each side, and the distance from each cell of a
-// fine grid to the nearest raw training sounding (for Algorithm 3 line 9).
+// One GP over the training soundings near one tile (in the tile's frame):
+// the predictive mean exact at any point (training points bucketed in cells
+// of l / 2, Algorithm 2 line 3), the predictive variance bilinear on a
+// lattice of spacing variance_lattice_fraction * l over the tile widened by
+// tau_train * l / 2 on each side (lines 4-5), and the distance from each
+// cell of a fine grid to the nearest raw training sounding (Algorithm 3
+// line 9).
 struct TrajectoryMap::Fit {
   bool has = false;
   double x0 = 0, y0 = 0;  // lattice origin (the widened tile's corner)
-  double side = 0;
-  int mean_n = 0, var_n = 0, dist_n = 0;
-  double mean_step = 1, var_step = 1, dist_cell = 1;
-  std::vector<float> mean, var;
+  double side = 0, l = 1, sigma0 = 1, mean0 = 0;
+  std::vector<Eigen::Vector2f> X;
+  std::vector<float> alpha;
+  double wx0 = 0, wy0 = 0, cs = 1;  // buckets (CSR)
+  int nx = 0, ny = 0;
+  std::vector<int> start;
+  int var_n = 0, dist_n = 0;
+  double var_step = 1, dist_cell = 1;
+  std::vector<float> var;
   std::vector<uint16_t> dist;  // in units of dist_cell / 16 (saturates)
+  // For fits shared by many particles: the mean also on a lattice of l / 16
+  // over the widened tile (bilinear; empty: exact only).
+  int mean_n = 0;
+  double mean_step = 1;
+  std::vector<float> mean_lattice;
 
   bool empty() const { return !has; }
-  size_t Bytes() const { return sizeof(*this) + mean.capacity() * 4 + var.capacity() * 4 + dist.capacity() * 2; }
-  static double Bilinear(const std::vector<float>& a, int n, double step, double u0, double v0) {
-    const double u = std::clamp(u0 / step, 0.0, n - 1.000001), v = std::clamp(v0 / step, 0.0, n - 1.000001);
+  size_t Bytes() const {
+    return sizeof(*this) + X.capacity() * sizeof(Eigen::Vector2f) + alpha.capacity() * 4 + start.capacity() * 4 +
+           var.capacity() * 4 + dist.capacity() * 2 + mean_lattice.capacity() * 4;
+  }
+  static double Bilinear(const std::vector<float>& a, int n, double step, double du, double dv) {
+    const double u = std::clamp(du / step, 0.0, n - 1.000001), v = std::clamp(dv / step, 0.0, n - 1.000001);
     const int i = static_cast<int>(u), j = static_cast<int>(v);
     const double fu = u - i, fv = v - j;
     auto at = [&](int p, int q) { return static_cast<double>(a[static_cast<size_t>(q) * n + p]); };
     return (1 - fv) * ((1 - fu) * at(i, j) + fu * at(i + 1, j)) + fv * ((1 - fu) * at(i, j + 1) + fu * at(i + 1, j + 1));
   }
-  double Mean(const Eigen::Vector2d& x) const { return Bilinear(mean, mean_n, mean_step, x.x() - x0, x.y() - y0); }
+  double Mean(const Eigen::Vector2d& x) const {
+    if (!mean_lattice.empty()) return Bilinear(mean_lattice, mean_n, mean_step, x.x() - x0, x.y() - y0);
+    return ExactMean(x);
+  }
+  double ExactMean(const Eigen::Vector2d& x) const {
+    double sum = 0;
+    const int ci = static_cast<int>(std::floor((x.x() - wx0) / cs)), cj = static_cast<int>(std::floor((x.y() - wy0) / cs));
+    const double l2 = l * l;
+    for (int j = std::max(0, cj - 2); j <= std::min(ny - 1, cj + 2); ++j)
+      for (int i = std::max(0, ci - 2); i <= std::min(nx - 1, ci + 2); ++i) {
+        const int c = j * nx + i;
+        for (int k = start[c]; k < start[c + 1]; ++k) {
+          const double dx = x.x() - X[k].x(), dy = x.y() - X[k].y(), d2 = dx * dx + dy * dy;
+          if (d2 < l2) sum += SparseKernelTabulated(std::sqrt(d2), l, sigma0) * alpha[k];
+        }
+      }
+    return mean0 + sum;
+  }
   double Variance(const Eigen::Vector2d& x) const { return Bilinear(var, var_n, var_step, x.x() - x0, x.y() - y0); }
   double Distance(const Eigen::Vector2d& x) const {
     const int i = static_cast<int>(std::floor((x.x() - x0) / dist_cell)), j = static_cast<int>(std::floor((x.y() - y0) / dist_cell));
@@ -153,10 +188,12 @@ void TrajectoryMap::Relearn(Time t) {
   Eigen::VectorXd zs((X.size() + stride - 1) / stride), vs(zs.size());
   for (size_t k = 0, m = 0; k < X.size(); k += stride, ++m) Xs.push_back(X[k]), zs(m) = z[k], vs(m) = var[k];
   GpLearnOptions lo;
-  lo.max_length_m = 50.0;
+  lo.min_length_m = 1.0;
+  lo.max_length_m = 200.0;
   GpLearnResult r;
-  GpHyperparameters start = learned_ ? h_ : o_.initial;
-  start.sigma0 = learned_ ? h_.sigma0 : std::max(1e-3, (zs.array() - zs.mean()).square().mean());
+  // Every relearning starts afresh (one degenerate patch must not stick).
+  GpHyperparameters start = o_.initial;
+  start.sigma0 = std::max(1e-3, (zs.array() - zs.mean()).square().mean());
   last_learn_s_ = t.seconds();
   ++c_.relearns;
   if (!LearnGpHyperparameters(Xs, zs, vs, start, lo, &r).ok()) return;
@@ -165,7 +202,8 @@ void TrajectoryMap::Relearn(Time t) {
 }
 
 std::shared_ptr<const TrajectoryMap::Fit> TrajectoryMap::BuildFit(int64_t tx, int64_t ty, const std::vector<int>& pings,
-                                                                  const std::vector<Eigen::Vector2f>& pos) const {
+                                                                  const std::vector<Eigen::Vector2f>& pos,
+                                                                  bool lattice) const {
   auto fit = std::make_shared<Fit>();
   const double l = h_.length_m, reach = o_.tau_train * l;
   const double wx0 = tx * l - reach, wy0 = ty * l - reach, side = l + 2 * reach;
@@ -208,23 +246,38 @@ std::shared_ptr<const TrajectoryMap::Fit> TrajectoryMap::BuildFit(int64_t tx, in
   if (!gp.Fit(X, Eigen::Map<Eigen::VectorXd>(z.data(), z.size()), Eigen::Map<Eigen::VectorXd>(var.data(), var.size()),
               h_, solver).ok())
     return fit;
-  // Mean lattice (Algorithm 2 line 3).
-  fit->mean_n = 17 + static_cast<int>(std::ceil(16 * o_.tau_train));
-  fit->mean_step = fit->side / (fit->mean_n - 1);
-  const double g0 = gp.training_mean();
-  fit->mean.resize(static_cast<size_t>(fit->mean_n) * fit->mean_n);
+  fit->l = l, fit->sigma0 = h_.sigma0, fit->mean0 = gp.training_mean();
+  // Bucket the points for the exact mean (cells of l / 2).
+  fit->wx0 = wx0, fit->wy0 = wy0, fit->cs = l / 2;
+  fit->nx = fit->ny = std::max(1, static_cast<int>(std::ceil(side / fit->cs)));
   {
-    const std::vector<float> ax(gp.alpha().data(), gp.alpha().data() + gp.alpha().size());
+    std::vector<int> cell_of(X.size());
+    std::vector<int> count(static_cast<size_t>(fit->nx) * fit->ny + 1, 0);
+    for (size_t k = 0; k < X.size(); ++k) {
+      const int i = std::clamp(static_cast<int>(std::floor((X[k].x() - wx0) / fit->cs)), 0, fit->nx - 1);
+      const int j = std::clamp(static_cast<int>(std::floor((X[k].y() - wy0) / fit->cs)), 0, fit->ny - 1);
+      cell_of[k] = j * fit->nx + i;
+      ++count[cell_of[k] + 1];
+    }
+    fit->start.assign(count.size(), 0);
+    for (size_t c = 1; c < count.size(); ++c) fit->start[c] = fit->start[c - 1] + count[c];
+    std::vector<int> fill(fit->start.begin(), fit->start.end() - 1);
+    fit->X.resize(X.size());
+    fit->alpha.resize(X.size());
+    for (size_t k = 0; k < X.size(); ++k) {
+      const int at = fill[cell_of[k]]++;
+      fit->X[at] = X[k].cast<float>();
+      fit->alpha[at] = static_cast<float>(gp.alpha()(k));
+    }
+  }
+  if (lattice) {
+    fit->mean_n = 17 + static_cast<int>(std::ceil(16 * o_.tau_train));
+    fit->mean_step = fit->side / (fit->mean_n - 1);
+    fit->mean_lattice.resize(static_cast<size_t>(fit->mean_n) * fit->mean_n);
     for (int j = 0; j < fit->mean_n; ++j)
-      for (int i = 0; i < fit->mean_n; ++i) {
-        const Eigen::Vector2d p(fit->x0 + i * fit->mean_step, fit->y0 + j * fit->mean_step);
-        double sum = 0;
-        for (size_t k = 0; k < X.size(); ++k) {
-          const double d2 = (X[k] - p).squaredNorm();
-          if (d2 < l * l) sum += SparseKernelTabulated(std::sqrt(d2), l, h_.sigma0) * ax[k];
-        }
-        fit->mean[static_cast<size_t>(j) * fit->mean_n + i] = static_cast<float>(g0 + sum);
-      }
+      for (int i = 0; i < fit->mean_n; ++i)
+        fit->mean_lattice[static_cast<size_t>(j) * fit->mean_n + i] = static_cast<float>(
+            fit->ExactMean(Eigen::Vector2d(fit->x0 + i * fit->mean_step, fit->y0 + j * fit->mean_step)));
   }
   // Variance lattice (lines 4-5).
   fit->var_n = static_cast<int>(std::ceil((1 + o_.tau_train) / o_.variance_lattice_fraction)) + 1;
@@ -270,7 +323,9 @@ bool TrajectoryMap::Prepare(const AncestryTree& tree, const std::vector<Eigen::V
   } else if (!learned_ || t - last_learn_s_ >= o_.relearn_interval_s) {
     Relearn(ping.t);
   }
-  if (!learned_ || std::log(h_.length_m) > o_.log_l_max) return false;  // Algorithm 3 line 4
+  // Algorithm 3 line 4; and terrain whose learned relief is below the
+  // soundings' noise is as flat for the filter as a long length scale.
+  if (!learned_ || std::log(h_.length_m) > o_.log_l_max || std::sqrt(h_.sigma0) < o_.min_signal_std_m) return false;
   const int n = static_cast<int>(xy.size());
   const double l = h_.length_m, reach = o_.tau_train * l;
   particle_of_leaf_.clear();
@@ -303,15 +358,24 @@ bool TrajectoryMap::Prepare(const AncestryTree& tree, const std::vector<Eigen::V
   if (cand.empty()) return true;
   const int K = static_cast<int>(cand.size());
 
-  // Runs of pings: blocks of rigid_chunk_pings consecutive log indices
-  // (fixed blocks, so the same old pings get the same translations from
-  // one ping to the next); a run's translation is taken at its block's
-  // middle ping (the anchor).
-  const int CP = o_.rigid_chunk_pings;
+  // Runs of pings: fixed blocks of rigid_run_s seconds of the log (fixed,
+  // so the same old pings get the same translations from one ping to the
+  // next); a run's translation is taken at the ping in the middle of its
+  // block (the anchor).
+  auto block = [&](int p) { return static_cast<int64_t>(std::floor(history_->ping(p).t.seconds() / o_.rigid_run_s)); };
+  auto anchor_of = [&](int64_t blk) {
+    const double tm = (blk + 0.5) * o_.rigid_run_s;
+    int lo = 0, hi = history_->pings() - 1;  // first ping at or after tm
+    while (lo < hi) {
+      const int mid = (lo + hi) / 2;
+      if (history_->ping(mid).t.seconds() < tm) lo = mid + 1;
+      else hi = mid;
+    }
+    return lo;
+  };
   std::vector<int> chunk_of(K), anchor;
   for (int k = 0; k < K; ++k) {
-    if (k == 0 || cand[k] / CP != cand[k - 1] / CP)
-      anchor.push_back(std::min(cand[k] / CP * CP + CP / 2, history_->pings() - 1));
+    if (k == 0 || block(cand[k]) != block(cand[k - 1])) anchor.push_back(anchor_of(block(cand[k])));
     chunk_of[k] = static_cast<int>(anchor.size()) - 1;
   }
   const int C = static_cast<int>(anchor.size());
@@ -405,6 +469,7 @@ bool TrajectoryMap::Prepare(const AncestryTree& tree, const std::vector<Eigen::V
     std::vector<Eigen::Vector2f> pos;  // tile frame
     Eigen::Vector2d offset;             // group frame -> tile frame
     uint64_t key;
+    int members = 0;
   };
   std::vector<Need> needs;
   for (int g = 0; g < G; ++g) {
@@ -419,10 +484,13 @@ bool TrajectoryMap::Prepare(const AncestryTree& tree, const std::vector<Eigen::V
     std::sort(tiles.begin(), tiles.end());
     tiles.erase(std::unique(tiles.begin(), tiles.end()), tiles.end());
     const int r = rep[g];
+    int members = 0;
+    for (int i = 0; i < n; ++i) members += group_of_[i] == g;
     const Eigen::Vector2f* d = &d_of_rep[static_cast<size_t>(q_of_particle[r]) * C];
     for (uint64_t tk : tiles) {
       Need need;
       need.group = g;
+      need.members = members;
       need.tx = static_cast<int32_t>(tk >> 32);
       need.ty = static_cast<int32_t>(tk & 0xffffffffu);
       const float wx0 = static_cast<float>(need.tx * l - reach), wy0 = static_cast<float>(need.ty * l - reach);
@@ -471,7 +539,7 @@ bool TrajectoryMap::Prepare(const AncestryTree& tree, const std::vector<Eigen::V
   ParallelFor(static_cast<int>(missing.size()), threads, [&](int b, int e) {
     for (int m = b; m < e; ++m) {
       const Need& need = needs[missing[m]];
-      fits[missing[m]] = BuildFit(need.tx, need.ty, need.pings, need.pos);
+      fits[missing[m]] = BuildFit(need.tx, need.ty, need.pings, need.pos, need.members >= kLatticeMembers);
     }
   });
   for (int m : missing) {

@@ -25,7 +25,9 @@
 //   fit's size is bounded by the area, not by the ping rate.
 // - A fit is cached by its content (tile, l, pings and their positions), so
 //   consecutive pings over the same old terrain reuse it.
-// - The predictive mean is exact at each particle's test point; the
+// - The predictive mean is exact at each particle's test point, except in
+//   fits shared by 8 or more particles, where it is bilinear on a lattice
+//   of l / 16 (a few mm on terrain that varies at the scale l); the
 //   predictive variance is bilinear on a lattice of spacing
 //   variance_lattice_fraction * l over the tile.
 #ifndef AUVSLAM_BACKEND_RBPF_TRAJECTORY_MAP_H_
@@ -49,6 +51,9 @@ struct TrajectoryMapOptions {
   // l <= 1097 m. (§4.3.2's "minimum proximity of 2.1 m" = 0.3 x 7 reads it
   // in metres instead; the paper is ambiguous, the issue asks for the log.)
   double log_l_max = 7.0;
+  // With the soundings' own variances in the GP, flat terrain also shows up
+  // as a learned signal std sqrt(s0) below the noise: no weighting then.
+  double min_signal_std_m = 0.05;
   // Line 9: a sounding is predicted only within tau_lc * l of the particle's
   // map (0.3 as §4.3.2); never closer than observed_radius_m, so tau_lc = 0
   // means interpolation only (inside the observed footprint).
@@ -66,10 +71,12 @@ struct TrajectoryMapOptions {
   GpHyperparameters initial = {5.0, 1.0, 0.05};  // start of the first learning
   bool learn = true;  // false: keep `initial` for the whole mission
   double train_cell_fraction = 0.25;
-  double rigid_tolerance_m = 0.02;  // positions within about 3x this of the exact ones
-  int rigid_chunk_pings = 25;  // old pings per translation
-  double variance_lattice_fraction = 0.125;
-  double cache_mb = 128;
+  // Shared fits place a particle's old soundings within about 3x this of
+  // where its own trajectory puts them (a depth error of slope x that).
+  double rigid_tolerance_m = 0.05;
+  double rigid_run_s = 10.0;  // old pings per translation: blocks of this long
+  double variance_lattice_fraction = 0.25;
+  double cache_mb = 64;
   // Error between passes that neither the soundings' variance nor the GP
   // explains (attitude, heave and sound-speed errors that differ between
   // passes), added to eq. (5)'s variance as a std, m.
@@ -114,7 +121,7 @@ class TrajectoryMap : public ParticleMap {
  private:
   void Relearn(Time t);
   std::shared_ptr<const Fit> BuildFit(int64_t tile_x, int64_t tile_y, const std::vector<int>& pings,
-                                      const std::vector<Eigen::Vector2f>& pos) const;
+                                      const std::vector<Eigen::Vector2f>& pos, bool lattice) const;
   void Index(int ping);
 
   TrajectoryMapOptions o_;

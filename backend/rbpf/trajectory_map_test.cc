@@ -196,14 +196,14 @@ TEST(TrajectoryMap, TranslatedParticlesShareOneFitAndScoreTheSame) {
   EXPECT_GT(w.map->counters().cache_hits, 0);
 
   // Old passes that are not one translation of the straight one: particle
-  // 1 jumps by 0.8 m where a run of pings starts (one translation per run,
+  // 1 jumps by 0.8 m where a run of pings starts (t = 20 s, runs of 10 s) (one translation per run,
   // different between runs: a group of its own, still shared-fit
   // machinery), particle 2 zigzags by 0.3 m from ping to ping (no
   // translation fits: a fit of its own). Near the test ping particle 1's
   // old map is 0.8 m off, so it scores worse than the straight one.
   TwoPasses v(3);
   v.Pass1([](int k, int s) {
-    if (k == 1) return Eigen::Vector2d(0, s >= 25 ? 0.8 : 0.0);
+    if (k == 1) return Eigen::Vector2d(0, s >= 20 ? 0.8 : 0.0);
     if (k == 2) return Eigen::Vector2d(0, s % 2 ? 0.3 : -0.3);
     return Eigen::Vector2d(0, 0);
   });
