@@ -236,5 +236,54 @@ TEST(RunCommand, RbpfTrajImprovesTheMapAndIsThreadIndependent) {
   fs::remove_all(base);
 }
 
+// A prior map (seed 001 §3.3) lets the filter localize on a first pass
+// that never revisits anything: the map.asc of an earlier run over the same
+// terrain enters the log first, so the particles are weighted from the
+// first pings; without it a single line gives nothing to weight against.
+TEST(RunCommand, RbpfTrajLocalizesOnAPriorMap) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_prior_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string full = (base / "full").string(), line = (base / "line").string();
+  // Two missions over the same terrain (no seeded fractal detail), with
+  // their own sensor noise: a full survey, whose map becomes the prior, and
+  // 120 s of the first line.
+  std::ofstream((base / "full.yaml").string()) << "terrain: {fractal_amplitude_m: 0}\n";
+  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --config " + (base / "full.yaml").string() + " --out " + full).code, 0);
+  std::ofstream((base / "line.yaml").string()) << "terrain: {fractal_amplitude_m: 0}\nmission: {duration_s: 120}\n";
+  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 2 --config " + (base / "line.yaml").string() + " --out " + line).code, 0);
+  const Ran prior = Sh("run --dataset " + full + " --backend rbpf-grid --out " + (base / "prior").string());
+  ASSERT_EQ(prior.code, 0) << prior.out;
+  ASSERT_TRUE(fs::exists(base / "prior" / "map.asc"));
+  auto run = [&](const std::string& name, const std::string& config) {
+    const std::string cfg = (base / (name + ".yaml")).string(), out = (base / name).string();
+    std::ofstream(cfg) << config;
+    const Ran r = Sh("run --dataset " + line + " --backend rbpf-traj --config " + cfg + " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json without = run("without", "backends:\n  rbpf-traj: {particles: 100}\n");
+  const nlohmann::json with = run("with", "backends:\n  rbpf-traj: {particles: 100, prior_map: " +
+                                              (base / "prior" / "map.asc").string() + "}\n");
+  EXPECT_EQ(without["weightings"].get<double>(), 0);
+  EXPECT_GT(with["weightings"].get<double>(), 10);
+  EXPECT_GT(with["resamplings"].get<double>(), 0);
+  const Ran dr = Sh("run --dataset " + line + " --backend dr --out " + (base / "dr").string());
+  ASSERT_EQ(dr.code, 0);
+  std::ifstream in((base / "dr" / "metrics.json").string());
+  const nlohmann::json d = nlohmann::json::parse(in);
+  EXPECT_LT(with["ate_rmse_m"].get<double>(), d["ate_rmse_m"].get<double>());
+  // A prior map that is not a georeferenced grid is refused, naming it.
+  std::ofstream((base / "bad.asc").string()) << "1 2\n3 4\n";
+  const std::string cfg = (base / "bad.yaml").string();
+  std::ofstream(cfg) << "backends:\n  rbpf-traj: {prior_map: " + (base / "bad.asc").string() + "}\n";
+  const Ran bad = Sh("run --dataset " + line + " --backend rbpf-traj --config " + cfg + " --out " + (base / "bad").string());
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.out.find("prior_map"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(base / "bad"));
+  fs::remove_all(base);
+}
+
 }  // namespace
 }  // namespace auvslam

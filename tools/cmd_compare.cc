@@ -182,7 +182,7 @@ RunFunction AddCompareCommand(CLI::App* sub) {
   sub->add_option("--backends", req->backends,
                   "Comma-separated backends (default: every registered backend that applies to the dataset's "
                   "streams: dr and posegraph always; fused-dr with fixes; ekf with FLS/2D scans; ekf-delayed with "
-                  "scans or multibeam; ekf-landmarks with landmarks; rbpf-grid with multibeam)");
+                  "scans or multibeam; ekf-landmarks with landmarks; rbpf-grid and rbpf-traj with multibeam)");
   sub->add_option("--runs", req->runs, "Runs (seeds seed, seed+1, ...) per backend")->check(CLI::Range(1, 10000))
       ->capture_default_str();
   sub->add_option("--config", req->config, "Run config YAML (seed, frontend, loop_closure, registration, backends.NAME)");

@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "datasets/parallel.h"
+#include "datasets/sim/heightfield.h"
 #include "frontend/registration_error.h"
 
 namespace auvslam {
@@ -40,6 +41,7 @@ Status RbpfOptions::Validate(const YamlMap& config) const {
   if (final_selection != "offline" && final_selection != "online" && final_selection != "weight")
     return bad("final_selection", "must be offline, online or weight");
   if (offline_candidates < 1) return bad("offline_candidates", "must be >= 1");
+  if (!(prior_map_std_m > 0)) return bad("prior_map_std_m", "must be > 0");
   return Status::Ok();
 }
 
@@ -65,7 +67,52 @@ Status RbpfBackendBase::StartFilter(const std::string& name, const BackendContex
   rpy_ = c.start.rpy_rad;
   depth_ = c.start.position_m.z();
   yaw_ = c.start.rpy_rad(2);
+  if (!o_.prior_map.empty())
+    if (Status s = AddPriorMap(c); !s.ok()) return s;
   RecordStep(c.start.t);
+  return Status::Ok();
+}
+
+// §3.3: the prior map enters the log before the first ping, in blocks of
+// 16 x 16 cells (one log entry each, placed at the start position), so
+// that every particle inherits it through the root and a map's lookups
+// touch only the blocks near them. Its entries are dated far in the past:
+// they are old terrain from the first ping on.
+Status RbpfBackendBase::AddPriorMap(const BackendContext& c) {
+  Dem dem;
+  const std::string where = c.config.Where("prior_map");
+  if (Status s = LoadDem(o_.prior_map, &dem); !s.ok()) return Status::InvalidInput(where + s.message());
+  if (!dem.georeferenced)
+    return Status::InvalidInput(where + o_.prior_map + ": needs an ESRI ASCII grid with xllcorner, yllcorner, cellsize");
+  const Eigen::Vector2d start = c.start.position_m.head<2>();
+  const float var = static_cast<float>(o_.prior_map_std_m * o_.prior_map_std_m);
+  constexpr int kBlock = 16;
+  const int blocks = ((dem.ny + kBlock - 1) / kBlock) * ((dem.nx + kBlock - 1) / kBlock);
+  int block = 0;
+  for (int r0 = 0; r0 < dem.ny; r0 += kBlock)
+    for (int c0 = 0; c0 < dem.nx; c0 += kBlock, ++block) {
+      auto g = std::make_shared<PingGeometry>();
+      g->t = Time::FromSeconds(c.start.t.seconds() - 1e7);
+      for (int r = r0; r < std::min(dem.ny, r0 + kBlock); ++r)
+        for (int col = c0; col < std::min(dem.nx, c0 + kBlock); ++col) {
+          const double z = dem.z[static_cast<size_t>(r) * dem.nx + col];
+          if (!std::isfinite(z)) continue;
+          const double x = dem.x_ll + (col + 0.5) * dem.cell, y = dem.y_ll + (dem.ny - 1 - r + 0.5) * dem.cell;
+          g->offset.emplace_back(static_cast<float>(x - start.x()), static_cast<float>(y - start.y()));
+          g->depth.push_back(static_cast<float>(z));
+          g->var.push_back(var);
+        }
+      if (g->size() == 0) continue;
+      // One step per entry, a millisecond apart before the start (the
+      // trajectory output skips them).
+      RecordStep(Time::FromSeconds(c.start.t.seconds() - 1e-3 * (blocks - block)));
+      ParticleHistory::PingPlace place;
+      place.cloud_mean = start.cast<float>();
+      place.cloud_radius_m = 1e-3f;
+      place.dr = start.cast<float>();
+      history_.AddPing(g, place);
+      ++prior_steps_;
+    }
   return Status::Ok();
 }
 
@@ -77,7 +124,7 @@ Status RbpfBackendBase::Finish(BackendResult* result) {
   while (history_.inserted() < history_.pings()) InsertPing(history_.inserted());
   const int best = SelectParticle();
   const std::vector<Eigen::Vector2f> path = history_.Path(tree_, tree_.leaf(best));
-  for (size_t k = 0; k < steps_.size(); ++k) {
+  for (size_t k = prior_steps_; k < steps_.size(); ++k) {
     const Step& st = steps_[k];
     Eigen::Matrix2d cov;
     cov << st.cov[0], st.cov[1], st.cov[1], st.cov[2];

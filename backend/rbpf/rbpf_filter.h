@@ -50,6 +50,12 @@ struct RbpfOptions {
   std::string final_selection = "offline";  // offline | online | weight
   int offline_candidates = 8;             // best-weighted particles scored by Algorithm 5
   double snapshot_interval_s = 60.0;      // particle-cloud snapshots for reports (0: none)
+  // Prior map (seed 001 §3.3): an ESRI ASCII grid of seabed depth (m, down;
+  // the map.asc a run writes) in the dataset's world frame, entered as the
+  // first entries of the shared log, owned by the root of the ancestry
+  // tree, so every particle inherits it. Empty: none.
+  std::string prior_map;
+  double prior_map_std_m = 0.2;           // depth std of each prior cell, m
   template <class B> void Bind(B& b) {
     b.Field("particles", &particles);
     b.Field("resampling", &resampling);
@@ -64,6 +70,8 @@ struct RbpfOptions {
     b.Field("final_selection", &final_selection);
     b.Field("offline_candidates", &offline_candidates);
     b.Field("snapshot_interval_s", &snapshot_interval_s);
+    b.Field("prior_map", &prior_map);
+    b.Field("prior_map_std_m", &prior_map_std_m);
   }
   // Error naming the config key when a value is out of range.
   Status Validate(const YamlMap& config) const;
@@ -122,6 +130,7 @@ class RbpfBackendBase : public Backend, private AncestryTree::Listener {
   void Resample(const std::vector<double>& w);
   void InsertPing(int p);
   void RecordStep(Time t);
+  Status AddPriorMap(const BackendContext& c);
   int SelectParticle();
   // Tree listener: the map first (it reads the segments), then the history.
   void Merge(AncestryTree::Node child, AncestryTree::Node into) override;
@@ -149,6 +158,7 @@ class RbpfBackendBase : public Backend, private AncestryTree::Listener {
   Eigen::Vector3d rpy_ = Eigen::Vector3d::Zero();
   double yaw_ = 0, depth_ = 0, depth_std_ = 0;
   std::vector<Step> steps_;
+  int prior_steps_ = 0;  // the first steps hold the prior map's log entries
   std::vector<CloudSnapshot> clouds_;
   std::vector<float> loglik_, diff_;
   std::vector<int> counts_;

@@ -163,6 +163,9 @@ Status LoadAsc(const std::string& path, Dem* dem) {
   int ncols = -1, nrows = -1;
   double nodata = std::numeric_limits<double>::quiet_NaN();
   bool has_nodata = false;
+  double xll = 0, yll = 0, cellsize = 1;
+  bool xcenter = false, ycenter = false;
+  int georef = 0;
   // Header lines "key value".
   std::streampos data_start;
   while (true) {
@@ -187,6 +190,9 @@ Status LoadAsc(const std::string& path, Dem* dem) {
     if (!ParseDouble(val, &v)) return Status::InvalidInput(Where(path, ln, key) + "not a number: '" + val + "'");
     if (k == "ncols") ncols = static_cast<int>(v);
     if (k == "nrows") nrows = static_cast<int>(v);
+    if (k == "xllcorner" || k == "xllcenter") xll = v, xcenter = k == "xllcenter", ++georef;
+    if (k == "yllcorner" || k == "yllcenter") yll = v, ycenter = k == "yllcenter", ++georef;
+    if (k == "cellsize") cellsize = v, ++georef;
     if (k == "nodata_value") {
       nodata = v;
       has_nodata = true;
@@ -195,6 +201,10 @@ Status LoadAsc(const std::string& path, Dem* dem) {
   if (ncols < 2 || nrows < 2) return Status::InvalidInput(path + ": ESRI grid needs ncols and nrows >= 2");
   dem->nx = ncols;
   dem->ny = nrows;
+  dem->georeferenced = georef == 3 && cellsize > 0;
+  dem->cell = cellsize;
+  dem->x_ll = xcenter ? xll - cellsize / 2 : xll;
+  dem->y_ll = ycenter ? yll - cellsize / 2 : yll;
   dem->z.clear();
   dem->z.reserve(static_cast<size_t>(ncols) * nrows);
   while (std::getline(in, line)) {

@@ -18,14 +18,16 @@ backends=$(tail -n +2 "$T/cmp/summary.csv" | cut -d, -f1 | sort -u | wc -l)
 [ "$backends" -ge 4 ] || { echo "FAIL: only $backends backends"; exit 1; }
 # The header row and one row per backend and metric, with mean, std, runs.
 head -1 "$T/cmp/summary.csv" | grep -qx 'backend,metric,mean,std,runs' || { echo "FAIL: summary.csv header"; exit 1; }
-grep -q '^rbpf-grid,registration_error_m,' "$T/cmp/summary.csv" || { echo "FAIL: no rbpf-grid registration error"; exit 1; }
+for b in rbpf-grid rbpf-traj; do
+  grep -q "^$b,registration_error_m," "$T/cmp/summary.csv" || { echo "FAIL: no $b registration error"; exit 1; }
+done
 grep -q 'report: ' "$T/compare.out" || { echo "FAIL: compare did not print where the report is"; exit 1; }
 # The report is self-contained: no scripts, no external resources.
 if grep -Eq '<script|src="http|href="http|@import' "$T/cmp/report.html"; then echo "FAIL: report not self-contained"; exit 1; fi
 expected=$(grep -o '<figure id="plot-[a-z0-9-]*"' "$T/cmp/report.html" | sort -u)
 n=$(echo "$expected" | grep -c plot-)
 [ "$n" -ge 5 ] || { echo "FAIL: only $n plots"; exit 1; }
-for id in trajectories error-over-time error-histogram ate registration runtime memory registration-histogram clouds-rbpf-grid map-rbpf-grid regerr-dr; do
+for id in trajectories error-over-time error-histogram ate registration runtime memory registration-histogram clouds-rbpf-grid map-rbpf-grid clouds-rbpf-traj map-rbpf-traj regerr-dr; do
   echo "$expected" | grep -q "\"plot-$id\"" || { echo "FAIL: plot-$id missing"; exit 1; }
 done
 # Render in headless Chromium; every figure must be in the rendered DOM

@@ -36,3 +36,11 @@ printf "backends:\n  rbpf-grid: {particles: 640, cell_m: 2}\n" > "$W/n640.yaml"
 grep -E '"(ate_rmse_m|registration_error_m|runtime_s|peak_rss_mb|map_peak_mb|resamplings)"' "$W/run-11h.json"
 grep -E 'Elapsed|Maximum resident' "$W/run-11h.time"
 grep -E '"(ate_rmse_m|registration_error_m)"' "$W/run-11h-dr/metrics.json"
+# rbpf-traj (trajectory maps + GP regression, seed 001) on the same 11-hour
+# survey, N = 640, beside rbpf-grid (memory against time, Fig. 9b).
+printf "backends:\n  rbpf-traj: {particles: 640}\n" > "$W/traj640.yaml"
+/usr/bin/time -v "$A" run --dataset "$W/survey-11h" --backend rbpf-traj --threads 2 --config "$W/traj640.yaml" \
+  --out "$W/run-traj-11h" > "$W/run-traj-11h.json" 2> "$W/run-traj-11h.time"
+grep -E '"(ate_rmse_m|registration_error_m|runtime_s|peak_rss_mb|peak_rss_run_mb|map_peak_mb|history_mb|resamplings|gp_fits|gp_fit_cache_hits)"' \
+  "$W/run-traj-11h.json"
+grep -E 'Elapsed|Maximum resident' "$W/run-traj-11h.time"
