@@ -11,7 +11,9 @@
 //   ping: weighting is a loop closure, §3.5) within tau_train * l of the
 //   test locations. They are gathered per square tile of side l, from the
 //   soundings within tau_train * l of the tile, so every test point in the
-//   tile has at least the paper's training subset.
+//   tile has at least the paper's training subset (a point that the
+//   translation between runs moves off its tile, by at most
+//   tau_train * l / 2, keeps at least half of that reach).
 // - A particle's old soundings sit where its trajectory put them. Over a
 //   run of consecutive old pings, particles whose positions differ from the
 //   dead-reckoned ones by one translation (within rigid_tolerance_m) see

@@ -8,14 +8,22 @@
 # RBPFs select their final particle online (histograms), as in the paper's
 # reduced-overlap runs. Writes WORKDIR/overlap.csv and
 # docs/img/overlap_study.svg (a plot like Fig. 21).
-# Usage: overlap_study.sh [WORKDIR] [RUNS]
+# With a third argument CROSS_LINES (e.g. 0) the survey has that many cross
+# lines (default 1: the cross line revisits every trackline whatever the
+# trimming); the plot is then docs/img/overlap_study_crossN.svg.
+# Usage: overlap_study.sh [WORKDIR] [RUNS] [CROSS_LINES]
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 A="$ROOT/build/auvslam"
 W=${1:-/tmp/auvslam-overlap}
 RUNS=${2:-4}
+CROSS=${3:-}
+SVG="$ROOT/docs/img/overlap_study.svg"
+MISSION=""
+if [ -n "$CROSS" ]; then MISSION="mission: {cross_lines: $CROSS}"; SVG="$ROOT/docs/img/overlap_study_cross$CROSS.svg"; fi
 mkdir -p "$W"
-"$A" simulate --scenario bathy-survey --seed 1 --out "$W/full" > /dev/null 2>&1
+printf "%s\n" "$MISSION" > "$W/full.yaml"
+"$A" simulate --scenario bathy-survey --seed 1 --config "$W/full.yaml" --out "$W/full" > /dev/null 2>&1
 cat > "$W/run.yaml" <<CFG
 backends:
   rbpf-traj: {final_selection: online}
@@ -25,7 +33,7 @@ echo "overlap_m,backend,seed,registration_error_m,ate_rmse_m" > "$W/overlap.csv"
 for ov in full 11.5 4 0 -1; do
   if [ "$ov" = full ]; then ds="$W/full"; else
     ds="$W/trim$ov"
-    printf "sensors: {multibeam: {trim_swath: true, swath_overlap_m: %s}}\n" "$ov" > "$W/trim$ov.yaml"
+    printf "sensors: {multibeam: {trim_swath: true, swath_overlap_m: %s}}\n%s\n" "$ov" "$MISSION" > "$W/trim$ov.yaml"
     "$A" simulate --scenario bathy-survey --seed 1 --config "$W/trim$ov.yaml" --out "$ds" > /dev/null 2>&1
   fi
   "$A" compare --dataset "$ds" --out "$W/cmp$ov" --backends dr,fused-dr,rbpf-grid,rbpf-traj --runs "$RUNS" \
@@ -40,7 +48,11 @@ for ov in full 11.5 4 0 -1; do
   done
   echo "overlap $ov done"
 done
-python3 "$ROOT/tools/bench/plot_overlap.py" "$W/overlap.csv" "$ROOT/docs/img/overlap_study.svg"
+# The ground truth's own map (the floor any navigation can reach).
+gt=$("$A" eval --estimate "$W/full/groundtruth.tum" --reference "$W/full/groundtruth.tum" --dataset "$W/full" |
+  grep -o '"registration_error_m": *[0-9.e-]*' | grep -o '[0-9.e-]*$')
+echo "ground truth registration error: $gt"
+python3 "$ROOT/tools/bench/plot_overlap.py" "$W/overlap.csv" "$SVG" "$gt"
 python3 - "$W/overlap.csv" <<'PY'
 import csv, sys, statistics as st
 rows = list(csv.DictReader(open(sys.argv[1])))

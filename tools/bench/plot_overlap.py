@@ -2,7 +2,7 @@
 """Plots overlap_study.sh's CSV like seed 001 Fig. 21: map registration
 error (on the untrimmed swaths) of every run against the swath overlap the
 filters saw, one column of points per backend. Standard library only.
-Usage: plot_overlap.py overlap.csv out.svg"""
+Usage: plot_overlap.py overlap.csv out.svg [GROUND_TRUTH_ERROR]"""
 import csv
 import sys
 
@@ -11,6 +11,9 @@ overlaps = list(dict.fromkeys(r["overlap_m"] for r in rows))
 backends = ["dr", "fused-dr", "rbpf-grid", "rbpf-traj"]
 colours = {"dr": "#888888", "fused-dr": "#1f77b4", "rbpf-grid": "#2ca02c", "rbpf-traj": "#d62728"}
 vals = [float(r["registration_error_m"]) for r in rows]
+truth = float(sys.argv[3]) if len(sys.argv) > 3 else None
+if truth is not None:
+    vals.append(truth)
 lo, hi = min(vals), max(vals)
 pad = 0.1 * (hi - lo or 1)
 lo, hi = lo - pad, hi + pad
@@ -24,6 +27,9 @@ for k in range(6):
     v = lo + (hi - lo) * k / 5
     out.append(f'<line x1="{L}" x2="{W-R}" y1="{y(v):.1f}" y2="{y(v):.1f}" stroke="#eee"/>')
     out.append(f'<text x="{L-6}" y="{y(v)+4:.1f}" text-anchor="end">{v:.3f}</text>')
+if truth is not None:
+    out.append(f'<line x1="{L}" x2="{W-R}" y1="{y(truth):.1f}" y2="{y(truth):.1f}" stroke="black" stroke-dasharray="5,4"/>')
+    out.append(f'<text x="{W-R-4}" y="{y(truth)-4:.1f}" text-anchor="end">ground truth {truth:.4f} m</text>')
 out.append(f'<text x="16" y="{(H-B+T)/2}" transform="rotate(-90 16 {(H-B+T)/2})" text-anchor="middle">registration error, m</text>')
 for i, ov in enumerate(overlaps):
     x0 = L + slot * i
