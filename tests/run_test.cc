@@ -176,64 +176,72 @@ TEST(RunCommand, DrAndFusedDrOnTheSample) {
   fs::remove_all(base);
 }
 
+// Runs of backends on the default bathy-survey (dataset seed 1) in a
+// temporary folder: metrics.json and trajectory.tum of a backend run with
+// a number of threads.
+class BathyRuns {
+ public:
+  explicit BathyRuns(const std::string& name)
+      : base_(fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()))) {
+    fs::remove_all(base_);
+    ok_ = Sh("simulate --scenario bathy-survey --seed 1 --out " + (base_ / "bathy").string()).code == 0;
+  }
+  ~BathyRuns() { fs::remove_all(base_); }
+  bool ok() const { return ok_; }
+  nlohmann::json Metrics(const std::string& backend, int threads) const {
+    const std::string out = Out(backend, threads);
+    const Ran r = Sh("run --dataset " + (base_ / "bathy").string() + " --backend " + backend + " --threads " +
+                     std::to_string(threads) + " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in);
+  }
+  std::string Trajectory(const std::string& backend, int threads) const {
+    std::ifstream in(Out(backend, threads) + "/trajectory.tum");
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+
+ private:
+  std::string Out(const std::string& backend, int threads) const {
+    return (base_ / (backend + std::to_string(threads))).string();
+  }
+  fs::path base_;
+  bool ok_ = false;
+};
+
 // BPSLAM grid on the default bathy-survey (seed 1): better than dead
 // reckoning in ATE (at most half) and in map registration error, and the
 // same result whatever the number of threads.
 TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
-  const fs::path base = fs::temp_directory_path() / ("auvslam_rbpf_" + std::to_string(::getpid()));
-  fs::remove_all(base);
-  const std::string ds = (base / "bathy").string();
-  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --out " + ds).code, 0);
-  auto metrics = [&](const std::string& backend, int threads) {
-    const std::string out = (base / (backend + std::to_string(threads))).string();
-    const Ran r = Sh("run --dataset " + ds + " --backend " + backend + " --threads " + std::to_string(threads) +
-                     " --out " + out);
-    EXPECT_EQ(r.code, 0) << r.out;
-    std::ifstream in(out + "/metrics.json");
-    return nlohmann::json::parse(in);
-  };
-  const nlohmann::json dr = metrics("dr", 1), pf1 = metrics("rbpf-grid", 1), pf2 = metrics("rbpf-grid", 2);
+  const BathyRuns runs("auvslam_rbpf");
+  ASSERT_TRUE(runs.ok());
+  const nlohmann::json dr = runs.Metrics("dr", 1), pf1 = runs.Metrics("rbpf-grid", 1), pf2 = runs.Metrics("rbpf-grid", 2);
   EXPECT_LT(pf1["ate_rmse_m"].get<double>(), 0.5 * dr["ate_rmse_m"].get<double>());
   EXPECT_LT(pf1["registration_error_m"].get<double>(), dr["registration_error_m"].get<double>());
   EXPECT_GT(pf1["resamplings"].get<double>(), 0);
   // Thread-count independence: identical trajectories.
-  std::ifstream a((base / "rbpf-grid1" / "trajectory.tum").string()), b((base / "rbpf-grid2" / "trajectory.tum").string());
-  const std::string ta((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
-  const std::string tb((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+  const std::string ta = runs.Trajectory("rbpf-grid", 1);
   EXPECT_FALSE(ta.empty());
-  EXPECT_EQ(ta, tb);
+  EXPECT_EQ(ta, runs.Trajectory("rbpf-grid", 2));
   EXPECT_EQ(pf1["ate_rmse_m"], pf2["ate_rmse_m"]);
-  fs::remove_all(base);
 }
 
 // rbpf-traj on the default bathy-survey: its map is more self-consistent
 // than dead reckoning's and its trajectory closer to the truth, it
 // resamples, and its result does not depend on the thread count.
 TEST(RunCommand, RbpfTrajImprovesTheMapAndIsThreadIndependent) {
-  const fs::path base = fs::temp_directory_path() / ("auvslam_traj_" + std::to_string(::getpid()));
-  fs::remove_all(base);
-  const std::string ds = (base / "bathy").string();
-  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --out " + ds).code, 0);
-  auto metrics = [&](const std::string& backend, int threads) {
-    const std::string out = (base / (backend + std::to_string(threads))).string();
-    const Ran r = Sh("run --dataset " + ds + " --backend " + backend + " --threads " + std::to_string(threads) +
-                     " --out " + out);
-    EXPECT_EQ(r.code, 0) << r.out;
-    std::ifstream in(out + "/metrics.json");
-    return nlohmann::json::parse(in);
-  };
-  const nlohmann::json dr = metrics("dr", 1), pf1 = metrics("rbpf-traj", 1), pf2 = metrics("rbpf-traj", 2);
+  const BathyRuns runs("auvslam_traj");
+  ASSERT_TRUE(runs.ok());
+  const nlohmann::json dr = runs.Metrics("dr", 1), pf1 = runs.Metrics("rbpf-traj", 1);
+  runs.Metrics("rbpf-traj", 2);
   EXPECT_LT(pf1["registration_error_m"].get<double>(), dr["registration_error_m"].get<double>());
   EXPECT_LT(pf1["ate_rmse_m"].get<double>(), dr["ate_rmse_m"].get<double>());
   EXPECT_GT(pf1["resamplings"].get<double>(), 0);
   EXPECT_GT(pf1["gp_fits"].get<double>(), 0);
   EXPECT_GT(pf1["raytraced_fraction"].get<double>(), 0.9);
-  std::ifstream a((base / "rbpf-traj1" / "trajectory.tum").string()), b((base / "rbpf-traj2" / "trajectory.tum").string());
-  const std::string ta((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
-  const std::string tb((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+  const std::string ta = runs.Trajectory("rbpf-traj", 1);
   EXPECT_FALSE(ta.empty());
-  EXPECT_EQ(ta, tb);
-  fs::remove_all(base);
+  EXPECT_EQ(ta, runs.Trajectory("rbpf-traj", 2));
 }
 
 // A prior map (seed 001 §3.3) lets the filter localize on a first pass
