@@ -47,7 +47,6 @@ Status RbpfOptions::Validate(const YamlMap& config) const {
 
 Status RbpfBackendBase::StartFilter(const std::string& name, const BackendContext& c, const RbpfOptions& options,
                                     std::unique_ptr<ParticleMap> map) {
-  name_ = name;
   o_ = options;
   if (Status s = o_.Validate(c.config); !s.ok()) return s;
   ParseResamplingScheme(o_.resampling, &scheme_);

@@ -96,18 +96,14 @@ class RbpfBackendBase : public Backend, private AncestryTree::Listener {
   // Extra counters for the summary.
   virtual void AddCounters(std::map<std::string, double>* counters) const { (void)counters; }
 
-  const std::string& name() const { return name_; }
   const RbpfOptions& options() const { return o_; }
   ParticleHistory& history() { return history_; }
   const ParticleHistory& history() const { return history_; }
-  const AncestryTree& tree() const { return tree_; }
-  ParticleMap* map() { return map_.get(); }
   const SensorMount& mount() const { return mount_; }
   const Eigen::Matrix3d& mount_rotation() const { return R_mount_; }
   const Eigen::Vector3d& rpy() const { return rpy_; }
   double depth() const { return depth_; }
   double depth_std() const { return depth_std_; }
-  int threads() const { return threads_; }
 
  private:
   struct Step {
@@ -138,7 +134,6 @@ class RbpfBackendBase : public Backend, private AncestryTree::Listener {
   void Settle() override;
   void Relabel(const std::vector<AncestryTree::Node>& new_id) override;
 
-  std::string name_;
   RbpfOptions o_;
   ResamplingScheme scheme_ = ResamplingScheme::kSystematic;
   SensorMount mount_;
