@@ -12,9 +12,11 @@ add_library(auvslam_backend STATIC
   posegraph/pose_graph.cc
   posegraph/solver.cc
   rbpf/dp_grid_map.cc
+  rbpf/dp_occupancy_map.cc
   rbpf/particle_history.cc
   rbpf/rbpf_filter.cc
   rbpf/rbpf_grid_backend.cc
+  rbpf/rbpf_occ_backend.cc
   rbpf/rbpf_traj_backend.cc
   rbpf/trajectory_map.cc)
 target_link_libraries(auvslam_backend PUBLIC auvslam_frontend Ceres::ceres)

@@ -13,6 +13,13 @@ void ParticleHistory::Record(Node leaf, const Eigen::Vector2f& xy) {
   else s.xy.push_back(xy);
 }
 
+void ParticleHistory::Record(Node leaf, const Eigen::Vector2f& xy, float yaw_rad) {
+  Record(leaf, xy);
+  Segment& s = seg_[leaf];
+  s.yaw.resize(s.xy.size());
+  s.yaw.back() = yaw_rad;
+}
+
 int ParticleHistory::AddPing(std::shared_ptr<const PingGeometry> ping, const PingPlace& place) {
   pings_.push_back(std::move(ping));
   place_.push_back(place);
@@ -35,13 +42,16 @@ void ParticleHistory::Merge(Node child, Node into) {
   Segment& p = At(into);
   if (p.xy.empty()) p.first_step = c.first_step;
   p.xy.insert(p.xy.end(), c.xy.begin(), c.xy.end());
+  p.yaw.insert(p.yaw.end(), c.yaw.begin(), c.yaw.end());
   std::vector<Eigen::Vector2f>().swap(c.xy);
+  std::vector<float>().swap(c.yaw);
   c.first_step = 0;
 }
 
 void ParticleHistory::Remove(Node node) {
   Segment& s = At(node);
   std::vector<Eigen::Vector2f>().swap(s.xy);
+  std::vector<float>().swap(s.yaw);
   s.first_step = 0;
 }
 
@@ -74,26 +84,37 @@ void ParticleHistory::PositionsAt(const AncestryTree& tree, Node leaf, const std
   }
 }
 
-std::vector<Eigen::Vector2f> ParticleHistory::Path(const AncestryTree& tree, Node leaf) const {
+template <class T>
+std::vector<T> ParticleHistory::Concatenate(const AncestryTree& tree, Node leaf,
+                                           std::vector<T> Segment::*channel, const T& zero) const {
   std::vector<Node> lineage = tree.Path(leaf);
   std::reverse(lineage.begin(), lineage.end());
-  std::vector<Eigen::Vector2f> path;
+  std::vector<T> path;
   path.reserve(steps());
   for (Node n : lineage) {
     if (static_cast<size_t>(n) >= seg_.size() || seg_[n].xy.empty()) continue;
     const Segment& s = seg_[n];
-    if (s.first_step > path.size()) path.resize(s.first_step, path.empty() ? Eigen::Vector2f::Zero() : path.back());
+    const std::vector<T>& v = s.*channel;
+    if (s.first_step > path.size()) path.resize(s.first_step, path.empty() ? zero : path.back());
     path.resize(s.first_step);
-    path.insert(path.end(), s.xy.begin(), s.xy.end());
+    path.insert(path.end(), v.begin(), v.end());
   }
-  path.resize(steps(), path.empty() ? Eigen::Vector2f::Zero() : path.back());
+  path.resize(steps(), path.empty() ? zero : path.back());
   return path;
+}
+
+std::vector<Eigen::Vector2f> ParticleHistory::Path(const AncestryTree& tree, Node leaf) const {
+  return Concatenate(tree, leaf, &Segment::xy, Eigen::Vector2f::Zero().eval());
+}
+
+std::vector<float> ParticleHistory::YawPath(const AncestryTree& tree, Node leaf) const {
+  return Concatenate(tree, leaf, &Segment::yaw, 0.0f);
 }
 
 size_t ParticleHistory::MemoryBytes() const {
   size_t b = seg_.capacity() * sizeof(Segment) + step_ping_.capacity() * 4 + ping_step_.capacity() * 4 +
              place_.capacity() * sizeof(PingPlace);
-  for (const Segment& s : seg_) b += s.xy.capacity() * sizeof(Eigen::Vector2f);
+  for (const Segment& s : seg_) b += s.xy.capacity() * sizeof(Eigen::Vector2f) + s.yaw.capacity() * sizeof(float);
   for (const auto& p : pings_) b += p->size() * 16 + sizeof(PingGeometry);
   return b;
 }

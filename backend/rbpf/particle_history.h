@@ -40,6 +40,9 @@ class ParticleHistory {
   // Records the position of `leaf` at the current (last) step; a second call
   // at the same step replaces it.
   void Record(Node leaf, const Eigen::Vector2f& xy);
+  // The same with a heading (filters whose particles hold [x, y, psi]; use
+  // one form or the other for a whole run).
+  void Record(Node leaf, const Eigen::Vector2f& xy, float yaw_rad);
   // Logs a ping taken at the current step; returns its index.
   int AddPing(std::shared_ptr<const PingGeometry> ping, const PingPlace& place = PingPlace());
   const PingPlace& place(int k) const { return place_[k]; }
@@ -55,6 +58,10 @@ class ParticleHistory {
   Eigen::Vector2f PositionAt(Node owner, uint32_t step) const {
     const Segment& s = seg_[owner];
     return s.xy[step - s.first_step];
+  }
+  float YawAt(Node owner, uint32_t step) const {
+    const Segment& s = seg_[owner];
+    return s.yaw[step - s.first_step];
   }
   // Calls f(ping index, position) for every inserted ping in `node`'s segment.
   template <class F>
@@ -77,13 +84,19 @@ class ParticleHistory {
                    Eigen::Vector2f* out) const;
   // Position at every step of the particle with leaf `leaf`.
   std::vector<Eigen::Vector2f> Path(const AncestryTree& tree, Node leaf) const;
+  // Heading at every step (runs recorded with headings).
+  std::vector<float> YawPath(const AncestryTree& tree, Node leaf) const;
   size_t MemoryBytes() const;
 
  private:
   struct Segment {
     uint32_t first_step = 0;
     std::vector<Eigen::Vector2f> xy;
+    std::vector<float> yaw;  // empty unless recorded with headings
   };
+  // One channel of the segments along `leaf`'s lineage, root first.
+  template <class T>
+  std::vector<T> Concatenate(const AncestryTree& tree, Node leaf, std::vector<T> Segment::*channel, const T& zero) const;
   Segment& At(Node n) {
     if (static_cast<size_t>(n) >= seg_.size()) seg_.resize(n + 1);
     return seg_[n];
