@@ -176,17 +176,17 @@ TEST(RunCommand, DrAndFusedDrOnTheSample) {
   fs::remove_all(base);
 }
 
-// Runs of backends on the default bathy-survey (dataset seed 1) in a
+// Runs of backends on a default simulated scenario (dataset seed 1) in a
 // temporary folder: metrics.json and trajectory.tum of a backend run with
 // a number of threads.
-class BathyRuns {
+class SimRuns {
  public:
-  explicit BathyRuns(const std::string& name)
+  explicit SimRuns(const std::string& name, const std::string& scenario = "bathy-survey")
       : base_(fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()))) {
     fs::remove_all(base_);
-    ok_ = Sh("simulate --scenario bathy-survey --seed 1 --out " + (base_ / "bathy").string()).code == 0;
+    ok_ = Sh("simulate --scenario " + scenario + " --seed 1 --out " + (base_ / "bathy").string()).code == 0;
   }
-  ~BathyRuns() { fs::remove_all(base_); }
+  ~SimRuns() { fs::remove_all(base_); }
   bool ok() const { return ok_; }
   nlohmann::json Metrics(const std::string& backend, int threads) const {
     const std::string out = Out(backend, threads);
@@ -213,7 +213,7 @@ class BathyRuns {
 // reckoning in ATE (at most half) and in map registration error, and the
 // same result whatever the number of threads.
 TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
-  const BathyRuns runs("auvslam_rbpf");
+  const SimRuns runs("auvslam_rbpf");
   ASSERT_TRUE(runs.ok());
   const nlohmann::json dr = runs.Metrics("dr", 1), pf1 = runs.Metrics("rbpf-grid", 1), pf2 = runs.Metrics("rbpf-grid", 2);
   EXPECT_LT(pf1["ate_rmse_m"].get<double>(), 0.5 * dr["ate_rmse_m"].get<double>());
@@ -230,7 +230,7 @@ TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
 // than dead reckoning's and its trajectory closer to the truth, it
 // resamples, and its result does not depend on the thread count.
 TEST(RunCommand, RbpfTrajImprovesTheMapAndIsThreadIndependent) {
-  const BathyRuns runs("auvslam_traj");
+  const SimRuns runs("auvslam_traj");
   ASSERT_TRUE(runs.ok());
   const nlohmann::json dr = runs.Metrics("dr", 1), pf1 = runs.Metrics("rbpf-traj", 1);
   runs.Metrics("rbpf-traj", 2);
@@ -242,6 +242,54 @@ TEST(RunCommand, RbpfTrajImprovesTheMapAndIsThreadIndependent) {
   const std::string ta = runs.Trajectory("rbpf-traj", 1);
   EXPECT_FALSE(ta.empty());
   EXPECT_EQ(ta, runs.Trajectory("rbpf-traj", 2));
+}
+
+// rbpf-occ on the default harbor-fls: at most half dead reckoning's ATE
+// (the walls it maps are revisited on every lap), the improved proposal in
+// use, resampling, and the same result whatever the number of threads.
+TEST(RunCommand, RbpfOccBeatsDeadReckoningOnHarborFlsAndIsThreadIndependent) {
+  const SimRuns runs("auvslam_occ", "harbor-fls");
+  ASSERT_TRUE(runs.ok());
+  const nlohmann::json dr = runs.Metrics("dr", 1), pf1 = runs.Metrics("rbpf-occ", 1);
+  runs.Metrics("rbpf-occ", 2);
+  EXPECT_LT(pf1["ate_rmse_m"].get<double>(), 0.5 * dr["ate_rmse_m"].get<double>());
+  EXPECT_GT(pf1["resamplings"].get<double>(), 0);
+  EXPECT_GT(pf1["improved_proposals"].get<double>(), pf1["motion_proposals"].get<double>());
+  EXPECT_GT(pf1["map_entries"].get<double>(), 1000);
+  const std::string ta = runs.Trajectory("rbpf-occ", 1);
+  EXPECT_FALSE(ta.empty());
+  EXPECT_EQ(ta, runs.Trajectory("rbpf-occ", 2));
+}
+
+// rbpf-occ on real laser scans: the bundled excerpt of the Intel log (41
+// scans) with seeded odometry noise; its trajectory is closer to the
+// reference than dead reckoning's (SE(2)-aligned: the global heading of a
+// laser map is unobservable).
+TEST(RunCommand, RbpfOccOnRealLaserScans) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_occ_intel_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  const std::string data = (base / "intel").string();
+  ASSERT_EQ(Sh("import --format carmen --in " + std::string(AUVSLAM_SOURCE_DIR) +
+               "/tests/data/import/carmen/intel-excerpt.log --reference flaser --odometry-noise 1 --out " + data)
+                .code,
+            0);
+  auto ate = [&](const std::string& backend) {
+    const std::string out = (base / backend).string();
+    const Ran r = Sh("run --dataset " + data + " --backend " + backend + " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in)["ate_rmse_se2_m"].get<double>();
+  };
+  const double dr = ate("dr"), pf = ate("rbpf-occ");
+  EXPECT_LT(pf, 0.6 * dr) << "rbpf-occ " << pf << " dr " << dr;
+  // A bad option is refused, naming it, with no output.
+  const std::string cfg = (base / "bad.yaml").string();
+  std::ofstream(cfg) << "backends:\n  rbpf-occ: {p_hit: 0.3}\n";
+  const Ran bad = Sh("run --dataset " + data + " --backend rbpf-occ --config " + cfg + " --out " + (base / "bad").string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("p_hit"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(base / "bad"));
+  fs::remove_all(base);
 }
 
 // A prior map (seed 001 §3.3) lets the filter localize on a first pass

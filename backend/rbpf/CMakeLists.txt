@@ -1,2 +1,3 @@
 auvslam_test(dp_grid_map_test auvslam_backend)
 auvslam_test(trajectory_map_test auvslam_backend)
+auvslam_test(dp_occupancy_map_test auvslam_backend)
