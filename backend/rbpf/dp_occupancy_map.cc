@@ -47,9 +47,15 @@ DpOccupancyMap::Cell* DpOccupancyMap::FindOrCreate(int i, int j) {
 }
 
 const DpOccupancyMap::Entry* DpOccupancyMap::Deepest(const AncestryTree& tree, Node node, const Cell& c) {
-  // Ids grow with depth: the lineage's last entry is its deepest.
-  for (auto it = c.e.rbegin(); it != c.e.rend(); ++it)
+  // Ids grow with depth: the lineage's last entry is its deepest, and no
+  // entry of a larger id than `node` is in its lineage.
+  auto end = c.e.end();
+  if (!c.e.empty() && c.e.back().node > node)
+    end = std::upper_bound(c.e.begin(), c.e.end(), node, [](Node n, const Entry& e) { return n < e.node; });
+  for (auto it = end; it != c.e.begin();) {
+    --it;
     if (tree.IsAncestorOrSelf(it->node, node)) return &*it;
+  }
   return nullptr;
 }
 
@@ -124,35 +130,52 @@ void DpOccupancyMap::InsertMany(const AncestryTree& tree, const std::vector<std:
   const int T = std::max(1, threads);
   const size_t O = owners.size();
   if (stamp_.size() < static_cast<size_t>(T)) stamp_.resize(T), serial_.resize(T, 0);
-  // Each owner's updates (independent of the thread count).
-  std::vector<std::vector<Update>> lists(O);
+  // The directory covers every cell a beam can reach (no growth in threads).
+  double reach = 0;
+  for (const auto& e : scan.end_body) reach = std::max(reach, e.norm());
+  int i0 = std::numeric_limits<int>::max(), j0 = i0, i1 = std::numeric_limits<int>::min(), j1 = i1;
+  for (const auto& [node, pose] : owners) {
+    int a, b, c, d;
+    CellOf(pose.translation() - Eigen::Vector2d::Constant(reach + o_.cell_m), &a, &b);
+    CellOf(pose.translation() + Eigen::Vector2d::Constant(reach + o_.cell_m), &c, &d);
+    i0 = std::min(i0, a), j0 = std::min(j0, b), i1 = std::max(i1, c), j1 = std::max(j1, d);
+  }
+  Reserve(i0, j0, i1, j1);
+  // Each owner's updates (independent of the thread count), with the cells
+  // of existing tiles; missing tiles are created afterwards, serially.
+  if (lists_.size() < O) lists_.resize(O);
+  std::vector<char> missing(O, 0);
   ParallelFor(T, T, [&](int tb, int te) {
     for (int t = tb; t < te; ++t)
-      for (size_t o = t; o < O; o += T) ScanUpdates(owners[o].second, scan, &lists[o], &stamp_[t], &serial_[t]);
+      for (size_t o = t; o < O; o += T) {
+        ScanUpdates(owners[o].second, scan, &lists_[o], &stamp_[t], &serial_[t]);
+        for (Update& u : lists_[o]) {
+          u.cell = const_cast<Cell*>(Find(u.i, u.j));
+          if (!u.cell) missing[o] = 1;
+        }
+      }
   });
-  int i0 = std::numeric_limits<int>::max(), j0 = i0, i1 = std::numeric_limits<int>::min(), j1 = i1;
-  for (const auto& l : lists)
-    for (const Update& u : l) i0 = std::min(i0, u.i), i1 = std::max(i1, u.i), j0 = std::min(j0, u.j), j1 = std::max(j1, u.j);
-  if (i1 < i0) return;
-  Reserve(i0, j0, i1, j1);
-  for (auto& l : lists)
-    for (Update& u : l) u.cell = FindOrCreate(u.i, u.j);  // tiles are created here, not in the threads
+  for (size_t o = 0; o < O; ++o)
+    if (missing[o])
+      for (Update& u : lists_[o])
+        if (!u.cell) u.cell = FindOrCreate(u.i, u.j);
   for (const auto& [node, pose] : owners) CellsOf(node);
+  const int A = apply_threads_ > 0 ? std::min(T, apply_threads_) : T;
   // Per thread and owner: the cells where the owner got a new entry.
-  std::vector<std::vector<Cell*>> added(static_cast<size_t>(T) * O);
-  std::vector<long> count(T, 0);
-  ParallelFor(T, T, [&](int tb, int te) {
+  std::vector<std::vector<Cell*>> added(static_cast<size_t>(A) * O);
+  std::vector<long> count(A, 0);
+  ParallelFor(A, A, [&](int tb, int te) {
     for (int t = tb; t < te; ++t)
       for (size_t o = 0; o < O; ++o)
-        for (const Update& u : lists[o]) {
+        for (const Update& u : lists_[o]) {
           // Blocks of 16 x 16 cells are dealt to the threads like a
           // checkerboard; a cell sees its owners' updates in owner order.
-          if (T > 1 && static_cast<unsigned>((u.i >> 4) + (u.j >> 4)) % static_cast<unsigned>(T) != static_cast<unsigned>(t))
+          if (A > 1 && static_cast<unsigned>((u.i >> 4) + (u.j >> 4)) % static_cast<unsigned>(A) != static_cast<unsigned>(t))
             continue;
           count[t] += Apply(tree, owners[o].first, u.cell, u.delta, &added[t * O + o]);
         }
   });
-  for (int t = 0; t < T; ++t) {
+  for (int t = 0; t < A; ++t) {
     entries_ += count[t];
     for (size_t o = 0; o < O; ++o) {
       std::vector<Cell*>& list = cells_of_[owners[o].first];

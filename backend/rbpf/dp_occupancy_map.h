@@ -124,6 +124,8 @@ class DpOccupancyMap : public AncestryTree::Listener {
   std::vector<char> dead_;                    // by node id, until Settle()
   std::vector<std::vector<uint32_t>> stamp_;  // per thread: ScanUpdates scratch
   std::vector<uint32_t> serial_;
+  int apply_threads_ = 1;
+  std::vector<std::vector<Update>> lists_;    // InsertMany scratch, per owner
   uint32_t epoch_ = 1;
   size_t entries_ = 0;
 };

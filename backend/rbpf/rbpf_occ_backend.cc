@@ -20,6 +20,7 @@
 // returned is the best-weighted particle's.
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -185,6 +186,9 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
     c["tree_nodes"] = tree_.live_nodes();
     c["selected_particle"] = best;
     c["cell_m"] = map_->options().cell_m;
+    c["propose_s"] = propose_s_;      // wall time: proposals and weights
+    c["resample_s"] = resample_s_;    // resampling, pruning, merging
+    c["map_insert_s"] = insert_s_;    // map updates
     return Status::Ok();
   }
 
@@ -425,6 +429,7 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
     prior.log_norm = -0.5 * std::log(std::pow(2 * M_PI, 3) * motion_cov.determinant());
     prior.yaw_meas = rpy_(2);
     prior.yaw_var = o_.heading_prior && heading_std_ > 0 ? heading_std_ * heading_std_ : 0;
+    const auto t0 = std::chrono::steady_clock::now();
     std::vector<SE2> next(n);
     std::vector<double> inc(n);
     std::vector<char> improved(n);
@@ -443,6 +448,7 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
       logw_[i] += inc[i];
     }
     pose_ = std::move(next);
+    const auto t1 = std::chrono::steady_clock::now();
     acc_.setZero();
     acc_cov_.setZero();
     RecordStep(scan.t);
@@ -461,6 +467,7 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
       const double m = *std::max_element(logw_.begin(), logw_.end());
       for (double& l : logw_) l -= m;
     }
+    const auto t2 = std::chrono::steady_clock::now();
     // The scan enters the map of every lineage node owning this step's pose.
     std::vector<std::pair<AncestryTree::Node, SE2>> owners;
     stamp_.assign(tree_.capacity(), 0);
@@ -473,6 +480,10 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
     std::sort(owners.begin(), owners.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     // Sensor poses and the scan in the sensor frame: rays start at the sensor.
     map_->InsertMany(tree_, owners, scan, threads_);
+    const auto t3 = std::chrono::steady_clock::now();
+    propose_s_ += std::chrono::duration<double>(t1 - t0).count();
+    resample_s_ += std::chrono::duration<double>(t2 - t1).count();
+    insert_s_ += std::chrono::duration<double>(t3 - t2).count();
     if (scans_ % 16 == 1) peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
   }
 
@@ -554,6 +565,7 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
   std::vector<CloudSnapshot> clouds_;
   long scans_ = 0, skipped_ = 0, resamplings_ = 0, improved_ = 0, motion_only_ = 0, evaluations_ = 0;
   size_t peak_map_bytes_ = 0;
+  double propose_s_ = 0, resample_s_ = 0, insert_s_ = 0;
 };
 
 }  // namespace
