@@ -171,13 +171,17 @@ template <class F>
 void DpGridMap::ForEachCellOf(AncestryTree::Node node, const F& f) {
   history_->ForEachInsertedPing(node, [&](int p, const Eigen::Vector2f& xy) {
     const PingGeometry& g = history_->ping(p);
+    int last_i = std::numeric_limits<int>::min(), last_j = last_i;
     for (size_t b = 0; b < g.size(); ++b) {
       int i, j;
       CellOf(xy.x() + g.offset[b].x(), xy.y() + g.offset[b].y(), &i, &j);
-      Tile* tile;
-      int k;
-      std::vector<Entry>* c = FindOrCreate(i, j, &tile, &k);
-      f(c, tile, k);
+      if (i == last_i && j == last_j) continue;  // neighbouring beams share cells: skip the repeat
+      last_i = i, last_j = j;
+      // The node wrote there, so the tile exists.
+      const int ti = (i >> kTileBits) - ti0_, tj = (j >> kTileBits) - tj0_;
+      Tile* tile = tiles_[static_cast<size_t>(tj) * ntx_ + ti].get();
+      const int k = ((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1));
+      f(&tile->cells[k], tile, k);
     }
   });
 }

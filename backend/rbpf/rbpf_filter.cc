@@ -1,6 +1,7 @@
 #include "backend/rbpf/rbpf_filter.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -11,6 +12,9 @@
 
 namespace auvslam {
 namespace {
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 constexpr int kHistBins = 64;
 constexpr double kHistBinM = 0.05;
 
@@ -145,6 +149,9 @@ Status RbpfBackendBase::Finish(BackendResult* result) {
   c["selected_particle"] = best;
   if (selection_error_m_ >= 0) c["selection_registration_error_m"] = selection_error_m_;
   c["declined_weightings"] = declined_;
+  c["weight_s"] = weight_s_;      // wall time: scoring the particles
+  c["resample_s"] = resample_s_;  // resampling, pruning, merging
+  c["map_insert_s"] = insert_s_;  // map updates
   AddCounters(&c);
   return Status::Ok();
 }
@@ -190,7 +197,10 @@ void RbpfBackendBase::Handle(const MultibeamPing& ping) {
   place.cloud_radius_m = static_cast<float>(std::sqrt(r2)) + 1e-3f;  // + float rounding
   place.dr = dr_xy_.cast<float>();
   history_.AddPing(geo, place);
+  const auto t0 = std::chrono::steady_clock::now();
   if (geo->size() > 0) Weight(*geo);
+  weight_s_ += Since(t0) - resample_s_pending_;
+  resample_s_pending_ = 0;
 }
 
 PingGeometry RbpfBackendBase::Geometry(const MultibeamPing& ping) const {
@@ -267,6 +277,7 @@ void RbpfBackendBase::Weight(const PingGeometry& g) {
 }
 
 void RbpfBackendBase::Resample(const std::vector<double>& w) {
+  const auto t0 = std::chrono::steady_clock::now();
   const int n = static_cast<int>(xy_.size());
   const std::vector<int> parents = auvslam::Resample(w, n, scheme_, &rng_);
   std::vector<Eigen::Vector2d> xy(n);
@@ -281,11 +292,14 @@ void RbpfBackendBase::Resample(const std::vector<double>& w) {
   hist_ = std::move(hist);
   std::fill(logw_.begin(), logw_.end(), 0.0);
   ++resamplings_;
+  resample_s_pending_ = Since(t0);
+  resample_s_ += resample_s_pending_;
 }
 
 // A logged ping enters the map of every lineage node that owned the
 // vehicle position at that ping, once per node.
 void RbpfBackendBase::InsertPing(int p) {
+  const auto t0 = std::chrono::steady_clock::now();
   const uint32_t step = history_.ping_step(p);
   if (stamp_.size() < static_cast<size_t>(tree_.capacity())) stamp_.resize(tree_.capacity(), -1);
   owners_.clear();
@@ -303,6 +317,7 @@ void RbpfBackendBase::InsertPing(int p) {
   map_->InsertMany(placed_, history_.ping(p), threads_);
   history_.SetInserted(p + 1);
   if (p % 64 == 0) peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
+  insert_s_ += Since(t0);
 }
 
 // Tree listener: the map first (it reads the segments), then the history.

@@ -161,6 +161,7 @@ class RbpfBackendBase : public Backend, private AncestryTree::Listener {
   long resamplings_ = 0, weightings_ = 0, pings_ = 0, declined_ = 0;
   size_t peak_map_bytes_ = 0;
   double selection_error_m_ = -1;
+  double weight_s_ = 0, resample_s_ = 0, resample_s_pending_ = 0, insert_s_ = 0;
 };
 
 }  // namespace auvslam
