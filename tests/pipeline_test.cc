@@ -157,6 +157,20 @@ TEST(Pipeline, SmootherCovariancesAndOnlineWindowMode) {
     EXPECT_GE(Solver6(C).eigenvalues().minCoeff(), -1e-12);
   }
   EXPECT_EQ(with_cov, static_cast<int>(batch.result.trajectory.size()));
+  // The batch solve reports whether it converged, and says so when it did not.
+  EXPECT_EQ(batch.result.summary.counters["solver_converged"], 1);
+  EXPECT_LT(batch.result.summary.counters["solver_final_cost"], batch.result.summary.counters["solver_initial_cost"]);
+  EXPECT_TRUE(batch.result.summary.message.empty()) << batch.result.summary.message;
+  {
+    RunRequest one = r;
+    one.config_path = path + ".one.yaml";
+    std::ofstream(one.config_path) << "backends:\n  posegraph:\n    max_iterations: 1\n";
+    RunOutcome stopped;
+    ASSERT_TRUE(RunBackend(one, &stopped).ok());
+    EXPECT_EQ(stopped.result.summary.counters["solver_converged"], 0);
+    EXPECT_NE(stopped.result.summary.message.find("did not converge"), std::string::npos);
+    fs::remove(one.config_path);
+  }
   // Uncertainty grows away from the known start between loop closures.
   EXPECT_GT((*batch.result.trajectory[40].covariance)(0, 0), (*batch.result.trajectory[5].covariance)(0, 0));
   r.config_path = path + ".yaml";

@@ -1,5 +1,7 @@
 #include "tools/runner.h"
 
+#include <cstdio>
+
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -128,6 +130,9 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   if (out->result.summary.status == BackendSummary::Status::kFailed)
     return Status::RunFailed(req.backend + ": " + out->result.summary.message);
   if (out->result.trajectory.empty()) return Status::RunFailed(req.backend + ": produced no trajectory");
+  // A backend that finished with a caveat says so (the run still counts).
+  if (!out->result.summary.message.empty())
+    std::fprintf(stderr, "warning: %s: %s\n", req.backend.c_str(), out->result.summary.message.c_str());
 
   nlohmann::json j;
   out->world_frame = manifest.world_frame;

@@ -34,7 +34,7 @@ struct PoseGraphBackendOptions {
   bool use_heading = true;
   double heading_min_std_deg = 0.1;
   double constraint_time_tolerance_s = 1.0;  // a constraint end must be this close to a node
-  int max_iterations = 100;
+  int max_iterations = 500;  // Levenberg-Marquardt iterations of the batch solve
   double range_scale_std = 0.02;   // prior std of the shared range scale
   double range_bias_std_m = 2.0;   // prior std of the shared range offset
   bool covariances = true;         // marginal covariances of the final poses
@@ -98,6 +98,15 @@ class PoseGraphBackend : public Backend {
                           static_cast<int>(nodes_.size()) <= o_.covariance_max_nodes;
     if (want_cov) MarginalCovariances(&problem, &cov);
     result->summary.counters["covariances_computed"] = want_cov && cov.size() > 1 && cov[1] ? 1 : 0;
+    if (o_.window_s <= 0 && problem.NumResidualBlocks() > 0) {
+      // The batch solve: did it converge, or stop at max_iterations?
+      result->summary.counters["solver_iterations"] = static_cast<double>(cs.iterations.size());
+      result->summary.counters["solver_converged"] = cs.termination_type == ceres::CONVERGENCE ? 1 : 0;
+      result->summary.counters["solver_initial_cost"] = cs.initial_cost;
+      result->summary.counters["solver_final_cost"] = cs.final_cost;
+      if (cs.termination_type != ceres::CONVERGENCE)
+        result->summary.message = "pose-graph solve did not converge (" + cs.BriefReport() + "); raise max_iterations";
+    }
     for (size_t k = 0; k < nodes_.size(); ++k) {
       const Node& n = nodes_[k];
       // Online mode reports what was known at each keyframe's time.
