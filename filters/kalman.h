@@ -35,9 +35,15 @@ KalmanUpdateResult KalmanUpdate(const Innov& y, const Jac& H, const MeasCov& R, 
   if (gate_nis > 0 && r.nis > gate_nis) return r;
   const Eigen::MatrixXd K = ldlt.solve(PHt.transpose()).transpose();
   *x += K * Eigen::VectorXd(y);
-  const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(P->rows(), P->cols()) - K * H;
-  const Eigen::MatrixXd Pn = IKH * (*P) * IKH.transpose() + K * R * K.transpose();
-  *P = 0.5 * (Pn + Pn.transpose());
+  // The Joseph form expanded: (I - K H) P (I - K H)^T + K R K^T
+  // = P - K (P H^T)^T - (P H^T) K^T + K S K^T, O(n^2 m) instead of O(n^3).
+  // In place (no n x n temporaries: large landmark states).
+  const Eigen::MatrixXd KS = K * S;
+  P->noalias() -= K * PHt.transpose();
+  P->noalias() -= PHt * K.transpose();
+  P->noalias() += KS * K.transpose();
+  for (Eigen::Index j = 0; j < P->cols(); ++j)
+    for (Eigen::Index i = j + 1; i < P->rows(); ++i) (*P)(i, j) = (*P)(j, i) = 0.5 * ((*P)(i, j) + (*P)(j, i));
   r.applied = true;
   return r;
 }

@@ -135,6 +135,22 @@ TEST(RunCommand, LandmarkEkfOnTheSample) {
   EXPECT_GT(j["observations_used"].get<double>(), 100);
   EXPECT_LT(j["ate_rmse_m"].get<double>(), 0.5);
   fs::remove_all(out);
+  // Ignoring the ids, nearest neighbour and JCBB find the same two
+  // landmarks and associate every sighting as the ids do.
+  for (const char* association : {"nn", "jcbb"}) {
+    const std::string cfg = out.string() + ".yaml";
+    std::ofstream(cfg) << "backends:\n  ekf-landmarks: {association: " << association << "}\n";
+    const Ran a = Sh("run --dataset " + sample + " --backend ekf-landmarks --config " + cfg + " --out " + out.string());
+    ASSERT_EQ(a.code, 0) << a.out;
+    std::ifstream ain(out.string() + "/metrics.json");
+    const nlohmann::json aj = nlohmann::json::parse(ain);
+    EXPECT_EQ(aj["landmarks"], 2) << association;
+    EXPECT_EQ(aj["association_purity"], 1.0) << association;
+    EXPECT_EQ(aj["log_ids_recovered"], 2) << association;
+    EXPECT_LT(aj["ate_rmse_m"].get<double>(), 0.5) << association;
+    fs::remove_all(out);
+    fs::remove(cfg);
+  }
 }
 
 TEST(RunCommand, DrAndFusedDrOnTheSample) {

@@ -2,13 +2,18 @@
 // l1y, ...]). DR increments predict the robot block; each batch of
 // landmark observations taken at one time (relative positions in the body
 // frame, z = R(yaw)^T (l - p)) is associated by the landmark ids
-// (`association: id`; observations without an id are not used yet), fused
-// in one update; first sightings initialise landmarks.
+// (`association: id`) or, ignoring the ids, by nearest neighbour (`nn`) or
+// joint compatibility branch and bound (`jcbb`, Neira & Tardos 2001) over
+// the individually compatible landmarks; the associated ones are fused in
+// one update; first sightings (id unknown, or no landmark
+// within the new-landmark gate) initialise landmarks.
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "backend/backend.h"
 #include "datasets/config_binder.h"
+#include "filters/data_association.h"
 #include "filters/kalman.h"
 #include "frontend/nav_filter.h"
 
@@ -16,15 +21,16 @@ namespace auvslam {
 namespace {
 
 struct LandmarkEkfOptions {
-  std::string association = "id";  // id (NN/JCBB: not yet)
+  std::string association = "id";  // id | nn | jcbb
   double individual_gate_prob = 0.99;
   double joint_gate_prob = 0.99;
   double new_landmark_prob = 0.9999;  // unassociated beyond this gate from every landmark: new one
-  double candidate_radius_m = 5.0;    // landmarks predicted farther from an observation are not candidates
-  int max_landmarks = 500;            // the run fails beyond (the dense EKF is O(n^3) per update)
+  int max_landmarks = 500;            // the run fails beyond (the dense EKF is O(n^2) per update)
+  // Multiplies the frontend's increment covariance (1: trust it as given).
+  double odometry_cov_scale = 1.0;
   template <class B> void Bind(B& b) {
+    b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("max_landmarks", &max_landmarks);
-    b.Field("candidate_radius_m", &candidate_radius_m);
     b.Field("association", &association);
     b.Field("individual_gate_prob", &individual_gate_prob);
     b.Field("joint_gate_prob", &joint_gate_prob);
@@ -36,10 +42,13 @@ class LandmarkEkfBackend : public Backend {
  public:
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
-    if (o_.association != "id")
-      return Status::InvalidInput(c.config.Where("association") +
-                                  "only 'id' for now (NN/JCBB association is in filters/data_association.h; "
-                                  "the dense update is too slow for it on Victoria Park)");
+    if (o_.association != "id" && o_.association != "nn" && o_.association != "jcbb")
+      return Status::InvalidInput(c.config.Where("association") + "must be id, nn or jcbb");
+    auto prob = [](double p) { return p > 0 && p < 1; };
+    if (!prob(o_.individual_gate_prob)) return Status::InvalidInput(c.config.Where("individual_gate_prob") + "must be in (0, 1)");
+    if (!prob(o_.joint_gate_prob)) return Status::InvalidInput(c.config.Where("joint_gate_prob") + "must be in (0, 1)");
+    if (!prob(o_.new_landmark_prob)) return Status::InvalidInput(c.config.Where("new_landmark_prob") + "must be in (0, 1)");
+    if (!(o_.odometry_cov_scale > 0)) return Status::InvalidInput(c.config.Where("odometry_cov_scale") + "must be > 0");
     x_ = Eigen::VectorXd(3);
     x_ << c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2);
     P_ = Eigen::MatrixXd::Zero(3, 3);
@@ -68,6 +77,25 @@ class LandmarkEkfBackend : public Backend {
     result->summary.counters["observations_new_landmark"] = created_;
     result->summary.counters["observations_discarded"] = discarded_;
     result->summary.counters["state_dimension"] = static_cast<double>(x_.size());
+    if (o_.association != "id") {
+      // Purity against the log's ids: the share of the used observations
+      // whose id is the most frequent id of the landmark they went to, and
+      // how many distinct ids got their own landmark.
+      long majority = 0, total = 0;
+      std::map<int64_t, int> best_of_id;
+      for (const auto& [lm, counts] : seen_ids_) {
+        long best = 0, sum = 0;
+        int64_t best_id = -1;
+        for (const auto& [id, n] : counts) {
+          sum += n;
+          if (n > best) best = n, best_id = id;
+        }
+        majority += best, total += sum;
+        best_of_id[best_id] = lm;
+      }
+      if (total > 0) result->summary.counters["association_purity"] = double(majority) / total;
+      result->summary.counters["log_ids_recovered"] = static_cast<double>(best_of_id.size());
+    }
     return Status::Ok();
   }
 
@@ -89,8 +117,11 @@ class LandmarkEkfBackend : public Backend {
     const int n = static_cast<int>(x_.size());
     P_.topRows(3) = F * P_.topRows(3);
     P_.leftCols(3) = P_.leftCols(3) * F.transpose();
-    P_.topLeftCorner<3, 3>() += G * d.covariance.topLeftCorner<3, 3>() * G.transpose();
-    P_ = 0.5 * (P_ + P_.transpose());
+    P_.topLeftCorner<3, 3>() += G * d.covariance.topLeftCorner<3, 3>() * G.transpose() * o_.odometry_cov_scale;
+    // Only the robot block changed; the cross blocks are F P_rl and its
+    // transpose, symmetric by construction.
+    const Eigen::Matrix3d Prr = P_.topLeftCorner<3, 3>();
+    P_.topLeftCorner<3, 3>() = 0.5 * (Prr + Prr.transpose());
     (void)n;
     x_(0) = out(0);
     x_(1) = out(1);
@@ -122,6 +153,19 @@ class LandmarkEkfBackend : public Backend {
     H->block<2, 2>(0, 3 + 2 * lm) = RT;
   }
 
+  // The same over [x, y, yaw, l_x, l_y] only.
+  void PredictBlock(int lm, Eigen::Vector2d* h, Eigen::Matrix<double, 2, 5>* H) const {
+    const double c = std::cos(x_(2)), s = std::sin(x_(2));
+    Eigen::Matrix2d RT, dRT;
+    RT << c, s, -s, c;
+    dRT << -s, c, -c, -s;
+    const Eigen::Vector2d d(x_(3 + 2 * lm) - x_(0), x_(4 + 2 * lm) - x_(1));
+    *h = RT * d;
+    H->block<2, 2>(0, 0) = -RT;
+    H->col(2) = dRT * d;
+    H->block<2, 2>(0, 3) = RT;
+  }
+
   void Flush() {
     if (batch_.empty() || failed_) return;
     if ((x_.size() - 3) / 2 > o_.max_landmarks) {
@@ -142,7 +186,12 @@ class LandmarkEkfBackend : public Backend {
         if (it != ids_.end()) assign[i] = it->second;
         else make_new[i] = true;
       }
+    } else {
+      Associate(&assign, &make_new);
     }
+    // Which of the log's ids each landmark is seen with (association purity).
+    for (int i = 0; i < m; ++i)
+      if (assign[i] >= 0 && batch_[i].landmark_id >= 0) ++seen_ids_[assign[i]][batch_[i].landmark_id];
     // One stacked update for all associated observations.
     int k = 0;
     for (int a : assign) k += a >= 0;
@@ -186,11 +235,77 @@ class LandmarkEkfBackend : public Backend {
       Pn.block<2, 2>(n, n) = Gr * P_.topLeftCorner<3, 3>() * Gr.transpose() + Rm * batch_[i].covariance_m2 * Rm.transpose();
       x_ = xn;
       P_ = Pn;
-      if (batch_[i].landmark_id >= 0) ids_[batch_[i].landmark_id] = (n - 3) / 2;
+      if (batch_[i].landmark_id >= 0) {
+        ids_.emplace(batch_[i].landmark_id, (n - 3) / 2);
+        ++seen_ids_[(n - 3) / 2][batch_[i].landmark_id];
+      }
       ++created_;
     }
     batch_.clear();
     Record();
+  }
+
+  // NN or JCBB over the landmarks individually compatible with each
+  // observation (NIS from the 5 x 5 robot/landmark block of P: exact, and
+  // cheap for every landmark); an observation compatible with none (beyond
+  // the new-landmark gate from every landmark) starts a landmark, an
+  // ambiguous one is discarded.
+  void Associate(std::vector<int>* assign, std::vector<bool>* make_new) {
+    const int m = static_cast<int>(batch_.size()), nl = static_cast<int>((x_.size() - 3) / 2);
+    AssociationProblem p;
+    p.num_observations = m;
+    p.P = &P_;
+    const double gate = ChiSquareQuantile(2, o_.individual_gate_prob);
+    const double new_gate = ChiSquareQuantile(2, o_.new_landmark_prob);
+    std::vector<double> min_nis(m, std::numeric_limits<double>::infinity());
+    Eigen::Matrix<double, 5, 5> Pb;
+    for (int i = 0; i < m; ++i) {
+      p.R.push_back(batch_[i].covariance_m2);
+      const Eigen::Vector2d zb = batch_[i].position_body_m;
+      for (int j = 0; j < nl; ++j) {
+        Eigen::Vector2d h;
+        Eigen::Matrix<double, 2, 5> Hb;
+        PredictBlock(j, &h, &Hb);
+        const int idx[5] = {0, 1, 2, 3 + 2 * j, 4 + 2 * j};
+        for (int r = 0; r < 5; ++r)
+          for (int c = 0; c < 5; ++c) Pb(r, c) = P_(idx[r], idx[c]);
+        const Eigen::Vector2d y = zb - h;
+        const Eigen::Matrix2d S = Hb * Pb * Hb.transpose() + batch_[i].covariance_m2;
+        const double nis = y.dot(S.ldlt().solve(y));
+        min_nis[i] = std::min(min_nis[i], nis);
+        if (nis > gate) continue;
+        AssociationCandidate cand;
+        cand.observation = i;
+        cand.landmark = j;
+        cand.innovation = y;
+        Predict(j, &h, &cand.H);
+        p.candidates.push_back(std::move(cand));
+      }
+    }
+    // The association only involves the robot and the candidate landmarks:
+    // solve it on that sub-state (the same NIS values, far smaller).
+    std::vector<int> idx = {0, 1, 2};
+    std::map<int, int> column;
+    for (const AssociationCandidate& c : p.candidates)
+      if (column.emplace(c.landmark, static_cast<int>(idx.size())).second) idx.push_back(3 + 2 * c.landmark), idx.push_back(4 + 2 * c.landmark);
+    const int ns = static_cast<int>(idx.size());
+    Eigen::MatrixXd Ps(ns, ns);
+    for (int r = 0; r < ns; ++r)
+      for (int c = 0; c < ns; ++c) Ps(r, c) = P_(idx[r], idx[c]);
+    for (AssociationCandidate& c : p.candidates) {
+      Eigen::MatrixXd Hs = Eigen::MatrixXd::Zero(2, ns);
+      Hs.leftCols(3) = c.H.leftCols(3);
+      Hs.middleCols(column[c.landmark], 2) = c.H.middleCols(3 + 2 * c.landmark, 2);
+      c.H = std::move(Hs);
+    }
+    p.P = &Ps;
+    *assign = o_.association == "nn" ? NearestNeighbour(p, gate) : JointCompatibility(p, gate, o_.joint_gate_prob);
+    for (int i = 0; i < m; ++i) {
+      if ((*assign)[i] < 0) {
+        if (min_nis[i] > new_gate) (*make_new)[i] = true;
+        else ++discarded_;
+      }
+    }
   }
 
   void Record() {
@@ -208,12 +323,13 @@ class LandmarkEkfBackend : public Backend {
   std::vector<TrajectoryPose> trajectory_;
   NisStats nis_;
   long used_ = 0, created_ = 0, discarded_ = 0;
+  std::map<int, std::map<int64_t, long>> seen_ids_;  // landmark -> log id -> observations
   bool failed_ = false;
 };
 
 }  // namespace
 
-AUVSLAM_REGISTER_BACKEND_IF("ekf-landmarks", "EKF-SLAM with point landmarks (association by landmark id)",
+AUVSLAM_REGISTER_BACKEND_IF("ekf-landmarks", "EKF-SLAM with point landmarks (association by id, NN or JCBB)",
                          LandmarkEkfBackend, [](const Manifest& m) { return m.Has(StreamKind::kLandmarks); });
 
 }  // namespace auvslam
