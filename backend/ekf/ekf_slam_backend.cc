@@ -110,6 +110,18 @@ class EkfSlamBackend : public Backend {
     for (size_t i = 0; i < f.bearing_rad.size(); ++i)
       if (f.first_return_m[i] > 0)
         pts.emplace_back(f.first_return_m[i] * std::cos(f.bearing_rad[i]), f.first_return_m[i] * std::sin(f.bearing_rad[i]));
+    MatchAndInsert(f.t, pts);
+  }
+  // 2-D laser or profiling-sonar scans: their returns are the feature points.
+  void Handle(const RangeScan2d& r) {
+    std::vector<Eigen::Vector2d> pts;
+    for (size_t i = 0; i < r.ranges_m.size(); ++i) {
+      const double a = r.angle_min_rad + i * r.angle_increment_rad;
+      if (r.ranges_m[i] > 0 && r.ranges_m[i] < r.range_max_m) pts.emplace_back(r.ranges_m[i] * std::cos(a), r.ranges_m[i] * std::sin(a));
+    }
+    MatchAndInsert(r.t, pts);
+  }
+  void MatchAndInsert(Time t, const std::vector<Eigen::Vector2d>& pts) {
     ++scans_;
     if (pts.size() < 10) return;
     const Eigen::Vector4d x = filter_.pose();
@@ -142,7 +154,7 @@ class EkfSlamBackend : public Backend {
           ++nis_n_;
           const Eigen::Vector4d xc = filter_.pose();
           pose = SE2(xc(0), xc(1), xc(3));
-          Record(f.t);
+          Record(t);
         }
       } else {
         ++rejected_;
@@ -155,7 +167,6 @@ class EkfSlamBackend : public Backend {
   void Handle(const LblRangeRecord&) {}
   void Handle(const LandmarkObservation&) {}
   void Handle(const MultibeamPing&) {}
-  void Handle(const RangeScan2d&) {}
   void Handle(const LoopConstraint&) {}
 
   void Record(Time t) { AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, filter_, rp_)); }
@@ -173,7 +184,7 @@ class EkfSlamBackend : public Backend {
 
 }  // namespace
 
-AUVSLAM_REGISTER_BACKEND_IF("ekf", "EKF-SLAM with FLS scan matching (PSO-GA) against its own occupancy grid (seed 003)",
+AUVSLAM_REGISTER_BACKEND_IF("ekf", "EKF-SLAM with FLS or laser scan matching (PSO-GA) against its own occupancy grid (seed 003)",
                          EkfSlamBackend, [](const Manifest& m) { return m.Has(StreamKind::kFls) || m.Has(StreamKind::kScan2d); });
 
 }  // namespace auvslam
