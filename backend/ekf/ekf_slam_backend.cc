@@ -94,7 +94,7 @@ class EkfSlamBackend : public Backend {
     result->summary.counters["scans"] = scans_;
     result->summary.counters["scan_matches_used"] = used_;
     result->summary.counters["scan_matches_rejected"] = rejected_;
-    result->summary.counters["match_seconds"] = match_seconds_;
+    result->summary.counters["time_match_s"] = match_seconds_;  // wall time of scan matching
     if (nis_n_ > 0) result->summary.counters["nis_mean"] = nis_sum_ / nis_n_;
     return Status::Ok();
   }

@@ -149,9 +149,9 @@ Status RbpfBackendBase::Finish(BackendResult* result) {
   c["selected_particle"] = best;
   if (selection_error_m_ >= 0) c["selection_registration_error_m"] = selection_error_m_;
   c["declined_weightings"] = declined_;
-  c["weight_s"] = weight_s_;      // wall time: scoring the particles
-  c["resample_s"] = resample_s_;  // resampling, pruning, merging
-  c["map_insert_s"] = insert_s_;  // map updates
+  c["time_weight_s"] = weight_s_;      // wall time: scoring the particles
+  c["time_resample_s"] = resample_s_;  // resampling, pruning, merging
+  c["time_map_insert_s"] = insert_s_;  // map updates
   AddCounters(&c);
   return Status::Ok();
 }

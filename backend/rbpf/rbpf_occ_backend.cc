@@ -186,9 +186,9 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
     c["tree_nodes"] = tree_.live_nodes();
     c["selected_particle"] = best;
     c["cell_m"] = map_->options().cell_m;
-    c["propose_s"] = propose_s_;      // wall time: proposals and weights
-    c["resample_s"] = resample_s_;    // resampling, pruning, merging
-    c["map_insert_s"] = insert_s_;    // map updates
+    c["time_propose_s"] = propose_s_;      // wall time: proposals and weights
+    c["time_resample_s"] = resample_s_;    // resampling, pruning, merging
+    c["time_map_insert_s"] = insert_s_;    // map updates
     return Status::Ok();
   }
 

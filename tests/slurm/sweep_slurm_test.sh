@@ -2,7 +2,7 @@
 # Integration test: a real single-node Slurm cluster (Debian 12's slurmctld,
 # slurmd and munge) runs an emitted sweep plan; its merged summary must
 # equal a local run of the same plan (every metric except the machine's:
-# runtime_s, peak_rss_mb, peak_rss_run_mb). Starts its own munged (private socket) and
+# runtime_s, the time_*_s phase timings, peak_rss_mb, peak_rss_run_mb). Starts its own munged (private socket) and
 # daemons on private ports under a temporary folder, and stops them.
 # Usage: sweep_slurm_test.sh AUVSLAM_BINARY SOURCE_DIR
 set -euo pipefail
@@ -97,7 +97,7 @@ done
 [ -f "$T/slurm-out/summary.csv" ] || { echo "FAIL: the merge job wrote no summary"; cat "$T/slurm-out/slurm-logs/"* 2>/dev/null; exit 1; }
 
 "$AUVSLAM" sweep --plan "$T/plan.yaml" --out "$T/local-out"
-filter() { grep -v -E ',(runtime_s|peak_rss_mb|peak_rss_run_mb),' "$1"; }
+filter() { grep -v -E ',(runtime_s|time_[a-z_]+_s|peak_rss_mb|peak_rss_run_mb),' "$1"; }
 if ! diff <(filter "$T/local-out/summary.csv") <(filter "$T/slurm-out/summary.csv"); then
   echo "FAIL: the Slurm summary differs from the local one"
   exit 1
