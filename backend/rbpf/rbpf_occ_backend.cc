@@ -215,7 +215,9 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
     RecordStep(p.t_to);
   }
 
+  // One range stream: the laser's when the dataset has both.
   void Handle(const FlsScan& f) {
+    if (laser_) return;
     RangeBeams s;
     s.t = f.t;
     const double max_free = std::min<double>(f.range_max_m, o_.max_free_range_m);
@@ -229,6 +231,7 @@ class RbpfOccBackend : public Backend, private AncestryTree::Listener {
   }
 
   void Handle(const RangeScan2d& r) {
+    if (!laser_) return;
     RangeBeams s;
     s.t = r.t;
     const double max_free = std::min<double>(r.range_max_m, o_.max_free_range_m);
