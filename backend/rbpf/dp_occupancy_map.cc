@@ -160,27 +160,12 @@ void DpOccupancyMap::InsertMany(const AncestryTree& tree, const std::vector<std:
       for (Update& u : lists_[o])
         if (!u.cell) u.cell = FindOrCreate(u.i, u.j);
   for (const auto& [node, pose] : owners) CellsOf(node);
-  const int A = apply_threads_ > 0 ? std::min(T, apply_threads_) : T;
-  // Per thread and owner: the cells where the owner got a new entry.
-  std::vector<std::vector<Cell*>> added(static_cast<size_t>(A) * O);
-  std::vector<long> count(A, 0);
-  ParallelFor(A, A, [&](int tb, int te) {
-    for (int t = tb; t < te; ++t)
-      for (size_t o = 0; o < O; ++o)
-        for (const Update& u : lists_[o]) {
-          // Blocks of 16 x 16 cells are dealt to the threads like a
-          // checkerboard; a cell sees its owners' updates in owner order.
-          if (A > 1 && static_cast<unsigned>((u.i >> 4) + (u.j >> 4)) % static_cast<unsigned>(A) != static_cast<unsigned>(t))
-            continue;
-          count[t] += Apply(tree, owners[o].first, u.cell, u.delta, &added[t * O + o]);
-        }
-  });
-  for (int t = 0; t < A; ++t) {
-    entries_ += count[t];
-    for (size_t o = 0; o < O; ++o) {
-      std::vector<Cell*>& list = cells_of_[owners[o].first];
-      list.insert(list.end(), added[t * O + o].begin(), added[t * O + o].end());
-    }
+  // The updates are applied on this thread, owner by owner: splitting them
+  // over two threads by cell blocks measured slower on the 2-core machine
+  // (allocation and cache traffic between the threads).
+  for (size_t o = 0; o < O; ++o) {
+    std::vector<Cell*>& list = cells_of_[owners[o].first];
+    for (const Update& u : lists_[o]) entries_ += Apply(tree, owners[o].first, u.cell, u.delta, &list);
   }
 }
 

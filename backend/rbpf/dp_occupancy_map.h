@@ -14,6 +14,7 @@
 #ifndef AUVSLAM_BACKEND_RBPF_DP_OCCUPANCY_MAP_H_
 #define AUVSLAM_BACKEND_RBPF_DP_OCCUPANCY_MAP_H_
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <utility>
@@ -59,9 +60,9 @@ class DpOccupancyMap : public AncestryTree::Listener {
   // Adds `scan` taken at sensor pose `pose` to the map of `node` (its
   // lineage is read for the clamp).
   void Insert(const AncestryTree& tree, Node node, const SE2& pose, const RangeBeams& scan);
-  // The same for several nodes (distinct, in the given order) on up to
-  // `threads` threads: threads own interleaved blocks of cells, so every cell
-  // sees the same updates in the same order whatever the thread count.
+  // The same for several nodes (distinct, in the given order): the rays are
+  // traced on up to `threads` threads, the updates applied in node order, so
+  // the result does not depend on the thread count.
   void InsertMany(const AncestryTree& tree, const std::vector<std::pair<Node, SE2>>& owners, const RangeBeams& scan,
                   int threads);
 
@@ -124,7 +125,6 @@ class DpOccupancyMap : public AncestryTree::Listener {
   std::vector<char> dead_;                    // by node id, until Settle()
   std::vector<std::vector<uint32_t>> stamp_;  // per thread: ScanUpdates scratch
   std::vector<uint32_t> serial_;
-  int apply_threads_ = 1;
   std::vector<std::vector<Update>> lists_;    // InsertMany scratch, per owner
   uint32_t epoch_ = 1;
   size_t entries_ = 0;
