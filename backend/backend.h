@@ -20,6 +20,7 @@
 #include "datasets/manifest.h"
 #include "datasets/se3.h"
 #include "datasets/status.h"
+#include "datasets/config_binder.h"
 #include "datasets/yaml_config.h"
 #include "filters/kalman.h"
 #include "frontend/frontend.h"
@@ -118,7 +119,24 @@ class Backend {
   virtual void Process(const FrontendEvent& event) = 0;
   // After the last event: the result.
   virtual Status Finish(BackendResult* result) = 0;
+  // The effective options (defaults + `config`, its section of the run
+  // config) as YAML, for `run --print-config`; empty for a backend without
+  // options. Errors as Start() would report them.
+  virtual Status DescribeConfig(const YamlMap& config, std::string* yaml) const {
+    (void)config;
+    yaml->clear();
+    return Status::Ok();
+  }
 };
+
+// DescribeConfig for a backend whose options struct is `Options`.
+template <class Options>
+Status DescribeOptions(const YamlMap& config, std::string* yaml) {
+  Options o;
+  if (Status s = LoadOptions(config, &o); !s.ok()) return s;
+  *yaml = OptionsToYaml(o);
+  return Status::Ok();
+}
 
 using BackendFactory = std::function<std::unique_ptr<Backend>()>;
 // Whether a backend has what it needs in a dataset (its streams); `compare`

@@ -308,6 +308,35 @@ TEST(RunCommand, RbpfOccOnRealLaserScans) {
   fs::remove_all(base);
 }
 
+// `run --print-config` prints the effective run config (defaults + --config)
+// for every backend; fed back as --config it reproduces itself, and a bad
+// key is refused by name.
+TEST(RunCommand, PrintConfigRoundTripsForEveryBackend) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_printcfg_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  for (const char* backend : {"dr", "fused-dr", "posegraph", "ekf", "ekf-delayed", "ekf-landmarks", "rbpf-grid",
+                              "rbpf-traj", "rbpf-occ"}) {
+    const Ran first = Sh(std::string("run --backend ") + backend + " --print-config --seed 7");
+    ASSERT_EQ(first.code, 0) << backend << ": " << first.out;
+    EXPECT_NE(first.out.find("seed: 7"), std::string::npos) << first.out;
+    EXPECT_NE(first.out.find(std::string("  ") + backend + ":"), std::string::npos) << first.out;
+    const std::string cfg = (base / (std::string(backend) + ".yaml")).string();
+    std::ofstream(cfg) << first.out;
+    const Ran again = Sh(std::string("run --backend ") + backend + " --print-config --config " + cfg);
+    ASSERT_EQ(again.code, 0) << backend << ": " << again.out;
+    EXPECT_EQ(again.out, first.out) << backend;
+  }
+  const std::string cfg = (base / "set.yaml").string();
+  std::ofstream(cfg) << "backends:\n  rbpf-occ: {particles: 12}\n";
+  EXPECT_NE(Sh("run --backend rbpf-occ --print-config --config " + cfg).out.find("particles: 12"), std::string::npos);
+  std::ofstream(cfg) << "backends:\n  rbpf-occ: {particle: 12}\n";
+  const Ran bad = Sh("run --backend rbpf-occ --print-config --config " + cfg);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("particle"), std::string::npos) << bad.out;
+  fs::remove_all(base);
+}
+
 // A prior map (seed 001 §3.3) lets the filter localize on a first pass
 // that never revisits anything: the map.asc of an earlier run over the same
 // terrain enters the log first, so the particles are weighted from the

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "datasets/config_binder.h"
 #include "datasets/dataset.h"
@@ -69,6 +70,25 @@ Status LoadRunConfig(const std::string& path, const std::string& backend, RunCon
 }
 
 }  // namespace
+
+Status DescribeRunConfig(const RunRequest& req, std::string* yaml) {
+  auto backend = BackendRegistry::Get().Create(req.backend);
+  if (!backend) return Status::InvalidInput("unknown backend '" + req.backend + "'");
+  RunConfig rc;
+  if (Status s = LoadRunConfig(req.config_path, req.backend, &rc); !s.ok()) return s;
+  std::string backend_yaml;
+  if (Status s = backend->DescribeConfig(rc.backend_section, &backend_yaml); !s.ok()) return s;
+  auto indent = [](const std::string& text, const std::string& pad) {
+    std::string out, line;
+    std::istringstream in(text);
+    while (std::getline(in, line)) out += pad + line + "\n";
+    return out;
+  };
+  *yaml = "seed: " + std::to_string(req.has_seed ? req.seed : rc.seed) + "\nfrontend:\n" +
+          indent(OptionsToYaml(rc.frontend), "  ") + "registration:\n" + indent(OptionsToYaml(rc.registration), "  ") +
+          "backends:\n  " + req.backend + ":" + (backend_yaml.empty() ? " {}\n" : "\n" + indent(backend_yaml, "    "));
+  return Status::Ok();
+}
 
 Status ValidateRunRequest(const RunRequest& req) {
   auto backend = BackendRegistry::Get().Create(req.backend);

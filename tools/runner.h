@@ -45,6 +45,9 @@ struct RunOutcome {
   std::string world_frame = "ned";  // the dataset's (report axes)
 };
 
+// The effective run config for `req.backend` (defaults + --config) as
+// YAML: seed, frontend, registration and the backend's own section.
+Status DescribeRunConfig(const RunRequest& req, std::string* yaml);
 Status RunBackend(const RunRequest& request, RunOutcome* outcome);
 // Checks a run request without running it: the config (strict keys, the
 // backend's own section through its Start()) and the dataset's manifest.

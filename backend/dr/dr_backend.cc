@@ -42,6 +42,11 @@ class DrBackend : public Backend {
  public:
   explicit DrBackend(bool fuse) : fuse_(fuse) {}
 
+  Status DescribeConfig(const YamlMap& c, std::string* yaml) const override {
+    if (!fuse_ && !c.Keys().empty()) return Status::InvalidInput(c.Where(c.Keys().front()) + "the dr backend takes no options");
+    if (!fuse_) return Backend::DescribeConfig(c, yaml);
+    return DescribeOptions<FusedDrOptions>(c, yaml);
+  }
   Status Start(const BackendContext& c) override {
     manifest_ = c.manifest;
     planar_ = c.manifest->world_frame == "planar";

@@ -27,6 +27,7 @@ struct DelayedStateOptions {
 
 class DelayedStateBackend : public Backend {
  public:
+  Status DescribeConfig(const YamlMap& c, std::string* yaml) const override { return DescribeOptions<decltype(o_)>(c, yaml); }
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.keyframe_interval_s <= 0) return Status::InvalidInput(c.config.Where("keyframe_interval_s") + "must be > 0");

@@ -51,6 +51,7 @@ struct EkfSlamOptions {
 
 class EkfSlamBackend : public Backend {
  public:
+  Status DescribeConfig(const YamlMap& c, std::string* yaml) const override { return DescribeOptions<decltype(o_)>(c, yaml); }
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.filter != "ekf" && o_.filter != "ukf") return Status::InvalidInput(c.config.Where("filter") + "must be ekf or ukf");

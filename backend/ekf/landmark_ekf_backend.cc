@@ -40,6 +40,7 @@ struct LandmarkEkfOptions {
 
 class LandmarkEkfBackend : public Backend {
  public:
+  Status DescribeConfig(const YamlMap& c, std::string* yaml) const override { return DescribeOptions<decltype(o_)>(c, yaml); }
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.association != "id" && o_.association != "nn" && o_.association != "jcbb")

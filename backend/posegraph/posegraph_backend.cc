@@ -62,6 +62,7 @@ struct PoseGraphBackendOptions {
 
 class PoseGraphBackend : public Backend {
  public:
+  Status DescribeConfig(const YamlMap& c, std::string* yaml) const override { return DescribeOptions<decltype(o_)>(c, yaml); }
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.robust != "none" && o_.robust != "huber" && o_.robust != "cauchy" && o_.robust != "dcs")

@@ -28,6 +28,7 @@ struct RbpfGridOptions {
 
 class RbpfGridBackend : public RbpfBackendBase {
  public:
+  Status DescribeConfig(const YamlMap& c, std::string* yaml) const override { return DescribeOptions<decltype(o_)>(c, yaml); }
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     auto bad = [&](const char* key, const char* why) { return Status::InvalidInput(c.config.Where(key) + why); };

@@ -123,6 +123,7 @@ using Mat3 = Eigen::Matrix3d;
 
 class RbpfOccBackend : public Backend, private AncestryTree::Listener {
  public:
+  Status DescribeConfig(const YamlMap& c, std::string* yaml) const override { return DescribeOptions<decltype(o_)>(c, yaml); }
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (Status s = o_.Validate(c.config); !s.ok()) return s;
