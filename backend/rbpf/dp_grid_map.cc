@@ -43,6 +43,12 @@ void DpGridMap::Reserve(int i0, int j0, int i1, int j1) {
   ti0_ = ni0, tj0_ = nj0, ntx_ = ni1 - ni0, nty_ = nj1 - nj0;
 }
 
+std::vector<DpGridMap::Entry>* DpGridMap::CellIn(int i, int j) {
+  auto& t = tiles_[static_cast<size_t>((j >> kTileBits) - tj0_) * ntx_ + ((i >> kTileBits) - ti0_)];
+  if (!t) t = std::make_unique<Tile>();
+  return &t->cells[((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1))];
+}
+
 std::vector<DpGridMap::Entry>* DpGridMap::FindOrCreate(int i, int j, Tile** tile, int* index) {
   Reserve(i, j, i, j);
   const int gi = i >> kTileBits, gj = j >> kTileBits;
@@ -93,21 +99,34 @@ int DpGridMap::Score(const AncestryTree& tree, AncestryTree::Node leaf, const Ei
                      const PingGeometry& ping, float* loglik, float* diff, const char* active) const {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double model_var = o_.model_std_m * o_.model_std_m;
-  const double uniform = o_.outlier_prob / o_.outlier_window_m;
+  const float uniform = static_cast<float>(o_.outlier_prob / o_.outlier_window_m);
+  const float inlier = static_cast<float>(1 - o_.outlier_prob);
   int scored = 0;
+  // Neighbouring beams often fall in the same cell: its estimate is reused.
+  int last_i = std::numeric_limits<int>::min(), last_j = last_i;
+  bool last_ok = false;
+  double depth = 0, info = 0;
   for (size_t b = 0; b < ping.size(); ++b) {
+    if (active && !active[b]) {
+      loglik[b] = diff[b] = static_cast<float>(nan);
+      continue;
+    }
     int i, j;
     CellOf(xy.x() + ping.offset[b].x(), xy.y() + ping.offset[b].y(), &i, &j);
-    double depth, info;
-    if ((active && !active[b]) || !Estimate(tree, leaf, i, j, &depth, &info)) {
+    if (i != last_i || j != last_j) {
+      last_i = i, last_j = j;
+      last_ok = Estimate(tree, leaf, i, j, &depth, &info);
+    }
+    if (!last_ok) {
       loglik[b] = diff[b] = static_cast<float>(nan);
       continue;
     }
     const double s2 = ping.var[b] + 1.0 / info + model_var;
     const double r = ping.depth[b] - depth;
-    // Robust Gaussian likelihood of the sounding (seed 000 "Weighting").
-    const double g = (1 - o_.outlier_prob) * std::exp(-0.5 * r * r / s2) / std::sqrt(2 * M_PI * s2);
-    loglik[b] = static_cast<float>(std::log(g + uniform));
+    // Robust Gaussian likelihood of the sounding (seed 000 "Weighting"),
+    // exp and log in single precision (the result is stored as float).
+    const float g = inlier * std::exp(static_cast<float>(-0.5 * r * r / s2)) / static_cast<float>(std::sqrt(2 * M_PI * s2));
+    loglik[b] = std::log(g + uniform);
     diff[b] = static_cast<float>(std::fabs(r));
     ++scored;
   }
@@ -142,90 +161,151 @@ void DpGridMap::InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen
                            const PingGeometry& ping, int threads) {
   const size_t B = ping.size();
   if (owners.empty() || B == 0) return;
-  std::vector<int> ci(owners.size() * B), cj(owners.size() * B);
+  // Per owner, runs of neighbouring beams in the same cell become one
+  // update (the information-weighted fusion of the run's soundings, which
+  // is what the run's updates one by one would give).
+  std::vector<Write>& writes = writes_;
+  std::vector<size_t>& first = write_first_;
+  writes.clear();
+  first.assign(owners.size() + 1, 0);
   int i0 = std::numeric_limits<int>::max(), j0 = i0, i1 = std::numeric_limits<int>::min(), j1 = i1;
-  for (size_t o = 0; o < owners.size(); ++o)
-    for (size_t b = 0; b < B; ++b) {
-      int i, j;
-      CellOf(owners[o].second.x() + ping.offset[b].x(), owners[o].second.y() + ping.offset[b].y(), &i, &j);
-      ci[o * B + b] = i, cj[o * B + b] = j;
-      i0 = std::min(i0, i), i1 = std::max(i1, i), j0 = std::min(j0, j), j1 = std::max(j1, j);
+  for (size_t o = 0; o < owners.size(); ++o) {
+    first[o] = writes.size();
+    double wsum = 0, eta = 0;
+    int ri = 0, rj = 0;
+    for (size_t b = 0; b <= B; ++b) {
+      int i = 0, j = 0;
+      if (b < B) CellOf(owners[o].second.x() + ping.offset[b].x(), owners[o].second.y() + ping.offset[b].y(), &i, &j);
+      if (b > 0 && (b == B || i != ri || j != rj)) {
+        writes.push_back({ri, rj, static_cast<float>(wsum), static_cast<float>(eta / wsum)});
+        i0 = std::min(i0, ri), i1 = std::max(i1, ri), j0 = std::min(j0, rj), j1 = std::max(j1, rj);
+        wsum = eta = 0;
+      }
+      if (b == B) break;
+      ri = i, rj = j;
+      const double w = 1.0 / ping.var[b];
+      wsum += w, eta += w * ping.depth[b];
     }
+  }
+  first[owners.size()] = writes.size();
   Reserve(i0, j0, i1, j1);  // no directory growth inside the threads
   const int T = std::max(1, threads);
+  if (T > 1) {  // nor tile creation
+    int last_ti = std::numeric_limits<int>::min(), last_tj = last_ti;
+    for (const Write& wr : writes)
+      if ((wr.i >> kTileBits) != last_ti || (wr.j >> kTileBits) != last_tj) {
+        last_ti = wr.i >> kTileBits, last_tj = wr.j >> kTileBits;
+        CellIn(wr.i, wr.j);
+      }
+  }
   std::vector<long> added(T, 0);
   ParallelFor(T, T, [&](int tb, int te) {
     for (int t = tb; t < te; ++t)
       for (size_t o = 0; o < owners.size(); ++o)
-        for (size_t b = 0; b < B; ++b) {
-          const int i = ci[o * B + b], j = cj[o * B + b];
-          // Tile columns are dealt round-robin to the threads.
-          if (((((i >> kTileBits) - ti0_) % T) + T) % T != t) continue;
-          added[t] += AddTo(FindOrCreate(i, j), owners[o].first, 1.0f / ping.var[b], ping.depth[b]);
+        for (size_t k = first[o]; k < first[o + 1]; ++k) {
+          const Write& wr = writes[k];
+          // Blocks of 8 x 8 cells are dealt to the threads in a
+          // checkerboard: each cell sees its inserts in the same order
+          // whatever the thread count.
+          if (T > 1 && (((wr.i >> 3) + (wr.j >> 3)) % T + T) % T != t) continue;
+          added[t] += AddTo(CellIn(wr.i, wr.j), owners[o].first, wr.w, wr.depth);
         }
   });
   for (long a : added) entries_ += a;
 }
 
-template <class F>
-void DpGridMap::ForEachCellOf(AncestryTree::Node node, const F& f) {
-  history_->ForEachInsertedPing(node, [&](int p, const Eigen::Vector2f& xy) {
-    const PingGeometry& g = history_->ping(p);
-    int last_i = std::numeric_limits<int>::min(), last_j = last_i;
-    for (size_t b = 0; b < g.size(); ++b) {
-      int i, j;
-      CellOf(xy.x() + g.offset[b].x(), xy.y() + g.offset[b].y(), &i, &j);
-      if (i == last_i && j == last_j) continue;  // neighbouring beams share cells: skip the repeat
-      last_i = i, last_j = j;
-      // The node wrote there, so the tile exists.
-      const int ti = (i >> kTileBits) - ti0_, tj = (j >> kTileBits) - tj0_;
-      Tile* tile = tiles_[static_cast<size_t>(tj) * ntx_ + ti].get();
-      const int k = ((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1));
-      f(&tile->cells[k], tile, k);
-    }
+// Merged and pruned nodes are only noted here; Settle() applies them to
+// the cells of the pings in their segments, all at once.
+void DpGridMap::NotePings(AncestryTree::Node node) {
+  history_->ForEachInsertedPing(node, [&](int p, const Eigen::Vector2f&) {
+    if (ping_mark_.size() <= static_cast<size_t>(p)) ping_mark_.resize(p + 1, 0);
+    if (ping_mark_[p] == epoch_) return;
+    ping_mark_[p] = epoch_;
+    touched_.push_back(p);
   });
 }
 
 void DpGridMap::Merge(AncestryTree::Node child, AncestryTree::Node into) {
-  ForEachCellOf(child, [&](std::vector<Entry>* c, Tile*, int) {
-    auto ce = LowerBound(*c, child);
-    if (ce == c->end() || ce->node != child) return;  // already moved (a repeat)
-    const Entry moved = *ce;
-    c->erase(ce);
-    auto pe = LowerBound(*c, into);
-    if (pe == c->end() || pe->node != into) {
-      c->insert(pe, {into, moved.info, moved.mean});  // the parent had nothing here
-    } else {
-      const float I = pe->info + moved.info;
-      pe->mean = (pe->info * pe->mean + moved.info * moved.mean) / I;
-      pe->info = I;
-      --entries_;
-    }
-  });
+  if (alias_.size() <= static_cast<size_t>(child)) alias_.resize(child + 1, AncestryTree::kNone);
+  alias_[child] = into;
+  NotePings(child);
 }
 
 void DpGridMap::Remove(AncestryTree::Node node) {
   if (dead_.size() <= static_cast<size_t>(node)) dead_.resize(node + 1, 0);
   dead_[node] = 1;
-  ForEachCellOf(node, [&](std::vector<Entry>* c, Tile* t, int k) {
-    if (t->mark[k] == epoch_) return;  // listed already
-    t->mark[k] = epoch_;
-    dirty_.push_back(c);
-  });
+  NotePings(node);
 }
 
 void DpGridMap::Settle() {
-  ++epoch_;
-  for (std::vector<Entry>* c : dirty_) {
-    const size_t before = c->size();
-    c->erase(std::remove_if(c->begin(), c->end(),
-                            [&](const Entry& e) { return static_cast<size_t>(e.node) < dead_.size() && dead_[e.node]; }),
-             c->end());
-    entries_ -= before - c->size();
-    if (c->capacity() > 2 * c->size() + 8) c->shrink_to_fit();
+  const auto dead = [&](int32_t n) { return static_cast<size_t>(n) < dead_.size() && dead_[n]; };
+  const auto target = [&](int32_t n) {
+    while (static_cast<size_t>(n) < alias_.size() && alias_[n] != AncestryTree::kNone) n = alias_[n];
+    return n;
+  };
+  // Every entry a noted node wrote at ping p lies in the cells under the
+  // ping's footprint placed anywhere within the cloud's circle at that ping
+  // (PingPlace), so visiting those cells once finds all of them.
+  for (int p : touched_) {
+    const PingGeometry& g = history_->ping(p);
+    const PingPlace& pl = history_->place(p);
+    if (g.size() == 0) continue;
+    Eigen::Vector2f lo = g.offset[0], hi = g.offset[0];
+    for (const auto& off : g.offset) lo = lo.cwiseMin(off), hi = hi.cwiseMax(off);
+    const double r = pl.cloud_radius_m;
+    int i0, j0, i1, j1;
+    CellOf(pl.cloud_mean.x() + lo.x() - r, pl.cloud_mean.y() + lo.y() - r, &i0, &j0);
+    CellOf(pl.cloud_mean.x() + hi.x() + r, pl.cloud_mean.y() + hi.y() + r, &i1, &j1);
+    i0 = std::max(i0, ti0_ << kTileBits), j0 = std::max(j0, tj0_ << kTileBits);
+    i1 = std::min(i1, ((ti0_ + ntx_) << kTileBits) - 1), j1 = std::min(j1, ((tj0_ + nty_) << kTileBits) - 1);
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        Tile* t = tiles_[static_cast<size_t>((j >> kTileBits) - tj0_) * ntx_ + ((i >> kTileBits) - ti0_)].get();
+        if (!t) {
+          i |= kTile - 1;  // skip the rest of this missing tile's row
+          continue;
+        }
+        const int k = ((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1));
+        std::vector<Entry>& c = t->cells[k];
+        if (c.empty() || t->mark[k] == epoch_) continue;
+        t->mark[k] = epoch_;
+        const size_t before = c.size();
+        bool moved = false;
+        size_t out = 0;
+        for (size_t q = 0; q < c.size(); ++q) {
+          if (dead(c[q].node)) continue;
+          Entry e = c[q];
+          const int32_t to = target(e.node);
+          moved |= to != e.node;
+          e.node = to;
+          c[out++] = e;
+        }
+        c.resize(out);
+        if (moved) {
+          // Merged entries join their (older, smaller-id) parent's, fused in
+          // id order as one merge after the other would.
+          std::stable_sort(c.begin(), c.end(), [](const Entry& a, const Entry& b) { return a.node < b.node; });
+          out = 0;
+          for (size_t q = 0; q < c.size(); ++q) {
+            if (out > 0 && c[out - 1].node == c[q].node) {
+              Entry& pe = c[out - 1];
+              const float I = pe.info + c[q].info;
+              pe.mean = (pe.info * pe.mean + c[q].info * c[q].mean) / I;
+              pe.info = I;
+            } else {
+              c[out++] = c[q];
+            }
+          }
+          c.resize(out);
+        }
+        entries_ -= before - c.size();
+        if (c.capacity() > 4 * c.size() + 16) c.shrink_to_fit();
+      }
   }
-  dirty_.clear();
+  touched_.clear();
+  ++epoch_;
   std::fill(dead_.begin(), dead_.end(), 0);
+  std::fill(alias_.begin(), alias_.end(), AncestryTree::kNone);
 }
 
 void DpGridMap::Relabel(const std::vector<AncestryTree::Node>& new_id) {

@@ -7,9 +7,11 @@
 // its ancestors, and merging a child into its parent is the same fusion.
 // A ping enters the map once per lineage node that owned the vehicle
 // position at that ping (particles sharing that ancestor share the entry).
-// The cells a node wrote are recomputed from the shared history (its
-// trajectory segment and the ping log) when it is merged or pruned, so the
-// map keeps no per-node lists.
+// The map keeps no per-node lists: when a resampling merges or prunes
+// nodes, the pings of their trajectory segments are looked up in the shared
+// history, and the cells each such ping can have reached (its footprint
+// over the particle cloud's circle at that ping, PingPlace) are visited
+// once. The history must therefore hold every ping's PingPlace.
 #ifndef AUVSLAM_BACKEND_RBPF_DP_GRID_MAP_H_
 #define AUVSLAM_BACKEND_RBPF_DP_GRID_MAP_H_
 
@@ -44,15 +46,16 @@ class DpGridMap : public ParticleMap {
   void ActiveSoundings(const PingGeometry& ping, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
                        std::vector<char>* active) const override;
   void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) override;
-  // Threads own interleaved tile columns; each cell sees the same inserts
-  // in the same order whatever the thread count.
+  // Threads own interleaved blocks of cells; each cell sees the same
+  // inserts in the same order whatever the thread count.
   void InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>>& owners, const PingGeometry& ping,
                   int threads) override;
   GridMap Render(const AncestryTree& tree, AncestryTree::Node leaf) const override;
   size_t MemoryBytes() const override;
   size_t Entries() const override { return entries_; }
   void Merge(AncestryTree::Node child, AncestryTree::Node into) override;
-  // Pruned nodes' entries are dropped in one pass per cell at Settle().
+  // Merges and removals take effect at Settle(): one pass over the cells
+  // the noted nodes' pings can have reached.
   void Remove(AncestryTree::Node node) override;
   void Settle() override;
   void Relabel(const std::vector<AncestryTree::Node>& new_id) override;
@@ -72,7 +75,7 @@ class DpGridMap : public ParticleMap {
   static constexpr int kTileBits = 6, kTile = 1 << kTileBits;
   struct Tile {
     std::vector<Entry> cells[kTile * kTile];
-    uint32_t mark[kTile * kTile] = {};  // Settle() epoch that last listed the cell
+    uint32_t mark[kTile * kTile] = {};  // Settle() epoch that last visited the cell
   };
   const std::vector<Entry>* Find(int i, int j) const;
   // Grows the tile directory to cover cells [i0, i1] x [j0, j1].
@@ -80,17 +83,29 @@ class DpGridMap : public ParticleMap {
   // Adds one sounding to `node`'s entry of cell c; returns 1 for a new entry.
   static int AddTo(std::vector<Entry>* c, AncestryTree::Node node, float w, float depth);
   std::vector<Entry>* FindOrCreate(int i, int j, Tile** tile = nullptr, int* index = nullptr);
-  // Calls f(cell entries, tile, index in tile) for every cell `node` wrote
-  // (with repeats).
-  template <class F> void ForEachCellOf(AncestryTree::Node node, const F& f);
+  // Cell (i, j) inside the reserved directory; creates its tile if needed.
+  std::vector<Entry>* CellIn(int i, int j);
+  // Lists the inserted pings of `node`'s segment for Settle().
+  void NotePings(AncestryTree::Node node);
 
   DpGridOptions o_;
   // Dense directory of tiles over [ti0, ti0 + ntx) x [tj0, tj0 + nty).
   int ti0_ = 0, tj0_ = 0, ntx_ = 0, nty_ = 0;
   std::vector<std::unique_ptr<Tile>> tiles_;
   const ParticleHistory* history_;
-  std::vector<std::vector<Entry>*> dirty_;  // cells holding entries of pruned nodes
-  std::vector<char> dead_;                  // by node id, until Settle()
+  // Until Settle(): pruned nodes, merged nodes' parents, and the pings
+  // whose cells hold their entries.
+  std::vector<char> dead_;                  // by node id
+  std::vector<AncestryTree::Node> alias_;   // by node id: merged into, or kNone
+  std::vector<int> touched_;                // ping indices
+  std::vector<uint32_t> ping_mark_;         // by ping: Settle() epoch that listed it
+  // InsertMany's scratch: per owner, one write per run of beams in a cell.
+  struct Write {
+    int i, j;
+    float w, depth;
+  };
+  std::vector<Write> writes_;
+  std::vector<size_t> write_first_;
   uint32_t epoch_ = 1;
   size_t entries_ = 0;
 };

@@ -55,28 +55,35 @@ TEST(DpGridMap, TreeMapEqualsBruteForcePerParticleMaps) {
   Rng rng(11);
   for (int step = 0; step < 420; ++step) {
     history.AddStep();
+    // The cloud's circle at this step (the backends' PingPlace).
+    ParticleHistory::PingPlace place;
     for (int k = 0; k < n; ++k) {
       const Eigen::Vector2f xy(rng.Uniform(0, 8), rng.Uniform(0, 8));
       history.Record(tree.leaf(k), xy);
       path[k].push_back(xy);
+      place.cloud_mean += xy / n;
     }
+    for (int k = 0; k < n; ++k)
+      place.cloud_radius_m = std::max(place.cloud_radius_m, (path[k].back() - place.cloud_mean).norm() + 1e-3f);
     auto g = std::make_shared<PingGeometry>();
     for (int b = 0; b < 6; ++b) {
-      g->offset.emplace_back(rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+      // Beams in pairs 0.1 m apart: neighbours often share a cell.
+      if (b % 2 == 0) g->offset.emplace_back(rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+      else g->offset.push_back(g->offset.back() + Eigen::Vector2f(0.1f, 0.0f));
       g->depth.push_back(static_cast<float>(50 + rng.Uniform(-1, 1)));
       g->var.push_back(static_cast<float>(rng.Uniform(0.1, 0.5)));
     }
-    history.AddPing(g);
+    history.AddPing(g, place);
     // Insert the ping of `delay` steps ago.
     if (step >= delay) {
       const int p = step - delay;
       const uint32_t s = history.ping_step(p);
-      std::set<int> done;
+      std::set<AncestryTree::Node> done;
       for (int k = 0; k < n; ++k) {
         const auto owner = history.OwnerOf(tree, tree.leaf(k), s);
         ASSERT_NE(owner, AncestryTree::kNone);
         ASSERT_EQ(history.PositionAt(owner, s), path[k][s]);
-        if (done.insert(owner).second) map.Insert(owner, history.PositionAt(owner, s).cast<double>(), history.ping(p));
+        done.insert(owner);
         const PingGeometry& pg = history.ping(p);
         for (size_t b = 0; b < pg.size(); ++b) {
           int i, j;
@@ -86,6 +93,11 @@ TEST(DpGridMap, TreeMapEqualsBruteForcePerParticleMaps) {
           c.second += pg.depth[b] / pg.var[b];
         }
       }
+      // Once per owner, in id order, as the backends insert (1-3 threads:
+      // the result must not depend on them).
+      std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>> owners;
+      for (AncestryTree::Node v : done) owners.emplace_back(v, history.PositionAt(v, s).cast<double>());
+      map.InsertMany(owners, history.ping(p), 1 + step % 3);
       history.SetInserted(p + 1);
     }
     if (step % 2 == 1) {

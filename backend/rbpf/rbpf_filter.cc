@@ -150,8 +150,12 @@ Status RbpfBackendBase::Finish(BackendResult* result) {
   if (selection_error_m_ >= 0) c["selection_registration_error_m"] = selection_error_m_;
   c["declined_weightings"] = declined_;
   c["time_weight_s"] = weight_s_;      // wall time: scoring the particles
+  c["time_score_s"] = score_s_;
   c["time_resample_s"] = resample_s_;  // resampling, pruning, merging
   c["time_map_insert_s"] = insert_s_;  // map updates
+  // Lineage nodes each inserted ping was written for (mean): the map's
+  // insertion cost is this times the beams per ping.
+  c["map_owners_per_ping"] = history_.inserted() ? static_cast<double>(owners_inserted_) / history_.inserted() : 0.0;
   AddCounters(&c);
   return Status::Ok();
 }
@@ -240,34 +244,48 @@ void RbpfBackendBase::Weight(const PingGeometry& g) {
     ++declined_;
     return;
   }
+  const auto ts0 = std::chrono::steady_clock::now();
   ParallelFor(n, threads_, [&](int b, int e) {
     for (int i = b; i < e; ++i)
       counts_[i] = map_->Score(tree_, tree_.leaf(i), xy_[i], g, &loglik_[static_cast<size_t>(i) * B],
                                &diff_[static_cast<size_t>(i) * B], active_.data());
   });
+  score_s_ += Since(ts0);
   std::vector<char> qualifies(n, 0);
   int nq = 0;
   for (int i = 0; i < n; ++i) nq += (qualifies[i] = counts_[i] >= bmin);
   if (nq < o_.min_particles_fraction * n) return;
+  // The soundings every qualifying particle scored (per-chunk flags, then
+  // their AND: the same whatever the thread count).
+  const int T = std::max(1, std::min(threads_, n));
+  std::vector<std::vector<char>> chunk_common(T, std::vector<char>(B, 1));
+  ParallelFor(T, T, [&](int tb, int te) {
+    for (int t = tb; t < te; ++t)
+      for (int i = static_cast<int>(static_cast<long>(n) * t / T); i < static_cast<long>(n) * (t + 1) / T; ++i)
+        if (qualifies[i])
+          for (int b = 0; b < B; ++b)
+            if (std::isnan(loglik_[static_cast<size_t>(i) * B + b])) chunk_common[t][b] = 0;
+  });
   std::vector<char> common(B, 1);
-  for (int i = 0; i < n; ++i)
-    if (qualifies[i])
-      for (int b = 0; b < B; ++b)
-        if (std::isnan(loglik_[static_cast<size_t>(i) * B + b])) common[b] = 0;
+  for (const auto& cc : chunk_common)
+    for (int b = 0; b < B; ++b) common[b] &= cc[b];
   const int ncommon = std::accumulate(common.begin(), common.end(), 0);
   if (ncommon < bmin) return;
   std::vector<double> L(n, 0.0);
+  ParallelFor(n, threads_, [&](int pb, int pe) {
+    for (int i = pb; i < pe; ++i) {
+      if (!qualifies[i]) continue;
+      for (int b = 0; b < B; ++b)
+        if (common[b]) {
+          L[i] += loglik_[static_cast<size_t>(i) * B + b];
+          const int bin = std::min(kHistBins - 1, static_cast<int>(diff_[static_cast<size_t>(i) * B + b] / kHistBinM));
+          ++hist_[static_cast<size_t>(i) * kHistBins + bin];
+        }
+    }
+  });
   double lmin = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < n; ++i) {
-    if (!qualifies[i]) continue;
-    for (int b = 0; b < B; ++b)
-      if (common[b]) {
-        L[i] += loglik_[static_cast<size_t>(i) * B + b];
-        const int bin = std::min(kHistBins - 1, static_cast<int>(diff_[static_cast<size_t>(i) * B + b] / kHistBinM));
-        ++hist_[static_cast<size_t>(i) * kHistBins + bin];
-      }
-    lmin = std::min(lmin, L[i]);
-  }
+  for (int i = 0; i < n; ++i)
+    if (qualifies[i]) lmin = std::min(lmin, L[i]);
   // Algorithm 3 line 18: a particle without enough overlap is not
   // preferred: it gets the lowest weight of those that have it.
   for (int i = 0; i < n; ++i) logw_[i] += o_.likelihood_exponent * (qualifies[i] ? L[i] : lmin);
@@ -315,6 +333,7 @@ void RbpfBackendBase::InsertPing(int p) {
   placed_.clear();
   for (AncestryTree::Node owner : owners_) placed_.emplace_back(owner, history_.PositionAt(owner, step).cast<double>());
   map_->InsertMany(placed_, history_.ping(p), threads_);
+  owners_inserted_ += static_cast<long>(placed_.size());
   history_.SetInserted(p + 1);
   if (p % 64 == 0) peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
   insert_s_ += Since(t0);

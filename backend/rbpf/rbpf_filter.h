@@ -158,10 +158,10 @@ class RbpfBackendBase : public Backend, private AncestryTree::Listener {
   std::vector<float> loglik_, diff_;
   std::vector<int> counts_;
   std::vector<char> active_;
-  long resamplings_ = 0, weightings_ = 0, pings_ = 0, declined_ = 0;
+  long resamplings_ = 0, weightings_ = 0, pings_ = 0, declined_ = 0, owners_inserted_ = 0;
   size_t peak_map_bytes_ = 0;
   double selection_error_m_ = -1;
-  double weight_s_ = 0, resample_s_ = 0, resample_s_pending_ = 0, insert_s_ = 0;
+  double score_s_ = 0, weight_s_ = 0, resample_s_ = 0, resample_s_pending_ = 0, insert_s_ = 0;
 };
 
 }  // namespace auvslam
