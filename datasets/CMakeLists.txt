@@ -29,6 +29,7 @@ if(BUILD_TESTING)
   auvslam_test(lie_test auvslam_datasets)
   auvslam_test(dataset_test auvslam_datasets)
   auvslam_test(yaml_config_test auvslam_datasets)
+  auvslam_test(parallel_test auvslam_datasets)
   add_subdirectory(sim)
 endif()
 

@@ -159,59 +159,157 @@ void DpGridMap::Insert(AncestryTree::Node node, const Eigen::Vector2d& xy, const
 
 void DpGridMap::InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>>& owners,
                            const PingGeometry& ping, int threads) {
-  const size_t B = ping.size();
-  if (owners.empty() || B == 0) return;
-  // Per owner, runs of neighbouring beams in the same cell become one
-  // update (the information-weighted fusion of the run's soundings, which
-  // is what the run's updates one by one would give).
-  std::vector<Write>& writes = writes_;
-  std::vector<size_t>& first = write_first_;
-  writes.clear();
-  first.assign(owners.size() + 1, 0);
-  int i0 = std::numeric_limits<int>::max(), j0 = i0, i1 = std::numeric_limits<int>::min(), j1 = i1;
-  for (size_t o = 0; o < owners.size(); ++o) {
-    first[o] = writes.size();
-    double wsum = 0, eta = 0;
-    int ri = 0, rj = 0;
-    for (size_t b = 0; b <= B; ++b) {
-      int i = 0, j = 0;
-      if (b < B) CellOf(owners[o].second.x() + ping.offset[b].x(), owners[o].second.y() + ping.offset[b].y(), &i, &j);
-      if (b > 0 && (b == B || i != ri || j != rj)) {
-        writes.push_back({ri, rj, static_cast<float>(wsum), static_cast<float>(eta / wsum)});
-        i0 = std::min(i0, ri), i1 = std::max(i1, ri), j0 = std::min(j0, rj), j1 = std::max(j1, rj);
-        wsum = eta = 0;
+  const size_t B = ping.size(), O = owners.size();
+  if (O == 0 || B == 0) return;
+  const int T = std::max(1, threads);
+  // 1. Per owner (in parallel), runs of neighbouring beams in the same cell
+  // become one write: the information-weighted fusion of the run's
+  // soundings, which is what the run's updates one by one would give.
+  writes_.resize(O * B);
+  write_count_.assign(O, 0);
+  struct Box {
+    int i0 = std::numeric_limits<int>::max(), j0 = i0, i1 = std::numeric_limits<int>::min(), j1 = i1;
+  };
+  std::vector<Box> box(O);
+  ParallelFor(static_cast<int>(O), T, [&](int ob, int oe) {
+    for (int o = ob; o < oe; ++o) {
+      Write* out = &writes_[static_cast<size_t>(o) * B];
+      int n = 0;
+      double wsum = 0, eta = 0;
+      int ri = 0, rj = 0;
+      for (size_t b = 0; b <= B; ++b) {
+        int i = 0, j = 0;
+        if (b < B) CellOf(owners[o].second.x() + ping.offset[b].x(), owners[o].second.y() + ping.offset[b].y(), &i, &j);
+        if (b > 0 && (b == B || i != ri || j != rj)) {
+          out[n++] = {ri, rj, owners[o].first, static_cast<float>(wsum), static_cast<float>(eta / wsum)};
+          box[o].i0 = std::min(box[o].i0, ri), box[o].i1 = std::max(box[o].i1, ri);
+          box[o].j0 = std::min(box[o].j0, rj), box[o].j1 = std::max(box[o].j1, rj);
+          wsum = eta = 0;
+        }
+        if (b == B) break;
+        ri = i, rj = j;
+        const double w = 1.0 / ping.var[b];
+        wsum += w, eta += w * ping.depth[b];
       }
-      if (b == B) break;
-      ri = i, rj = j;
-      const double w = 1.0 / ping.var[b];
-      wsum += w, eta += w * ping.depth[b];
+      write_count_[o] = n;
+    }
+  });
+  Box all;
+  size_t total = 0;
+  for (size_t o = 0; o < O; ++o) {
+    all.i0 = std::min(all.i0, box[o].i0), all.i1 = std::max(all.i1, box[o].i1);
+    all.j0 = std::min(all.j0, box[o].j0), all.j1 = std::max(all.j1, box[o].j1);
+    total += write_count_[o];
+  }
+  Reserve(all.i0, all.j0, all.i1, all.j1);  // no directory growth inside the threads
+  // 2. The writes grouped by cell, in owner (= node id) order within a cell:
+  // a counting sort over the ping's bounding box of cells, or a stable sort
+  // when the box is much larger than the writes.
+  const long nx = all.i1 - all.i0 + 1, ny = all.j1 - all.j0 + 1;
+  order_.resize(total);
+  cells_.clear();
+  if (nx * ny <= 8 * static_cast<long>(total) + 4096) {
+    cell_start_.assign(static_cast<size_t>(nx * ny) + 1, 0);
+    for (size_t o = 0; o < O; ++o)
+      for (int k = 0; k < write_count_[o]; ++k) {
+        const Write& w = writes_[o * B + k];
+        ++cell_start_[static_cast<size_t>((w.j - all.j0) * nx + (w.i - all.i0)) + 1];
+      }
+    for (size_t c = 0; c + 1 < cell_start_.size(); ++c) {
+      if (cell_start_[c + 1] > 0) cells_.push_back(static_cast<uint32_t>(c));
+      cell_start_[c + 1] += cell_start_[c];
+    }
+    std::vector<uint32_t> next(cell_start_.begin(), cell_start_.end() - 1);
+    for (size_t o = 0; o < O; ++o)
+      for (int k = 0; k < write_count_[o]; ++k) {
+        const Write& w = writes_[o * B + k];
+        order_[next[static_cast<size_t>((w.j - all.j0) * nx + (w.i - all.i0))]++] = static_cast<uint32_t>(o * B + k);
+      }
+  } else {
+    size_t n = 0;
+    for (size_t o = 0; o < O; ++o)
+      for (int k = 0; k < write_count_[o]; ++k) order_[n++] = static_cast<uint32_t>(o * B + k);
+    std::stable_sort(order_.begin(), order_.end(), [&](uint32_t x, uint32_t y) {
+      return std::make_pair(writes_[x].j, writes_[x].i) < std::make_pair(writes_[y].j, writes_[y].i);
+    });
+    cell_start_.clear();
+    for (size_t q = 0; q < total; ++q)
+      if (q == 0 || writes_[order_[q]].i != writes_[order_[q - 1]].i || writes_[order_[q]].j != writes_[order_[q - 1]].j) {
+        cells_.push_back(static_cast<uint32_t>(cell_start_.size()));
+        cell_start_.push_back(static_cast<uint32_t>(q));
+      }
+    cell_start_.push_back(static_cast<uint32_t>(total));
+  }
+  // The tiles exist before the threads start.
+  cell_ptr_.resize(cells_.size());
+  for (size_t c = 0; c < cells_.size(); ++c) {
+    const Write& w = writes_[order_[cell_start_[cells_[c]]]];
+    cell_ptr_[c] = CellIn(w.i, w.j);
+  }
+  // 3. Each cell merges its writes into its id-sorted entries in one pass
+  // (cells in parallel; a cell's updates are applied in the same order
+  // whatever the thread count).
+  cell_fresh_.assign(cells_.size(), 0);
+  ParallelFor(static_cast<int>(cells_.size()), T, [&](int cb, int ce) {
+    for (int c = cb; c < ce; ++c)
+      cell_fresh_[c] = MergeWrites(cell_ptr_[c], &order_[cell_start_[cells_[c]]],
+                                   cell_start_[cells_[c] + 1] - cell_start_[cells_[c]]);
+  });
+  for (int x : cell_fresh_) entries_ += x;
+}
+
+// Applies writes (sorted by node, a node's writes in order) to cell c:
+// each as AddTo would, but in one merge pass. Returns the new entries.
+int DpGridMap::MergeWrites(std::vector<Entry>* c, const uint32_t* idx, uint32_t n) const {
+  const auto fuse = [](Entry* e, float w, float depth) {
+    e->mean = (e->info * e->mean + w * depth) / (e->info + w);
+    e->info += w;
+  };
+  // New nodes: those of the writes not in the cell yet.
+  int fresh = 0;
+  {
+    size_t q = 0;
+    for (uint32_t k = 0; k < n; ++k) {
+      const int32_t node = writes_[idx[k]].node;
+      if (k > 0 && writes_[idx[k - 1]].node == node) continue;
+      while (q < c->size() && (*c)[q].node < node) ++q;
+      fresh += q == c->size() || (*c)[q].node != node;
     }
   }
-  first[owners.size()] = writes.size();
-  Reserve(i0, j0, i1, j1);  // no directory growth inside the threads
-  const int T = std::max(1, threads);
-  if (T > 1) {  // nor tile creation
-    int last_ti = std::numeric_limits<int>::min(), last_tj = last_ti;
-    for (const Write& wr : writes)
-      if ((wr.i >> kTileBits) != last_ti || (wr.j >> kTileBits) != last_tj) {
-        last_ti = wr.i >> kTileBits, last_tj = wr.j >> kTileBits;
-        CellIn(wr.i, wr.j);
-      }
+  if (fresh == 0) {  // updates only: in place
+    size_t q = 0;
+    for (uint32_t k = 0; k < n; ++k) {
+      const Write& w = writes_[idx[k]];
+      while ((*c)[q].node < w.node) ++q;
+      fuse(&(*c)[q], w.w, w.depth);
+    }
+    return 0;
   }
-  std::vector<long> added(T, 0);
-  ParallelFor(T, T, [&](int tb, int te) {
-    for (int t = tb; t < te; ++t)
-      for (size_t o = 0; o < owners.size(); ++o)
-        for (size_t k = first[o]; k < first[o + 1]; ++k) {
-          const Write& wr = writes[k];
-          // Blocks of 8 x 8 cells are dealt to the threads in a
-          // checkerboard: each cell sees its inserts in the same order
-          // whatever the thread count.
-          if (T > 1 && (((wr.i >> 3) + (wr.j >> 3)) % T + T) % T != t) continue;
-          added[t] += AddTo(CellIn(wr.i, wr.j), owners[o].first, wr.w, wr.depth);
-        }
-  });
-  for (long a : added) entries_ += a;
+  // Merge from the back into the grown vector; a node's writes are fused
+  // front to back.
+  const size_t old = c->size();
+  c->resize(old + fresh);
+  Entry* e = c->data();
+  long q = static_cast<long>(old) - 1, out = static_cast<long>(old + fresh) - 1;
+  long k = static_cast<long>(n) - 1;
+  while (k >= 0) {
+    const int32_t node = writes_[idx[k]].node;
+    long g = k;  // [g, k] are this node's writes
+    while (g > 0 && writes_[idx[g - 1]].node == node) --g;
+    while (q >= 0 && e[q].node > node) e[out--] = e[q--];
+    Entry x;
+    long from = g;
+    if (q >= 0 && e[q].node == node) {
+      x = e[q--];
+    } else {
+      x = {node, writes_[idx[g]].w, writes_[idx[g]].depth};
+      ++from;
+    }
+    for (long m = from; m <= k; ++m) fuse(&x, writes_[idx[m]].w, writes_[idx[m]].depth);
+    e[out--] = x;
+    k = g - 1;
+  }
+  return fresh;
 }
 
 // Merged and pruned nodes are only noted here; Settle() applies them to

@@ -99,13 +99,20 @@ class DpGridMap : public ParticleMap {
   std::vector<AncestryTree::Node> alias_;   // by node id: merged into, or kNone
   std::vector<int> touched_;                // ping indices
   std::vector<uint32_t> ping_mark_;         // by ping: Settle() epoch that listed it
-  // InsertMany's scratch: per owner, one write per run of beams in a cell.
+  // InsertMany's scratch: per owner, one write per run of beams in a cell
+  // (owner o's at [o * beams, o * beams + write_count_[o])), and the writes
+  // grouped by cell.
   struct Write {
     int i, j;
+    int32_t node;
     float w, depth;
   };
+  int MergeWrites(std::vector<Entry>* c, const uint32_t* idx, uint32_t n) const;
   std::vector<Write> writes_;
-  std::vector<size_t> write_first_;
+  std::vector<int> write_count_;
+  std::vector<uint32_t> order_, cell_start_, cells_;
+  std::vector<std::vector<Entry>*> cell_ptr_;
+  std::vector<int> cell_fresh_;  // new entries per grouped cell
   uint32_t epoch_ = 1;
   size_t entries_ = 0;
 };

@@ -159,6 +159,47 @@ TEST(DpGridMap, TreeMapEqualsBruteForcePerParticleMaps) {
   EXPECT_GT(forward.relabels, 0);  // the ids were compacted on the way
 }
 
+// InsertMany (runs of beams fused, writes grouped by cell, merged per
+// cell; counting sort for a compact ping, stable sort for a spread one)
+// gives the map that Insert gives one owner and one beam at a time.
+TEST(DpGridMap, InsertManyEqualsOneByOneInsertion) {
+  for (double spread : {4.0, 400.0}) {
+    DpGridOptions o;
+    ParticleHistory h;
+    DpGridMap many(o, &h), single(o, &h);
+    AncestryTree tree(5);
+    Rng rng(5);
+    for (int ping = 0; ping < 30; ++ping) {
+      PingGeometry g;
+      for (int b = 0; b < 40; ++b) {
+        // Clusters of beams: repeats inside a cell, consecutive or not.
+        const double cx = (b % 4) * spread / 4, cy = (b % 3) * spread / 3;
+        g.offset.emplace_back(cx + rng.Uniform(0, 1.5), cy + rng.Uniform(0, 1.5));
+        g.depth.push_back(static_cast<float>(30 + rng.Uniform(-1, 1)));
+        g.var.push_back(static_cast<float>(rng.Uniform(0.05, 0.3)));
+      }
+      std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>> owners;
+      for (int k = 0; k < 5; ++k) {
+        if (rng.Uniform() < 0.3) continue;  // not every lineage at every ping
+        owners.emplace_back(tree.leaf(k), Eigen::Vector2d(rng.Uniform(0, 2), rng.Uniform(0, 2)));
+        single.Insert(owners.back().first, owners.back().second, g);
+      }
+      many.InsertMany(owners, g, 1 + ping % 2);
+    }
+    ASSERT_EQ(many.Entries(), single.Entries()) << spread;
+    for (int k = 0; k < 5; ++k)
+      for (int i = -1; i < spread + 5; ++i)
+        for (int j = -1; j < spread + 5; ++j) {
+          double d1, i1, d2, i2;
+          const bool h1 = many.Estimate(tree, tree.leaf(k), i, j, &d1, &i1);
+          ASSERT_EQ(h1, single.Estimate(tree, tree.leaf(k), i, j, &d2, &i2)) << i << "," << j;
+          if (!h1) continue;
+          ASSERT_NEAR(i1, i2, 1e-4 * i2);
+          ASSERT_NEAR(d1, d2, 1e-4);
+        }
+  }
+}
+
 TEST(DpGridMap, LikelihoodPrefersTheParticleThatFitsTheMap) {
   DpGridOptions o;
   ParticleHistory h;
