@@ -10,11 +10,6 @@ namespace {
 double LogOddsOf(double p) { return std::log(p / (1 - p)); }
 }  // namespace
 
-bool BinaryGrid::AtPoint(const Eigen::Vector2d& p) const {
-  return At(static_cast<int>(std::floor((p.x() - x0_m) / resolution_m)),
-            static_cast<int>(std::floor((p.y() - y0_m) / resolution_m)));
-}
-
 OccupancyGrid::OccupancyGrid(const OccupancyGridOptions& o, double x0, double y0, int nx, int ny)
     : o_(o), x0_(x0), y0_(y0), nx_(nx), ny_(ny), l_(static_cast<size_t>(nx) * ny, 0.0f),
       seen_(static_cast<size_t>(nx) * ny, 0) {

@@ -7,6 +7,7 @@
 #define AUVSLAM_FRONTEND_OCCUPANCY_GRID_H_
 
 #include <cstdint>
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
@@ -29,7 +30,11 @@ struct BinaryGrid {
   int nx = 0, ny = 0;
   std::vector<uint8_t> occupied;  // row-major by j
   bool At(int i, int j) const { return i >= 0 && j >= 0 && i < nx && j < ny && occupied[static_cast<size_t>(j) * nx + i]; }
-  bool AtPoint(const Eigen::Vector2d& p) const;
+  // Inline: scan matchers call it for every point of every candidate pose.
+  bool AtPoint(const Eigen::Vector2d& p) const {
+    return At(static_cast<int>(std::floor((p.x() - x0_m) / resolution_m)),
+              static_cast<int>(std::floor((p.y() - y0_m) / resolution_m)));
+  }
 };
 
 class OccupancyGrid {

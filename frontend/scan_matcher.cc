@@ -11,12 +11,14 @@ namespace auvslam {
 
 double MatchScore(const BinaryGrid& map, const std::vector<Eigen::Vector2d>& pts, const SE2& pose) {
   if (pts.empty()) return 0;
-  const double c = std::cos(pose.yaw()), s = std::sin(pose.yaw());
+  // In cell units: no division per point (the matchers' inner loop).
+  const double inv = 1.0 / map.resolution_m;
+  const double c = std::cos(pose.yaw()) * inv, s = std::sin(pose.yaw()) * inv;
+  const double ox = (pose.x() - map.x0_m) * inv, oy = (pose.y() - map.y0_m) * inv;
   int hits = 0;
-  for (const auto& p : pts) {
-    const Eigen::Vector2d w(pose.x() + c * p.x() - s * p.y(), pose.y() + s * p.x() + c * p.y());
-    hits += map.AtPoint(w);
-  }
+  for (const auto& p : pts)
+    hits += map.At(static_cast<int>(std::floor(ox + c * p.x() - s * p.y())),
+                   static_cast<int>(std::floor(oy + s * p.x() + c * p.y())));
   return static_cast<double>(hits) / pts.size();
 }
 
@@ -55,9 +57,11 @@ Eigen::Matrix3d SampleCovariance(const std::vector<Pose3>& xs, const std::vector
   Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
   double wsum = 0;
   for (size_t k = 0; k < xs.size(); ++k) {
-    const double w = std::exp(-0.5 * n_points * (fs[k] - best_f));
+    const double a = -0.5 * n_points * (fs[k] - best_f);
+    if (a < -60) continue;  // weight below 1e-26: no contribution
+    const double w = std::exp(a);
     Pose3 d = xs[k] - best;
-    d(2) = WrapAngle(d(2));
+    if (std::abs(d(2)) > M_PI) d(2) = WrapAngle(d(2));
     C += w * d * d.transpose();
     wsum += w;
   }
@@ -126,10 +130,10 @@ class GeneticMatcher : public ScanMatcher {
     Rng rng(r.seed);
     const Pose3 prior(r.prior.x(), r.prior.y(), r.prior.yaw());
     const Pose3 w = r.window;
-    const int n = o_.population;
-    // Keep the search density when the window grows: generations scale with
-    // the window's extent in units of 1 m (at least the configured number).
-    const int generations = static_cast<int>(std::ceil(o_.generations * std::max(1.0, std::max(w(0), w(1)) / 1.0)));
+    // Keep the search density when the window grows: the population scales
+    // with the window's extent in units of 1 m (at least the configured one).
+    const int n = static_cast<int>(std::ceil(o_.population * std::max(1.0, std::max(w(0), w(1)) / 1.0)));
+    const int generations = o_.generations;
     auto clamp = [&](Pose3 x) {
       for (int k = 0; k < 3; ++k) x(k) = std::clamp(x(k), prior(k) - w(k), prior(k) + w(k));
       return x;
@@ -169,9 +173,16 @@ class GeneticMatcher : public ScanMatcher {
         for (int g = 0; g < 3; ++g) child(g) = g < cut ? nx[a](g) : nx[b](g);
         nx[k] = child;
         nf[k] = ev.Disagreement(child);
-        nv[k] = Pose3::Zero();
-        npb[k] = child;
-        npbf[k] = nf[k];
+        // The child carries parent a's velocity and the better of its own
+        // pose and a's personal best (the swarm's memory survives crossover).
+        nv[k] = nv[a];
+        if (npbf[a] < nf[k]) {
+          npb[k] = npb[a];
+          npbf[k] = npbf[a];
+        } else {
+          npb[k] = child;
+          npbf[k] = nf[k];
+        }
       }
       x.swap(nx);
       f.swap(nf);

@@ -54,8 +54,11 @@ struct ScanMatcherOptions {
   // chosen so the farthest point moves by one such step.
   double exhaustive_step_cells = 1.0;
   // GA / PSO-GA.
-  int population = 160;  // the search width: more individuals beat more generations (docs/BENCHMARKS.md)
-  int generations = 10;  // for windows up to +-1 m; scaled up with the window
+  // The search width, for windows up to +-1 m, scaled up with the window's
+  // half-width in metres: more individuals beat more generations
+  // (docs/BENCHMARKS.md).
+  int population = 160;
+  int generations = 10;
   double mutation_std_fraction = 0.1;  // GA mutation, of the window
   double pso_inertia = 0.6, pso_c1 = 1.5, pso_c2 = 1.5;
   // Branch and bound: number of precomputed resolutions (2^levels cells).

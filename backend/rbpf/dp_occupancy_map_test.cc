@@ -123,7 +123,9 @@ void ExpectSameMaps(const DpOccupancyMap& map, const AncestryTree& tree, const B
         const bool seen = map.LogOdds(tree, tree.leaf(p), i, j, &l);
         const auto it = ref.maps[p].find({i, j});
         ASSERT_EQ(seen, it != ref.maps[p].end()) << p << " " << i << " " << j;
-        if (seen) ASSERT_EQ(l, it->second) << p << " " << i << " " << j;
+        if (seen) {
+          ASSERT_EQ(l, it->second) << p << " " << i << " " << j;
+        }
       }
 }
 

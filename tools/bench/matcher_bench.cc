@@ -4,7 +4,11 @@
 // CARMEN laser scans). The map is built from all scans at their reference
 // poses; each test scan is matched from the truth perturbed by a seeded
 // offset of the given size (random direction, yaw offset of size/20 rad).
-// Usage: auvslam_matcher_bench DATASET_DIR [every_nth_scan=10]
+// Usage: auvslam_matcher_bench DATASET_DIR [every_nth_scan=10] [m1,m2,...]
+// With two or more matchers it also compares each with the first on the
+// same scans and priors (paired): scans where only one succeeds, an exact
+// two-sided sign test (McNemar) on them, and the median paired difference
+// of pose errors.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -81,8 +85,11 @@ int main(int argc, char** argv) {
                      static_cast<int>((hi_y - lo_y + 2 * pad) / go.resolution_m));
   for (const auto& [t, p] : scans) grid.InsertScan(truth_at(t), p);
   std::printf("| matcher | offset | success | median error | median time per match | evaluations |\n|---|---|---|---|---|---|\n");
+  const std::vector<double> offsets = {0.25, 0.5, 1.0, 2.0};
+  // Per matcher and offset: each test scan's success and error (paired).
+  std::map<std::pair<std::string, double>, std::pair<std::vector<char>, std::vector<double>>> per_scan;
   for (const std::string& method : methods) {
-    for (double off : {0.25, 0.5, 1.0, 2.0}) {
+    for (double off : offsets) {
       ScanMatcherOptions o;
       o.method = method.substr(0, method.find('+'));
       o.refine = method.find("+refine") != std::string::npos;
@@ -109,14 +116,42 @@ int main(int argc, char** argv) {
         errs.push_back(err);
         times.push_back(r.summary.time_s);
         evals += r.summary.evaluations;
-        ok += err < 0.3 && std::abs(WrapAngle(r.pose.yaw() - truth.yaw())) < M_PI / 180;
+        const bool success = err < 0.3 && std::abs(WrapAngle(r.pose.yaw() - truth.yaw())) < M_PI / 180;
+        ok += success;
         ++n;
+        per_scan[{method, off}].first.push_back(success);
+        per_scan[{method, off}].second.push_back(err);
       }
       std::sort(errs.begin(), errs.end());
       std::sort(times.begin(), times.end());
       std::printf("| %s | %.2f m | %.0f %% (%d/%d) | %.3f m | %.2f ms | %ld |\n", method.c_str(), off, 100.0 * ok / std::max(n, 1), ok, n,
                   errs.empty() ? 0 : errs[errs.size() / 2], times.empty() ? 0 : 1000 * times[times.size() / 2], n ? evals / n : 0);
     }
+  }
+  if (methods.size() > 1) {
+    std::printf("\nPaired against %s (same scans and priors):\n\n", methods[0].c_str());
+    std::printf("| matcher | offset | both succeed | only %s | only this | sign test p | median error difference (this - %s) |\n"
+                "|---|---|---|---|---|---|---|\n", methods[0].c_str(), methods[0].c_str());
+    for (size_t m = 1; m < methods.size(); ++m)
+      for (double off : offsets) {
+        const auto& a = per_scan[{methods[0], off}];
+        const auto& b = per_scan[{methods[m], off}];
+        int both = 0, only_a = 0, only_b = 0;
+        std::vector<double> d;
+        for (size_t k = 0; k < a.first.size() && k < b.first.size(); ++k) {
+          both += a.first[k] && b.first[k];
+          only_a += a.first[k] && !b.first[k];
+          only_b += !a.first[k] && b.first[k];
+          d.push_back(b.second[k] - a.second[k]);
+        }
+        // Exact two-sided binomial test of only_a against only_b (p = 1/2).
+        const int nd = only_a + only_b, kmin = std::min(only_a, only_b);
+        double tail = 0;
+        for (int k = 0; k <= kmin; ++k) tail += std::exp(std::lgamma(nd + 1.0) - std::lgamma(k + 1.0) - std::lgamma(nd - k + 1.0) - nd * std::log(2.0));
+        std::sort(d.begin(), d.end());
+        std::printf("| %s | %.2f m | %d | %d | %d | %.2f | %+.3f m |\n", methods[m].c_str(), off, both, only_a, only_b,
+                    std::min(1.0, 2 * tail), d.empty() ? 0 : d[d.size() / 2]);
+      }
   }
   return 0;
 }
