@@ -84,7 +84,10 @@ int main(int argc, char** argv) {
   OccupancyGrid grid(go, lo_x - pad, lo_y - pad, static_cast<int>((hi_x - lo_x + 2 * pad) / go.resolution_m),
                      static_cast<int>((hi_y - lo_y + 2 * pad) / go.resolution_m));
   for (const auto& [t, p] : scans) grid.InsertScan(truth_at(t), p);
-  std::printf("| matcher | offset | success | median error | median time per match | evaluations |\n|---|---|---|---|---|---|\n");
+  // Median position NEES: (error)' C^-1 (error) with the matcher's 2x2
+  // position covariance; 1.39 (the median of chi2(2)) when C is calibrated.
+  std::printf("| matcher | offset | success | median error | median time per match | evaluations | median position NEES |\n"
+              "|---|---|---|---|---|---|---|\n");
   const std::vector<double> offsets = {0.25, 0.5, 1.0, 2.0};
   // Per matcher and offset: each test scan's success and error (paired).
   std::map<std::pair<std::string, double>, std::pair<std::vector<char>, std::vector<double>>> per_scan;
@@ -95,7 +98,7 @@ int main(int argc, char** argv) {
       o.refine = method.find("+refine") != std::string::npos;
       auto matcher = ScanMatcher::Create(o);
       Rng rng(17);
-      std::vector<double> errs, times;
+      std::vector<double> errs, times, nees;
       long evals = 0;
       int ok = 0, n = 0;
       for (size_t k = 0; k < scans.size(); k += every) {
@@ -113,6 +116,8 @@ int main(int argc, char** argv) {
         req.seed = k + 1;
         const ScanMatchResult r = matcher->Match(sub, req);
         const double err = (r.pose.translation() - truth.translation()).norm();
+        const Eigen::Vector2d de = r.pose.translation() - truth.translation();
+        nees.push_back(de.dot(r.covariance.topLeftCorner<2, 2>().ldlt().solve(de)));
         errs.push_back(err);
         times.push_back(r.summary.time_s);
         evals += r.summary.evaluations;
@@ -124,8 +129,10 @@ int main(int argc, char** argv) {
       }
       std::sort(errs.begin(), errs.end());
       std::sort(times.begin(), times.end());
-      std::printf("| %s | %.2f m | %.0f %% (%d/%d) | %.3f m | %.2f ms | %ld |\n", method.c_str(), off, 100.0 * ok / std::max(n, 1), ok, n,
-                  errs.empty() ? 0 : errs[errs.size() / 2], times.empty() ? 0 : 1000 * times[times.size() / 2], n ? evals / n : 0);
+      std::sort(nees.begin(), nees.end());
+      std::printf("| %s | %.2f m | %.0f %% (%d/%d) | %.3f m | %.2f ms | %ld | %.1f |\n", method.c_str(), off,
+                  100.0 * ok / std::max(n, 1), ok, n, errs.empty() ? 0 : errs[errs.size() / 2],
+                  times.empty() ? 0 : 1000 * times[times.size() / 2], n ? evals / n : 0, nees.empty() ? 0 : nees[nees.size() / 2]);
     }
   }
   if (methods.size() > 1) {
