@@ -69,6 +69,18 @@ Frontend::Frontend(const FrontendOptions& options, const StartPose& start, std::
     : options_(options), start_(start), constraints_(std::move(constraints)) {
   std::sort(constraints_.begin(), constraints_.end(),
             [](const LoopConstraint& a, const LoopConstraint& b) { return a.t_to < b.t_to; });
+  for (size_t k = 0; k < constraints_.size(); ++k) {
+    cuts_.push_back({constraints_[k].t_to, static_cast<int>(k)});
+    cuts_.push_back({constraints_[k].t_from, -1});
+  }
+  // By time; at equal times anchors first, constraints in t_to order.
+  std::sort(cuts_.begin(), cuts_.end(), [](const Cut& a, const Cut& b) {
+    return a.t != b.t ? a.t < b.t : a.constraint < b.constraint;
+  });
+  // One anchor per time.
+  cuts_.erase(std::unique(cuts_.begin(), cuts_.end(),
+                          [](const Cut& a, const Cut& b) { return a.constraint < 0 && b.constraint < 0 && a.t == b.t; }),
+              cuts_.end());
 }
 
 Status Frontend::Run(const std::string& dir, const Sink& sink, FrontendSummary* sum) {
@@ -99,10 +111,11 @@ Status Frontend::Run(const std::string& dir, const Sink& sink, FrontendSummary* 
   Time odo_from = start_.t, odo_last = start_.t;
   bool started = false;
   Time last_emit;
-  size_t next_constraint = 0;
+  size_t next_cut = 0;
 
-  auto emit_increment = [&](Time t) {
+  auto emit_increment = [&](Time t, bool anchor = false) {
     OdometryIncrement out;
+    out.anchor = anchor;
     if (dvl_mode) {
       ekf.Predict(t);
       out.increment = ekf.Increment();
@@ -130,13 +143,43 @@ Status Frontend::Run(const std::string& dir, const Sink& sink, FrontendSummary* 
     last_emit = out.increment.t_to;
     sink(out);
   };
-  auto flush_constraints = [&](Time t) {
-    while (next_constraint < constraints_.size() && constraints_[next_constraint].t_to <= t) {
-      if (constraints_[next_constraint].t_to >= start_.t) {
-        emit_increment(std::max(constraints_[next_constraint].t_to, last_emit));
-        sink(constraints_[next_constraint]);
+  // Odometry mode: composes the motion u (covariance Q) ending at t_end
+  // into the pending increment and emits it.
+  auto apply_odometry = [&](const SE2& motion, const Eigen::Matrix3d& Q3, Time t_end, bool anchor = false) {
+    const Eigen::Vector4d u(motion.x(), motion.y(), motion.yaw(), 0.0);
+    Eigen::Matrix4d Q = Eigen::Matrix4d::Zero();
+    Q.topLeftCorner<3, 3>() = Q3;
+    Eigen::Vector4d pose_new, inc_new;
+    Eigen::Matrix4d Jp, Ju;
+    ComposePlanarPose(odo_pose, u, &pose_new, &Jp, &Ju);
+    odo_pose = pose_new;
+    // Increment since the last emission: inc (+) u, as a pose in the
+    // frame of the emission time (z and yaw slots reordered).
+    const Eigen::Vector4d inc_pose(odo_inc(0), odo_inc(1), odo_inc(3), odo_inc(2));
+    ComposePlanarPose(inc_pose, u, &inc_new, &Jp, &Ju);
+    Eigen::Matrix4d P_pose;  // covariance in pose order [x, y, z, yaw]
+    const int perm[4] = {0, 1, 3, 2};
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) P_pose(i, j) = odo_cov(perm[i], perm[j]);
+    const Eigen::Matrix4d Pn = Jp * P_pose * Jp.transpose() + Ju * Q * Ju.transpose();
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) odo_cov(perm[i], perm[j]) = Pn(i, j);
+    odo_inc << inc_new(0), inc_new(1), inc_new(3), inc_new(2);
+    odo_last = t_end;
+    emit_increment(t_end, anchor);
+  };
+  // Emits the cuts at or before t (DVL mode: an increment ends at each;
+  // odometry mode: only cuts the last record already passed).
+  auto flush_cuts = [&](Time t) {
+    while (next_cut < cuts_.size() && cuts_[next_cut].t <= t) {
+      const Cut& cut = cuts_[next_cut++];
+      if (cut.t < start_.t) continue;
+      if (cut.constraint < 0) {
+        if (cut.t > last_emit) emit_increment(cut.t, true);
+        continue;
       }
-      ++next_constraint;
+      emit_increment(std::max(cut.t, last_emit));
+      sink(constraints_[cut.constraint]);
     }
   };
 
@@ -151,7 +194,9 @@ Status Frontend::Run(const std::string& dir, const Sink& sink, FrontendSummary* 
       last_emit = start_.t;
       started = true;
     }
-    flush_constraints(t);
+    // In odometry mode a constraint waits for the odometry record that
+    // covers its time (split there, below).
+    flush_cuts(dvl_mode ? t : odo_last);
     // Periodic keyframes.
     if (dvl_mode) {
       while ((t - last_emit).seconds() > options_.keyframe_interval_s)
@@ -179,28 +224,28 @@ Status Frontend::Run(const std::string& dir, const Sink& sink, FrontendSummary* 
       case StreamKind::kOdometry2d:
         if (odo_mode) {
           const auto& o = std::get<Odometry2dRecord>(e.record);
-          const Eigen::Vector4d u(o.delta(0), o.delta(1), o.delta(2), 0.0);
-          Eigen::Matrix4d Q = Eigen::Matrix4d::Zero();
-          Q.topLeftCorner<3, 3>() = o.covariance;
-          Eigen::Vector4d pose_new, inc_new;
-          Eigen::Matrix4d Jp, Ju;
-          ComposePlanarPose(odo_pose, u, &pose_new, &Jp, &Ju);
-          odo_pose = pose_new;
-          // Increment since the last emission: inc (+) u, as a pose in the
-          // frame of the emission time (z and yaw slots reordered).
-          const Eigen::Vector4d inc_pose(odo_inc(0), odo_inc(1), odo_inc(3), odo_inc(2));
-          ComposePlanarPose(inc_pose, u, &inc_new, &Jp, &Ju);
-          Eigen::Matrix4d P_pose;  // covariance in pose order [x, y, z, yaw]
-          const int perm[4] = {0, 1, 3, 2};
-          for (int i = 0; i < 4; ++i)
-            for (int j = 0; j < 4; ++j) P_pose(i, j) = odo_cov(perm[i], perm[j]);
-          const Eigen::Matrix4d Pn = Jp * P_pose * Jp.transpose() + Ju * Q * Ju.transpose();
-          for (int i = 0; i < 4; ++i)
-            for (int j = 0; j < 4; ++j) odo_cov(perm[i], perm[j]) = Pn(i, j);
-          odo_inc << inc_new(0), inc_new(1), inc_new(3), inc_new(2);
-          odo_last = o.t;
           ++sum->odometry_records;
-          emit_increment(o.t);
+          // A cut inside this record's interval splits it at the cut's time
+          // (exact SE(2) split of the motion, the covariance shared in
+          // proportion to time), so increments end where constraints and
+          // their anchors are, as in DVL mode.
+          SE2 rest(o.delta(0), o.delta(1), o.delta(2));
+          double rest_share = 1.0;
+          while (next_cut < cuts_.size() && cuts_[next_cut].t <= o.t) {
+            const Cut& cut = cuts_[next_cut++];
+            if (cut.t < start_.t) continue;
+            if (cut.t > odo_last && o.t > odo_last) {
+              const double f = (cut.t - odo_last).seconds() / (o.t - odo_last).seconds();
+              const SE2 part = SE2::Exp(f * rest.Log());
+              apply_odometry(part, o.covariance * (f * rest_share), cut.t, cut.constraint < 0);
+              rest = part.inverse() * rest;
+              rest_share *= 1 - f;
+            } else if (cut.constraint >= 0) {
+              emit_increment(odo_last);
+            }
+            if (cut.constraint >= 0) sink(constraints_[cut.constraint]);
+          }
+          apply_odometry(rest, o.covariance * rest_share, o.t);
         }
         break;
       case StreamKind::kGps:
@@ -235,7 +280,7 @@ Status Frontend::Run(const std::string& dir, const Sink& sink, FrontendSummary* 
   }
   if (!reader->status().ok()) return reader->status();
   if (started && dvl_mode && ekf.time() > last_emit) emit_increment(ekf.time());
-  flush_constraints(Time::FromSeconds(1e300));
+  flush_cuts(Time::FromSeconds(1e300));
   return Status::Ok();
 }
 

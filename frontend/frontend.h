@@ -30,6 +30,10 @@ struct OdometryIncrement {
   // 0 for odometry-only logs (heading is then only known relatively).
   double yaw_std_rad = 0;
   Eigen::Vector3d velocity_body_mps = Eigen::Vector3d::Zero();
+  // The increment ends exactly at the t_from of a loop-closure constraint
+  // (the frontend cuts one there): a backend keeping keyframes keeps this
+  // pose, so the constraint finds it.
+  bool anchor = false;
   Time t() const { return increment.t_to; }
 };
 
@@ -90,6 +94,13 @@ class Frontend {
   FrontendOptions options_;
   StartPose start_;
   std::vector<LoopConstraint> constraints_;
+  // Where increments are cut: every constraint's t_to (the constraint
+  // follows the increment) and t_from (an anchor), in time order.
+  struct Cut {
+    Time t;
+    int constraint;  // index into constraints_, or -1 for an anchor
+  };
+  std::vector<Cut> cuts_;
 };
 
 }  // namespace auvslam

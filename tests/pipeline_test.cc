@@ -9,7 +9,9 @@
 #include <gtest/gtest.h>
 
 #include "datasets/sim/simulator.h"
+#include "datasets/importers/importers.h"
 #include "frontend/constraints_io.h"
+#include "frontend/frontend.h"
 #include "tools/runner.h"
 
 namespace auvslam {
@@ -116,6 +118,98 @@ TEST(Pipeline, TheSmootherUsesConstraintsAndDeadReckoningIgnoresThem) {
   EXPECT_NEAR(kf, dr, 0.05 * dr + 1e-3);
   EXPECT_LT(kf_lc, 0.7 * dr) << "dr " << dr << " ekf-delayed " << kf_lc;
   fs::remove(path);
+}
+
+// Odometry logs (the imported Intel excerpt): the frontend cuts the
+// odometry record that spans a constraint's t_to, and the one that spans
+// its t_from (an anchor increment), at exactly those times, without
+// changing the dead-reckoned path; the delayed-state EKF then places every
+// constraint on a keyframe (before, its t_from fell between keyframes and
+// its t_to between odometry records, and every one was refused).
+TEST(Pipeline, OdometryLogsAreCutAtConstraintTimesAndAnchors) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_pipe_odo_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  ImportRequest ir;
+  ir.format = "carmen";
+  ir.in_path = std::string(AUVSLAM_SOURCE_DIR) + "/tests/data/import/carmen/intel-excerpt.log";
+  ir.out_dir = (base / "intel").string();
+  ir.reference = "flaser";
+  ir.odometry_noise_seed = 1;
+  ImportSummary isum;
+  ASSERT_TRUE(Import(ir, &isum).ok());
+  std::vector<StampedPose> gt;
+  ASSERT_TRUE(ReadTum(ir.out_dir + "/groundtruth.tum", &gt).ok());
+  ASSERT_GT(gt.size(), 30u);
+  StartPose start;
+  ASSERT_TRUE(FindStartPose(ir.out_dir, &start).ok());
+  // Constraints between reference poses, shifted off the record times.
+  auto truth_at = [&](size_t k) { return gt[k].pose; };
+  std::vector<LoopConstraint> cs;
+  for (size_t k = 24; k + 1 < gt.size(); k += 5) {
+    const size_t from = k - 20;
+    LoopConstraint c;
+    c.t_from = Time::FromSeconds(gt[from].t.seconds() + 0.3);
+    c.t_to = Time::FromSeconds(gt[k].t.seconds() + 0.4);
+    const SE3 rel = Between(truth_at(from), truth_at(k));
+    c.relative << rel.translation().x(), rel.translation().y(), 0, 0, 0, RollPitchYawFromQuaternion(rel.quaternion())(2);
+    // Loose: the relative pose is the reference's at the record times,
+    // the constraint's times are 0.3-0.4 s later.
+    c.covariance.setZero();
+    c.covariance(0, 0) = c.covariance(1, 1) = 0.25;
+    c.covariance(5, 5) = 0.0025;
+    cs.push_back(c);
+  }
+  auto run = [&](const std::vector<LoopConstraint>& with, std::vector<FrontendEvent>* events) {
+    Frontend f(FrontendOptions(), start, with);
+    FrontendSummary sum;
+    const Status s = f.Run(ir.out_dir, [&](const FrontendEvent& e) { events->push_back(e); }, &sum);
+    EXPECT_TRUE(s.ok()) << s.message();
+    EXPECT_EQ(sum.mode, "odometry");
+  };
+  auto final_pose = [](const std::vector<FrontendEvent>& events) {
+    Eigen::Vector4d pose(0, 0, 0, 0), out;
+    Eigen::Matrix4d Jp, Ju;
+    for (const auto& e : events)
+      if (auto* inc = std::get_if<OdometryIncrement>(&e)) {
+        const Eigen::Vector4d u(inc->increment.delta.x(), inc->increment.delta.y(), inc->increment.delta.yaw(), 0);
+        ComposePlanarPose(pose, u, &out, &Jp, &Ju);
+        pose = out;
+      }
+    return pose;
+  };
+  std::vector<FrontendEvent> plain, cut;
+  run({}, &plain);
+  run(cs, &cut);
+  EXPECT_LT((final_pose(plain) - final_pose(cut)).norm(), 1e-9);
+  size_t seen = 0;
+  for (size_t k = 0; k < cut.size(); ++k) {
+    const auto* c = std::get_if<LoopConstraint>(&cut[k]);
+    if (!c) continue;
+    ++seen;
+    ASSERT_GT(k, 0u);
+    const auto* before = std::get_if<OdometryIncrement>(&cut[k - 1]);
+    ASSERT_NE(before, nullptr);
+    EXPECT_EQ(before->increment.t_to, c->t_to);
+    bool anchored = false;
+    for (size_t j = 0; j < k; ++j)
+      if (const auto* inc = std::get_if<OdometryIncrement>(&cut[j]))
+        anchored |= inc->anchor && inc->increment.t_to == c->t_from;
+    EXPECT_TRUE(anchored) << "no anchor increment at " << c->t_from.seconds();
+  }
+  EXPECT_EQ(seen, cs.size());
+
+  const std::string path = WriteConstraints(cs);
+  RunRequest r;
+  r.dataset_dir = ir.out_dir;
+  r.backend = "ekf-delayed";
+  r.constraints_path = path;
+  RunOutcome out;
+  ASSERT_TRUE(RunBackend(r, &out).ok());
+  auto& counters = out.result.summary.counters;
+  EXPECT_EQ(counters["loop_closures_unplaced"], 0);
+  EXPECT_EQ(counters["loop_closures_used"], static_cast<double>(cs.size()));
+  fs::remove(path);
+  fs::remove_all(base);
 }
 
 TEST(Pipeline, RobustKernelResistsAFalseLoopClosure) {

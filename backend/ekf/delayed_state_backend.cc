@@ -1,6 +1,7 @@
 // `ekf-delayed`: pose-augmented (delayed-state) EKF in the style of Roman &
 // Singh (2005): the state stacks keyframe poses [x, y, yaw] cloned from the
-// current pose every `keyframe_interval_s`, plus the current pose; DR
+// current pose every `keyframe_interval_s` and at every constraint's t_from
+// (the frontend's anchor increments), plus the current pose; DR
 // increments predict the current pose, and each loop-closure constraint
 // (the same file every backend reads) updates the joint state with
 // h = relative pose of the current pose in the keyframe at t_from.
@@ -16,7 +17,9 @@ namespace {
 
 struct DelayedStateOptions {
   double keyframe_interval_s = 5.0;
-  double constraint_time_tolerance_s = 2.5;  // a constraint's t_from must be this close to a keyframe
+  // A constraint's t_from must be this close to a keyframe (anchors make
+  // it exact; the tolerance only matters for constraints without one).
+  double constraint_time_tolerance_s = 2.5;
   double gate_prob = 0.999;                  // chi-square gate (3 dof); 0: none
   template <class B> void Bind(B& b) {
     b.Field("keyframe_interval_s", &keyframe_interval_s);
@@ -52,6 +55,9 @@ class DelayedStateBackend : public Backend {
     result->summary.counters["keyframes"] = static_cast<double>(keyframe_t_.size());
     result->summary.counters["loop_closures_used"] = used_;
     result->summary.counters["loop_closures_rejected"] = rejected_;
+    // Of those, constraints whose times matched no keyframe / current pose
+    // (the rest failed the Mahalanobis gate).
+    result->summary.counters["loop_closures_unplaced"] = unplaced_;
     result->summary.counters["state_dimension"] = static_cast<double>(x_.size());
     return Status::Ok();
   }
@@ -80,21 +86,27 @@ class DelayedStateBackend : public Backend {
     P_.block(c, 0, 3, n) = F * P_.block(c, 0, 3, n);
     P_.block(0, c, n, 3) = P_.block(0, c, n, 3) * F.transpose();
     P_.block<3, 3>(c, c) += G * Q * G.transpose();
-    P_ = 0.5 * (P_ + P_.transpose());
+    // Only the current block changed; the row and column updates are
+    // transposes of each other term by term, so only its own 3x3 needs it.
+    const Eigen::Matrix3d Pcc = P_.block<3, 3>(c, c);
+    P_.block<3, 3>(c, c) = 0.5 * (Pcc + Pcc.transpose());
     x_(c) = out(0);
     x_(c + 1) = out(1);
     x_(c + 2) = out(3);
     z_ = out(2);
     rp_ = inc.rpy_rad.head<2>();
     t_ = d.t_to;
-    if ((t_ - keyframe_t_.back()).seconds() >= o_.keyframe_interval_s) AddKeyframe();
+    // Every keyframe_interval_s, and where a constraint will start (the
+    // frontend cuts an anchor increment at each constraint's t_from).
+    if ((inc.anchor && t_ > keyframe_t_.back()) || (t_ - keyframe_t_.back()).seconds() >= o_.keyframe_interval_s)
+      AddKeyframe();
     Record();
   }
 
   void Handle(const LoopConstraint& lc) {
     // The frontend emits an increment ending at t_to just before the constraint.
     if (std::abs((lc.t_to - t_).seconds()) > 1e-6 + o_.constraint_time_tolerance_s) {
-      ++rejected_;
+      ++rejected_, ++unplaced_;
       return;
     }
     int best = -1;
@@ -107,7 +119,7 @@ class DelayedStateBackend : public Backend {
       }
     }
     if (best < 0) {
-      ++rejected_;
+      ++rejected_, ++unplaced_;
       return;
     }
     const int kf = 3 * best, c = Cur();
@@ -130,6 +142,7 @@ class DelayedStateBackend : public Backend {
       for (int j = 0; j < 3; ++j) R(i, j) = lc.covariance(idx[i], idx[j]);
     const double gate = o_.gate_prob > 0 ? ChiSquareQuantile(3, o_.gate_prob) : 0.0;
     const KalmanUpdateResult r = KalmanUpdate(y, H, Eigen::MatrixXd(R), &x_, &P_, gate);
+    if (r.applied) P_ = 0.5 * (P_ + P_.transpose());
     nis_.Add(r);
     for (int k = 2; k < x_.size(); k += 3) x_(k) = WrapAngle(x_(k));
     (r.applied ? used_ : rejected_)++;
@@ -143,31 +156,17 @@ class DelayedStateBackend : public Backend {
   void Handle(const FlsScan&) {}
   void Handle(const RangeScan2d&) {}
 
-  // Clones the current pose as a new keyframe (state augmentation).
+  // Clones the current pose as a new keyframe (state augmentation): the
+  // state becomes [keyframes..., clone, current] with the clone and the
+  // current pose fully correlated, copied in O(n^2).
   void AddKeyframe() {
     const int n = static_cast<int>(x_.size()), c = Cur();
-    Eigen::VectorXd x(n + 3);
-    x.head(n) = x_;
-    x.tail<3>() = x_.segment<3>(c);
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n + 3, n);
-    J.topRows(n).setIdentity();
-    J.block(n, c, 3, 3).setIdentity();
-    // Keep the current pose last: keyframes are x[0 .. n), current at the end;
-    // the clone goes in front of the current block.
-    Eigen::MatrixXd Pn = J * P_ * J.transpose();
-    // Reorder: [keyframes..., clone, current].
-    Eigen::VectorXi perm(n + 3);
-    for (int i = 0; i < c; ++i) perm(i) = i;
-    for (int i = 0; i < 3; ++i) perm(c + i) = n + i;      // clone
-    for (int i = 0; i < 3; ++i) perm(c + 3 + i) = c + i;  // current
-    Eigen::VectorXd xr(n + 3);
-    Eigen::MatrixXd Pr(n + 3, n + 3);
-    for (int i = 0; i < n + 3; ++i) {
-      xr(i) = x(perm(i));
-      for (int j = 0; j < n + 3; ++j) Pr(i, j) = Pn(perm(i), perm(j));
-    }
-    x_ = xr;
-    P_ = Pr;
+    x_.conservativeResize(n + 3);
+    x_.tail<3>() = x_.segment<3>(c);
+    P_.conservativeResize(n + 3, n + 3);
+    P_.block(n, 0, 3, n) = P_.block(c, 0, 3, n);
+    P_.block(0, n, n, 3) = P_.block(0, c, n, 3);
+    P_.block<3, 3>(n, n) = P_.block<3, 3>(c, c);
     keyframe_t_.push_back(t_);
   }
 
@@ -186,7 +185,7 @@ class DelayedStateBackend : public Backend {
   Time t_;
   std::vector<TrajectoryPose> trajectory_;
   NisStats nis_;
-  long used_ = 0, rejected_ = 0;
+  long used_ = 0, rejected_ = 0, unplaced_ = 0;
 };
 
 }  // namespace
