@@ -66,10 +66,6 @@ json Grid(const std::vector<float>& values, int nx, int ny, double x0, double y0
   return g;
 }
 
-double Num(const json& j, const char* key, double fallback = std::numeric_limits<double>::quiet_NaN()) {
-  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : fallback;
-}
-
 std::string Html(const std::string& s) {
   std::string o;
   for (char c : s) {

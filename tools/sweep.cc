@@ -21,7 +21,7 @@ using nlohmann::json;
 namespace {
 
 std::string PointId(size_t p) {
-  char b[16];
+  char b[32];
   std::snprintf(b, sizeof(b), "p%03zu", p);
   return b;
 }

@@ -149,7 +149,9 @@ TEST(TrajectoryMap, PredictsTheTerrainAndPrefersTheTruePosition) {
     if (k == 0) {
       // At the true position the GP predicts the terrain the old pass saw.
       for (size_t b = 0; b < ping.size(); ++b)
-        if (!std::isnan(diff[b]) && 30 + ping.offset[b].y() < 18) EXPECT_LT(diff[b], 0.05) << b;
+        if (!std::isnan(diff[b]) && 30 + ping.offset[b].y() < 18) {
+          EXPECT_LT(diff[b], 0.05) << b;
+        }
     }
     // Compare on the beams every particle scored (those within reach of
     // the old swath for all four).
@@ -187,7 +189,9 @@ TEST(TrajectoryMap, TranslatedParticlesShareOneFitAndScoreTheSame) {
   for (int k = 1; k < n; ++k)
     for (size_t b = 0; b < ping.size(); ++b) {
       ASSERT_EQ(std::isnan(ll[k][b]), std::isnan(ll[0][b])) << k << " " << b;
-      if (!std::isnan(ll[0][b])) EXPECT_NEAR(ll[k][b], ll[0][b], 1e-5) << k << " " << b;
+      if (!std::isnan(ll[0][b])) {
+        EXPECT_NEAR(ll[k][b], ll[0][b], 1e-5) << k << " " << b;
+      }
     }
   // The same ping again: every fit comes from the cache.
   const long fits = w.map->counters().fits;
