@@ -161,6 +161,15 @@ void DpGridMap::InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen
                            const PingGeometry& ping, int threads) {
   const size_t B = ping.size(), O = owners.size();
   if (O == 0 || B == 0) return;
+  // The per-cell merge needs the owners in id order (the backends pass them
+  // so; each node's entry is independent of the others', so the order of
+  // distinct nodes does not change the result).
+  if (!std::is_sorted(owners.begin(), owners.end(), [](const auto& a, const auto& b) { return a.first < b.first; })) {
+    auto sorted = owners;
+    std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    InsertMany(sorted, ping, threads);
+    return;
+  }
   const int T = std::max(1, threads);
   // 1. Per owner (in parallel), runs of neighbouring beams in the same cell
   // become one write: the information-weighted fusion of the run's

@@ -1,5 +1,6 @@
 #include "backend/rbpf/dp_grid_map.h"
 
+#include <algorithm>
 #include <map>
 #include <set>
 
@@ -184,6 +185,8 @@ TEST(DpGridMap, InsertManyEqualsOneByOneInsertion) {
         owners.emplace_back(tree.leaf(k), Eigen::Vector2d(rng.Uniform(0, 2), rng.Uniform(0, 2)));
         single.Insert(owners.back().first, owners.back().second, g);
       }
+      // Any owner order (the map sorts them by id).
+      if (ping % 3 == 0) std::reverse(owners.begin(), owners.end());
       many.InsertMany(owners, g, 1 + ping % 2);
     }
     ASSERT_EQ(many.Entries(), single.Entries()) << spread;
