@@ -318,6 +318,17 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
   RunOutcome dr;
   ASSERT_TRUE(RunBackend(d, &dr).ok());
   EXPECT_LT(ekf.metrics.ate_rmse_m, dr.metrics.ate_rmse_m) << "ekf " << ekf.metrics.ate_rmse_m << " dr " << dr.metrics.ate_rmse_m;
+  // With map_delay_s the matches use only scans at least that old, and the
+  // output map still holds every scan (the delayed ones join at the end).
+  std::ofstream(r.config_path) << "backends:\n  ekf:\n    measurement_cov_scale: 100\n    map_delay_s: 30\n";
+  RunOutcome delayed;
+  ASSERT_TRUE(RunBackend(r, &delayed).ok());
+  EXPECT_LT(delayed.result.summary.counters["scan_matches_used"], ekf.result.summary.counters["scan_matches_used"]);
+  EXPECT_GT(delayed.result.summary.counters["scan_matches_used"], 300);
+  int occupied_delayed = 0;
+  for (double p : delayed.result.map->values) occupied_delayed += std::isfinite(p) && p > 0.6;
+  EXPECT_GT(occupied_delayed, 200);
+  EXPECT_LT(delayed.metrics.ate_rmse_m, dr.metrics.ate_rmse_m);
   fs::remove_all(dir);
   fs::remove(cfg);
   fs::remove(r.config_path);

@@ -7,6 +7,7 @@
 // (eq. 14-15) and the matcher's covariance, and the grid is then updated
 // with the corrected pose (eq. 6-8).
 #include <cmath>
+#include <deque>
 #include <memory>
 
 #include "backend/backend.h"
@@ -33,6 +34,10 @@ struct EkfSlamOptions {
   double min_score = 0.5;
   double gate_prob = 0.999;         // Mahalanobis gate of the match (3 dof)
   double measurement_cov_scale = 1.0;
+  // A scan enters the grid this long after it was matched (0: at once, as
+  // in seed 003). Matching against older scans only weakens the scan-to-
+  // scan correlation of the matches (docs/BENCHMARKS.md, harbor-fls).
+  double map_delay_s = 0;
   template <class B> void Bind(B& b) {
     b.Field("matcher", &matcher);
     b.Field("filter", &filter);
@@ -46,6 +51,7 @@ struct EkfSlamOptions {
     b.Field("min_score", &min_score);
     b.Field("gate_prob", &gate_prob);
     b.Field("measurement_cov_scale", &measurement_cov_scale);
+    b.Field("map_delay_s", &map_delay_s);
   }
 };
 
@@ -60,6 +66,7 @@ class EkfSlamBackend : public Backend {
     mo.min_score = o_.min_score;
     std::string err;
     if (!mo.IsValid(&err)) return Status::InvalidInput(c.config.Where("matcher") + err);
+    if (!(o_.map_delay_s >= 0)) return Status::InvalidInput(c.config.Where("map_delay_s") + "must be >= 0");
     if (o_.map_size_m <= 0 || o_.resolution_m <= 0)
       return Status::InvalidInput(c.config.Where("map_size_m") + "map_size_m and resolution_m must be > 0");
     matcher_ = ScanMatcher::Create(mo);
@@ -82,6 +89,8 @@ class EkfSlamBackend : public Backend {
   }
 
   Status Finish(BackendResult* result) override {
+    for (const Pending& p : pending_) grid_->InsertScan(p.pose, p.pts);  // the delayed scans join the output map
+    pending_.clear();
     result->trajectory = std::move(trajectory_);
     GridMap m;
     m.kind = "occupancy";
@@ -161,7 +170,12 @@ class EkfSlamBackend : public Backend {
         ++rejected_;
       }
     }
-    grid_->InsertScan(pose, pts);  // map update with the corrected pose
+    // Map update with the corrected pose, map_delay_s later.
+    pending_.push_back({t, pose, pts});
+    while (!pending_.empty() && (t - pending_.front().t).seconds() >= o_.map_delay_s) {
+      grid_->InsertScan(pending_.front().pose, pending_.front().pts);
+      pending_.pop_front();
+    }
   }
   // EKF-SLAM as in seed 003 uses navigation and FLS only.
   void Handle(const PositionFixRecord&) {}
@@ -172,6 +186,12 @@ class EkfSlamBackend : public Backend {
 
   void Record(Time t) { AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, filter_, rp_)); }
 
+  struct Pending {
+    Time t;
+    SE2 pose;
+    std::vector<Eigen::Vector2d> pts;
+  };
+  std::deque<Pending> pending_;  // matched scans waiting for map_delay_s
   EkfSlamOptions o_;
   std::unique_ptr<ScanMatcher> matcher_;
   std::unique_ptr<OccupancyGrid> grid_;
