@@ -49,14 +49,9 @@ std::vector<DpGridMap::Entry>* DpGridMap::CellIn(int i, int j) {
   return &t->cells[((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1))];
 }
 
-std::vector<DpGridMap::Entry>* DpGridMap::FindOrCreate(int i, int j, Tile** tile, int* index) {
+std::vector<DpGridMap::Entry>* DpGridMap::FindOrCreate(int i, int j) {
   Reserve(i, j, i, j);
-  const int gi = i >> kTileBits, gj = j >> kTileBits;
-  auto& t = tiles_[static_cast<size_t>(gj - tj0_) * ntx_ + (gi - ti0_)];
-  if (!t) t = std::make_unique<Tile>();
-  const int k = ((j & (kTile - 1)) << kTileBits) | (i & (kTile - 1));
-  if (tile) *tile = t.get(), *index = k;
-  return &t->cells[k];
+  return CellIn(i, j);
 }
 
 bool DpGridMap::Estimate(const AncestryTree& tree, AncestryTree::Node leaf, int i, int j, double* depth,

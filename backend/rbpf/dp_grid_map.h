@@ -46,8 +46,9 @@ class DpGridMap : public ParticleMap {
   void ActiveSoundings(const PingGeometry& ping, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
                        std::vector<char>* active) const override;
   void Insert(AncestryTree::Node leaf, const Eigen::Vector2d& xy, const PingGeometry& ping) override;
-  // Threads own interleaved blocks of cells; each cell sees the same
-  // inserts in the same order whatever the thread count.
+  // The writes are grouped by cell and each cell merges its own in one
+  // pass; threads take contiguous ranges of cells, so each cell sees the
+  // same updates in the same order whatever the thread count.
   void InsertMany(const std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>>& owners, const PingGeometry& ping,
                   int threads) override;
   GridMap Render(const AncestryTree& tree, AncestryTree::Node leaf) const override;
@@ -82,7 +83,7 @@ class DpGridMap : public ParticleMap {
   void Reserve(int i0, int j0, int i1, int j1);
   // Adds one sounding to `node`'s entry of cell c; returns 1 for a new entry.
   static int AddTo(std::vector<Entry>* c, AncestryTree::Node node, float w, float depth);
-  std::vector<Entry>* FindOrCreate(int i, int j, Tile** tile = nullptr, int* index = nullptr);
+  std::vector<Entry>* FindOrCreate(int i, int j);
   // Cell (i, j) inside the reserved directory; creates its tile if needed.
   std::vector<Entry>* CellIn(int i, int j);
   // Lists the inserted pings of `node`'s segment for Settle().
