@@ -35,6 +35,31 @@ enum Substream : uint64_t {
   kRngLbl,
   kRngGps,
   kRngIce,
+  kRngDvlGm,
+  kRngAttitudeGm,
+};
+
+// First-order Gauss-Markov process x' = -x / tau + w, sampled exactly at
+// increasing times; stationary from the start (x(0) ~ N(0, std^2)), so it
+// also acts as an unknown initial bias. std = 0 gives 0 throughout.
+class GaussMarkov {
+ public:
+  GaussMarkov(double std, double tau_s, Rng rng) : std_(std), tau_(tau_s), rng_(rng) {
+    if (std_ > 0) x_ = rng_.Gaussian(0, std_);
+  }
+  double At(double t) {
+    if (std_ <= 0) return 0;
+    if (t > t_) {
+      const double phi = std::exp(-(t - t_) / tau_);
+      x_ = phi * x_ + std_ * std::sqrt(1 - phi * phi) * rng_.Gaussian();
+      t_ = t;
+    }
+    return x_;
+  }
+
+ private:
+  double std_, tau_, x_ = 0, t_ = 0;
+  Rng rng_;
 };
 
 // ------------------------------------------------------------ vehicle truth
@@ -200,15 +225,19 @@ Status WriteGroundTruth(const Truth& truth, double rate, DatasetWriter* w) {
 Status WriteAttitude(const Truth& truth, const AttitudeOptions& o, uint64_t seed, DatasetWriter* w) {
   Rng rng = Rng::Substream(seed, kRngAttitude);
   const double srp = o.roll_pitch_std_deg * kDeg, sh = o.heading_std_deg * kDeg;
+  Rng slow_rng = Rng::Substream(seed, kRngAttitudeGm);
+  const double gyro_bias_radps = o.gyro_bias_std_degph > 0 ? slow_rng.Gaussian(0, o.gyro_bias_std_degph * kDeg / 3600) : 0;
+  GaussMarkov heading_gm(o.heading_gm_std_deg * kDeg, o.heading_gm_tau_s, slow_rng);
   return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
     const Pose3 x = truth.pose(t);
     AttitudeRecord a;
     a.t = Time::FromSeconds(t);
     a.roll_rad = x.roll + rng.Gaussian(0, srp);
     a.pitch_rad = x.pitch + rng.Gaussian(0, srp);
-    a.yaw_rad = WrapAngle(x.yaw + o.heading_bias_deg * kDeg + rng.Gaussian(0, sh));
+    a.yaw_rad = WrapAngle(x.yaw + o.heading_bias_deg * kDeg + heading_gm.At(t) + gyro_bias_radps * t + rng.Gaussian(0, sh));
     const double sr = o.rate_std_degps * kDeg;
     a.rate_body_radps = BodyRates(truth, t) + Eigen::Vector3d(rng.Gaussian(0, sr), rng.Gaussian(0, sr), rng.Gaussian(0, sr));
+    a.rate_body_radps.z() += gyro_bias_radps;
     a.std_rad = Eigen::Vector3d(srp, srp, sh);
     a.rate_std_radps = sr;
     return w->Write(a);
@@ -224,6 +253,9 @@ Status WriteDepth(const Truth& truth, const DepthOptions& o, uint64_t seed, Data
 
 Status WriteDvl(const Truth& truth, const DvlOptions& o, uint64_t seed, DatasetWriter* w) {
   Rng rng = Rng::Substream(seed, kRngDvl);
+  auto axis_rng = [seed](uint64_t axis) { return Rng::Substream(seed, 16 * kRngDvlGm + axis); };
+  GaussMarkov gm[3] = {{o.gm_std_mps, o.gm_tau_s, axis_rng(0)}, {o.gm_std_mps, o.gm_tau_s, axis_rng(1)},
+                       {o.gm_std_mps, o.gm_tau_s, axis_rng(2)}};
   return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
     Eigen::Vector3d v;
     const bool lock = truth.dvl_velocity(t, &v);
@@ -234,7 +266,8 @@ Status WriteDvl(const Truth& truth, const DvlOptions& o, uint64_t seed, DatasetW
     const Eigen::Vector3d noise(rng.Gaussian(0, sigma), rng.Gaussian(0, sigma), rng.Gaussian(0, sigma));
     const bool dropped = rng.Uniform() < o.dropout_prob;
     d.valid = lock && !dropped;
-    d.velocity_body_mps = d.valid ? Eigen::Vector3d(v + o.bias_mps + noise) : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d slow(gm[0].At(t), gm[1].At(t), gm[2].At(t));
+    d.velocity_body_mps = d.valid ? Eigen::Vector3d(v + o.bias_mps + slow + noise) : Eigen::Vector3d::Zero();
     return w->Write(d);
   });
 }
@@ -442,6 +475,10 @@ Status CheckSensorOptions(const SensorOptions& o, const std::string& where) {
   if (o.groundtruth_rate_hz <= 0) return bad("sensors.groundtruth_rate_hz must be > 0");
   if (o.dvl.rate_hz <= 0 || o.attitude.rate_hz <= 0 || o.depth.rate_hz <= 0)
     return bad("sensor rates must be > 0");
+  if (o.dvl.gm_std_mps < 0 || o.attitude.heading_gm_std_deg < 0 || o.attitude.gyro_bias_std_degph < 0 || !(o.dvl.gm_tau_s > 0) ||
+      !(o.attitude.heading_gm_tau_s > 0))
+    return bad("sensors.dvl.gm_std_mps, sensors.attitude.heading_gm_std_deg and gyro_bias_std_degph must be >= 0, "
+               "the gm tau_s > 0");
   if (o.dvl.std_fraction < 0 || o.dvl.std_floor_mps < 0 || o.attitude.heading_std_deg < 0 ||
       o.attitude.roll_pitch_std_deg < 0 || o.depth.std_m < 0 || o.multibeam.range_std_fraction < 0)
     return bad("noise standard deviations must be >= 0");

@@ -34,6 +34,11 @@ struct DvlOptions {
   double std_fraction = 0.003;    // of speed, per axis (seed 001 §4: 0.3 %)
   double std_floor_mps = 0.002;   // added to the fraction
   Eigen::Vector3d bias_mps = Eigen::Vector3d::Zero();  // body frame, constant
+  // Slowly varying error on each body axis: a first-order Gauss-Markov
+  // process (stationary std gm_std_mps, correlation time gm_tau_s), as from
+  // sound-speed and alignment errors that drift over a mission. 0: none.
+  double gm_std_mps = 0.0;
+  double gm_tau_s = 300.0;
   double max_range_m = 200.0;     // bottom (or ice) lock range
   double dropout_prob = 0.0;      // per sample, valid = 0
   template <class B> void Bind(B& b) {
@@ -41,6 +46,8 @@ struct DvlOptions {
     b.Field("std_fraction", &std_fraction);
     b.Field("std_floor_mps", &std_floor_mps);
     b.Field("bias_mps", &bias_mps);
+    b.Field("gm_std_mps", &gm_std_mps);
+    b.Field("gm_tau_s", &gm_tau_s);
     b.Field("max_range_m", &max_range_m);
     b.Field("dropout_prob", &dropout_prob);
   }
@@ -51,6 +58,15 @@ struct AttitudeOptions {
   double heading_std_deg = 0.05;
   double roll_pitch_std_deg = 0.05;
   double heading_bias_deg = 0.0;  // constant compass bias
+  // Slowly varying heading error (first-order Gauss-Markov: stationary std,
+  // correlation time), as a magnetic compass near steel quays and hulls
+  // shows. Not included in the reported heading std. 0: none.
+  double heading_gm_std_deg = 0.0;
+  double heading_gm_tau_s = 300.0;
+  // Constant bias b ~ N(0, std^2) of the yaw gyro, drawn once per mission
+  // (deg/h): the body yaw rate carries b and the gyro-integrated heading,
+  // aligned at the start, drifts by b * t. Not in the reported stds. 0: none.
+  double gyro_bias_std_degph = 0.0;
   double rate_std_degps = 0.02;   // gyro noise on each body rate
   template <class B> void Bind(B& b) {
     b.Field("rate_std_degps", &rate_std_degps);
@@ -58,6 +74,9 @@ struct AttitudeOptions {
     b.Field("heading_std_deg", &heading_std_deg);
     b.Field("roll_pitch_std_deg", &roll_pitch_std_deg);
     b.Field("heading_bias_deg", &heading_bias_deg);
+    b.Field("heading_gm_std_deg", &heading_gm_std_deg);
+    b.Field("heading_gm_tau_s", &heading_gm_tau_s);
+    b.Field("gyro_bias_std_degph", &gyro_bias_std_degph);
   }
 };
 

@@ -226,6 +226,86 @@ sensors:
   fs::remove_all(out);
 }
 
+// Slowly varying sensor errors: the first-order Gauss-Markov DVL and
+// heading errors have the configured stationary std and autocorrelation
+// exp(-lag / tau); the gyro bias is constant, appears in the yaw rate, and
+// the heading drifts by exactly bias * t.
+TEST(Simulator, GaussMarkovErrorsAndGyroBiasHaveTheConfiguredStatistics) {
+  const double tau = 4.0;
+  const std::string cfg = WriteConfig("gm", R"(
+laps: 10
+duration_s: 1600
+fls: {rate_hz: 0.05}
+sensors:
+  dvl: {rate_hz: 10, std_fraction: 0, std_floor_mps: 0, gm_std_mps: 0.01, gm_tau_s: 4}
+  attitude: {rate_hz: 10, heading_std_deg: 0, rate_std_degps: 0, heading_gm_std_deg: 1.0, heading_gm_tau_s: 4}
+  multibeam: {enabled: false}
+)");
+  const std::string out = Tmp("gm");
+  ASSERT_TRUE(RunSim("harbor-fls", cfg, 5, out).ok());
+  const auto gt = ReadAll<GroundTruthPose>(out, StreamKind::kGroundTruth);
+  std::map<double, double> yaw_at;
+  for (const auto& g : gt) yaw_at[g.t.seconds()] = RollPitchYawFromQuaternion(g.orientation)(2);
+  // The vehicle follows its path without sideslip: the true body velocity
+  // has no lateral or vertical part, so those DVL components are the error.
+  std::vector<double> lateral, heading;
+  for (const auto& d : ReadAll<DvlRecord>(out, StreamKind::kDvl)) lateral.push_back(d.velocity_body_mps.y());
+  for (const auto& a : ReadAll<AttitudeRecord>(out, StreamKind::kAttitude)) {
+    auto it = yaw_at.find(a.t.seconds());
+    if (it != yaw_at.end()) heading.push_back(WrapAngle(a.yaw_rad - it->second) * 180 / M_PI);
+  }
+  auto stats = [](const std::vector<double>& x, int lag, double* std, double* rho) {
+    double m = 0, v = 0, c = 0;
+    for (double e : x) m += e;
+    m /= x.size();
+    for (size_t i = 0; i < x.size(); ++i) {
+      v += (x[i] - m) * (x[i] - m);
+      if (i + lag < x.size()) c += (x[i] - m) * (x[i + lag] - m);
+    }
+    *std = std::sqrt(v / x.size());
+    *rho = c / v;
+  };
+  double sd, rho;
+  ASSERT_GT(lateral.size(), 15000u);
+  stats(lateral, static_cast<int>(tau * 10), &sd, &rho);  // 400 correlation times: a few % of scatter
+  EXPECT_NEAR(sd, 0.01, 0.0015);
+  EXPECT_NEAR(rho, std::exp(-1.0), 0.1);
+  stats(lateral, 1, &sd, &rho);
+  EXPECT_NEAR(rho, std::exp(-0.1 / tau), 0.02);  // a smooth process, not white noise
+  ASSERT_GT(heading.size(), 15000u);
+  stats(heading, static_cast<int>(tau * 10), &sd, &rho);
+  EXPECT_NEAR(sd, 1.0, 0.15);
+  EXPECT_NEAR(rho, std::exp(-1.0), 0.1);
+  fs::remove_all(out);
+
+  // Gyro bias, alone and noise-free: yaw error = b t, yaw-rate error = b.
+  const std::string cfg2 = WriteConfig("gyro", R"(
+duration_s: 300
+fls: {rate_hz: 0.05}
+sensors:
+  attitude: {rate_hz: 10, heading_std_deg: 0, rate_std_degps: 0, roll_pitch_std_deg: 0, gyro_bias_std_degph: 20}
+  multibeam: {enabled: false}
+)");
+  ASSERT_TRUE(RunSim("harbor-fls", cfg2, 3, out).ok());
+  const auto gt2 = ReadAll<GroundTruthPose>(out, StreamKind::kGroundTruth);
+  std::map<double, double> yaw2;
+  for (const auto& g : gt2) yaw2[g.t.seconds()] = RollPitchYawFromQuaternion(g.orientation)(2);
+  const auto att = ReadAll<AttitudeRecord>(out, StreamKind::kAttitude);
+  // The rate bias, from the straight stretches' first records (true rate 0).
+  const double b = att[1].rate_body_radps.z();
+  EXPECT_GT(std::abs(b) * 180 / M_PI * 3600, 0.5) << "a 20 deg/h draw this small is unlikely";
+  EXPECT_LT(std::abs(b) * 180 / M_PI * 3600, 80.0);
+  int checked = 0;
+  for (const auto& a : att) {
+    auto it = yaw2.find(a.t.seconds());
+    if (it == yaw2.end()) continue;
+    EXPECT_NEAR(WrapAngle(a.yaw_rad - it->second), b * a.t.seconds(), 1e-9) << "t = " << a.t.seconds();
+    ++checked;
+  }
+  EXPECT_GT(checked, 2000);
+  fs::remove_all(out);
+}
+
 TEST(Simulator, AllScenariosWriteValidDatasets) {
   const std::map<std::string, std::string> configs = {
       {"bathy-survey", "mission: {duration_s: 40}\nterrain: {cell_m: 2}\n"

@@ -30,6 +30,8 @@ sensors:
     std_fraction: 0.003
     std_floor_mps: 0.002
     bias_mps: [0, 0, 0]
+    gm_std_mps: 0
+    gm_tau_s: 300
     max_range_m: 100
     dropout_prob: 0
   attitude:
@@ -38,6 +40,9 @@ sensors:
     heading_std_deg: 0.05
     roll_pitch_std_deg: 0.05
     heading_bias_deg: 0
+    heading_gm_std_deg: 0
+    heading_gm_tau_s: 300
+    gyro_bias_std_degph: 0
   depth:
     rate_hz: 1
     std_m: 0.05
