@@ -29,6 +29,7 @@ void RotationAndDerivatives(double r, double p, double y, Eigen::Matrix3d* R, Ei
 
 bool NavFilterOptions::IsValid(std::string* error) const {
   if (accel_std_mps2 < 0 || angular_accel_std_radps2 < 0 || position_diffusion_std_mps < 0 ||
+      velocity_bias_std_mps < 0 || velocity_bias_tau_s <= 0 ||
       rate_min_std_radps <= 0 || max_step_s <= 0 || init_position_std_m <= 0 || init_angle_std_rad <= 0 ||
       init_velocity_std_mps <= 0 || init_rate_std_radps <= 0) {
     *error = "navigation filter: noise levels must be >= 0 and initial stds, rate std and max_step_s > 0";
@@ -98,7 +99,9 @@ void NavigationEkf::Step(double dt) {
   Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(n, n);
   const double qa = options_.accel_std_mps2 * options_.accel_std_mps2 * dt;
   const double qw = options_.angular_accel_std_radps2 * options_.angular_accel_std_radps2 * dt;
-  const double qp = options_.position_diffusion_std_mps * options_.position_diffusion_std_mps * dt;
+  const double qp = (options_.position_diffusion_std_mps * options_.position_diffusion_std_mps +
+                     2 * options_.velocity_bias_std_mps * options_.velocity_bias_std_mps * options_.velocity_bias_tau_s) *
+                    dt;
   for (int i = 0; i < 3; ++i) {
     Q(kX + i, kX + i) = qp;
     Q(kU + i, kU + i) = qa;

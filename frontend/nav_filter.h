@@ -21,7 +21,15 @@ struct NavFilterOptions {
   // walks of the velocity states).
   double accel_std_mps2 = 0.05;              // body linear acceleration
   double angular_accel_std_radps2 = 0.02;    // Euler-angle acceleration
-  double position_diffusion_std_mps = 0.0;   // extra white position noise (unmodelled currents)
+  double position_diffusion_std_mps = 0.0;   // extra white position noise, m/sqrt(s) (unmodelled currents)
+  // Slowly varying velocity error (a first-order Gauss-Markov process of
+  // this std and correlation time: DVL bottom-track bias, and a heading
+  // error times the speed) that white DVL noise does not describe. It
+  // enters the position process noise as its long-run equivalent, white
+  // noise of intensity 2 std^2 tau, so DR covariances grow as the errors do.
+  // 0 (default): white DVL noise only, as the records' stds say.
+  double velocity_bias_std_mps = 0.0;
+  double velocity_bias_tau_s = 300.0;
   double max_step_s = 0.1;                   // longer predictions are split
   // Measurement noise floors (the record's own std is used when larger).
   double dvl_min_std_mps = 0.001;
@@ -39,6 +47,8 @@ struct NavFilterOptions {
     b.Field("accel_std_mps2", &accel_std_mps2);
     b.Field("angular_accel_std_radps2", &angular_accel_std_radps2);
     b.Field("position_diffusion_std_mps", &position_diffusion_std_mps);
+    b.Field("velocity_bias_std_mps", &velocity_bias_std_mps);
+    b.Field("velocity_bias_tau_s", &velocity_bias_tau_s);
     b.Field("max_step_s", &max_step_s);
     b.Field("dvl_min_std_mps", &dvl_min_std_mps);
     b.Field("attitude_min_std_rad", &attitude_min_std_rad);

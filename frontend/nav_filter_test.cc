@@ -262,3 +262,73 @@ TEST(PlanarPoseEkf, UnscentedPredictionAgreesWithTheLinearisedOne) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// Seed 003 eq. (9)-(10): after SetHeading the heading is the sensor's,
+// uncorrelated with the rest (zero heading row of F_X), its variance the
+// sensor's; the covariance stays symmetric positive semidefinite, the
+// position keeps its own uncertainty, and the heading wraps.
+TEST(PlanarPoseEkf, SetHeadingReplacesTheHeadingAndItsCorrelations) {
+  PlanarPoseEkf f;
+  f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(0, 0, 5, 0.3), Eigen::Vector4d(0.1, 0.1, 0.01, 0.01).asDiagonal(),
+               0.02, 1.0);  // with the range-model states
+  PlanarIncrement inc;
+  inc.delta = SE2(2.0, 0.1, 0.05);
+  inc.covariance = Eigen::Vector4d(1e-3, 1e-3, 1e-4, 1e-4).asDiagonal();
+  inc.t_from = Time::FromSeconds(0);
+  inc.t_to = Time::FromSeconds(1);
+  f.Predict(inc);
+  ASSERT_GT(std::abs(f.covariance()(1, 3)), 1e-4);  // the prediction correlated y with the heading
+  const Eigen::Matrix4d before = f.covariance();
+  f.SetHeading(3 * M_PI / 2, 0.002);
+  EXPECT_NEAR(f.pose()(3), -M_PI / 2, 1e-12);
+  const Eigen::Matrix4d P = f.covariance();
+  EXPECT_DOUBLE_EQ(P(3, 3), 0.002 * 0.002);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(P(i, 3), 0.0);
+    EXPECT_EQ(P(3, i), 0.0);
+  }
+  EXPECT_TRUE((P.topLeftCorner<3, 3>() - before.topLeftCorner<3, 3>()).isZero(0));
+  EXPECT_LT((P - P.transpose()).norm(), 1e-15);
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(P).eigenvalues().minCoeff(), 0);
+  // The next prediction turns the new heading's variance into position
+  // variance again.
+  f.Predict(inc);
+  EXPECT_GT(std::abs(f.covariance()(1, 3)), 0);
+}
+
+}  // namespace
+}  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// The slowly varying velocity error enters as its long-run white
+// equivalent: each horizontal position variance grows by 2 std^2 tau per
+// second on top of the filter without it (the velocity states are exact
+// here, so nothing else moves the position).
+TEST(NavigationEkf, VelocityBiasGrowsThePositionVarianceAsItsLongRunEquivalent) {
+  NavFilterOptions o;
+  o.accel_std_mps2 = 0;
+  o.init_velocity_std_mps = 1e-9;
+  NavFilterOptions b = o;
+  b.velocity_bias_std_mps = 0.01;
+  b.velocity_bias_tau_s = 100;
+  NavigationEkf plain(o), biased(b);
+  Eigen::Matrix<double, 6, 1> pose;
+  pose << 0, 0, 10, 0, 0, 0;
+  plain.Initialize(Time::FromSeconds(0), pose);
+  biased.Initialize(Time::FromSeconds(0), pose);
+  plain.Predict(Time::FromSeconds(50));
+  biased.Predict(Time::FromSeconds(50));
+  for (int i : {NavigationEkf::kX, NavigationEkf::kY})
+    EXPECT_NEAR(biased.covariance()(i, i) - plain.covariance()(i, i), 2 * 0.01 * 0.01 * 100 * 50, 1e-9);
+  std::string err;
+  b.velocity_bias_tau_s = 0;
+  EXPECT_FALSE(b.IsValid(&err));
+}
+
+}  // namespace
+}  // namespace auvslam

@@ -41,6 +41,13 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   t_ = inc.t_to;
 }
 
+void PlanarPoseEkf::SetHeading(double yaw_rad, double std_rad) {
+  x_(3) = WrapAngle(yaw_rad);
+  P_.row(3).setZero();
+  P_.col(3).setZero();
+  P_(3, 3) = std_rad * std_rad;
+}
+
 bool PlanarPoseEkf::PredictUnscented(const PlanarIncrement& inc) {
   const int n = static_cast<int>(x_.size());
   Eigen::VectorXd z(n + 4);

@@ -29,6 +29,10 @@ class PlanarPoseEkf {
   // of seed 003 §4.2): sigma points of [state, increment] composed exactly.
   // False (state unchanged) if the covariance has no Cholesky factor.
   bool PredictUnscented(const PlanarIncrement& inc);
+  // Seed 003 eq. (9)-(10): the heading state becomes the attitude sensor's
+  // absolute heading (F_X has a zero heading row), so its variance is
+  // std_rad^2 and its correlations with the other states vanish.
+  void SetHeading(double yaw_rad, double std_rad);
   // GPS: x, y; USBL: x, y, z. `gate` = NIS threshold (0: none).
   KalmanUpdateResult UpdateFix(const PositionFixRecord& fix, double gate);
   // Range to a beacon; `planar` uses the horizontal distance only (2D logs).

@@ -18,15 +18,16 @@ namespace auvslam {
 namespace {
 namespace fs = std::filesystem;
 
-// A short simulated survey with noisy navigation sensors (white noise, no
-// biases: the filter's covariances are consistent), so that dead reckoning
-// drifts by metres.
+// A short simulated survey with noisy navigation sensors, so that dead
+// reckoning drifts by metres: a slowly varying DVL error (white noise
+// averages out once the heading is absolute) and a noisy compass.
 const std::string& Drifting() {
   static const std::string dir = [] {
     const std::string d = fs::temp_directory_path() / ("auvslam_pipe_" + std::to_string(::getpid()));
     const std::string cfg = d + ".yaml";
     std::ofstream(cfg) << "mission: {duration_s: 300}\nterrain: {cell_m: 2}\n"
-                          "sensors: {multibeam: {enabled: false}, dvl: {std_fraction: 0.03, std_floor_mps: 0.02}, "
+                          "sensors: {multibeam: {enabled: false}, dvl: {std_fraction: 0.03, std_floor_mps: 0.02, "
+                          "gm_std_mps: 0.02, gm_tau_s: 60}, "
                           "attitude: {heading_std_deg: 2.0, rate_std_degps: 0.5}}\n";
     SimulationRequest r;
     r.scenario = "bathy-survey";
@@ -47,6 +48,15 @@ const std::string& Drifting() {
     return d;
   }();
   return dir;
+}
+
+// The run configuration for Drifting(): the navigation filter models the
+// DVL's slowly varying error (so DR covariances grow as its errors do),
+// followed by `backends` (YAML lines under "backends:", may be empty).
+std::string DriftingConfig(const std::string& path, const std::string& backends = "") {
+  std::ofstream(path) << "frontend:\n  navigation: {velocity_bias_std_mps: 0.02, velocity_bias_tau_s: 60}\n"
+                      << (backends.empty() ? "" : "backends:\n" + backends);
+  return path;
 }
 
 LoopConstraint TruthConstraint(double t_from, double t_to, const std::vector<StampedPose>& gt, double bias_m = 0) {
@@ -78,7 +88,8 @@ double Ate(const std::string& backend, const std::string& constraints, const std
   r.dataset_dir = Drifting();
   r.backend = backend;
   r.constraints_path = constraints;
-  r.config_path = config;
+  r.config_path = config.empty() ? DriftingConfig(fs::temp_directory_path() / ("auvslam_pipe_run_" + std::to_string(::getpid()) + ".yaml"))
+                                 : config;
   RunOutcome out;
   const Status s = RunBackend(r, &out);
   EXPECT_TRUE(s.ok()) << s.message();
@@ -104,14 +115,17 @@ TEST(Pipeline, TheSmootherUsesConstraintsAndDeadReckoningIgnoresThem) {
   // increment also ends at each constraint time).
   EXPECT_NEAR(dr, dr_lc, 0.03 * dr);
   const std::string no_heading = path + ".noheading.yaml";
-  std::ofstream(no_heading) << "backends:\n  posegraph:\n    use_heading: false\n";
+  DriftingConfig(no_heading, "  posegraph:\n    use_heading: false\n");
+  const std::string chained = DriftingConfig(path + ".chained.yaml", "  dr:\n    heading: increments\n");
   const double pg_odo = Ate("posegraph", "", no_heading), pg = Ate("posegraph", ""), pg_lc = Ate("posegraph", path);
-  // Without constraints and heading priors it is dead reckoning; the
-  // heading priors (the attitude sensor's white 2 deg noise, smoothed over
-  // the whole mission) can only help.
-  EXPECT_NEAR(pg_odo, dr, 0.05 * dr + 1e-3);
-  EXPECT_LT(pg, dr);
+  // Without constraints and heading priors it is dead reckoning with the
+  // heading chained from the increments; with the heading priors it is
+  // close to dead reckoning with the absolute heading.
+  const double dr_chained = Ate("dr", "", chained);
+  EXPECT_NEAR(pg_odo, dr_chained, 0.05 * dr_chained + 1e-3);
+  EXPECT_NEAR(pg, dr, 0.2 * dr);
   fs::remove(no_heading);
+  fs::remove(chained);
   EXPECT_LT(pg_lc, 0.5 * dr) << "dr " << dr << " posegraph " << pg_lc;
   // The delayed-state EKF consumes the same constraints.
   const double kf = Ate("ekf-delayed", ""), kf_lc = Ate("ekf-delayed", path);
@@ -220,9 +234,9 @@ TEST(Pipeline, RobustKernelResistsAFalseLoopClosure) {
   cs.push_back(TruthConstraint(100.0, 250.0, gt, 25.0));  // 25 m wrong
   const std::string path = WriteConstraints(cs);
   const std::string cfg = path + ".yaml";
-  std::ofstream(cfg) << "backends:\n  posegraph:\n    robust: none\n";
+  DriftingConfig(cfg, "  posegraph:\n    robust: none\n");
   const double plain = Ate("posegraph", path, cfg);
-  std::ofstream(cfg) << "backends:\n  posegraph:\n    robust: dcs\n";
+  DriftingConfig(cfg, "  posegraph:\n    robust: dcs\n");
   const double dcs = Ate("posegraph", path, cfg);
   EXPECT_LT(dcs, 0.5 * plain) << "plain " << plain << " dcs " << dcs;
   fs::remove(path);
@@ -239,6 +253,7 @@ TEST(Pipeline, SmootherCovariancesAndOnlineWindowMode) {
   r.dataset_dir = Drifting();
   r.backend = "posegraph";
   r.constraints_path = path;
+  r.config_path = DriftingConfig(path + ".nav.yaml");
   RunOutcome batch;
   ASSERT_TRUE(RunBackend(r, &batch).ok());
   int with_cov = 0;
@@ -258,7 +273,7 @@ TEST(Pipeline, SmootherCovariancesAndOnlineWindowMode) {
   {
     RunRequest one = r;
     one.config_path = path + ".one.yaml";
-    std::ofstream(one.config_path) << "backends:\n  posegraph:\n    max_iterations: 1\n";
+    DriftingConfig(one.config_path, "  posegraph:\n    max_iterations: 1\n");
     RunOutcome stopped;
     ASSERT_TRUE(RunBackend(one, &stopped).ok());
     EXPECT_EQ(stopped.result.summary.counters["solver_converged"], 0);
@@ -268,15 +283,16 @@ TEST(Pipeline, SmootherCovariancesAndOnlineWindowMode) {
   // Uncertainty grows away from the known start between loop closures.
   EXPECT_GT((*batch.result.trajectory[40].covariance)(0, 0), (*batch.result.trajectory[5].covariance)(0, 0));
   r.config_path = path + ".yaml";
-  std::ofstream(r.config_path) << "backends:\n  posegraph:\n    window_s: 60\n    window_every: 5\n";
+  DriftingConfig(r.config_path, "  posegraph:\n    window_s: 60\n    window_every: 5\n");
   RunOutcome online;
   ASSERT_TRUE(RunBackend(r, &online).ok());
   EXPECT_GT(online.result.summary.counters["window_solves"], 10);
   RunRequest d = r;
   d.backend = "dr";
-  d.config_path.clear();
+  d.config_path = DriftingConfig(path + ".nav.yaml");
   RunOutcome dr;
   ASSERT_TRUE(RunBackend(d, &dr).ok());
+  fs::remove(d.config_path);
   // The causal estimate uses each loop closure as it arrives: better than
   // DR, not better than the batch smoother.
   EXPECT_LT(online.metrics.ate_rmse_m, dr.metrics.ate_rmse_m);
@@ -300,7 +316,14 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
   r.dataset_dir = dir;
   r.backend = "ekf";
   r.config_path = cfg + ".run.yaml";
-  std::ofstream(r.config_path) << "backends:\n  ekf:\n    measurement_cov_scale: 100\n";
+  // The heading chained from the DR increments (as from gyros alone), in
+  // both the EKF and the DR it is compared with: the scan matches then
+  // correct a drifting heading. (With the attitude sensor's absolute
+  // heading, DR on this simulated mission is already within a few
+  // centimetres, finer than the sonar resolves: docs/BENCHMARKS.md.)
+  const std::string chained = "backends:\n  dr:\n    heading: increments\n  ekf:\n    heading: increments\n"
+                              "    measurement_cov_scale: 100\n";
+  std::ofstream(r.config_path) << chained;
   RunOutcome ekf;
   ASSERT_TRUE(RunBackend(r, &ekf).ok());
   EXPECT_GT(ekf.result.summary.counters["scan_matches_used"], 500);
@@ -314,13 +337,12 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
   }
   RunRequest d = r;
   d.backend = "dr";
-  d.config_path.clear();
   RunOutcome dr;
   ASSERT_TRUE(RunBackend(d, &dr).ok());
   EXPECT_LT(ekf.metrics.ate_rmse_m, dr.metrics.ate_rmse_m) << "ekf " << ekf.metrics.ate_rmse_m << " dr " << dr.metrics.ate_rmse_m;
   // With map_delay_s the matches use only scans at least that old, and the
   // output map still holds every scan (the delayed ones join at the end).
-  std::ofstream(r.config_path) << "backends:\n  ekf:\n    measurement_cov_scale: 100\n    map_delay_s: 30\n";
+  std::ofstream(r.config_path) << chained << "    map_delay_s: 30\n";
   RunOutcome delayed;
   ASSERT_TRUE(RunBackend(r, &delayed).ok());
   EXPECT_LT(delayed.result.summary.counters["scan_matches_used"], ekf.result.summary.counters["scan_matches_used"]);

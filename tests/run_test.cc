@@ -195,12 +195,52 @@ TEST(RunCommand, DrAndFusedDrOnTheSample) {
 // Runs of backends on a default simulated scenario (dataset seed 1) in a
 // temporary folder: metrics.json and trajectory.tum of a backend run with
 // a number of threads.
+// dr takes the heading from the attitude sensor, which observes it
+// absolutely (seed 001 §3.1, seed 003 eq. 9): with a good compass and noisy
+// gyros it stays on track, while chaining the heading from the increments
+// (`heading: increments`, the gyro-integrated heading) drifts. A bad mode is
+// refused with the file, line and key, and no output.
+TEST(RunCommand, DeadReckoningUsesTheAbsoluteHeading) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_drhdg_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string sim = (base / "sim.yaml").string(), data = (base / "data").string();
+  std::ofstream(sim) << "duration_s: 200\nfls: {rate_hz: 0.2}\nsensors:\n  attitude: {rate_std_degps: 2}\n"
+                        "  multibeam: {enabled: false}\n";
+  ASSERT_EQ(Sh("simulate --scenario harbor-fls --seed 1 --config " + sim + " --out " + data).code, 0);
+  auto ate = [&](const std::string& name, const std::string& yaml) {
+    const std::string cfg = (base / (name + ".yaml")).string(), out = (base / name).string();
+    std::ofstream(cfg) << yaml;
+    const Ran r = Sh("run --dataset " + data + " --backend dr --config " + cfg + " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in)["ate_rmse_m"].get<double>();
+  };
+  const double absolute = ate("absolute", "backends:\n  dr: {}\n");
+  const double chained = ate("chained", "backends:\n  dr:\n    heading: increments\n");
+  EXPECT_LT(absolute, 0.3 * chained) << "absolute " << absolute << " chained " << chained;
+  EXPECT_LT(absolute, 0.1);
+  const std::string bad = (base / "bad.yaml").string();
+  std::ofstream(bad) << "backends:\n  dr:\n    heading: sideways\n";
+  const Ran r = Sh("run --dataset " + data + " --backend dr --config " + bad + " --out " + (base / "bad").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find(bad + ":3: field 'backends.dr.heading'"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(base / "bad"));
+  fs::remove_all(base);
+}
+
+// Seed 1 of a scenario with the slowly varying sensor errors of
+// datasets/sim/configs/realistic-errors.yaml: with white noise alone, dead
+// reckoning with the absolute heading stays within centimetres, and no
+// backend can (or should) beat it.
 class SimRuns {
  public:
   explicit SimRuns(const std::string& name, const std::string& scenario = "bathy-survey")
       : base_(fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()))) {
     fs::remove_all(base_);
-    ok_ = Sh("simulate --scenario " + scenario + " --seed 1 --out " + (base_ / "bathy").string()).code == 0;
+    ok_ = Sh("simulate --scenario " + scenario + " --seed 1 --config " + std::string(AUVSLAM_SOURCE_DIR) +
+             "/datasets/sim/configs/realistic-errors.yaml --out " + (base_ / "bathy").string())
+              .code == 0;
   }
   ~SimRuns() { fs::remove_all(base_); }
   bool ok() const { return ok_; }
@@ -225,15 +265,20 @@ class SimRuns {
   bool ok_ = false;
 };
 
-// BPSLAM grid on the default bathy-survey (seed 1): better than dead
-// reckoning in ATE (at most half) and in map registration error, and the
+// BPSLAM grid on the bathy-survey with realistic errors (seed 1): better
+// than dead reckoning in ATE and far better in map self-consistency, and the
 // same result whatever the number of threads.
 TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
   const SimRuns runs("auvslam_rbpf");
   ASSERT_TRUE(runs.ok());
   const nlohmann::json dr = runs.Metrics("dr", 1), pf1 = runs.Metrics("rbpf-grid", 1), pf2 = runs.Metrics("rbpf-grid", 2);
-  EXPECT_LT(pf1["ate_rmse_m"].get<double>(), 0.5 * dr["ate_rmse_m"].get<double>());
-  EXPECT_LT(pf1["registration_error_m"].get<double>(), dr["registration_error_m"].get<double>());
+  // The drift before the first revisit is unobservable to map matching, so
+  // the unaligned ATE gains less than the map's self-consistency (the
+  // SE(2)-aligned ATE and the registration error). Seed 1: 0.52x, 0.35x and
+  // 0.33x DR (docs/BENCHMARKS.md).
+  EXPECT_LT(pf1["ate_rmse_m"].get<double>(), 0.75 * dr["ate_rmse_m"].get<double>());
+  EXPECT_LT(pf1["ate_rmse_se2_m"].get<double>(), 0.5 * dr["ate_rmse_se2_m"].get<double>());
+  EXPECT_LT(pf1["registration_error_m"].get<double>(), 0.5 * dr["registration_error_m"].get<double>());
   EXPECT_GT(pf1["resamplings"].get<double>(), 0);
   // Thread-count independence: identical trajectories.
   const std::string ta = runs.Trajectory("rbpf-grid", 1);
@@ -242,7 +287,7 @@ TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
   EXPECT_EQ(pf1["ate_rmse_m"], pf2["ate_rmse_m"]);
 }
 
-// rbpf-traj on the default bathy-survey: its map is more self-consistent
+// rbpf-traj on the bathy-survey with realistic errors: its map is more self-consistent
 // than dead reckoning's and its trajectory closer to the truth, it
 // resamples, and its result does not depend on the thread count.
 TEST(RunCommand, RbpfTrajImprovesTheMapAndIsThreadIndependent) {
@@ -250,7 +295,9 @@ TEST(RunCommand, RbpfTrajImprovesTheMapAndIsThreadIndependent) {
   ASSERT_TRUE(runs.ok());
   const nlohmann::json dr = runs.Metrics("dr", 1), pf1 = runs.Metrics("rbpf-traj", 1);
   runs.Metrics("rbpf-traj", 2);
-  EXPECT_LT(pf1["registration_error_m"].get<double>(), dr["registration_error_m"].get<double>());
+  // Seed 1: registration 0.33x, SE(2)-aligned ATE 0.57x, ATE 0.90x DR.
+  EXPECT_LT(pf1["registration_error_m"].get<double>(), 0.5 * dr["registration_error_m"].get<double>());
+  EXPECT_LT(pf1["ate_rmse_se2_m"].get<double>(), 0.75 * dr["ate_rmse_se2_m"].get<double>());
   EXPECT_LT(pf1["ate_rmse_m"].get<double>(), dr["ate_rmse_m"].get<double>());
   EXPECT_GT(pf1["resamplings"].get<double>(), 0);
   EXPECT_GT(pf1["gp_fits"].get<double>(), 0);
@@ -260,15 +307,17 @@ TEST(RunCommand, RbpfTrajImprovesTheMapAndIsThreadIndependent) {
   EXPECT_EQ(ta, runs.Trajectory("rbpf-traj", 2));
 }
 
-// rbpf-occ on the default harbor-fls: at most half dead reckoning's ATE
-// (the walls it maps are revisited on every lap), the improved proposal in
-// use, resampling, and the same result whatever the number of threads.
+// rbpf-occ on harbor-fls with realistic errors: better than dead
+// reckoning, most of all in the map's self-consistency (the walls it maps
+// are revisited on every lap), the improved proposal in use, resampling, and the same result whatever the number of threads.
 TEST(RunCommand, RbpfOccBeatsDeadReckoningOnHarborFlsAndIsThreadIndependent) {
   const SimRuns runs("auvslam_occ", "harbor-fls");
   ASSERT_TRUE(runs.ok());
   const nlohmann::json dr = runs.Metrics("dr", 1), pf1 = runs.Metrics("rbpf-occ", 1);
   runs.Metrics("rbpf-occ", 2);
-  EXPECT_LT(pf1["ate_rmse_m"].get<double>(), 0.5 * dr["ate_rmse_m"].get<double>());
+  // Seed 1: 0.76x DR's ATE, 0.51x its SE(2)-aligned ATE.
+  EXPECT_LT(pf1["ate_rmse_m"].get<double>(), 0.9 * dr["ate_rmse_m"].get<double>());
+  EXPECT_LT(pf1["ate_rmse_se2_m"].get<double>(), 0.7 * dr["ate_rmse_se2_m"].get<double>());
   EXPECT_GT(pf1["resamplings"].get<double>(), 0);
   EXPECT_GT(pf1["improved_proposals"].get<double>(), pf1["motion_proposals"].get<double>());
   EXPECT_GT(pf1["map_entries"].get<double>(), 1000);

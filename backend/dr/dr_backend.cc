@@ -1,6 +1,9 @@
 // `dr`: dead reckoning, the frontend's increments chained from the start
-// pose; and `fused-dr`: the same chain corrected by GPS/USBL fixes and LBL
-// ranges in one EKF (seed 001 §4, "USBL/LBL fused DR").
+// pose with the heading from the attitude sensor where it observes heading
+// absolutely (seed 001 §3.1: heading is a directly observed state, only
+// x, y drift; seed 003 eq. 9: psi = psi_I); and `fused-dr`: the same
+// corrected by GPS/USBL fixes and LBL ranges in one EKF (seed 001 §4,
+// "USBL/LBL fused DR").
 #include <cmath>
 
 #include "backend/backend.h"
@@ -10,7 +13,22 @@
 namespace auvslam {
 namespace {
 
+// absolute: after each increment the heading is the DR attitude's absolute
+// heading (where the log has one; odometry-only logs chain it); increments:
+// the heading is chained from the relative increments as well, so it drifts
+// like integrated gyros even with a compass (the weaker baseline).
+Status CheckHeadingMode(const YamlMap& c, const std::string& mode) {
+  if (mode == "absolute" || mode == "increments") return Status::Ok();
+  return Status::InvalidInput(c.Where("heading") + "must be absolute or increments");
+}
+
+struct DrOptions {
+  std::string heading = "absolute";
+  template <class B> void Bind(B& b) { b.Field("heading", &heading); }
+};
+
 struct FusedDrOptions {
+  std::string heading = "absolute";  // as for dr
   bool use_gps = true;
   bool use_usbl = true;
   bool use_lbl = true;
@@ -27,6 +45,7 @@ struct FusedDrOptions {
   // Multiplies the frontend's increment covariance (1: trust it as given).
   double odometry_cov_scale = 1.0;
   template <class B> void Bind(B& b) {
+    b.Field("heading", &heading);
     b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("range_bias_std", &range_bias_std);
@@ -43,8 +62,7 @@ class DrBackend : public Backend {
   explicit DrBackend(bool fuse) : fuse_(fuse) {}
 
   Status DescribeConfig(const YamlMap& c, std::string* yaml) const override {
-    if (!fuse_ && !c.Keys().empty()) return Status::InvalidInput(c.Where(c.Keys().front()) + "the dr backend takes no options");
-    if (!fuse_) return Backend::DescribeConfig(c, yaml);
+    if (!fuse_) return DescribeOptions<DrOptions>(c, yaml);
     return DescribeOptions<FusedDrOptions>(c, yaml);
   }
   Status Start(const BackendContext& c) override {
@@ -54,8 +72,13 @@ class DrBackend : public Backend {
       if (Status s = LoadOptions(c.config, &options_); !s.ok()) return s;
       if (options_.gate_prob != 0 && (options_.gate_prob < 0.9 || options_.gate_prob >= 1))
         return Status::InvalidInput(c.config.Where("gate_prob") + "must be 0 or in [0.9, 1)");
-    } else if (!c.config.Keys().empty()) {
-      return Status::InvalidInput(c.config.Where(c.config.Keys().front()) + "the dr backend takes no options");
+      absolute_heading_ = options_.heading == "absolute";
+      if (Status s = CheckHeadingMode(c.config, options_.heading); !s.ok()) return s;
+    } else {
+      DrOptions o;
+      if (Status s = LoadOptions(c.config, &o); !s.ok()) return s;
+      if (Status s = CheckHeadingMode(c.config, o.heading); !s.ok()) return s;
+      absolute_heading_ = o.heading == "absolute";
     }
     Eigen::Matrix4d P0 = Eigen::Matrix4d::Zero();
     const bool scale = fuse_ && options_.use_lbl && c.manifest->Has(StreamKind::kLbl);
@@ -90,6 +113,7 @@ class DrBackend : public Backend {
     PlanarIncrement scaled = inc.increment;
     if (fuse_) scaled.covariance *= options_.odometry_cov_scale;
     filter_.Predict(scaled);
+    if (absolute_heading_ && inc.yaw_std_rad > 0) filter_.SetHeading(inc.rpy_rad(2), inc.yaw_std_rad);
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }
@@ -124,6 +148,7 @@ class DrBackend : public Backend {
   void Record(Time t) { AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, filter_, rp_)); }
 
   bool fuse_;
+  bool absolute_heading_ = true;
   bool planar_ = false;
   const Manifest* manifest_ = nullptr;
   FusedDrOptions options_;

@@ -16,12 +16,17 @@ namespace auvslam {
 namespace {
 
 struct DelayedStateOptions {
+  // absolute: after each prediction the current heading is the attitude
+  // sensor's absolute heading (as in `dr`, seed 003 eq. 9); increments:
+  // chained from the DR increments.
+  std::string heading = "absolute";
   double keyframe_interval_s = 5.0;
   // A constraint's t_from must be this close to a keyframe (anchors make
   // it exact; the tolerance only matters for constraints without one).
   double constraint_time_tolerance_s = 2.5;
   double gate_prob = 0.999;                  // chi-square gate (3 dof); 0: none
   template <class B> void Bind(B& b) {
+    b.Field("heading", &heading);
     b.Field("keyframe_interval_s", &keyframe_interval_s);
     b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
     b.Field("gate_prob", &gate_prob);
@@ -34,6 +39,8 @@ class DelayedStateBackend : public Backend {
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.keyframe_interval_s <= 0) return Status::InvalidInput(c.config.Where("keyframe_interval_s") + "must be > 0");
+    if (o_.heading != "absolute" && o_.heading != "increments")
+      return Status::InvalidInput(c.config.Where("heading") + "must be absolute or increments");
     x_ = Eigen::VectorXd(3);
     x_ << c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2);
     P_ = Eigen::MatrixXd::Zero(3, 3);
@@ -93,6 +100,13 @@ class DelayedStateBackend : public Backend {
     x_(c) = out(0);
     x_(c + 1) = out(1);
     x_(c + 2) = out(3);
+    if (o_.heading == "absolute" && inc.yaw_std_rad > 0) {
+      // The heading is observed directly: its row of the transition is zero.
+      x_(c + 2) = WrapAngle(inc.rpy_rad(2));
+      P_.row(c + 2).setZero();
+      P_.col(c + 2).setZero();
+      P_(c + 2, c + 2) = inc.yaw_std_rad * inc.yaw_std_rad;
+    }
     z_ = out(2);
     rp_ = inc.rpy_rad.head<2>();
     t_ = d.t_to;

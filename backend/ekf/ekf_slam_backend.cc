@@ -22,10 +22,16 @@ namespace {
 
 struct EkfSlamOptions {
   std::string matcher = "pso-ga";   // pso-ga | ga | exhaustive | bnb
+  bool refine = false;              // Ceres sub-cell refinement after the search
   // ekf: eq. (9)-(12) linearised; ukf: the prediction through the unscented
   // transform (seed 003 §4.2). The scan-match update has H = I (linear), so
   // the Kalman update is the same for both.
   std::string filter = "ekf";
+  // absolute: eq. (9) as written, psi = psi_I: after every prediction the
+  // heading state is the attitude sensor's absolute heading (odometry-only
+  // logs have none and chain it); increments: the heading is chained from
+  // the DR increments like the position, so it drifts like integrated gyros.
+  std::string heading = "absolute";
   double map_size_m = 300;          // square map centred on the start
   double resolution_m = 0.25;
   int warmup_scans = 10;            // scans inserted before matching starts
@@ -40,7 +46,9 @@ struct EkfSlamOptions {
   double map_delay_s = 0;
   template <class B> void Bind(B& b) {
     b.Field("matcher", &matcher);
+    b.Field("refine", &refine);
     b.Field("filter", &filter);
+    b.Field("heading", &heading);
     b.Field("map_size_m", &map_size_m);
     b.Field("resolution_m", &resolution_m);
     b.Field("warmup_scans", &warmup_scans);
@@ -61,9 +69,12 @@ class EkfSlamBackend : public Backend {
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.filter != "ekf" && o_.filter != "ukf") return Status::InvalidInput(c.config.Where("filter") + "must be ekf or ukf");
+    if (o_.heading != "absolute" && o_.heading != "increments")
+      return Status::InvalidInput(c.config.Where("heading") + "must be absolute or increments");
     ScanMatcherOptions mo;
     mo.method = o_.matcher;
     mo.min_score = o_.min_score;
+    mo.refine = o_.refine;
     std::string err;
     if (!mo.IsValid(&err)) return Status::InvalidInput(c.config.Where("matcher") + err);
     if (!(o_.map_delay_s >= 0)) return Status::InvalidInput(c.config.Where("map_delay_s") + "must be >= 0");
@@ -112,6 +123,7 @@ class EkfSlamBackend : public Backend {
  private:
   void Handle(const OdometryIncrement& inc) {
     if (o_.filter != "ukf" || !filter_.PredictUnscented(inc.increment)) filter_.Predict(inc.increment);  // eq. (9)-(12)
+    if (o_.heading == "absolute" && inc.yaw_std_rad > 0) filter_.SetHeading(inc.rpy_rad(2), inc.yaw_std_rad);  // eq. (9)-(10): psi = psi_I
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }

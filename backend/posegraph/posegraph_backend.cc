@@ -244,8 +244,8 @@ class PoseGraphBackend : public Backend {
   }
 
   // Adds every factor that touches a node >= lo; nodes below lo that appear
-  // are held constant (the window's boundary). Node 0 is always constant:
-  // the start pose is known and the same for every backend.
+  // are held constant (the window's boundary). Node 0's position is always
+  // constant: the start position is known and the same for every backend.
   void Build(int lo, ceres::Problem* problem, std::vector<std::unique_ptr<ceres::LossFunction>>* losses) {
     stats_ = Stats();
     auto touches = [&](int a, int b = -1) { return a >= lo || b >= lo; };
@@ -307,7 +307,15 @@ class PoseGraphBackend : public Backend {
     }
     for (int k = 0; k < std::min<int>(lo, static_cast<int>(nodes_.size())); ++k)
       if (problem->HasParameterBlock(nodes_[k].x.data())) problem->SetParameterBlockConstant(nodes_[k].x.data());
-    if (problem->HasParameterBlock(nodes_[0].x.data())) problem->SetParameterBlockConstant(nodes_[0].x.data());
+    if (problem->HasParameterBlock(nodes_[0].x.data())) {
+      // The start position is known; its heading is one attitude record's,
+      // so where heading priors follow, it is free and they fix it
+      // (holding it would rotate every loop closure made relative to it).
+      if (lo == 0 && o_.use_heading && nodes_.size() > 1 && nodes_[1].yaw_std > 0)
+        problem->SetManifold(nodes_[0].x.data(), new ceres::SubsetManifold(3, {0, 1}));
+      else
+        problem->SetParameterBlockConstant(nodes_[0].x.data());
+    }
   }
 
   void Solve(ceres::Problem* problem, ceres::Solver::Summary* cs) const {

@@ -36,7 +36,11 @@ struct DvlOptions {
   Eigen::Vector3d bias_mps = Eigen::Vector3d::Zero();  // body frame, constant
   // Slowly varying error on each body axis: a first-order Gauss-Markov
   // process (stationary std gm_std_mps, correlation time gm_tau_s), as from
-  // sound-speed and alignment errors that drift over a mission. 0: none.
+  // bottom-track biases that change with the seabed and sound-speed errors.
+  // It is what makes dead reckoning drift: white noise alone averages out.
+  // 0 by default (white noise only, the idealised sensor);
+  // datasets/sim/configs/realistic-errors.yaml sets 3 mm/s, the DVL
+  // accuracy of seed 001 §4.1 (a 1200 kHz DVL, "+-3 mm/s").
   double gm_std_mps = 0.0;
   double gm_tau_s = 300.0;
   double max_range_m = 200.0;     // bottom (or ice) lock range
@@ -59,8 +63,9 @@ struct AttitudeOptions {
   double roll_pitch_std_deg = 0.05;
   double heading_bias_deg = 0.0;  // constant compass bias
   // Slowly varying heading error (first-order Gauss-Markov: stationary std,
-  // correlation time), as a magnetic compass near steel quays and hulls
-  // shows. Not included in the reported heading std. 0: none.
+  // correlation time). Not included in the reported std. 0 by default;
+  // realistic-errors.yaml sets 0.1 deg, the FOG heading accuracy of seed
+  // 001 §4.2.
   double heading_gm_std_deg = 0.0;
   double heading_gm_tau_s = 300.0;
   // Constant bias b ~ N(0, std^2) of the yaw gyro, drawn once per mission

@@ -111,8 +111,8 @@ terrain:
   fractal_amplitude_m: 0
 sensors:
   depth: {rate_hz: 50, std_m: 0.05}
-  dvl: {rate_hz: 50}
-  attitude: {rate_hz: 50, heading_std_deg: 0.05}
+  dvl: {rate_hz: 50, gm_std_mps: 0}
+  attitude: {rate_hz: 50, heading_std_deg: 0.05, heading_gm_std_deg: 0}
   multibeam: {rate_hz: 5, dropout_prob: 0, outlier_prob: 0}
 )");
   const std::string out = Tmp("noise");
@@ -213,8 +213,8 @@ TEST(Simulator, NoiselessDvlAndAttitudeReproduceTheGroundTruthPath) {
   const std::string cfg = WriteConfig("noiseless", R"(
 terrain: {cell_m: 2}
 sensors:
-  dvl: {rate_hz: 20, std_fraction: 0, std_floor_mps: 0}
-  attitude: {rate_hz: 20, heading_std_deg: 0, roll_pitch_std_deg: 0}
+  dvl: {rate_hz: 20, std_fraction: 0, std_floor_mps: 0, gm_std_mps: 0}
+  attitude: {rate_hz: 20, heading_std_deg: 0, roll_pitch_std_deg: 0, heading_gm_std_deg: 0}
   multibeam: {enabled: false}
 )");
   const std::string out = Tmp("noiseless");
@@ -283,7 +283,8 @@ sensors:
 duration_s: 300
 fls: {rate_hz: 0.05}
 sensors:
-  attitude: {rate_hz: 10, heading_std_deg: 0, rate_std_degps: 0, roll_pitch_std_deg: 0, gyro_bias_std_degph: 20}
+  attitude: {rate_hz: 10, heading_std_deg: 0, rate_std_degps: 0, roll_pitch_std_deg: 0, heading_gm_std_deg: 0,
+             gyro_bias_std_degph: 20}
   multibeam: {enabled: false}
 )");
   ASSERT_TRUE(RunSim("harbor-fls", cfg2, 3, out).ok());
@@ -411,6 +412,14 @@ TEST(Simulator, ShippedConfigsAreTheDefaultsAndLoad) {
   }
   std::string big;
   EXPECT_TRUE(DescribeScenario("bathy-survey", dir + "bathy-survey-11h.yaml", &big).ok());
+  // The realistic-error overlay applies to every scenario and sets its keys.
+  for (const std::string& scenario : ScenarioNames()) {
+    std::string real;
+    const Status s = DescribeScenario(scenario, dir + "realistic-errors.yaml", &real);
+    ASSERT_TRUE(s.ok()) << scenario << ": " << s.message();
+    EXPECT_NE(real.find("gm_std_mps: 0.003"), std::string::npos) << scenario;
+    EXPECT_NE(real.find("heading_gm_std_deg: 0.1"), std::string::npos) << scenario;
+  }
 }
 
 TEST(Simulator, BadConfigNamesFileLineAndKey) {
