@@ -90,6 +90,9 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
   s = frontend.Run(dir, [&](const FrontendEvent& e) {
     if (auto* inc = std::get_if<OdometryIncrement>(&e)) {
       dr.Predict(inc->increment);
+      // The attitude sensor's absolute heading, as the dr backend uses it.
+      if (inc->yaw_std_rad > 0) dr.SetHeading(inc->rpy_rad(2), inc->yaw_std_rad);
+      if (inc->depth_std_m > 0) dr.SetDepth(inc->depth_m, inc->depth_std_m);
       rp = inc->rpy_rad.head<2>();
       return;
     }
@@ -160,11 +163,19 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
         ++sum->matched;
         Eigen::Vector4d d = r.delta - prior;
         d(3) = WrapAngle(d(3));
-        Eigen::Matrix4d S = r.covariance;
+        // The constraint's covariance: ICP's, with floors (see the options).
+        Eigen::Matrix4d C = r.covariance;
+        const double floor[4] = {o.icp_min_std_m, o.icp_min_std_m, o.icp_min_std_m,
+                                 o.icp_min_yaw_std_deg * M_PI / 180};
+        for (int a = 0; a < 4; ++a) C(a, a) = std::max(C(a, a), floor[a] * floor[a]);
+        Eigen::Matrix4d S = C;
         S(0, 0) += sigma * sigma / 2 + 1e-6;
         S(1, 1) += sigma * sigma / 2 + 1e-6;
-        S(2, 2) += std::max(0.0, dC(2, 2)) + 1e-6;
-        S(3, 3) += std::max(0.0, dC(3, 3)) + 1e-8;
+        // Depth and heading may be observed absolutely at both anchors (then
+        // their errors add rather than grow along the chain): the sum covers
+        // both cases.
+        S(2, 2) += cur.anchor_cov(2, 2) + old.anchor_cov(2, 2) + 1e-6;
+        S(3, 3) += cur.anchor_cov(3, 3) + old.anchor_cov(3, 3) + 1e-8;
         if (d.dot(S.ldlt().solve(d)) > gate) continue;
         LoopConstraint c;
         c.t_from = old.t_anchor;
@@ -172,10 +183,6 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
         c.relative << r.delta(0), r.delta(1), r.delta(2), 0, 0, r.delta(3);
         c.covariance.setZero();
         const int idx[4] = {0, 1, 2, 5};
-        Eigen::Matrix4d C = r.covariance;
-        const double floor[4] = {o.icp_min_std_m, o.icp_min_std_m, o.icp_min_std_m,
-                                 o.icp_min_yaw_std_deg * M_PI / 180};
-        for (int a = 0; a < 4; ++a) C(a, a) = std::max(C(a, a), floor[a] * floor[a]);
         for (int a = 0; a < 4; ++a)
           for (int b = 0; b < 4; ++b) c.covariance(idx[a], idx[b]) = C(a, b) + (a == b ? 1e-6 : 0);
         c.score = r.overlap;
@@ -279,7 +286,7 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
       Eigen::Matrix3d S = m.covariance;
       S(0, 0) += sigma * sigma / 2 + 1e-6;
       S(1, 1) += sigma * sigma / 2 + 1e-6;
-      S(2, 2) += std::max(0.0, dC(3, 3)) + 1e-8;
+      S(2, 2) += cur.anchor_cov(3, 3) + old.anchor_cov(3, 3) + 1e-8;  // heading: as for multibeam
       if (d.dot(S.ldlt().solve(d)) > gate) continue;
       LoopConstraint c;
       c.t_from = old.t_anchor;

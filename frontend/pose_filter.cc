@@ -48,6 +48,13 @@ void PlanarPoseEkf::SetHeading(double yaw_rad, double std_rad) {
   P_(3, 3) = std_rad * std_rad;
 }
 
+void PlanarPoseEkf::SetDepth(double depth_m, double std_m) {
+  x_(2) = depth_m;
+  P_.row(2).setZero();
+  P_.col(2).setZero();
+  P_(2, 2) = std_m * std_m;
+}
+
 bool PlanarPoseEkf::PredictUnscented(const PlanarIncrement& inc) {
   const int n = static_cast<int>(x_.size());
   Eigen::VectorXd z(n + 4);

@@ -1,8 +1,9 @@
 // A 4-DOF pose EKF over [x, y, z, yaw] driven by the frontend's DR
 // increments (prediction: pose (+) increment, P = Jp P Jp^T + Ju C Ju^T, the
 // form of seed 003 eq. 12) and corrected by absolute fixes and LBL ranges.
-// Used by the `dr` backend (prediction only) and the `fused-dr` backend
-// (seed 001's "USBL/LBL fused DR" baseline).
+// Used by the `dr` backend (prediction, with SetHeading where the attitude
+// sensor observes the heading), the `fused-dr` backend (seed 001's
+// "USBL/LBL fused DR" baseline) and `ekf`.
 #ifndef AUVSLAM_FRONTEND_POSE_FILTER_H_
 #define AUVSLAM_FRONTEND_POSE_FILTER_H_
 
@@ -33,6 +34,9 @@ class PlanarPoseEkf {
   // absolute heading (F_X has a zero heading row), so its variance is
   // std_rad^2 and its correlations with the other states vanish.
   void SetHeading(double yaw_rad, double std_rad);
+  // The same for the depth, observed directly by the depth sensor (seed 001
+  // §3.1): z becomes the navigation filter's depth, with its variance.
+  void SetDepth(double depth_m, double std_m);
   // GPS: x, y; USBL: x, y, z. `gate` = NIS threshold (0: none).
   KalmanUpdateResult UpdateFix(const PositionFixRecord& fix, double gate);
   // Range to a beacon; `planar` uses the horizontal distance only (2D logs).

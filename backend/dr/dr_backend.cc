@@ -114,6 +114,7 @@ class DrBackend : public Backend {
     if (fuse_) scaled.covariance *= options_.odometry_cov_scale;
     filter_.Predict(scaled);
     if (absolute_heading_ && inc.yaw_std_rad > 0) filter_.SetHeading(inc.rpy_rad(2), inc.yaw_std_rad);
+    if (inc.depth_std_m > 0) filter_.SetDepth(inc.depth_m, inc.depth_std_m);  // the depth sensor's, directly
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }

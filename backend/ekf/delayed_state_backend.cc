@@ -107,7 +107,7 @@ class DelayedStateBackend : public Backend {
       P_.col(c + 2).setZero();
       P_(c + 2, c + 2) = inc.yaw_std_rad * inc.yaw_std_rad;
     }
-    z_ = out(2);
+    z_ = inc.depth_std_m > 0 ? inc.depth_m : out(2);  // the depth sensor's depth where there is one
     rp_ = inc.rpy_rad.head<2>();
     t_ = d.t_to;
     // Every keyframe_interval_s, and where a constraint will start (the

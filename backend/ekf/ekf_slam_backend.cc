@@ -1,7 +1,8 @@
 // `ekf`: EKF-SLAM with forward-looking sonar as in seed 003 (Mu et al.
 // 2022). State [x, y, psi] (plus depth, observed directly): prediction from
-// the frontend's DVL + heading increments, P = F_X P F_X^T + F_U Q F_U^T
-// (eq. 9-12, through PlanarPoseEkf); each FLS scan's first returns (the
+// the frontend's DVL increments with psi = psi_I, the attitude sensor's
+// heading, P = F_X P F_X^T + F_U Q F_U^T (eq. 9-12, through PlanarPoseEkf
+// and SetHeading); each FLS scan's first returns (the
 // feature points, §3.2) are matched against the filter's own occupancy grid
 // (PSO-GA by default, §3.3), the matched pose is the measurement with H = I
 // (eq. 14-15) and the matcher's covariance, and the grid is then updated
@@ -124,6 +125,7 @@ class EkfSlamBackend : public Backend {
   void Handle(const OdometryIncrement& inc) {
     if (o_.filter != "ukf" || !filter_.PredictUnscented(inc.increment)) filter_.Predict(inc.increment);  // eq. (9)-(12)
     if (o_.heading == "absolute" && inc.yaw_std_rad > 0) filter_.SetHeading(inc.rpy_rad(2), inc.yaw_std_rad);  // eq. (9)-(10): psi = psi_I
+    if (inc.depth_std_m > 0) filter_.SetDepth(inc.depth_m, inc.depth_std_m);  // depth observed directly
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }
