@@ -123,6 +123,18 @@ Ran Sh(const std::string& args) {
   return r;
 }
 
+// Runs `backend` on `data` with the run config `yaml` (written to
+// base/NAME.yaml), output in base/NAME; returns its metrics.json.
+nlohmann::json RunWithConfig(const std::string& data, const std::string& backend, const fs::path& base,
+                             const std::string& name, const std::string& yaml) {
+  const std::string cfg = (base / (name + ".yaml")).string(), out = (base / name).string();
+  std::ofstream(cfg) << yaml;
+  const Ran r = Sh("run --dataset " + data + " --backend " + backend + " --config " + cfg + " --out " + out);
+  EXPECT_EQ(r.code, 0) << r.out;
+  std::ifstream in(out + "/metrics.json");
+  return nlohmann::json::parse(in);
+}
+
 TEST(RunCommand, LandmarkEkfOnTheSample) {
   // The sample sees two landmarks with ids from a 20 m circle.
   const std::string sample = std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey";
@@ -209,12 +221,7 @@ TEST(RunCommand, DeadReckoningUsesTheAbsoluteHeading) {
                         "  multibeam: {enabled: false}\n";
   ASSERT_EQ(Sh("simulate --scenario harbor-fls --seed 1 --config " + sim + " --out " + data).code, 0);
   auto ate = [&](const std::string& name, const std::string& yaml) {
-    const std::string cfg = (base / (name + ".yaml")).string(), out = (base / name).string();
-    std::ofstream(cfg) << yaml;
-    const Ran r = Sh("run --dataset " + data + " --backend dr --config " + cfg + " --out " + out);
-    EXPECT_EQ(r.code, 0) << r.out;
-    std::ifstream in(out + "/metrics.json");
-    return nlohmann::json::parse(in)["ate_rmse_m"].get<double>();
+    return RunWithConfig(data, "dr", base, name, yaml)["ate_rmse_m"].get<double>();
   };
   const double absolute = ate("absolute", "backends:\n  dr: {}\n");
   const double chained = ate("chained", "backends:\n  dr:\n    heading: increments\n");
@@ -406,12 +413,7 @@ TEST(RunCommand, RbpfTrajLocalizesOnAPriorMap) {
   ASSERT_EQ(prior.code, 0) << prior.out;
   ASSERT_TRUE(fs::exists(base / "prior" / "map.asc"));
   auto run = [&](const std::string& name, const std::string& config) {
-    const std::string cfg = (base / (name + ".yaml")).string(), out = (base / name).string();
-    std::ofstream(cfg) << config;
-    const Ran r = Sh("run --dataset " + line + " --backend rbpf-traj --config " + cfg + " --out " + out);
-    EXPECT_EQ(r.code, 0) << r.out;
-    std::ifstream in(out + "/metrics.json");
-    return nlohmann::json::parse(in);
+    return RunWithConfig(line, "rbpf-traj", base, name, config);
   };
   const nlohmann::json without = run("without", "backends:\n  rbpf-traj: {particles: 100}\n");
   const nlohmann::json with = run("with", "backends:\n  rbpf-traj: {particles: 100, prior_map: " +
