@@ -129,6 +129,13 @@ class Backend {
   }
 };
 
+// The `heading` option of the backends that predict with DR increments:
+// "absolute" (the attitude sensor's heading) or "increments" (chained).
+inline Status CheckHeadingOption(const YamlMap& config, const std::string& value) {
+  if (value == "absolute" || value == "increments") return Status::Ok();
+  return Status::InvalidInput(config.Where("heading") + "must be absolute or increments");
+}
+
 // DescribeConfig for a backend whose options struct is `Options`.
 template <class Options>
 Status DescribeOptions(const YamlMap& config, std::string* yaml) {

@@ -284,4 +284,9 @@ Status Frontend::Run(const std::string& dir, const Sink& sink, FrontendSummary* 
   return Status::Ok();
 }
 
+void ApplyObservedStates(const OdometryIncrement& inc, bool heading, PlanarPoseEkf* f) {
+  if (heading && inc.yaw_std_rad > 0) f->SetHeading(inc.rpy_rad(2), inc.yaw_std_rad);
+  if (inc.depth_std_m > 0) f->SetDepth(inc.depth_m, inc.depth_std_m);
+}
+
 }  // namespace auvslam

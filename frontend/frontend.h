@@ -15,6 +15,7 @@
 #include "datasets/dataset.h"
 #include "datasets/se3.h"
 #include "frontend/nav_filter.h"
+#include "frontend/pose_filter.h"
 
 namespace auvslam {
 
@@ -62,6 +63,12 @@ struct FrontendOptions {
     b.Field("keyframe_interval_s", &keyframe_interval_s);
   }
 };
+
+// Where the navigation filter observes them absolutely (seed 001 §3.1:
+// depth and heading are directly observed states; seed 003 eq. 9:
+// psi = psi_I), the depth and, if `heading`, the heading of a pose filter
+// just predicted with `inc` become the navigation filter's own.
+void ApplyObservedStates(const OdometryIncrement& inc, bool heading, PlanarPoseEkf* f);
 
 // The pose every backend starts from, the same for all: the position of the
 // first ground-truth pose when the dataset has one (else the first fix, else

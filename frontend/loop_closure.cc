@@ -90,9 +90,7 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
   s = frontend.Run(dir, [&](const FrontendEvent& e) {
     if (auto* inc = std::get_if<OdometryIncrement>(&e)) {
       dr.Predict(inc->increment);
-      // The attitude sensor's absolute heading, as the dr backend uses it.
-      if (inc->yaw_std_rad > 0) dr.SetHeading(inc->rpy_rad(2), inc->yaw_std_rad);
-      if (inc->depth_std_m > 0) dr.SetDepth(inc->depth_m, inc->depth_std_m);
+      ApplyObservedStates(*inc, true, &dr);  // as the dr backend
       rp = inc->rpy_rad.head<2>();
       return;
     }

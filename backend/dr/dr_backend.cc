@@ -13,16 +13,11 @@
 namespace auvslam {
 namespace {
 
-// absolute: after each increment the heading is the DR attitude's absolute
-// heading (where the log has one; odometry-only logs chain it); increments:
-// the heading is chained from the relative increments as well, so it drifts
-// like integrated gyros even with a compass (the weaker baseline).
-Status CheckHeadingMode(const YamlMap& c, const std::string& mode) {
-  if (mode == "absolute" || mode == "increments") return Status::Ok();
-  return Status::InvalidInput(c.Where("heading") + "must be absolute or increments");
-}
-
 struct DrOptions {
+  // absolute: after each increment the heading is the DR attitude's absolute
+  // heading (where the log has one; odometry-only logs chain it); increments:
+  // the heading is chained from the relative increments as well, so it drifts
+  // like integrated gyros even with a compass (the weaker baseline).
   std::string heading = "absolute";
   template <class B> void Bind(B& b) { b.Field("heading", &heading); }
 };
@@ -73,11 +68,11 @@ class DrBackend : public Backend {
       if (options_.gate_prob != 0 && (options_.gate_prob < 0.9 || options_.gate_prob >= 1))
         return Status::InvalidInput(c.config.Where("gate_prob") + "must be 0 or in [0.9, 1)");
       absolute_heading_ = options_.heading == "absolute";
-      if (Status s = CheckHeadingMode(c.config, options_.heading); !s.ok()) return s;
+      if (Status s = CheckHeadingOption(c.config, options_.heading); !s.ok()) return s;
     } else {
       DrOptions o;
       if (Status s = LoadOptions(c.config, &o); !s.ok()) return s;
-      if (Status s = CheckHeadingMode(c.config, o.heading); !s.ok()) return s;
+      if (Status s = CheckHeadingOption(c.config, o.heading); !s.ok()) return s;
       absolute_heading_ = o.heading == "absolute";
     }
     Eigen::Matrix4d P0 = Eigen::Matrix4d::Zero();
@@ -113,8 +108,7 @@ class DrBackend : public Backend {
     PlanarIncrement scaled = inc.increment;
     if (fuse_) scaled.covariance *= options_.odometry_cov_scale;
     filter_.Predict(scaled);
-    if (absolute_heading_ && inc.yaw_std_rad > 0) filter_.SetHeading(inc.rpy_rad(2), inc.yaw_std_rad);
-    if (inc.depth_std_m > 0) filter_.SetDepth(inc.depth_m, inc.depth_std_m);  // the depth sensor's, directly
+    ApplyObservedStates(inc, absolute_heading_, &filter_);
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }

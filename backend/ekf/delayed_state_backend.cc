@@ -39,8 +39,7 @@ class DelayedStateBackend : public Backend {
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.keyframe_interval_s <= 0) return Status::InvalidInput(c.config.Where("keyframe_interval_s") + "must be > 0");
-    if (o_.heading != "absolute" && o_.heading != "increments")
-      return Status::InvalidInput(c.config.Where("heading") + "must be absolute or increments");
+    if (Status s = CheckHeadingOption(c.config, o_.heading); !s.ok()) return s;
     x_ = Eigen::VectorXd(3);
     x_ << c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2);
     P_ = Eigen::MatrixXd::Zero(3, 3);

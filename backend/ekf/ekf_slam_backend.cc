@@ -70,8 +70,7 @@ class EkfSlamBackend : public Backend {
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.filter != "ekf" && o_.filter != "ukf") return Status::InvalidInput(c.config.Where("filter") + "must be ekf or ukf");
-    if (o_.heading != "absolute" && o_.heading != "increments")
-      return Status::InvalidInput(c.config.Where("heading") + "must be absolute or increments");
+    if (Status s = CheckHeadingOption(c.config, o_.heading); !s.ok()) return s;
     ScanMatcherOptions mo;
     mo.method = o_.matcher;
     mo.min_score = o_.min_score;
@@ -124,8 +123,7 @@ class EkfSlamBackend : public Backend {
  private:
   void Handle(const OdometryIncrement& inc) {
     if (o_.filter != "ukf" || !filter_.PredictUnscented(inc.increment)) filter_.Predict(inc.increment);  // eq. (9)-(12)
-    if (o_.heading == "absolute" && inc.yaw_std_rad > 0) filter_.SetHeading(inc.rpy_rad(2), inc.yaw_std_rad);  // eq. (9)-(10): psi = psi_I
-    if (inc.depth_std_m > 0) filter_.SetDepth(inc.depth_m, inc.depth_std_m);  // depth observed directly
+    ApplyObservedStates(inc, o_.heading == "absolute", &filter_);  // eq. (9)-(10): psi = psi_I
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }
