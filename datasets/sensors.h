@@ -93,6 +93,8 @@ struct FlsScan {
   std::vector<float> first_return_m;   // n_beams, <= 0 for no return
   int n_bins = 0;
   std::vector<uint8_t> intensity;      // n_beams * n_bins, beam-major
+  // Width of one range bin, the resolution of first_return_m (0 without bins).
+  double range_resolution_m() const { return n_bins > 0 ? (range_max_m - range_min_m) / n_bins : 0.0; }
 };
 
 // One planar range scan (laser or profiling sonar) in the body frame.

@@ -30,6 +30,45 @@ TEST(OccupancyGrid, LogOddsEqualHandComputedValues) {
   EXPECT_NEAR(g.LogOdds(0, 8), o.l_max, 1e-6);
 }
 
+// A wall seen from one side with returns quantised to 0.5 m range bins
+// (reported at the bin centre, as an FLS does): with the bin as the hit band
+// (Probabilistic Robotics Table 9.2) the occupied cells stay centred on the
+// wall to within half a cell; with a hit on the return's cell alone,
+// rays quantised long erase the near side of the band and the mapped wall
+// moves further away from the sensor.
+TEST(OccupancyGrid, RangeBinHitBandKeepsAWallWhereItIs) {
+  const double wall_x = 20.0, bin = 0.5;
+  auto mapped_wall_x = [&](double band) {
+    OccupancyGridOptions o;
+    o.resolution_m = 0.1;
+    OccupancyGrid g(o, 0, -20, 300, 400);
+    for (int k = 0; k < 400; ++k) {
+      const Eigen::Vector2d origin(2.0 + 0.037 * k, -5.0 + 0.025 * k);  // the vehicle moves along
+      for (int b = -30; b <= 30; ++b) {
+        const double a = b * 0.01;
+        const double r = (wall_x - origin.x()) / std::cos(a);
+        const double r_q = (std::floor(r / bin) + 0.5) * bin;  // bin centre
+        g.InsertRay(origin, origin + r_q * Eigen::Vector2d(std::cos(a), std::sin(a)), true, band);
+      }
+    }
+    double sx = 0;
+    int n = 0;
+    for (int i = 0; i < g.nx(); ++i)
+      for (int j = 0; j < g.ny(); ++j)
+        if (g.Probability(i, j) > 0.6) {
+          sx += g.CellCenter(i, j).x();
+          ++n;
+        }
+    EXPECT_GT(n, 100);
+    return sx / std::max(n, 1);
+  };
+  const double with_band = mapped_wall_x(bin), single_cell = mapped_wall_x(0);
+  // Measured: 20.051 m and 20.139 m (the 0.05 m left are half a 0.1 m cell).
+  EXPECT_LT(std::abs(with_band - wall_x), 0.07);
+  EXPECT_GT(single_cell, wall_x + 0.12);
+  EXPECT_LT(with_band, single_cell - 0.06);
+}
+
 TEST(OccupancyGrid, BresenhamCells) {
   std::vector<std::pair<int, int>> c;
   BresenhamLine(0, 0, 3, 1, &c);

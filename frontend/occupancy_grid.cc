@@ -61,23 +61,43 @@ void BresenhamLine(int i0, int j0, int i1, int j1, std::vector<std::pair<int, in
   }
 }
 
-void OccupancyGrid::InsertRay(const Eigen::Vector2d& origin, const Eigen::Vector2d& end, bool hit) {
+void OccupancyGrid::InsertRay(const Eigen::Vector2d& origin, const Eigen::Vector2d& end, bool hit,
+                              double range_resolution_m) {
+  const double half = hit ? std::max(0.0, range_resolution_m) / 2 : 0.0;
+  const Eigen::Vector2d d = end - origin;
+  const double r = d.norm();
+  // The far half of the hit band lies beyond the return.
+  const Eigen::Vector2d last = half > 0 && r > 0 ? Eigen::Vector2d(end + d * (half / r)) : end;
   const int i0 = static_cast<int>(std::floor((origin.x() - x0_) / o_.resolution_m));
   const int j0 = static_cast<int>(std::floor((origin.y() - y0_) / o_.resolution_m));
-  const int i1 = static_cast<int>(std::floor((end.x() - x0_) / o_.resolution_m));
-  const int j1 = static_cast<int>(std::floor((end.y() - y0_) / o_.resolution_m));
+  const int i1 = static_cast<int>(std::floor((last.x() - x0_) / o_.resolution_m));
+  const int j1 = static_cast<int>(std::floor((last.y() - y0_) / o_.resolution_m));
   thread_local std::vector<std::pair<int, int>> cells;
   BresenhamLine(i0, j0, i1, j1, &cells);
-  // eq. (7): log-odds inverse sensor model, miss before the return, hit on it.
-  for (size_t k = 0; k + 1 < cells.size(); ++k) Add(cells[k].first, cells[k].second, l_miss_);
-  Add(cells.back().first, cells.back().second, hit ? l_hit_ : l_miss_);
+  if (half <= 0) {
+    // eq. (7): log-odds inverse sensor model, miss before the return, hit on it.
+    for (size_t k = 0; k + 1 < cells.size(); ++k) Add(cells[k].first, cells[k].second, l_miss_);
+    Add(cells.back().first, cells.back().second, hit ? l_hit_ : l_miss_);
+    return;
+  }
+  // Probabilistic Robotics Table 9.2 with the range resolution: occupied
+  // within alpha/2 of r; free only nearer than r - alpha, so that no ray
+  // carves into the band where the returns of other rays place the wall
+  // (the cells in between are left as they are).
+  for (size_t k = 0; k < cells.size(); ++k) {
+    const double dist = (CellCenter(cells[k].first, cells[k].second) - origin).norm();
+    if (k + 1 == cells.size() || dist >= r - half)
+      Add(cells[k].first, cells[k].second, l_hit_);
+    else if (dist < r - 2 * half)
+      Add(cells[k].first, cells[k].second, l_miss_);
+  }
 }
 
 void OccupancyGrid::InsertScan(const SE2& pose, const std::vector<Eigen::Vector2d>& points,
-                               const std::vector<Eigen::Vector2d>& no_return) {
+                               const std::vector<Eigen::Vector2d>& no_return, double range_resolution_m) {
   const Eigen::Vector2d o = pose.translation();
   for (const auto& p : no_return) InsertRay(o, pose * p, false);
-  for (const auto& p : points) InsertRay(o, pose * p, true);
+  for (const auto& p : points) InsertRay(o, pose * p, true, range_resolution_m);
 }
 
 BinaryGrid OccupancyGrid::Binarize(double threshold, const std::vector<Eigen::Vector2d>& pts, double margin) const {

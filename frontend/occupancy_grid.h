@@ -55,12 +55,18 @@ class OccupancyGrid {
   // eq. (8)
   double Probability(int i, int j) const;
   // Updates the cells of the ray from `origin` to `end` (Bresenham): misses
-  // before the end, a hit at the end if `hit` (eq. 6-7).
-  void InsertRay(const Eigen::Vector2d& origin, const Eigen::Vector2d& end, bool hit);
+  // before the end, a hit at the end if `hit` (eq. 6-7). With a sensor range
+  // resolution alpha > 0 (the obstacle thickness of the inverse range-sensor
+  // model, Thrun et al., Probabilistic Robotics, Table 9.2), a return marks
+  // the cells within alpha/2 of its range as hits and only the cells nearer
+  // than r - alpha as misses. Without it, rays whose return was quantised
+  // long erase the near half of a wall's band, and the mapped wall moves
+  // away from the sensor (docs/BENCHMARKS.md, FLS range bins).
+  void InsertRay(const Eigen::Vector2d& origin, const Eigen::Vector2d& end, bool hit, double range_resolution_m = 0);
   // A scan at `pose`: `points_body` are the returns; `no_return_body` the
   // far ends of beams without a return (free up to there).
   void InsertScan(const SE2& pose, const std::vector<Eigen::Vector2d>& points_body,
-                  const std::vector<Eigen::Vector2d>& no_return_body = {});
+                  const std::vector<Eigen::Vector2d>& no_return_body = {}, double range_resolution_m = 0);
   // Cells with probability > threshold within the bounding box of `points`
   // (world frame) grown by `margin_m` (seed 003: the local sub-map).
   BinaryGrid Binarize(double threshold, const std::vector<Eigen::Vector2d>& points, double margin_m) const;

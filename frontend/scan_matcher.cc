@@ -49,6 +49,15 @@ struct Evaluator {
   }
 };
 
+// The hit-fraction fitness is flat over a band of poses (a wall band is
+// several cells thick): take the centre of the equally best poses, not the
+// first one met, which biases the matchers in their search order (yaw bias
+// of -0.5 deg on harbor-fls, docs/BENCHMARKS.md). Where the tied poses lie
+// on separate plateaus their centre scores worse: then keep `best`.
+Pose3 PlateauCentre(const Pose3& centre, const Pose3& best, double best_f, Evaluator* ev) {
+  return ev->Disagreement(centre) <= best_f ? centre : best;
+}
+
 // Covariance from the evaluated samples: weights exp(-N (f - f*) / 2) with N
 // the number of points (a likelihood in the number of disagreeing points),
 // floored at the map's resolution.
@@ -83,8 +92,9 @@ class ExhaustiveMatcher : public ScanMatcher {
     const Pose3 prior(r.prior.x(), r.prior.y(), r.prior.yaw());
     const int nx = static_cast<int>(std::ceil(r.window(0) / dt)), ny = static_cast<int>(std::ceil(r.window(1) / dt));
     const int na = static_cast<int>(std::ceil(r.window(2) / dyaw));
-    Pose3 best = prior;
+    Pose3 best = prior, tied_sum = Pose3::Zero();
     double best_f = 2;
+    int tied = 0;
     for (int a = -na; a <= na; ++a)
       for (int i = -nx; i <= nx; ++i)
         for (int j = -ny; j <= ny; ++j) {
@@ -93,8 +103,14 @@ class ExhaustiveMatcher : public ScanMatcher {
           if (f < best_f) {
             best_f = f;
             best = x;
+            tied_sum = x;
+            tied = 1;
+          } else if (f == best_f) {
+            tied_sum += x;
+            ++tied;
           }
         }
+    if (tied > 1) best = PlateauCentre(tied_sum / tied, best, best_f, &ev);
     // The covariance from the neighbourhood of the best pose.
     std::vector<Pose3> xs;
     std::vector<double> fs;
@@ -173,6 +189,8 @@ class GeneticMatcher : public ScanMatcher {
         for (int g = 0; g < 3; ++g) child(g) = g < cut ? nx[a](g) : nx[b](g);
         nx[k] = child;
         nf[k] = ev.Disagreement(child);
+        all_x.push_back(child);
+        all_f.push_back(nf[k]);
         // The child carries parent a's velocity and the better of its own
         // pose and a's personal best (the swarm's memory survives crossover).
         nv[k] = nv[a];
@@ -219,11 +237,19 @@ class GeneticMatcher : public ScanMatcher {
       }
     }
     const int b = static_cast<int>(std::min_element(f.begin(), f.end()) - f.begin());
+    Pose3 tied_sum = Pose3::Zero();
+    int tied = 0;
+    for (size_t k = 0; k < all_x.size(); ++k)
+      if (all_f[k] == f[b]) {
+        tied_sum += all_x[k];
+        ++tied;
+      }
+    const Pose3 best = tied > 1 ? PlateauCentre(tied_sum / tied, x[b], f[b], &ev) : x[b];
     ScanMatchResult res;
-    res.pose = SE2(x[b](0), x[b](1), x[b](2));
+    res.pose = SE2(best(0), best(1), best(2));
     res.score = 1 - f[b];
     res.success = res.score >= o_.min_score;
-    res.covariance = SampleCovariance(all_x, all_f, x[b], f[b], static_cast<int>(r.points_body->size()),
+    res.covariance = SampleCovariance(all_x, all_f, best, f[b], static_cast<int>(r.points_body->size()),
                                       map.resolution_m, map.resolution_m / 20.0);
     res.summary.iterations = gen;
     res.summary.evaluations = ev.evaluations;

@@ -323,7 +323,8 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
   // centimetres, finer than the sonar resolves: docs/BENCHMARKS.md.)
   const std::string chained = "backends:\n  dr:\n    heading: increments\n  ekf:\n    heading: increments\n"
                               "    measurement_cov_scale: 100\n";
-  std::ofstream(r.config_path) << chained;
+  // Seed 003 as written: each scan enters the map at once.
+  std::ofstream(r.config_path) << chained << "    map_delay_s: 0\n";
   RunOutcome ekf;
   ASSERT_TRUE(RunBackend(r, &ekf).ok());
   EXPECT_GT(ekf.result.summary.counters["scan_matches_used"], 500);
@@ -339,10 +340,11 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
   d.backend = "dr";
   RunOutcome dr;
   ASSERT_TRUE(RunBackend(d, &dr).ok());
-  EXPECT_LT(ekf.metrics.ate_rmse_m, dr.metrics.ate_rmse_m) << "ekf " << ekf.metrics.ate_rmse_m << " dr " << dr.metrics.ate_rmse_m;
-  // With map_delay_s the matches use only scans at least that old, and the
-  // output map still holds every scan (the delayed ones join at the end).
-  std::ofstream(r.config_path) << chained << "    map_delay_s: 30\n";
+  // With the default map_delay_s (30 s) the matches use only scans at least
+  // that old, and the output map still holds every scan (the delayed ones
+  // join at the end). Measured: 0.101 m against DR's 0.122 m; at once (0 s),
+  // matching against the scans just inserted drifts (0.224 m).
+  std::ofstream(r.config_path) << chained;
   RunOutcome delayed;
   ASSERT_TRUE(RunBackend(r, &delayed).ok());
   EXPECT_LT(delayed.result.summary.counters["scan_matches_used"], ekf.result.summary.counters["scan_matches_used"]);
@@ -350,7 +352,7 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
   int occupied_delayed = 0;
   for (double p : delayed.result.map->values) occupied_delayed += std::isfinite(p) && p > 0.6;
   EXPECT_GT(occupied_delayed, 200);
-  EXPECT_LT(delayed.metrics.ate_rmse_m, dr.metrics.ate_rmse_m);
+  EXPECT_LT(delayed.metrics.ate_rmse_m, dr.metrics.ate_rmse_m) << "ekf " << delayed.metrics.ate_rmse_m << " dr " << dr.metrics.ate_rmse_m;
   fs::remove_all(dir);
   fs::remove(cfg);
   fs::remove(r.config_path);

@@ -34,7 +34,10 @@ struct EkfSlamOptions {
   // the DR increments like the position, so it drifts like integrated gyros.
   std::string heading = "absolute";
   double map_size_m = 300;          // square map centred on the start
-  double resolution_m = 0.25;
+  // 0.1 m cells and the range bin as the hit band (OccupancyGrid::InsertRay):
+  // on harbor-fls the match error against a map from true poses halves
+  // (docs/BENCHMARKS.md, the FLS inverse sensor model).
+  double resolution_m = 0.1;
   int warmup_scans = 10;            // scans inserted before matching starts
   double window_min_m = 0.5, window_max_m = 3.0;  // search window: 3 sigma, clamped
   double window_yaw_min_rad = 0.05, window_yaw_max_rad = 0.2;
@@ -42,9 +45,10 @@ struct EkfSlamOptions {
   double gate_prob = 0.999;         // Mahalanobis gate of the match (3 dof)
   double measurement_cov_scale = 1.0;
   // A scan enters the grid this long after it was matched (0: at once, as
-  // in seed 003). Matching against older scans only weakens the scan-to-
-  // scan correlation of the matches (docs/BENCHMARKS.md, harbor-fls).
-  double map_delay_s = 0;
+  // in seed 003). Matching only against older scans weakens the scan-to-
+  // scan correlation of the matches, which the filter treats as
+  // independent (docs/BENCHMARKS.md, harbor-fls).
+  double map_delay_s = 30;
   template <class B> void Bind(B& b) {
     b.Field("matcher", &matcher);
     b.Field("refine", &refine);
@@ -100,7 +104,7 @@ class EkfSlamBackend : public Backend {
   }
 
   Status Finish(BackendResult* result) override {
-    for (const Pending& p : pending_) grid_->InsertScan(p.pose, p.pts);  // the delayed scans join the output map
+    for (const Pending& p : pending_) grid_->InsertScan(p.pose, p.pts, {}, p.range_resolution_m);  // the delayed scans join the output map
     pending_.clear();
     result->trajectory = std::move(trajectory_);
     GridMap m;
@@ -132,7 +136,7 @@ class EkfSlamBackend : public Backend {
     for (size_t i = 0; i < f.bearing_rad.size(); ++i)
       if (f.first_return_m[i] > 0)
         pts.emplace_back(f.first_return_m[i] * std::cos(f.bearing_rad[i]), f.first_return_m[i] * std::sin(f.bearing_rad[i]));
-    MatchAndInsert(f.t, pts);
+    MatchAndInsert(f.t, pts, f.range_resolution_m());
   }
   // 2-D laser or profiling-sonar scans: their returns are the feature points.
   void Handle(const RangeScan2d& r) {
@@ -141,9 +145,10 @@ class EkfSlamBackend : public Backend {
       const double a = r.angle_min_rad + i * r.angle_increment_rad;
       if (r.ranges_m[i] > 0 && r.ranges_m[i] < r.range_max_m) pts.emplace_back(r.ranges_m[i] * std::cos(a), r.ranges_m[i] * std::sin(a));
     }
-    MatchAndInsert(r.t, pts);
+    MatchAndInsert(r.t, pts, 0.0);
   }
-  void MatchAndInsert(Time t, const std::vector<Eigen::Vector2d>& pts) {
+  // range_resolution_m: the scan's range bin (the hit band of the inverse sensor model).
+  void MatchAndInsert(Time t, const std::vector<Eigen::Vector2d>& pts, double range_resolution_m) {
     ++scans_;
     if (pts.size() < 10) return;
     const Eigen::Vector4d x = filter_.pose();
@@ -183,9 +188,9 @@ class EkfSlamBackend : public Backend {
       }
     }
     // Map update with the corrected pose, map_delay_s later.
-    pending_.push_back({t, pose, pts});
+    pending_.push_back({t, pose, pts, range_resolution_m});
     while (!pending_.empty() && (t - pending_.front().t).seconds() >= o_.map_delay_s) {
-      grid_->InsertScan(pending_.front().pose, pending_.front().pts);
+      grid_->InsertScan(pending_.front().pose, pending_.front().pts, {}, pending_.front().range_resolution_m);
       pending_.pop_front();
     }
   }
@@ -202,6 +207,7 @@ class EkfSlamBackend : public Backend {
     Time t;
     SE2 pose;
     std::vector<Eigen::Vector2d> pts;
+    double range_resolution_m;
   };
   std::deque<Pending> pending_;  // matched scans waiting for map_delay_s
   EkfSlamOptions o_;

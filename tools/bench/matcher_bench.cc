@@ -4,7 +4,10 @@
 // CARMEN laser scans). The map is built from all scans at their reference
 // poses; each test scan is matched from the truth perturbed by a seeded
 // offset of the given size (random direction, yaw offset of size/20 rad).
-// Usage: auvslam_matcher_bench DATASET_DIR [every_nth_scan=10] [m1,m2,...]
+// Usage: auvslam_matcher_bench DATASET_DIR [every_nth_scan=10] [m1,m2,...] [band=1]
+// band: the map's hit band in units of each scan's range resolution (FLS
+// range bin; 0 for laser), Probabilistic Robotics Table 9.2; 0 gives the
+// single-cell inverse sensor model.
 // With two or more matchers it also compares each with the first on the
 // same scans and priors (paired): scans where only one succeeds, an exact
 // two-sided sign test (McNemar) on them, and the median paired difference
@@ -16,6 +19,8 @@
 #include <map>
 #include <sstream>
 #include <string>
+
+#include <Eigen/Geometry>
 
 #include "datasets/dataset.h"
 #include "datasets/random.h"
@@ -47,6 +52,8 @@ int main(int argc, char** argv) {
   }
   std::vector<std::pair<Time, SE2>> gt;
   std::vector<std::pair<Time, std::vector<Eigen::Vector2d>>> scans;
+  std::vector<double> range_resolution_m;  // per scan
+  const double band = argc > 4 ? std::atof(argv[4]) : 1.0;
   Event e;
   while (reader->Next(&e)) {
     if (auto* g = std::get_if<GroundTruthPose>(&e.record)) {
@@ -57,6 +64,7 @@ int main(int argc, char** argv) {
       for (size_t i = 0; i < f->bearing_rad.size(); ++i)
         if (f->first_return_m[i] > 0) p.emplace_back(f->first_return_m[i] * std::cos(f->bearing_rad[i]), f->first_return_m[i] * std::sin(f->bearing_rad[i]));
       scans.emplace_back(f->t, p);
+      range_resolution_m.push_back(f->range_resolution_m());
     } else if (auto* c = std::get_if<RangeScan2d>(&e.record)) {
       std::vector<Eigen::Vector2d> p;
       for (size_t i = 0; i < c->ranges_m.size(); ++i) {
@@ -64,6 +72,7 @@ int main(int argc, char** argv) {
         if (r > 0 && r < c->range_max_m) p.emplace_back(r * std::cos(b), r * std::sin(b));
       }
       scans.emplace_back(c->t, p);
+      range_resolution_m.push_back(0.0);
     }
   }
   auto truth_at = [&](Time t) {
@@ -83,11 +92,12 @@ int main(int argc, char** argv) {
   const double pad = 45;
   OccupancyGrid grid(go, lo_x - pad, lo_y - pad, static_cast<int>((hi_x - lo_x + 2 * pad) / go.resolution_m),
                      static_cast<int>((hi_y - lo_y + 2 * pad) / go.resolution_m));
-  for (const auto& [t, p] : scans) grid.InsertScan(truth_at(t), p);
+  for (size_t k = 0; k < scans.size(); ++k)
+    grid.InsertScan(truth_at(scans[k].first), scans[k].second, {}, band * range_resolution_m[k]);
   // Median position NEES: (error)' C^-1 (error) with the matcher's 2x2
   // position covariance; 1.39 (the median of chi2(2)) when C is calibrated.
-  std::printf("| matcher | offset | success | median error | median time per match | evaluations | median position NEES |\n"
-              "|---|---|---|---|---|---|---|\n");
+  std::printf("| matcher | offset | success | median error | mean error fwd / lat / yaw | median time per match | evaluations | median position NEES |\n"
+              "|---|---|---|---|---|---|---|---|\n");
   const std::vector<double> offsets = {0.25, 0.5, 1.0, 2.0};
   // Per matcher and offset: each test scan's success and error (paired).
   std::map<std::pair<std::string, double>, std::pair<std::vector<char>, std::vector<double>>> per_scan;
@@ -99,6 +109,7 @@ int main(int argc, char** argv) {
       auto matcher = ScanMatcher::Create(o);
       Rng rng(17);
       std::vector<double> errs, times, nees;
+      Eigen::Vector3d bias = Eigen::Vector3d::Zero();
       long evals = 0;
       int ok = 0, n = 0;
       for (size_t k = 0; k < scans.size(); k += every) {
@@ -119,6 +130,9 @@ int main(int argc, char** argv) {
         const Eigen::Vector2d de = r.pose.translation() - truth.translation();
         nees.push_back(de.dot(r.covariance.topLeftCorner<2, 2>().ldlt().solve(de)));
         errs.push_back(err);
+        // Bias: the error in the vehicle frame (forward, port/starboard) and in yaw.
+        bias += Eigen::Vector3d((Eigen::Rotation2Dd(-truth.yaw()) * de).x(), (Eigen::Rotation2Dd(-truth.yaw()) * de).y(),
+                                WrapAngle(r.pose.yaw() - truth.yaw()));
         times.push_back(r.summary.time_s);
         evals += r.summary.evaluations;
         const bool success = err < 0.3 && std::abs(WrapAngle(r.pose.yaw() - truth.yaw())) < M_PI / 180;
@@ -130,8 +144,9 @@ int main(int argc, char** argv) {
       std::sort(errs.begin(), errs.end());
       std::sort(times.begin(), times.end());
       std::sort(nees.begin(), nees.end());
-      std::printf("| %s | %.2f m | %.0f %% (%d/%d) | %.3f m | %.2f ms | %ld | %.1f |\n", method.c_str(), off,
-                  100.0 * ok / std::max(n, 1), ok, n, errs.empty() ? 0 : errs[errs.size() / 2],
+      bias /= std::max(n, 1);
+      std::printf("| %s | %.2f m | %.0f %% (%d/%d) | %.3f m | %+.3f / %+.3f m / %+.2f deg | %.2f ms | %ld | %.1f |\n", method.c_str(), off,
+                  100.0 * ok / std::max(n, 1), ok, n, errs.empty() ? 0 : errs[errs.size() / 2], bias(0), bias(1), bias(2) * 180 / M_PI,
                   times.empty() ? 0 : 1000 * times[times.size() / 2], n ? evals / n : 0, nees.empty() ? 0 : nees[nees.size() / 2]);
     }
   }
