@@ -16,6 +16,7 @@ struct ScanAt {
   Eigen::Vector4d dr;        // x, y, z, yaw
   Eigen::Matrix4d dr_cov;
   std::vector<Eigen::Vector2d> points;  // body frame
+  double range_resolution_m;            // FLS range bin (0 for laser)
 };
 
 struct Submap {
@@ -23,16 +24,24 @@ struct Submap {
   SE2 anchor;                // DR pose of the first scan
   Eigen::Matrix4d anchor_cov;
   std::vector<Eigen::Vector2d> points;   // all scan points in the anchor frame
-  std::vector<std::pair<SE2, std::vector<Eigen::Vector2d>>> scans;  // pose in anchor frame, points
+  struct Scan {
+    SE2 pose;  // in the anchor frame
+    std::vector<Eigen::Vector2d> points;
+    double range_resolution_m;
+  };
+  std::vector<Scan> scans;
 };
 
 SE2 Planar(const Eigen::Vector4d& p) { return SE2(p(0), p(1), p(3)); }
 
-// The scan's points: FLS first returns, or 2D range returns, in the body frame.
-void ExtractPoints(const FrontendEvent& e, std::vector<Eigen::Vector2d>* pts, bool* is_scan) {
+// The scan's points: FLS first returns, or 2D range returns, in the body
+// frame, and their range resolution (the FLS range bin; 0 for laser).
+void ExtractPoints(const FrontendEvent& e, std::vector<Eigen::Vector2d>* pts, bool* is_scan, double* range_resolution_m) {
   *is_scan = false;
+  *range_resolution_m = 0;
   if (auto* f = std::get_if<FlsScan>(&e)) {
     *is_scan = true;
+    *range_resolution_m = f->range_resolution_m();
     for (size_t i = 0; i < f->bearing_rad.size(); ++i) {
       const double r = f->first_return_m[i];
       if (r > 0) pts->emplace_back(r * std::cos(f->bearing_rad[i]), r * std::sin(f->bearing_rad[i]));
@@ -116,8 +125,9 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
     }
     std::vector<Eigen::Vector2d> pts;
     bool is_scan = false;
-    ExtractPoints(e, &pts, &is_scan);
-    if (is_scan) scans.push_back({FrontendEventTime(e), dr.pose(), dr.covariance(), std::move(pts)});
+    double range_res = 0;
+    ExtractPoints(e, &pts, &is_scan, &range_res);
+    if (is_scan) scans.push_back({FrontendEventTime(e), dr.pose(), dr.covariance(), std::move(pts), range_res});
   }, &fsum);
   if (!s.ok()) return s;
   // Multibeam sounding submaps: ICP between overlapping clouds.
@@ -207,7 +217,7 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
     for (size_t q = k; q < std::min(scans.size(), k + o.scans_per_submap); ++q) {
       const SE2 rel = Between(m.anchor, Planar(scans[q].dr));
       for (const auto& p : scans[q].points) m.points.push_back(rel * p);
-      m.scans.emplace_back(rel, scans[q].points);
+      m.scans.push_back({rel, scans[q].points, scans[q].range_resolution_m});
     }
     submaps.push_back(std::move(m));
   }
@@ -266,7 +276,7 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
       const double res = o.grid.resolution_m, pad = 2.0;
       OccupancyGrid grid(o.grid, lo_x - pad, lo_y - pad, static_cast<int>((hi_x - lo_x + 2 * pad) / res) + 1,
                          static_cast<int>((hi_y - lo_y + 2 * pad) / res) + 1);
-      for (const auto& [pose, pts] : old.scans) grid.InsertScan(pose, pts);
+      for (const Submap::Scan& sc : old.scans) grid.InsertScan(sc.pose, sc.points, {}, sc.range_resolution_m);
       const BinaryGrid map = grid.Binarize(o.map_threshold);
       // Prior: relative DR pose; window from its uncertainty.
       const SE2 prior = Between(old.anchor, cur.anchor);
