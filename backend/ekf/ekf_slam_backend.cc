@@ -36,7 +36,7 @@ struct EkfSlamOptions {
   double map_size_m = 300;          // square map centred on the start
   // 0.1 m cells and the range bin as the hit band (OccupancyGrid::InsertRay):
   // on harbor-fls the match error against a map from true poses halves
-  // (docs/BENCHMARKS.md, the FLS inverse sensor model).
+  // (docs/BENCHMARKS.md, "FLS grids: the range bin as the hit band").
   double resolution_m = 0.1;
   int warmup_scans = 10;            // scans inserted before matching starts
   double window_min_m = 0.5, window_max_m = 3.0;  // search window: 3 sigma, clamped
