@@ -181,6 +181,38 @@ TEST(ScanMatchers, BranchAndBoundEqualsExhaustiveSearch) {
   EXPECT_LT(b.summary.evaluations, a.summary.evaluations);
 }
 
+// A wall band 0.5 m thick and a scan of points on a line parallel to it:
+// every pose that puts the line inside the band scores 1. The matchers
+// return the middle of that plateau (x = 5.25, y and yaw as the prior),
+// not its first pose in their search order (exhaustive: x = 5.0 and the
+// most negative y and yaw).
+TEST(ScanMatchers, FlatOptimumGivesItsCentre) {
+  BinaryGrid map;
+  map.x0_m = 0;
+  map.y0_m = -10;
+  map.resolution_m = 0.1;
+  map.nx = 200;
+  map.ny = 200;
+  map.occupied.assign(static_cast<size_t>(map.nx) * map.ny, 0);
+  for (int j = 0; j < map.ny; ++j)
+    for (int i = 100; i < 105; ++i) map.occupied[static_cast<size_t>(j) * map.nx + i] = 1;  // x in [10, 10.5)
+  std::vector<Eigen::Vector2d> line;
+  for (int k = -20; k <= 20; ++k) line.emplace_back(5.0, 0.1 * k);
+  ScanMatchRequest req;
+  req.points_body = &line;
+  req.prior = SE2(5.0, 0.0, 0.0);
+  req.window = Eigen::Vector3d(0.8, 0.8, 0.02);
+  for (const char* method : {"exhaustive", "pso-ga"}) {
+    ScanMatcherOptions o;
+    o.method = method;
+    const ScanMatchResult m = ScanMatcher::Create(o)->Match(map, req);
+    EXPECT_EQ(m.score, 1.0) << method;
+    EXPECT_NEAR(m.pose.x(), 5.25, 0.1) << method;
+    EXPECT_NEAR(m.pose.y(), 0.0, 0.25) << method;
+    EXPECT_NEAR(m.pose.yaw(), 0.0, 0.01) << method;
+  }
+}
+
 TEST(ScanMatchers, SameSeedSameResult) {
   const World2d world = TestWorld();
   OccupancyGridOptions go;
