@@ -47,8 +47,10 @@ struct EkfSlamOptions {
   // A scan enters the grid this long after it was matched (0: at once, as
   // in seed 003). Matching only against older scans weakens the scan-to-
   // scan correlation of the matches, which the filter treats as
-  // independent (docs/BENCHMARKS.md, harbor-fls).
-  double map_delay_s = 30;
+  // independent. -1 (default): 30 s for FLS scans, whose matches are good
+  // to ~0.15 m, and 0 for laser scans, good to ~0.03 m, where waiting only
+  // leaves new ground unmatched (docs/BENCHMARKS.md, "FLS grids").
+  double map_delay_s = -1;
   template <class B> void Bind(B& b) {
     b.Field("matcher", &matcher);
     b.Field("refine", &refine);
@@ -81,7 +83,8 @@ class EkfSlamBackend : public Backend {
     mo.refine = o_.refine;
     std::string err;
     if (!mo.IsValid(&err)) return Status::InvalidInput(c.config.Where("matcher") + err);
-    if (!(o_.map_delay_s >= 0)) return Status::InvalidInput(c.config.Where("map_delay_s") + "must be >= 0");
+    if (!(o_.map_delay_s >= 0 || o_.map_delay_s == -1))
+      return Status::InvalidInput(c.config.Where("map_delay_s") + "must be >= 0, or -1 (30 s for FLS, 0 for laser)");
     if (o_.map_size_m <= 0 || o_.resolution_m <= 0)
       return Status::InvalidInput(c.config.Where("map_size_m") + "map_size_m and resolution_m must be > 0");
     matcher_ = ScanMatcher::Create(mo);
@@ -136,7 +139,7 @@ class EkfSlamBackend : public Backend {
     for (size_t i = 0; i < f.bearing_rad.size(); ++i)
       if (f.first_return_m[i] > 0)
         pts.emplace_back(f.first_return_m[i] * std::cos(f.bearing_rad[i]), f.first_return_m[i] * std::sin(f.bearing_rad[i]));
-    MatchAndInsert(f.t, pts, f.range_resolution_m());
+    MatchAndInsert(f.t, pts, f.range_resolution_m(), o_.map_delay_s >= 0 ? o_.map_delay_s : 30.0);
   }
   // 2-D laser or profiling-sonar scans: their returns are the feature points.
   void Handle(const RangeScan2d& r) {
@@ -145,10 +148,11 @@ class EkfSlamBackend : public Backend {
       const double a = r.angle_min_rad + i * r.angle_increment_rad;
       if (r.ranges_m[i] > 0 && r.ranges_m[i] < r.range_max_m) pts.emplace_back(r.ranges_m[i] * std::cos(a), r.ranges_m[i] * std::sin(a));
     }
-    MatchAndInsert(r.t, pts, 0.0);
+    MatchAndInsert(r.t, pts, 0.0, o_.map_delay_s >= 0 ? o_.map_delay_s : 0.0);
   }
-  // range_resolution_m: the scan's range bin (the hit band of the inverse sensor model).
-  void MatchAndInsert(Time t, const std::vector<Eigen::Vector2d>& pts, double range_resolution_m) {
+  // range_resolution_m: the scan's range bin (the hit band of the inverse
+  // sensor model); map_delay_s: the resolved option.
+  void MatchAndInsert(Time t, const std::vector<Eigen::Vector2d>& pts, double range_resolution_m, double map_delay_s) {
     ++scans_;
     if (pts.size() < 10) return;
     const Eigen::Vector4d x = filter_.pose();
@@ -189,7 +193,7 @@ class EkfSlamBackend : public Backend {
     }
     // Map update with the corrected pose, map_delay_s later.
     pending_.push_back({t, pose, pts, range_resolution_m});
-    while (!pending_.empty() && (t - pending_.front().t).seconds() >= o_.map_delay_s) {
+    while (!pending_.empty() && (t - pending_.front().t).seconds() >= map_delay_s) {
       grid_->InsertScan(pending_.front().pose, pending_.front().pts, {}, pending_.front().range_resolution_m);
       pending_.pop_front();
     }
