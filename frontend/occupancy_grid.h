@@ -61,7 +61,7 @@ class OccupancyGrid {
   // the cells within alpha/2 of its range as hits and only the cells nearer
   // than r - alpha as misses. Without it, rays whose return was quantised
   // long erase the near half of a wall's band, and the mapped wall moves
-  // away from the sensor (docs/BENCHMARKS.md, FLS range bins).
+  // away from the sensor (docs/BENCHMARKS.md, "FLS grids").
   void InsertRay(const Eigen::Vector2d& origin, const Eigen::Vector2d& end, bool hit, double range_resolution_m = 0);
   // A scan at `pose`: `points_body` are the returns; `no_return_body` the
   // far ends of beams without a return (free up to there).

@@ -131,8 +131,8 @@ int main(int argc, char** argv) {
         nees.push_back(de.dot(r.covariance.topLeftCorner<2, 2>().ldlt().solve(de)));
         errs.push_back(err);
         // Bias: the error in the vehicle frame (forward, port/starboard) and in yaw.
-        bias += Eigen::Vector3d((Eigen::Rotation2Dd(-truth.yaw()) * de).x(), (Eigen::Rotation2Dd(-truth.yaw()) * de).y(),
-                                WrapAngle(r.pose.yaw() - truth.yaw()));
+        const Eigen::Vector2d de_body = Eigen::Rotation2Dd(-truth.yaw()) * de;
+        bias += Eigen::Vector3d(de_body.x(), de_body.y(), WrapAngle(r.pose.yaw() - truth.yaw()));
         times.push_back(r.summary.time_s);
         evals += r.summary.evaluations;
         const bool success = err < 0.3 && std::abs(WrapAngle(r.pose.yaw() - truth.yaw())) < M_PI / 180;
