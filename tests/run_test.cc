@@ -236,6 +236,24 @@ TEST(RunCommand, DeadReckoningUsesTheAbsoluteHeading) {
   fs::remove_all(base);
 }
 
+TEST(RunCommand, EkfRefusesABadMapDelay) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_ekfdelay_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string sim = (base / "sim.yaml").string(), data = (base / "data").string();
+  std::ofstream(sim) << "duration_s: 30\nsensors:\n  multibeam: {enabled: false}\n";
+  ASSERT_EQ(Sh("simulate --scenario harbor-fls --seed 1 --config " + sim + " --out " + data).code, 0);
+  const std::string bad = (base / "bad.yaml").string();
+  std::ofstream(bad) << "backends:\n  ekf:\n    map_delay_s: -3\n";  // >= 0, or -1 for the per-sensor default
+  const Ran r = Sh("run --dataset " + data + " --backend ekf --config " + bad + " --out " + (base / "bad").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find(bad + ":3: field 'backends.ekf.map_delay_s'"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(base / "bad"));
+  std::ofstream(bad) << "backends:\n  ekf:\n    map_delay_s: -1\n";
+  EXPECT_EQ(Sh("run --dataset " + data + " --backend ekf --config " + bad + " --out " + (base / "ok").string()).code, 0);
+  fs::remove_all(base);
+}
+
 // Seed 1 of a scenario with the slowly varying sensor errors of
 // datasets/sim/configs/realistic-errors.yaml: with white noise alone, dead
 // reckoning with the absolute heading stays within centimetres, and no
