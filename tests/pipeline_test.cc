@@ -342,8 +342,8 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
   ASSERT_TRUE(RunBackend(d, &dr).ok());
   // With the default map_delay_s (30 s) the matches use only scans at least
   // that old, and the output map still holds every scan (the delayed ones
-  // join at the end). Measured: 0.101 m against DR's 0.122 m; at once (0 s),
-  // matching against the scans just inserted drifts (0.224 m).
+  // join at the end). Measured: 0.098 m against DR's 0.122 m; at once (0 s),
+  // matching against the scans just inserted drifts (0.141 m).
   std::ofstream(r.config_path) << chained;
   RunOutcome delayed;
   ASSERT_TRUE(RunBackend(r, &delayed).ok());
