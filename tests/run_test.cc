@@ -135,6 +135,19 @@ nlohmann::json RunWithConfig(const std::string& data, const std::string& backend
   return nlohmann::json::parse(in);
 }
 
+// Runs `backend` on `data` with the run config `yaml` (written to
+// base/bad.yaml) and expects it refused: exit code 2, a message containing
+// `what` (e.g. "bad.yaml:3: field 'backends.dr.heading'"), no output folder.
+void ExpectConfigRefused(const std::string& data, const std::string& backend, const fs::path& base,
+                         const std::string& yaml, const std::string& what) {
+  const std::string cfg = (base / "bad.yaml").string();
+  std::ofstream(cfg) << yaml;
+  const Ran r = Sh("run --dataset " + data + " --backend " + backend + " --config " + cfg + " --out " + (base / "bad").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find(what), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(base / "bad"));
+}
+
 TEST(RunCommand, LandmarkEkfOnTheSample) {
   // The sample sees two landmarks with ids from a 20 m circle.
   const std::string sample = std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey";
@@ -227,12 +240,8 @@ TEST(RunCommand, DeadReckoningUsesTheAbsoluteHeading) {
   const double chained = ate("chained", "backends:\n  dr:\n    heading: increments\n");
   EXPECT_LT(absolute, 0.3 * chained) << "absolute " << absolute << " chained " << chained;
   EXPECT_LT(absolute, 0.1);
-  const std::string bad = (base / "bad.yaml").string();
-  std::ofstream(bad) << "backends:\n  dr:\n    heading: sideways\n";
-  const Ran r = Sh("run --dataset " + data + " --backend dr --config " + bad + " --out " + (base / "bad").string());
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.out.find(bad + ":3: field 'backends.dr.heading'"), std::string::npos) << r.out;
-  EXPECT_FALSE(fs::exists(base / "bad"));
+  ExpectConfigRefused(data, "dr", base, "backends:\n  dr:\n    heading: sideways\n",
+                      (base / "bad.yaml").string() + ":3: field 'backends.dr.heading'");
   fs::remove_all(base);
 }
 
@@ -243,14 +252,10 @@ TEST(RunCommand, EkfRefusesABadMapDelay) {
   const std::string sim = (base / "sim.yaml").string(), data = (base / "data").string();
   std::ofstream(sim) << "duration_s: 30\nsensors:\n  multibeam: {enabled: false}\n";
   ASSERT_EQ(Sh("simulate --scenario harbor-fls --seed 1 --config " + sim + " --out " + data).code, 0);
-  const std::string bad = (base / "bad.yaml").string();
-  std::ofstream(bad) << "backends:\n  ekf:\n    map_delay_s: -3\n";  // >= 0, or -1 for the per-sensor default
-  const Ran r = Sh("run --dataset " + data + " --backend ekf --config " + bad + " --out " + (base / "bad").string());
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.out.find(bad + ":3: field 'backends.ekf.map_delay_s'"), std::string::npos) << r.out;
-  EXPECT_FALSE(fs::exists(base / "bad"));
-  std::ofstream(bad) << "backends:\n  ekf:\n    map_delay_s: -1\n";
-  EXPECT_EQ(Sh("run --dataset " + data + " --backend ekf --config " + bad + " --out " + (base / "ok").string()).code, 0);
+  // >= 0, or -1 for the per-sensor default.
+  ExpectConfigRefused(data, "ekf", base, "backends:\n  ekf:\n    map_delay_s: -3\n",
+                      (base / "bad.yaml").string() + ":3: field 'backends.ekf.map_delay_s'");
+  EXPECT_TRUE(RunWithConfig(data, "ekf", base, "ok", "backends:\n  ekf:\n    map_delay_s: -1\n").contains("ate_rmse_m"));
   fs::remove_all(base);
 }
 
@@ -373,12 +378,7 @@ TEST(RunCommand, RbpfOccOnRealLaserScans) {
   const double dr = ate("dr"), pf = ate("rbpf-occ");
   EXPECT_LT(pf, 0.6 * dr) << "rbpf-occ " << pf << " dr " << dr;
   // A bad option is refused, naming it, with no output.
-  const std::string cfg = (base / "bad.yaml").string();
-  std::ofstream(cfg) << "backends:\n  rbpf-occ: {p_hit: 0.3}\n";
-  const Ran bad = Sh("run --dataset " + data + " --backend rbpf-occ --config " + cfg + " --out " + (base / "bad").string());
-  EXPECT_EQ(bad.code, 2);
-  EXPECT_NE(bad.out.find("p_hit"), std::string::npos) << bad.out;
-  EXPECT_FALSE(fs::exists(base / "bad"));
+  ExpectConfigRefused(data, "rbpf-occ", base, "backends:\n  rbpf-occ: {p_hit: 0.3}\n", "p_hit");
   fs::remove_all(base);
 }
 
