@@ -135,6 +135,17 @@ nlohmann::json RunWithConfig(const std::string& data, const std::string& backend
   return nlohmann::json::parse(in);
 }
 
+// A fresh temporary folder `base` and harbor-fls seed 1 simulated into
+// base/data with the scenario config `sim_yaml`; returns the data folder,
+// empty if the simulation failed.
+std::string SimulateHarborFls(const fs::path& base, const std::string& sim_yaml) {
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string sim = (base / "sim.yaml").string(), data = (base / "data").string();
+  std::ofstream(sim) << sim_yaml;
+  return Sh("simulate --scenario harbor-fls --seed 1 --config " + sim + " --out " + data).code == 0 ? data : "";
+}
+
 // Runs `backend` on `data` with the run config `yaml` (written to
 // base/bad.yaml) and expects it refused: exit code 2, a message containing
 // `what` (e.g. "bad.yaml:3: field 'backends.dr.heading'"), no output folder.
@@ -227,12 +238,9 @@ TEST(RunCommand, DrAndFusedDrOnTheSample) {
 // refused with the file, line and key, and no output.
 TEST(RunCommand, DeadReckoningUsesTheAbsoluteHeading) {
   const fs::path base = fs::temp_directory_path() / ("auvslam_drhdg_" + std::to_string(::getpid()));
-  fs::remove_all(base);
-  fs::create_directories(base);
-  const std::string sim = (base / "sim.yaml").string(), data = (base / "data").string();
-  std::ofstream(sim) << "duration_s: 200\nfls: {rate_hz: 0.2}\nsensors:\n  attitude: {rate_std_degps: 2}\n"
-                        "  multibeam: {enabled: false}\n";
-  ASSERT_EQ(Sh("simulate --scenario harbor-fls --seed 1 --config " + sim + " --out " + data).code, 0);
+  const std::string data = SimulateHarborFls(base, "duration_s: 200\nfls: {rate_hz: 0.2}\nsensors:\n"
+                                                   "  attitude: {rate_std_degps: 2}\n  multibeam: {enabled: false}\n");
+  ASSERT_FALSE(data.empty());
   auto ate = [&](const std::string& name, const std::string& yaml) {
     return RunWithConfig(data, "dr", base, name, yaml)["ate_rmse_m"].get<double>();
   };
@@ -247,11 +255,8 @@ TEST(RunCommand, DeadReckoningUsesTheAbsoluteHeading) {
 
 TEST(RunCommand, EkfRefusesABadMapDelay) {
   const fs::path base = fs::temp_directory_path() / ("auvslam_ekfdelay_" + std::to_string(::getpid()));
-  fs::remove_all(base);
-  fs::create_directories(base);
-  const std::string sim = (base / "sim.yaml").string(), data = (base / "data").string();
-  std::ofstream(sim) << "duration_s: 30\nsensors:\n  multibeam: {enabled: false}\n";
-  ASSERT_EQ(Sh("simulate --scenario harbor-fls --seed 1 --config " + sim + " --out " + data).code, 0);
+  const std::string data = SimulateHarborFls(base, "duration_s: 30\nsensors:\n  multibeam: {enabled: false}\n");
+  ASSERT_FALSE(data.empty());
   // >= 0, or -1 for the per-sensor default.
   ExpectConfigRefused(data, "ekf", base, "backends:\n  ekf:\n    map_delay_s: -3\n",
                       (base / "bad.yaml").string() + ":3: field 'backends.ekf.map_delay_s'");
