@@ -332,3 +332,93 @@ TEST(NavigationEkf, VelocityBiasGrowsThePositionVarianceAsItsLongRunEquivalent) 
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+PlanarIncrement GyroIncrement(double t0, double dt, double yaw_rate_radps) {
+  PlanarIncrement inc;
+  inc.t_from = Time::FromSeconds(t0);
+  inc.t_to = Time::FromSeconds(t0 + dt);
+  inc.delta = SE2(1.0 * dt, 0, yaw_rate_radps * dt);
+  inc.covariance = Eigen::Vector4d(1e-6, 1e-6, 1e-6, 1e-8).asDiagonal() * dt;
+  return inc;
+}
+
+// The yaw-rate bias state: one prediction's cross-covariance between the
+// pose and b is the numeric derivative of the composed pose with respect to
+// b (the yaw increment loses b dt) times b's variance; b's variance decays
+// as a Gauss-Markov process; the UKF prediction agrees with the EKF's; the
+// covariance stays symmetric positive semidefinite.
+TEST(PlanarPoseEkf, YawRateBiasPredictionMatchesNumericDerivative) {
+  const double sb = 50.0 * M_PI / 180 / 3600, tau = 600, dt = 0.5;
+  PlanarPoseEkf ekf, ukf;
+  const Eigen::Vector4d x0(3, -2, 5, 2.0);
+  ekf.Initialize(Time::FromSeconds(0), x0, Eigen::Matrix4d::Zero());
+  ukf.Initialize(Time::FromSeconds(0), x0, Eigen::Matrix4d::Zero());
+  ekf.AddYawRateBias(sb, tau);
+  ukf.AddYawRateBias(sb, tau);
+  ASSERT_EQ(ekf.full_covariance().rows(), 5);
+  PlanarIncrement inc = GyroIncrement(0, dt, 0.1);
+  inc.covariance.setZero();
+  ekf.Predict(inc);
+  ASSERT_TRUE(ukf.PredictUnscented(inc));
+  // Numeric d(pose)/db at b = 0 (the yaw increment becomes dyaw - b dt).
+  const double eps = 1e-4;
+  Eigen::Vector4d up, um;
+  Eigen::Matrix4d J1, J2;
+  ComposePlanarPose(x0, Eigen::Vector4d(inc.delta.x(), inc.delta.y(), inc.delta.yaw() - eps * dt, 0), &up, &J1, &J2);
+  ComposePlanarPose(x0, Eigen::Vector4d(inc.delta.x(), inc.delta.y(), inc.delta.yaw() + eps * dt, 0), &um, &J1, &J2);
+  const Eigen::Vector4d dpose_db = (up - um) / (2 * eps);
+  const Eigen::MatrixXd& P = ekf.full_covariance();
+  const double phi = std::exp(-dt / tau);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(P(i, 4), dpose_db(i) * phi * sb * sb, 1e-9 * sb * sb) << "row " << i;
+  EXPECT_NEAR(P(3, 3), dpose_db(3) * dpose_db(3) * sb * sb, 1e-12);
+  EXPECT_NEAR(P(4, 4), sb * sb, 1e-15);  // phi^2 sb^2 + sb^2 (1 - phi^2): stationary
+  EXPECT_LT((ukf.full_covariance() - P).norm(), 1e-3 * P.norm());
+  EXPECT_LT((P - P.transpose()).norm(), 1e-18);
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P).eigenvalues().minCoeff(), -1e-20);
+}
+
+// A gyro-chained heading with a constant 40 deg/h bias, corrected by an
+// absolute heading fix (0.05 deg) every 10 s, as a scan match gives it: the
+// bias state converges to the true bias within 3 sigma, and in the second
+// half the mean heading error just before a fix is far below that of the
+// filter without the state.
+TEST(PlanarPoseEkf, YawRateBiasIsEstimatedFromHeadingUpdates) {
+  const double b = 40.0 * M_PI / 180 / 3600, sh = 0.05 * M_PI / 180;
+  Rng rng(3);
+  PlanarPoseEkf with, without;
+  for (PlanarPoseEkf* f : {&with, &without}) f->Initialize(Time::FromSeconds(0), Eigen::Vector4d(0, 0, 0, 0), Eigen::Matrix4d::Zero());
+  with.AddYawRateBias(50.0 * M_PI / 180 / 3600, 3600);
+  double yaw = 0, sum_with = 0, sum_without = 0;
+  const double dt = 0.2, rate = 0.05;
+  for (int k = 0; k < 6000; ++k) {  // 1200 s
+    const PlanarIncrement inc = GyroIncrement(k * dt, dt, rate + b);  // the gyro reads the bias too
+    yaw = WrapAngle(yaw + rate * dt);
+    with.Predict(inc);
+    without.Predict(inc);
+    if ((k + 1) % 50 == 0) {
+      Eigen::MatrixXd H = Eigen::MatrixXd::Zero(1, 4);
+      H(0, 3) = 1;
+      const double z = yaw + rng.Gaussian(0, sh);
+      for (PlanarPoseEkf* f : {&with, &without}) {
+        const double e = std::fabs(WrapAngle(f->pose()(3) - yaw));
+        if (k > 3000) (f == &with ? sum_with : sum_without) += e;
+        Eigen::VectorXd y(1);
+        y(0) = WrapAngle(z - f->pose()(3));
+        f->UpdatePose(y, H, Eigen::MatrixXd::Constant(1, 1, sh * sh), 0);
+      }
+    }
+  }
+  const double sigma_b = std::sqrt(with.full_covariance()(4, 4));
+  EXPECT_LT(sigma_b, 0.4 * 50.0 * M_PI / 180 / 3600);  // the updates made b observable (the GM keeps some)
+  EXPECT_NEAR(with.yaw_rate_bias(), b, 3 * sigma_b);
+  EXPECT_LT(sum_with, 0.5 * sum_without);
+  const Eigen::MatrixXd& P = with.full_covariance();
+  EXPECT_LT((P - P.transpose()).norm(), 1e-15);
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P).eigenvalues().minCoeff(), 0);
+}
+
+}  // namespace
+}  // namespace auvslam

@@ -24,10 +24,33 @@ void PlanarPoseEkf::Initialize(Time t, const Eigen::Vector4d& pose, const Eigen:
     P_(scale_index_, scale_index_) = range_scale_std * range_scale_std;
   }
   if (bias_index_ >= 0) P_(bias_index_, bias_index_) = range_bias_std * range_bias_std;
+  gyro_index_ = -1;
+}
+
+void PlanarPoseEkf::AddYawRateBias(double std_radps, double tau_s) {
+  if (gyro_index_ >= 0 || !(std_radps > 0) || !(tau_s > 0)) return;
+  gyro_index_ = static_cast<int>(x_.size());
+  gyro_std_radps_ = std_radps;
+  gyro_tau_s_ = tau_s;
+  x_.conservativeResize(gyro_index_ + 1);
+  x_(gyro_index_) = 0;
+  P_.conservativeResize(gyro_index_ + 1, gyro_index_ + 1);
+  P_.row(gyro_index_).setZero();
+  P_.col(gyro_index_).setZero();
+  P_(gyro_index_, gyro_index_) = std_radps * std_radps;
+}
+
+double PlanarPoseEkf::BiasFreeYawIncrement(const PlanarIncrement& inc, double* phi) const {
+  *phi = 1.0;
+  if (gyro_index_ < 0) return inc.delta.yaw();
+  const double dt = (inc.t_to - inc.t_from).seconds();
+  *phi = std::exp(-std::max(dt, 0.0) / gyro_tau_s_);
+  return inc.delta.yaw() - x_(gyro_index_) * dt;
 }
 
 void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
-  const Eigen::Vector4d u(inc.delta.x(), inc.delta.y(), inc.delta.yaw(), inc.dz_m);
+  double phi = 1.0;
+  const Eigen::Vector4d u(inc.delta.x(), inc.delta.y(), BiasFreeYawIncrement(inc, &phi), inc.dz_m);
   Eigen::Vector4d out;
   Eigen::Matrix4d Jp, Ju;
   ComposePlanarPose(x_.head<4>(), u, &out, &Jp, &Ju);
@@ -35,7 +58,16 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   Eigen::MatrixXd F = Eigen::MatrixXd::Identity(n, n), G = Eigen::MatrixXd::Zero(n, 4);
   F.topLeftCorner<4, 4>() = Jp;
   G.topRows<4>() = Ju;
-  const Eigen::MatrixXd Pn = F * P_ * F.transpose() + G * inc.covariance * G.transpose();
+  if (gyro_index_ >= 0) {
+    // d(yaw increment)/db = -dt; b decays by phi.
+    F.block<4, 1>(0, gyro_index_) = -(inc.t_to - inc.t_from).seconds() * Ju.col(2);
+    F(gyro_index_, gyro_index_) = phi;
+  }
+  Eigen::MatrixXd Pn = F * P_ * F.transpose() + G * inc.covariance * G.transpose();
+  if (gyro_index_ >= 0) {
+    Pn(gyro_index_, gyro_index_) += gyro_std_radps_ * gyro_std_radps_ * (1 - phi * phi);  // the GM driving noise
+    x_(gyro_index_) *= phi;
+  }
   P_ = 0.5 * (Pn + Pn.transpose());
   x_.head<4>() = out;
   t_ = inc.t_to;
@@ -62,12 +94,18 @@ bool PlanarPoseEkf::PredictUnscented(const PlanarIncrement& inc) {
   Eigen::MatrixXd C = Eigen::MatrixXd::Zero(n + 4, n + 4);
   C.topLeftCorner(n, n) = P_;
   C.bottomRightCorner<4, 4>() = inc.covariance;
-  auto f = [n](const Eigen::VectorXd& s) {
-    Eigen::Vector4d out;
+  const int g = gyro_index_;
+  const double dt = (inc.t_to - inc.t_from).seconds();
+  double phi = 1.0;
+  BiasFreeYawIncrement(inc, &phi);
+  auto f = [n, g, dt, phi](const Eigen::VectorXd& s) {
+    Eigen::Vector4d u = s.segment<4>(n), out;
+    if (g >= 0) u(2) -= s(g) * dt;  // the gyro bias, as in Predict
     Eigen::Matrix4d Jp, Ju;
-    ComposePlanarPose(s.head<4>(), s.segment<4>(n), &out, &Jp, &Ju);
+    ComposePlanarPose(s.head<4>(), u, &out, &Jp, &Ju);
     Eigen::VectorXd y = s.head(n);
     y.head<4>() = out;
+    if (g >= 0) y(g) = phi * s(g);
     return y;
   };
   UnscentedResult r;
@@ -75,6 +113,7 @@ bool PlanarPoseEkf::PredictUnscented(const PlanarIncrement& inc) {
   x_ = r.mean;
   x_(3) = WrapAngle(x_(3));
   P_ = r.covariance;
+  if (g >= 0) P_(g, g) += gyro_std_radps_ * gyro_std_radps_ * (1 - phi * phi);
   t_ = inc.t_to;
   return true;
 }

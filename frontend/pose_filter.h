@@ -25,6 +25,16 @@ class PlanarPoseEkf {
                   double range_scale_std = 0.0, double range_bias_std = 0.0);
   double range_scale() const { return scale_index_ >= 0 ? x_(scale_index_) : 1.0; }
   double range_bias() const { return bias_index_ >= 0 ? x_(bias_index_) : 0.0; }
+  // Appends a yaw-rate (gyro) bias state b, rad/s, for a heading chained
+  // from gyro increments, which diverges with time (seed 003 §2, the IMU):
+  // each prediction's yaw increment becomes dyaw - b dt, and b is a
+  // first-order Gauss-Markov process with stationary std `std_radps` and
+  // correlation time `tau_s` (prior b = 0). Updates that observe the heading
+  // (scan matches) then estimate b. Call after Initialize, once.
+  void AddYawRateBias(double std_radps, double tau_s);
+  double yaw_rate_bias() const { return gyro_index_ >= 0 ? x_(gyro_index_) : 0.0; }
+  // The full state's covariance (pose, then the optional states).
+  const Eigen::MatrixXd& full_covariance() const { return P_; }
   void Predict(const PlanarIncrement& inc);
   // The same motion model through the unscented transform (the UKF variant
   // of seed 003 §4.2): sigma points of [state, increment] composed exactly.
@@ -54,7 +64,11 @@ class PlanarPoseEkf {
   Time time() const { return t_; }
 
  private:
-  int scale_index_ = -1, bias_index_ = -1;
+  // The yaw increment with the gyro bias removed, and the bias's Gauss-
+  // Markov factor over the increment's duration.
+  double BiasFreeYawIncrement(const PlanarIncrement& inc, double* phi) const;
+  int scale_index_ = -1, bias_index_ = -1, gyro_index_ = -1;
+  double gyro_std_radps_ = 0, gyro_tau_s_ = 0;
   Eigen::VectorXd x_ = Eigen::VectorXd::Zero(4);
   Eigen::MatrixXd P_ = Eigen::MatrixXd::Zero(4, 4);
   Time t_;

@@ -253,7 +253,7 @@ TEST(RunCommand, DeadReckoningUsesTheAbsoluteHeading) {
   fs::remove_all(base);
 }
 
-TEST(RunCommand, EkfRefusesABadMapDelay) {
+TEST(RunCommand, EkfRefusesBadOptions) {
   const fs::path base = fs::temp_directory_path() / ("auvslam_ekfdelay_" + std::to_string(::getpid()));
   const std::string data = SimulateHarborFls(base, "duration_s: 30\nsensors:\n  multibeam: {enabled: false}\n");
   ASSERT_FALSE(data.empty());
@@ -261,6 +261,32 @@ TEST(RunCommand, EkfRefusesABadMapDelay) {
   ExpectConfigRefused(data, "ekf", base, "backends:\n  ekf:\n    map_delay_s: -3\n",
                       (base / "bad.yaml").string() + ":3: field 'backends.ekf.map_delay_s'");
   EXPECT_TRUE(RunWithConfig(data, "ekf", base, "ok", "backends:\n  ekf:\n    map_delay_s: -1\n").contains("ate_rmse_m"));
+  // A gyro bias state needs the chained heading: the absolute one replaces it.
+  ExpectConfigRefused(data, "ekf", base, "backends:\n  ekf:\n    gyro_bias_std_degph: 20\n",
+                      (base / "bad.yaml").string() + ":3: field 'backends.ekf.gyro_bias_std_degph'");
+  ExpectConfigRefused(data, "ekf", base, "backends:\n  ekf:\n    heading: increments\n    gyro_bias_std_degph: -1\n",
+                      "field 'backends.ekf.gyro_bias_std_degph'");
+  fs::remove_all(base);
+}
+
+// Seed 003's IMU heading "will diverge with time" (§2): a 100 deg/h gyro
+// bias on a 360 s harbour mission (the true bias of seed 1 is about
+// 93 deg/h). With the yaw-rate bias state the scan matches estimate the bias
+// and ekf ends well below both DR and the chained-heading ekf without it.
+TEST(RunCommand, EkfEstimatesAGyroBias) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_ekfgyro_" + std::to_string(::getpid()));
+  const std::string data = SimulateHarborFls(base, "duration_s: 360\nsensors:\n  multibeam: {enabled: false}\n"
+                                                   "  attitude: {gyro_bias_std_degph: 100}\n");
+  ASSERT_FALSE(data.empty());
+  const double dr = RunWithConfig(data, "dr", base, "dr", "backends:\n  dr: {}\n")["ate_rmse_m"].get<double>();
+  const double without = RunWithConfig(data, "ekf", base, "without", "backends:\n  ekf: {heading: increments}\n")["ate_rmse_m"].get<double>();
+  const nlohmann::json with =
+      RunWithConfig(data, "ekf", base, "with", "backends:\n  ekf: {heading: increments, gyro_bias_std_degph: 100}\n");
+  const double ate = with["ate_rmse_m"].get<double>();
+  EXPECT_LT(ate, 0.5 * dr) << "dr " << dr << " ekf " << ate;
+  EXPECT_LT(ate, 0.5 * without) << "without the bias state " << without;
+  EXPECT_GT(with["gyro_bias_final_degph"].get<double>(), 20);  // the sign and the order of the true 93 deg/h
+  EXPECT_LT(with["gyro_bias_final_degph"].get<double>(), 200);
   fs::remove_all(base);
 }
 

@@ -33,6 +33,13 @@ struct EkfSlamOptions {
   // logs have none and chain it); increments: the heading is chained from
   // the DR increments like the position, so it drifts like integrated gyros.
   std::string heading = "absolute";
+  // > 0 (with heading: increments): a yaw-rate bias state b with this prior
+  // and stationary std, deg/h, Gauss-Markov with correlation time
+  // gyro_bias_tau_s. The chained heading then loses b dt per step, and the
+  // matches estimate b (PlanarPoseEkf::AddYawRateBias). 0: no bias state,
+  // as in seed 003. Use the gyro's bias spec (turn-on bias / instability).
+  double gyro_bias_std_degph = 0;
+  double gyro_bias_tau_s = 3600;
   double map_size_m = 300;          // square map centred on the start
   // 0.1 m cells and the range bin as the hit band (OccupancyGrid::InsertRay):
   // on harbor-fls the match error against a map from true poses halves
@@ -56,6 +63,8 @@ struct EkfSlamOptions {
     b.Field("refine", &refine);
     b.Field("filter", &filter);
     b.Field("heading", &heading);
+    b.Field("gyro_bias_std_degph", &gyro_bias_std_degph);
+    b.Field("gyro_bias_tau_s", &gyro_bias_tau_s);
     b.Field("map_size_m", &map_size_m);
     b.Field("resolution_m", &resolution_m);
     b.Field("warmup_scans", &warmup_scans);
@@ -85,6 +94,12 @@ class EkfSlamBackend : public Backend {
     if (!mo.IsValid(&err)) return Status::InvalidInput(c.config.Where("matcher") + err);
     if (!(o_.map_delay_s >= 0 || o_.map_delay_s == -1))
       return Status::InvalidInput(c.config.Where("map_delay_s") + "must be >= 0, or -1 (30 s for FLS, 0 for laser)");
+    if (!(o_.gyro_bias_std_degph >= 0) || !(o_.gyro_bias_tau_s > 0))
+      return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
+                                  "gyro_bias_std_degph must be >= 0 and gyro_bias_tau_s > 0");
+    if (o_.gyro_bias_std_degph > 0 && o_.heading != "increments")
+      return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
+                                  "a gyro bias state needs heading: increments (an absolute heading replaces the chained one)");
     if (o_.map_size_m <= 0 || o_.resolution_m <= 0)
       return Status::InvalidInput(c.config.Where("map_size_m") + "map_size_m and resolution_m must be > 0");
     matcher_ = ScanMatcher::Create(mo);
@@ -97,6 +112,7 @@ class EkfSlamBackend : public Backend {
     filter_.Initialize(c.start.t, Eigen::Vector4d(c.start.position_m.x(), c.start.position_m.y(), c.start.position_m.z(),
                                                   c.start.rpy_rad(2)),
                        Eigen::Matrix4d::Zero());
+    filter_.AddYawRateBias(o_.gyro_bias_std_degph * M_PI / 180 / 3600, o_.gyro_bias_tau_s);
     rp_ = c.start.rpy_rad.head<2>();
     Record(c.start.t);
     return Status::Ok();
@@ -121,7 +137,10 @@ class EkfSlamBackend : public Backend {
     result->map = std::move(m);
     result->summary.counters["scans"] = scans_;
     result->summary.counters["scan_matches_used"] = used_;
-    result->summary.counters["scan_matches_rejected"] = rejected_;
+    result->summary.counters["scan_matches_rejected"] = rejected_;  // failed + gated
+    result->summary.counters["scan_matches_failed"] = failed_;      // the matcher found no pose above min_score
+    result->summary.counters["scan_matches_gated"] = rejected_ - failed_;  // outside the Mahalanobis gate
+    if (o_.gyro_bias_std_degph > 0) result->summary.counters["gyro_bias_final_degph"] = filter_.yaw_rate_bias() * 180 / M_PI * 3600;
     result->summary.counters["time_match_s"] = match_seconds_;  // wall time of scan matching
     if (nis_n_ > 0) result->summary.counters["nis_mean"] = nis_sum_ / nis_n_;
     return Status::Ok();
@@ -188,7 +207,7 @@ class EkfSlamBackend : public Backend {
           Record(t);
         }
       } else {
-        ++rejected_;
+        ++rejected_, ++failed_;
       }
     }
     // Map update with the corrected pose, map_delay_s later.
@@ -221,7 +240,7 @@ class EkfSlamBackend : public Backend {
   Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
   std::vector<TrajectoryPose> trajectory_;
   uint64_t seed_ = 1;
-  long scans_ = 0, used_ = 0, rejected_ = 0, nis_n_ = 0;
+  long scans_ = 0, used_ = 0, rejected_ = 0, failed_ = 0, nis_n_ = 0;
   double match_seconds_ = 0, nis_sum_ = 0;
 };
 
