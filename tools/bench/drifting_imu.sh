@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# harbor-fls with seed 003's diverging IMU heading
+# (datasets/sim/configs/drifting-imu.yaml): every backend that applies, and
+# ekf with and without the yaw-rate bias state, with each matcher and the
+# UKF. Prints one CSV line per run:
+# seed,backend,ate_m,ate_se2_m,final_drift_m,runtime_s,nees_mean,gyro_bias_final_degph
+# Usage: bash tools/bench/drifting_imu.sh OUT_DIR [SEEDS...]   (default seeds 1 2 3)
+set -euo pipefail
+out=${1:?usage: drifting_imu.sh OUT_DIR [SEEDS...]}
+shift
+seeds=("$@")
+[[ $# -eq 0 ]] && seeds=(1 2 3)
+src=$(cd "$(dirname "$0")/../.." && pwd)
+bin=${AUVSLAM:-$src/build/auvslam}
+mkdir -p "$out"
+cfg() {  # name 'ekf options'
+  printf 'backends:\n  dr: {heading: increments}\n  ekf: {%s}\n' "$2" > "$out/$1.yaml"
+}
+cfg chained 'heading: increments'
+cfg gyro 'heading: increments, gyro_bias_std_degph: 100'
+for m in pso-ga ga exhaustive; do
+  cfg "gyro-15-$m" "heading: increments, gyro_bias_std_degph: 100, map_delay_s: 15, matcher: $m"
+done
+cfg gyro-15-ukf 'heading: increments, gyro_bias_std_degph: 100, map_delay_s: 15, filter: ukf'
+metric() {
+  python3 -c "import json,sys;d=json.load(open(sys.argv[1]));print('%.3f,%.3f,%.3f,%.1f,%.1f,%.1f'%(d['ate_rmse_m'],d['ate_rmse_se2_m'],d['final_drift_m'],d['runtime_s'],d.get('nees_mean',float('nan')),d.get('gyro_bias_final_degph',float('nan'))))" "$1/metrics.json"
+}
+run() {  # seed label backend [extra args]
+  local s=$1 label=$2 b=$3
+  shift 3
+  local d="$out/seed-$s"
+  "$bin" run --dataset "$d/data" --backend "$b" --out "$d/$label" "$@" > "$d/$label.log" 2>&1
+  echo "$s,$label,$(metric "$d/$label")"
+}
+for s in "${seeds[@]}"; do
+  d="$out/seed-$s"
+  mkdir -p "$d"
+  "$bin" simulate --scenario harbor-fls --seed "$s" --config "$src/datasets/sim/configs/drifting-imu.yaml" --out "$d/data" > /dev/null 2>&1
+  "$bin" constraints --dataset "$d/data" --out "$d/lc.csv" > /dev/null 2>&1
+  run "$s" dr dr
+  run "$s" dr-chained dr --config "$out/chained.yaml"
+  run "$s" ekf ekf
+  run "$s" ekf-chained ekf --config "$out/chained.yaml"
+  run "$s" ekf-gyro ekf --config "$out/gyro.yaml"
+  for m in pso-ga ga exhaustive ukf; do run "$s" "ekf-gyro-15-$m" ekf --config "$out/gyro-15-$m.yaml"; done
+  run "$s" posegraph+lc posegraph --constraints "$d/lc.csv"
+  run "$s" ekf-delayed+lc ekf-delayed --constraints "$d/lc.csv"
+  run "$s" rbpf-occ rbpf-occ
+done
