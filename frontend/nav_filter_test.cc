@@ -422,3 +422,67 @@ TEST(PlanarPoseEkf, YawRateBiasIsEstimatedFromHeadingUpdates) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// Innovation consistency of the EKF-SLAM update (seed 003 eq. 14-15: the
+// matched pose [x, y, psi] with H = I) on a linear toy: a hovering vehicle
+// whose pose random-walks with isotropic position noise (so the prediction
+// is exactly linear) and a correlated 3x3 match covariance R. The mean NIS
+// and the mean NEES over 2000 updates lie in their 95 % chi-square(3)
+// bounds; the same filter told R / 4 fails the NIS bound.
+double MeanNisOnTheToy(double r_scale_told, double* mean_nees) {
+  Rng rng(11);
+  Eigen::Matrix3d R;
+  R << 0.04, 0.01, 0.001, 0.01, 0.09, -0.002, 0.001, -0.002, 0.0004;
+  const Eigen::Matrix3d L = R.llt().matrixL();
+  const double q_xy = 0.01, q_yaw = 1e-4;
+  PlanarPoseEkf f;
+  f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(0, 0, 0, 0), Eigen::Vector4d(0.1, 0.1, 0.01, 0.001).asDiagonal());
+  Eigen::Vector4d truth(std::sqrt(0.1) * rng.Gaussian(), std::sqrt(0.1) * rng.Gaussian(), 0, std::sqrt(0.001) * rng.Gaussian());
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, 4);
+  H(0, 0) = H(1, 1) = H(2, 3) = 1;
+  const int n = 2000;
+  double nis = 0, nees = 0;
+  for (int k = 0; k < n; ++k) {
+    PlanarIncrement inc;
+    inc.t_from = Time::FromSeconds(k);
+    inc.t_to = Time::FromSeconds(k + 1);
+    inc.delta = SE2(0, 0, 0);
+    inc.covariance = Eigen::Vector4d(q_xy, q_xy, q_yaw, 1e-12).asDiagonal();  // [dx, dy, dyaw, dz]
+    f.Predict(inc);
+    truth += Eigen::Vector4d(std::sqrt(q_xy) * rng.Gaussian(), std::sqrt(q_xy) * rng.Gaussian(), 0,
+                             std::sqrt(q_yaw) * rng.Gaussian());
+    const Eigen::Vector3d z = Eigen::Vector3d(truth(0), truth(1), truth(3)) +
+                              L * Eigen::Vector3d(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
+    Eigen::VectorXd y(3);
+    y << z(0) - f.pose()(0), z(1) - f.pose()(1), WrapAngle(z(2) - f.pose()(3));
+    const KalmanUpdateResult u = f.UpdatePose(y, H, R * r_scale_told, 0);
+    EXPECT_TRUE(u.applied);
+    nis += u.nis;
+    Eigen::Vector3d e(f.pose()(0) - truth(0), f.pose()(1) - truth(1), WrapAngle(f.pose()(3) - truth(3)));
+    const Eigen::Matrix4d P = f.covariance();
+    Eigen::Matrix3d P3;
+    P3 << P(0, 0), P(0, 1), P(0, 3), P(1, 0), P(1, 1), P(1, 3), P(3, 0), P(3, 1), P(3, 3);
+    nees += e.dot(P3.ldlt().solve(e));
+  }
+  *mean_nees = nees / n;
+  return nis / n;
+}
+
+TEST(PlanarPoseEkf, InnovationsAreConsistentOnALinearToy) {
+  double lo, hi, nees;
+  ChiSquareMeanBounds95(3, 2000, &lo, &hi);
+  const double nis = MeanNisOnTheToy(1.0, &nees);
+  EXPECT_GT(nis, lo);
+  EXPECT_LT(nis, hi);
+  EXPECT_GT(nees, lo);
+  EXPECT_LT(nees, hi);
+  double nees_told_less;
+  EXPECT_GT(MeanNisOnTheToy(0.25, &nees_told_less), hi);  // an overconfident R is caught
+  EXPECT_GT(nees_told_less, hi);
+}
+
+}  // namespace
+}  // namespace auvslam
