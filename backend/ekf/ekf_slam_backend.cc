@@ -46,7 +46,13 @@ struct EkfSlamOptions {
   // (docs/BENCHMARKS.md, "FLS grids: the range bin as the hit band").
   double resolution_m = 0.1;
   int warmup_scans = 10;            // scans inserted before matching starts
-  double window_min_m = 0.5, window_max_m = 3.0;  // search window: 3 sigma, clamped
+  // Search window: 3 sigma of the filter, clamped. The floor -1 (default)
+  // is 0.5 m, and 1.5 m for FLS scans with the gyro bias state: the
+  // filter's sigma is relative to its own map and overconfident, and before
+  // the bias is learned the drift outgrew a 0.5 m window and the filter lost
+  // lock for good. Without the state, a 1.5 m floor was worse
+  // (docs/BENCHMARKS.md, "A heading that diverges").
+  double window_min_m = -1, window_max_m = 3.0;
   double window_yaw_min_rad = 0.05, window_yaw_max_rad = 0.2;
   double min_score = 0.5;
   double gate_prob = 0.999;         // Mahalanobis gate of the match (3 dof)
@@ -54,9 +60,11 @@ struct EkfSlamOptions {
   // A scan enters the grid this long after it was matched (0: at once, as
   // in seed 003). Matching only against older scans weakens the scan-to-
   // scan correlation of the matches, which the filter treats as
-  // independent. -1 (default): 30 s for FLS scans, whose matches are good
-  // to ~0.15 m, and 0 for laser scans, good to ~0.03 m, where waiting only
-  // leaves new ground unmatched (docs/BENCHMARKS.md, "FLS grids").
+  // independent. -1 (default): for FLS scans, whose matches are good to
+  // ~0.15 m, 30 s, and 15 s with the gyro bias state, which must see the
+  // drift again soon to learn it; 0 for laser scans, good to ~0.03 m, where
+  // waiting only leaves new ground unmatched (docs/BENCHMARKS.md, "FLS
+  // grids" and "A heading that diverges").
   double map_delay_s = -1;
   template <class B> void Bind(B& b) {
     b.Field("matcher", &matcher);
@@ -93,13 +101,16 @@ class EkfSlamBackend : public Backend {
     std::string err;
     if (!mo.IsValid(&err)) return Status::InvalidInput(c.config.Where("matcher") + err);
     if (!(o_.map_delay_s >= 0 || o_.map_delay_s == -1))
-      return Status::InvalidInput(c.config.Where("map_delay_s") + "must be >= 0, or -1 (30 s for FLS, 0 for laser)");
+      return Status::InvalidInput(c.config.Where("map_delay_s") + "must be >= 0, or -1 (FLS: 30 s, 15 s with gyro_bias_std_degph > 0; laser: 0)");
     if (!(o_.gyro_bias_std_degph >= 0) || !(o_.gyro_bias_tau_s > 0))
       return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
                                   "gyro_bias_std_degph must be >= 0 and gyro_bias_tau_s > 0");
     if (o_.gyro_bias_std_degph > 0 && o_.heading != "increments")
       return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
                                   "a gyro bias state needs heading: increments (an absolute heading replaces the chained one)");
+    if (!(o_.window_min_m >= 0 || o_.window_min_m == -1) || !(o_.window_max_m > 0))
+      return Status::InvalidInput(c.config.Where("window_min_m") +
+                                  "window_min_m must be >= 0, or -1 (0.5 m; FLS with gyro_bias_std_degph > 0: 1.5 m), and window_max_m > 0");
     if (o_.map_size_m <= 0 || o_.resolution_m <= 0)
       return Status::InvalidInput(c.config.Where("map_size_m") + "map_size_m and resolution_m must be > 0");
     matcher_ = ScanMatcher::Create(mo);
@@ -158,7 +169,9 @@ class EkfSlamBackend : public Backend {
     for (size_t i = 0; i < f.bearing_rad.size(); ++i)
       if (f.first_return_m[i] > 0)
         pts.emplace_back(f.first_return_m[i] * std::cos(f.bearing_rad[i]), f.first_return_m[i] * std::sin(f.bearing_rad[i]));
-    MatchAndInsert(f.t, pts, f.range_resolution_m(), o_.map_delay_s >= 0 ? o_.map_delay_s : 30.0);
+    const bool bias = o_.gyro_bias_std_degph > 0;  // the drifting-heading defaults
+    MatchAndInsert(f.t, pts, f.range_resolution_m(), o_.map_delay_s >= 0 ? o_.map_delay_s : (bias ? 15.0 : 30.0),
+                   o_.window_min_m >= 0 ? o_.window_min_m : (bias ? 1.5 : 0.5));
   }
   // 2-D laser or profiling-sonar scans: their returns are the feature points.
   void Handle(const RangeScan2d& r) {
@@ -167,11 +180,12 @@ class EkfSlamBackend : public Backend {
       const double a = r.angle_min_rad + i * r.angle_increment_rad;
       if (r.ranges_m[i] > 0 && r.ranges_m[i] < r.range_max_m) pts.emplace_back(r.ranges_m[i] * std::cos(a), r.ranges_m[i] * std::sin(a));
     }
-    MatchAndInsert(r.t, pts, 0.0, o_.map_delay_s >= 0 ? o_.map_delay_s : 0.0);
+    MatchAndInsert(r.t, pts, 0.0, o_.map_delay_s >= 0 ? o_.map_delay_s : 0.0, o_.window_min_m >= 0 ? o_.window_min_m : 0.5);
   }
   // range_resolution_m: the scan's range bin (the hit band of the inverse
-  // sensor model); map_delay_s: the resolved option.
-  void MatchAndInsert(Time t, const std::vector<Eigen::Vector2d>& pts, double range_resolution_m, double map_delay_s) {
+  // sensor model); map_delay_s, window_min_m: the resolved options.
+  void MatchAndInsert(Time t, const std::vector<Eigen::Vector2d>& pts, double range_resolution_m, double map_delay_s,
+                      double window_min_m) {
     ++scans_;
     if (pts.size() < 10) return;
     const Eigen::Vector4d x = filter_.pose();
@@ -180,7 +194,7 @@ class EkfSlamBackend : public Backend {
       std::vector<Eigen::Vector2d> world;
       for (const auto& p : pts) world.push_back(pose * p);
       const Eigen::Matrix4d& P = filter_.covariance();
-      const double wxy = std::clamp(3 * std::sqrt(std::max(P(0, 0), P(1, 1))), o_.window_min_m, o_.window_max_m);
+      const double wxy = std::clamp(3 * std::sqrt(std::max(P(0, 0), P(1, 1))), window_min_m, std::max(window_min_m, o_.window_max_m));
       const double wyaw = std::clamp(3 * std::sqrt(P(3, 3)), o_.window_yaw_min_rad, o_.window_yaw_max_rad);
       const BinaryGrid sub = grid_->Binarize(0.6, world, wxy + 2.0);  // the local submap (§3.2)
       ScanMatchRequest req;
