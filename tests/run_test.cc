@@ -273,10 +273,10 @@ TEST(RunCommand, EkfRefusesBadOptions) {
 
 // Seed 003's IMU heading "will diverge with time" (§2): a 100 deg/h gyro
 // bias on a 360 s harbour mission (the true bias of seed 1 is about
-// 93 deg/h). With the yaw-rate bias state (and the 15 s map delay of the
-// drifting-heading configuration, docs/BENCHMARKS.md) the scan matches
-// estimate the bias, and ekf ends well below both DR and the same ekf
-// without the state (0.15 m against 3.35 m and 2.32 m when written).
+// 93 deg/h). With the yaw-rate bias state the scan matches estimate the
+// bias, and ekf ends well below both DR and the chained-heading ekf without
+// the state at the same map delay (0.15 m against 3.35 m and 2.32 m when
+// written).
 TEST(RunCommand, EkfEstimatesAGyroBias) {
   const fs::path base = fs::temp_directory_path() / ("auvslam_ekfgyro_" + std::to_string(::getpid()));
   const std::string data = SimulateHarborFls(base, "duration_s: 360\nsensors:\n  multibeam: {enabled: false}\n"
@@ -286,8 +286,9 @@ TEST(RunCommand, EkfEstimatesAGyroBias) {
   const double without =
       RunWithConfig(data, "ekf", base, "without", "backends:\n  ekf: {heading: increments, map_delay_s: 15}\n")["ate_rmse_m"]
           .get<double>();
-  const nlohmann::json with = RunWithConfig(data, "ekf", base, "with",
-                                            "backends:\n  ekf: {heading: increments, gyro_bias_std_degph: 100, map_delay_s: 15}\n");
+  // With the state, the map delay defaults to 15 s (and the window floor to 1.5 m).
+  const nlohmann::json with =
+      RunWithConfig(data, "ekf", base, "with", "backends:\n  ekf: {heading: increments, gyro_bias_std_degph: 100}\n");
   const double ate = with["ate_rmse_m"].get<double>();
   EXPECT_LT(ate, 0.5 * dr) << "dr " << dr << " ekf " << ate;
   EXPECT_LT(ate, 0.5 * without) << "without the bias state " << without;
