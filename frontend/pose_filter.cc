@@ -40,17 +40,13 @@ void PlanarPoseEkf::AddYawRateBias(double std_radps, double tau_s) {
   P_(gyro_index_, gyro_index_) = std_radps * std_radps;
 }
 
-double PlanarPoseEkf::BiasFreeYawIncrement(const PlanarIncrement& inc, double* phi) const {
-  *phi = 1.0;
-  if (gyro_index_ < 0) return inc.delta.yaw();
-  const double dt = (inc.t_to - inc.t_from).seconds();
-  *phi = std::exp(-std::max(dt, 0.0) / gyro_tau_s_);
-  return inc.delta.yaw() - x_(gyro_index_) * dt;
+double PlanarPoseEkf::GyroBiasDecay(double dt) const {
+  return gyro_index_ >= 0 ? std::exp(-std::max(dt, 0.0) / gyro_tau_s_) : 1.0;
 }
 
 void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
-  double phi = 1.0;
-  const Eigen::Vector4d u(inc.delta.x(), inc.delta.y(), BiasFreeYawIncrement(inc, &phi), inc.dz_m);
+  const double dt = (inc.t_to - inc.t_from).seconds(), phi = GyroBiasDecay(dt);
+  const Eigen::Vector4d u(inc.delta.x(), inc.delta.y(), inc.delta.yaw() - yaw_rate_bias() * dt, inc.dz_m);
   Eigen::Vector4d out;
   Eigen::Matrix4d Jp, Ju;
   ComposePlanarPose(x_.head<4>(), u, &out, &Jp, &Ju);
@@ -60,7 +56,7 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   G.topRows<4>() = Ju;
   if (gyro_index_ >= 0) {
     // d(yaw increment)/db = -dt; b decays by phi.
-    F.block<4, 1>(0, gyro_index_) = -(inc.t_to - inc.t_from).seconds() * Ju.col(2);
+    F.block<4, 1>(0, gyro_index_) = -dt * Ju.col(2);
     F(gyro_index_, gyro_index_) = phi;
   }
   Eigen::MatrixXd Pn = F * P_ * F.transpose() + G * inc.covariance * G.transpose();
@@ -95,9 +91,7 @@ bool PlanarPoseEkf::PredictUnscented(const PlanarIncrement& inc) {
   C.topLeftCorner(n, n) = P_;
   C.bottomRightCorner<4, 4>() = inc.covariance;
   const int g = gyro_index_;
-  const double dt = (inc.t_to - inc.t_from).seconds();
-  double phi = 1.0;
-  BiasFreeYawIncrement(inc, &phi);
+  const double dt = (inc.t_to - inc.t_from).seconds(), phi = GyroBiasDecay(dt);
   auto f = [n, g, dt, phi](const Eigen::VectorXd& s) {
     Eigen::Vector4d u = s.segment<4>(n), out;
     if (g >= 0) u(2) -= s(g) * dt;  // the gyro bias, as in Predict

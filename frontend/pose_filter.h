@@ -64,9 +64,9 @@ class PlanarPoseEkf {
   Time time() const { return t_; }
 
  private:
-  // The yaw increment with the gyro bias removed, and the bias's Gauss-
-  // Markov factor over the increment's duration.
-  double BiasFreeYawIncrement(const PlanarIncrement& inc, double* phi) const;
+  // The gyro bias's Gauss-Markov factor exp(-dt / tau) over dt seconds (1
+  // without the state).
+  double GyroBiasDecay(double dt) const;
   int scale_index_ = -1, bias_index_ = -1, gyro_index_ = -1;
   double gyro_std_radps_ = 0, gyro_tau_s_ = 0;
   Eigen::VectorXd x_ = Eigen::VectorXd::Zero(4);

@@ -124,6 +124,12 @@ class EkfSlamBackend : public Backend {
                                                   c.start.rpy_rad(2)),
                        Eigen::Matrix4d::Zero());
     filter_.AddYawRateBias(o_.gyro_bias_std_degph * M_PI / 180 / 3600, o_.gyro_bias_tau_s);
+    // The -1 defaults per sensor; with the gyro bias state, FLS scans enter
+    // the map sooner and are searched wider (see the options).
+    const bool bias = o_.gyro_bias_std_degph > 0;
+    auto resolve = [](double v, double dflt) { return v >= 0 ? v : dflt; };
+    fls_ = {resolve(o_.map_delay_s, bias ? 15.0 : 30.0), resolve(o_.window_min_m, bias ? 1.5 : 0.5)};
+    laser_ = {resolve(o_.map_delay_s, 0.0), resolve(o_.window_min_m, 0.5)};
     rp_ = c.start.rpy_rad.head<2>();
     Record(c.start.t);
     return Status::Ok();
@@ -169,9 +175,7 @@ class EkfSlamBackend : public Backend {
     for (size_t i = 0; i < f.bearing_rad.size(); ++i)
       if (f.first_return_m[i] > 0)
         pts.emplace_back(f.first_return_m[i] * std::cos(f.bearing_rad[i]), f.first_return_m[i] * std::sin(f.bearing_rad[i]));
-    const bool bias = o_.gyro_bias_std_degph > 0;  // the drifting-heading defaults
-    MatchAndInsert(f.t, pts, f.range_resolution_m(), o_.map_delay_s >= 0 ? o_.map_delay_s : (bias ? 15.0 : 30.0),
-                   o_.window_min_m >= 0 ? o_.window_min_m : (bias ? 1.5 : 0.5));
+    MatchAndInsert(f.t, pts, f.range_resolution_m(), fls_.map_delay_s, fls_.window_min_m);
   }
   // 2-D laser or profiling-sonar scans: their returns are the feature points.
   void Handle(const RangeScan2d& r) {
@@ -180,7 +184,7 @@ class EkfSlamBackend : public Backend {
       const double a = r.angle_min_rad + i * r.angle_increment_rad;
       if (r.ranges_m[i] > 0 && r.ranges_m[i] < r.range_max_m) pts.emplace_back(r.ranges_m[i] * std::cos(a), r.ranges_m[i] * std::sin(a));
     }
-    MatchAndInsert(r.t, pts, 0.0, o_.map_delay_s >= 0 ? o_.map_delay_s : 0.0, o_.window_min_m >= 0 ? o_.window_min_m : 0.5);
+    MatchAndInsert(r.t, pts, 0.0, laser_.map_delay_s, laser_.window_min_m);
   }
   // range_resolution_m: the scan's range bin (the hit band of the inverse
   // sensor model); map_delay_s, window_min_m: the resolved options.
@@ -246,6 +250,10 @@ class EkfSlamBackend : public Backend {
     std::vector<Eigen::Vector2d> pts;
     double range_resolution_m;
   };
+  struct SensorDefaults {
+    double map_delay_s, window_min_m;  // the options with their -1 resolved
+  };
+  SensorDefaults fls_{30.0, 0.5}, laser_{0.0, 0.5};
   std::deque<Pending> pending_;  // matched scans waiting for map_delay_s
   EkfSlamOptions o_;
   std::unique_ptr<ScanMatcher> matcher_;
