@@ -420,12 +420,6 @@ TEST(PlanarPoseEkf, YawRateBiasIsEstimatedFromHeadingUpdates) {
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P).eigenvalues().minCoeff(), 0);
 }
 
-}  // namespace
-}  // namespace auvslam
-
-namespace auvslam {
-namespace {
-
 // Innovation consistency of the EKF-SLAM update (seed 003 eq. 14-15: the
 // matched pose [x, y, psi] with H = I) on a linear toy: a hovering vehicle
 // whose pose random-walks with isotropic position noise (so the prediction
