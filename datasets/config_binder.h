@@ -41,6 +41,11 @@ class ConfigReader {
     if (status_.ok()) status_ = stack_.back().CheckAllKeysRead();
     stack_.pop_back();
   }
+  // A value check after the fields: an error naming `key`'s file, line
+  // and path when `ok` is false.
+  void Check(bool ok, const char* key, const std::string& message) {
+    if (status_.ok() && !ok) status_ = Status::InvalidInput(stack_.back().Where(key) + message);
+  }
   // The first error so far (sections check their own unknown keys).
   const Status& status() const { return status_; }
   // Checks for unknown keys at the top level; returns the first error.
@@ -56,6 +61,7 @@ class ConfigReader {
 
 class ConfigWriter {
  public:
+  void Check(bool, const char*, const std::string&) {}  // checks apply to reading only
   void Field(const char* key, const double* v) { Line(key, FormatDouble(*v)); }
   void Field(const char* key, const int* v) { Line(key, std::to_string(*v)); }
   void Field(const char* key, const int64_t* v) { Line(key, std::to_string(*v)); }

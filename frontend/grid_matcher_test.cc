@@ -181,6 +181,50 @@ TEST(ScanMatchers, BranchAndBoundEqualsExhaustiveSearch) {
   EXPECT_LT(b.summary.evaluations, a.summary.evaluations);
 }
 
+// The exhaustive search within an evaluation budget (seed 003 §3.3: its
+// candidates are set up in advance): it never evaluates more poses than
+// allowed, a generous budget still recovers the pose, and a small one
+// finds a worse fit than the full grid at the map's resolution.
+TEST(ScanMatchers, ExhaustiveSearchKeepsToItsEvaluationBudget) {
+  const World2d world = TestWorld();
+  OccupancyGridOptions go;
+  go.resolution_m = 0.1;
+  OccupancyGrid grid(go, -1, -1, 330, 230);
+  Rng rng(9);
+  for (const SE2& p : {SE2(5, 5, 0), SE2(15, 10, 1), SE2(25, 10, 2), SE2(6, 17, -1)}) grid.InsertScan(p, Scan(world, p, 6.27, 1440, 40, &rng));
+  const BinaryGrid map = grid.Binarize(0.6);
+  const SE2 truth(14.03, 9.07, 0.7013);
+  const std::vector<Eigen::Vector2d> scan = Scan(world, truth, 2.3, 256, 40, nullptr);
+  ScanMatchRequest req;
+  req.points_body = &scan;
+  req.prior = truth * SE2(0.42, -0.37, 0.04);
+  req.window = Eigen::Vector3d(0.8, 0.8, 0.08);
+  ScanMatcherOptions o;
+  o.method = "exhaustive";
+  const ScanMatchResult full = ScanMatcher::Create(o)->Match(map, req);
+  EXPECT_GT(full.summary.evaluations, 8000);
+  EXPECT_TRUE(full.success);
+  EXPECT_LT((full.pose.translation() - truth.translation()).norm(), 0.15);
+  EXPECT_LT(std::abs(WrapAngle(full.pose.yaw() - truth.yaw())), 0.005);
+  std::vector<ScanMatchResult> within;
+  for (long budget : {4000L, 1500L, 600L}) {
+    o.exhaustive_max_evaluations = budget;
+    within.push_back(ScanMatcher::Create(o)->Match(map, req));
+    SCOPED_TRACE(budget);
+    EXPECT_LE(within.back().summary.evaluations, budget);
+    EXPECT_GT(within.back().summary.evaluations, budget / 3);  // coarsened in small steps, not to nothing
+    EXPECT_LE(within.back().score, full.score + 1e-12);
+  }
+  EXPECT_TRUE(within[0].success);
+  EXPECT_LT((within[0].pose.translation() - truth.translation()).norm(), 0.3);
+  EXPECT_LT(std::abs(WrapAngle(within[0].pose.yaw() - truth.yaw())), 0.02);
+  EXPECT_LT(within[2].score, full.score - 0.05);  // 600 poses: steps of ~0.3 m and 0.02 rad
+  o.exhaustive_max_evaluations = -1;
+  std::string err;
+  EXPECT_FALSE(o.IsValid(&err));
+  EXPECT_NE(err.find("exhaustive_max_evaluations"), std::string::npos);
+}
+
 // A wall band 0.5 m thick and a scan of points on a line parallel to it:
 // every pose that puts the line inside the band scores 1. The matchers
 // return the middle of that plateau (x = 5.25, y and yaw as the prior),
@@ -274,6 +318,47 @@ TEST(LoopClosures, HarborFlsConstraintsAreCorrect) {
                                c.covariance(5, 1), c.covariance(5, 5)).finished();
     EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().minCoeff(), 0.0);
   }
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove(cfg);
+}
+
+// Seed 003's gyro-integrated heading (a 100 deg/h bias; seed 1 draws
+// +93 deg/h, 8.5 deg over the mission): trusting the attitude heading's
+// stated 0.05 deg, the DR prior rejects the revisits; with the heading
+// chained from the increments and the bias modelled, their prior covers
+// the drift and correct constraints come out.
+TEST(LoopClosures, GyroBiasModelGivesConstraintsOnADriftingHeading) {
+  const std::string dir = std::filesystem::temp_directory_path() / ("auvslam_lcg_" + std::to_string(::getpid()));
+  const std::string cfg = dir + ".yaml";
+  std::ofstream(cfg) << "duration_s: 330\nlaps: 2\nsensors:\n  attitude: {gyro_bias_std_degph: 100}\n";
+  SimulationRequest req;
+  req.scenario = "harbor-fls";
+  req.config_path = cfg;
+  req.out_dir = dir;
+  req.has_seed = true;
+  req.seed = 1;
+  SimulationSummary ss;
+  ASSERT_TRUE(Simulate(req, &ss).ok());
+  auto correct_constraints = [&](const LoopClosureOptions& o, LoopClosureSummary* sum) {
+    std::vector<LoopConstraint> cs;
+    EXPECT_TRUE(GenerateLoopClosures(dir, FrontendOptions{}, o, &cs, sum).ok());
+    return sum->correct;
+  };
+  LoopClosureSummary trusted, modelled;
+  LoopClosureOptions o;
+  o.matcher.population = 40;  // as good here as 160, and 4x faster (windows of up to 6 m)
+  const int trusted_correct = correct_constraints(o, &trusted);
+  o.heading = "increments";
+  o.gyro_bias_std_degph = 100;
+  const int modelled_correct = correct_constraints(o, &modelled);
+  ASSERT_TRUE(modelled.has_truth);
+  EXPECT_LE(trusted_correct, 2);
+  EXPECT_GE(modelled_correct, 5);
+  EXPECT_GE(modelled.precision(), 0.9) << modelled.correct << " of " << modelled.emitted;
+  // A bias without a chained heading is refused.
+  o.heading = "absolute";
+  std::vector<LoopConstraint> cs;
+  EXPECT_FALSE(GenerateLoopClosures(dir, FrontendOptions{}, o, &cs, &trusted).ok());
   std::filesystem::remove_all(dir);
   std::filesystem::remove(cfg);
 }

@@ -17,12 +17,14 @@ struct ScanAt {
   Eigen::Matrix4d dr_cov;
   std::vector<Eigen::Vector2d> points;  // body frame
   double range_resolution_m;            // FLS range bin (0 for laser)
+  size_t increments = 0;                // DR increments applied before this scan
 };
 
 struct Submap {
   Time t_anchor;
   SE2 anchor;                // DR pose of the first scan
   Eigen::Matrix4d anchor_cov;
+  size_t increments = 0;     // DR increments applied before the anchor
   std::vector<Eigen::Vector2d> points;   // all scan points in the anchor frame
   struct Scan {
     SE2 pose;  // in the anchor frame
@@ -78,6 +80,13 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
   if (!o.matcher.IsValid(&err)) return Status::InvalidInput(err);
   if (o.scans_per_submap < 2 || o.min_submap_gap < 1 || o.grid.resolution_m <= 0)
     return Status::InvalidInput("loop closures: scans_per_submap >= 2, min_submap_gap >= 1, resolution_m > 0");
+  const bool chained = o.heading == "increments";
+  if ((!chained && o.heading != "absolute") || !(o.gyro_bias_std_degph >= 0) || !(o.gyro_bias_tau_s > 0) ||
+      (o.gyro_bias_std_degph > 0 && !chained) || !(o.window_yaw_max_rad >= o.window_yaw_rad))
+    return Status::InvalidInput(
+        "loop closures: heading absolute or increments, gyro_bias_std_degph >= 0 (> 0 only with increments), "
+        "gyro_bias_tau_s > 0, window_yaw_max_rad >= window_yaw_rad");
+  const double gyro_std_radps = o.gyro_bias_std_degph * M_PI / 180 / 3600;
   StartPose start;
   Status s = FindStartPose(dir, &start);
   if (!s.ok()) return s;
@@ -85,6 +94,8 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
   PlanarPoseEkf dr;
   dr.Initialize(start.t, Eigen::Vector4d(start.position_m.x(), start.position_m.y(), start.position_m.z(), start.rpy_rad(2)),
                 Eigen::Matrix4d::Zero());
+  if (chained) dr.AddYawRateBias(gyro_std_radps, o.gyro_bias_tau_s);
+  std::vector<PlanarIncrement> increments;  // kept with a chained heading (relative covariances)
   std::vector<ScanAt> scans;
   std::vector<Cloud> clouds;
   Manifest manifest;
@@ -99,7 +110,8 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
   s = frontend.Run(dir, [&](const FrontendEvent& e) {
     if (auto* inc = std::get_if<OdometryIncrement>(&e)) {
       dr.Predict(inc->increment);
-      ApplyObservedStates(*inc, true, &dr);  // as the dr backend
+      ApplyObservedStates(*inc, !chained, &dr);  // as the dr backend
+      if (chained) increments.push_back(inc->increment);
       rp = inc->rpy_rad.head<2>();
       return;
     }
@@ -127,7 +139,7 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
     bool is_scan = false;
     double range_res = 0;
     ExtractPoints(e, &pts, &is_scan, &range_res);
-    if (is_scan) scans.push_back({FrontendEventTime(e), dr.pose(), dr.covariance(), std::move(pts), range_res});
+    if (is_scan) scans.push_back({FrontendEventTime(e), dr.pose(), dr.covariance(), std::move(pts), range_res, increments.size()});
   }, &fsum);
   if (!s.ok()) return s;
   // Multibeam sounding submaps: ICP between overlapping clouds.
@@ -214,6 +226,7 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
     m.t_anchor = scans[k].t;
     m.anchor = Planar(scans[k].dr);
     m.anchor_cov = scans[k].dr_cov;
+    m.increments = scans[k].increments;
     for (size_t q = k; q < std::min(scans.size(), k + o.scans_per_submap); ++q) {
       const SE2 rel = Between(m.anchor, Planar(scans[q].dr));
       for (const auto& p : scans[q].points) m.points.push_back(rel * p);
@@ -222,6 +235,24 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
     submaps.push_back(std::move(m));
   }
   sum->submaps = static_cast<int>(submaps.size());
+  // With a chained heading: the DR covariance of each later anchor relative
+  // to each earlier one, from the increments between them (rel[j][i], i > j;
+  // the gyro bias keeps its prior, as nothing in DR observes it).
+  std::vector<std::vector<Eigen::Matrix4d>> rel;
+  if (chained) {
+    rel.assign(submaps.size(), {});
+    for (size_t j = 0; j < submaps.size(); ++j) {
+      rel[j].assign(submaps.size(), Eigen::Matrix4d::Zero());
+      PlanarPoseEkf f;
+      f.Initialize(submaps[j].t_anchor, Eigen::Vector4d::Zero(), Eigen::Matrix4d::Zero());
+      f.AddYawRateBias(gyro_std_radps, o.gyro_bias_tau_s);
+      size_t k = submaps[j].increments;
+      for (size_t i = j + 1; i < submaps.size(); ++i) {
+        for (; k < submaps[i].increments; ++k) f.Predict(increments[k]);
+        rel[j][i] = f.covariance();
+      }
+    }
+  }
   // Ground truth, if any, for precision and recall.
   std::vector<std::pair<Time, SE2>> gt;
   {
@@ -254,9 +285,10 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
     for (size_t j = 0; j + o.min_submap_gap <= i; ++j) {
       const Submap& old = submaps[j];
       if (old.points.size() < o.min_points) continue;
-      // Relative DR uncertainty between the anchors: the growth of the
-      // chained covariance (a conservative bound).
-      const Eigen::Matrix4d dC = cur.anchor_cov - old.anchor_cov;
+      // Relative DR uncertainty between the anchors: integrated over the
+      // increments between them (chained heading), or the growth of the
+      // anchors' covariance (a conservative bound).
+      const Eigen::Matrix4d dC = chained ? rel[j][i] : Eigen::Matrix4d(cur.anchor_cov - old.anchor_cov);
       const double sigma = std::sqrt(std::max(0.0, dC(0, 0) + dC(1, 1)));
       const double dist = (cur.anchor.translation() - old.anchor.translation()).norm();
       SE2 ta, tb;
@@ -284,7 +316,9 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
       ScanMatchRequest req;
       req.points_body = &cur.points;
       req.prior = prior;
-      req.window = Eigen::Vector3d(wxy, wxy, o.window_yaw_rad);
+      const double wyaw =
+          chained ? std::clamp(3 * std::sqrt(std::max(0.0, dC(3, 3))), o.window_yaw_rad, o.window_yaw_max_rad) : o.window_yaw_rad;
+      req.window = Eigen::Vector3d(wxy, wxy, wyaw);
       req.seed = o.seed * 1000003ull + i * 1009ull + j;
       const ScanMatchResult m = matcher->Match(map, req);
       if (!m.success || m.score < o.min_score) continue;
@@ -292,9 +326,15 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
       // Mahalanobis gate against the DR prior.
       Eigen::Vector3d d(m.pose.x() - prior.x(), m.pose.y() - prior.y(), WrapAngle(m.pose.yaw() - prior.yaw()));
       Eigen::Matrix3d S = m.covariance;
-      S(0, 0) += sigma * sigma / 2 + 1e-6;
-      S(1, 1) += sigma * sigma / 2 + 1e-6;
-      S(2, 2) += cur.anchor_cov(3, 3) + old.anchor_cov(3, 3) + 1e-8;  // heading: as for multibeam
+      if (chained) {
+        const int id[3] = {0, 1, 3};  // x, y, yaw of the relative DR covariance
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) S(a, b) += dC(id[a], id[b]) + (a == b ? 1e-8 : 0);
+      } else {
+        S(0, 0) += sigma * sigma / 2 + 1e-6;
+        S(1, 1) += sigma * sigma / 2 + 1e-6;
+        S(2, 2) += cur.anchor_cov(3, 3) + old.anchor_cov(3, 3) + 1e-8;  // heading: as for multibeam
+      }
       if (d.dot(S.ldlt().solve(d)) > gate) continue;
       LoopConstraint c;
       c.t_from = old.t_anchor;

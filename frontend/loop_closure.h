@@ -25,7 +25,22 @@ struct LoopClosureOptions {
   double candidate_distance_m = 8.0; // anchors closer than this (+ 3 sigma of DR) are candidates
   double window_floor_m = 1.0;       // search window: 3 sigma of the DR prior, at least this
   double window_max_m = 6.0;
-  double window_yaw_rad = 0.15;
+  double window_yaw_rad = 0.15;       // yaw search window (rad), at least
+  double window_yaw_max_rad = 0.35;   // increments heading: 3 sigma of the relative yaw, up to this
+  // The dead reckoning that places the submaps and gives each candidate's
+  // prior and gate. absolute (default): the attitude sensor's heading, with
+  // its stated std (a compass-like AHRS). increments: the heading chained
+  // from the DR increments, as `ekf` does; with gyro_bias_std_degph > 0 the
+  // DR also carries a yaw-rate (gyro) bias of that std (deg/h, Gauss-Markov
+  // with correlation time gyro_bias_tau_s), so a gyro-integrated heading
+  // (seed 003's IMU, datasets/sim/configs/drifting-imu.yaml) gets a prior
+  // covariance that grows as its drift does. With increments, each pair's
+  // relative covariance is integrated over the increments between its
+  // anchors (exact for DR; absolute uses the growth of the anchors' own
+  // covariances, a bound).
+  std::string heading = "absolute";
+  double gyro_bias_std_degph = 0;
+  double gyro_bias_tau_s = 3600;
   double min_score = 0.55;           // fraction of scan points on occupied cells
   double mahalanobis_prob = 0.999;   // gate of the match against the DR prior (chi-square, 3 dof)
   double min_points = 150;           // scans points in a submap needed to try
@@ -52,6 +67,10 @@ struct LoopClosureOptions {
     b.Field("window_floor_m", &window_floor_m);
     b.Field("window_max_m", &window_max_m);
     b.Field("window_yaw_rad", &window_yaw_rad);
+    b.Field("window_yaw_max_rad", &window_yaw_max_rad);
+    b.Field("heading", &heading);
+    b.Field("gyro_bias_std_degph", &gyro_bias_std_degph);
+    b.Field("gyro_bias_tau_s", &gyro_bias_tau_s);
     b.Field("min_score", &min_score);
     b.Field("mahalanobis_prob", &mahalanobis_prob);
     b.Field("min_points", &min_points);
@@ -66,6 +85,12 @@ struct LoopClosureOptions {
     b.Field("matcher", &matcher.method);
     b.Field("population", &matcher.population);
     b.Field("generations", &matcher.generations);
+    b.Check(heading == "absolute" || heading == "increments", "heading", "must be absolute or increments");
+    b.Check(gyro_bias_std_degph >= 0 && gyro_bias_tau_s > 0, "gyro_bias_std_degph",
+            "gyro_bias_std_degph must be >= 0 and gyro_bias_tau_s > 0");
+    b.Check(gyro_bias_std_degph == 0 || heading == "increments", "gyro_bias_std_degph",
+            "a gyro bias needs heading: increments (an absolute heading replaces the chained one)");
+    b.Check(window_yaw_max_rad >= window_yaw_rad, "window_yaw_max_rad", "must be >= window_yaw_rad");
   }
 };
 

@@ -27,8 +27,11 @@ bool ScanMatcherOptions::IsValid(std::string* error) const {
     *error = "scan matcher method must be exhaustive, ga, pso-ga or bnb";
     return false;
   }
-  if (population < 4 || generations < 1 || exhaustive_step_cells <= 0 || min_score < 0 || min_score > 1) {
-    *error = "scan matcher: population >= 4, generations >= 1, exhaustive_step_cells > 0, min_score in [0, 1]";
+  if (population < 4 || generations < 1 || exhaustive_step_cells <= 0 || exhaustive_max_evaluations < 0 || min_score < 0 ||
+      min_score > 1) {
+    *error =
+        "scan matcher: population >= 4, generations >= 1, exhaustive_step_cells > 0, exhaustive_max_evaluations >= 0, "
+        "min_score in [0, 1]";
     return false;
   }
   return true;
@@ -88,10 +91,23 @@ class ExhaustiveMatcher : public ScanMatcher {
     Evaluator ev{map, *r.points_body};
     double max_range = 1.0;
     for (const auto& p : *r.points_body) max_range = std::max(max_range, p.norm());
-    const double dt = map.resolution_m * o_.exhaustive_step_cells, dyaw = dt / max_range;
+    double dt = map.resolution_m * o_.exhaustive_step_cells, dyaw = dt / max_range;
     const Pose3 prior(r.prior.x(), r.prior.y(), r.prior.yaw());
-    const int nx = static_cast<int>(std::ceil(r.window(0) / dt)), ny = static_cast<int>(std::ceil(r.window(1) / dt));
-    const int na = static_cast<int>(std::ceil(r.window(2) / dyaw));
+    int nx, ny, na;
+    auto size_grid = [&] {
+      nx = static_cast<int>(std::ceil(r.window(0) / dt));
+      ny = static_cast<int>(std::ceil(r.window(1) / dt));
+      na = static_cast<int>(std::ceil(r.window(2) / dyaw));
+      return (2.0 * nx + 1) * (2.0 * ny + 1) * (2.0 * na + 1);
+    };
+    // Within the budget, the plateau centre and the covariance's 5 x 7 x 7
+    // neighbourhood (below) included: coarsen every step by 2 % until the
+    // grid fits.
+    const double budget = std::max(1.0, static_cast<double>(o_.exhaustive_max_evaluations) - 1 - 5 * 7 * 7);
+    while (size_grid() > budget && o_.exhaustive_max_evaluations > 0 && (nx > 0 || ny > 0 || na > 0)) {
+      dt *= 1.02;
+      dyaw *= 1.02;
+    }
     Pose3 best = prior, tied_sum = Pose3::Zero();
     double best_f = 2;
     int tied = 0;

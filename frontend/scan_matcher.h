@@ -53,6 +53,13 @@ struct ScanMatcherOptions {
   // Exhaustive: translation step = the map resolution times this, yaw step
   // chosen so the farthest point moves by one such step.
   double exhaustive_step_cells = 1.0;
+  // > 0: the grid is coarsened (all three steps scaled alike) until the
+  // search, its plateau centre and its covariance (245 poses around the best) take at most this
+  // many evaluations. Seed 003 §3.3: the exhaustive method's
+  // candidates are "set up in advance" within a computing budget; set it to
+  // another matcher's evaluations per match to compare at equal cost.
+  // 0 (default): no limit.
+  long exhaustive_max_evaluations = 0;
   // GA / PSO-GA.
   // The search width, for windows up to +-1 m, scaled up with the window's
   // half-width in metres: more individuals beat more generations

@@ -24,6 +24,11 @@ namespace {
 struct EkfSlamOptions {
   std::string matcher = "pso-ga";   // pso-ga | ga | exhaustive | bnb
   bool refine = false;              // Ceres sub-cell refinement after the search
+  // Exhaustive search only: at most this many fitness evaluations per scan
+  // (the grid is coarsened to fit; ScanMatcherOptions). 0: the full grid
+  // (map resolution, yaw step of one cell at the farthest point). To
+  // compare at equal cost, use PSO-GA's matcher_evaluations_per_scan.
+  long exhaustive_max_evaluations = 0;
   // ekf: eq. (9)-(12) linearised; ukf: the prediction through the unscented
   // transform (seed 003 §4.2). The scan-match update has H = I (linear), so
   // the Kalman update is the same for both.
@@ -69,6 +74,7 @@ struct EkfSlamOptions {
   template <class B> void Bind(B& b) {
     b.Field("matcher", &matcher);
     b.Field("refine", &refine);
+    b.Field("exhaustive_max_evaluations", &exhaustive_max_evaluations);
     b.Field("filter", &filter);
     b.Field("heading", &heading);
     b.Field("gyro_bias_std_degph", &gyro_bias_std_degph);
@@ -98,6 +104,7 @@ class EkfSlamBackend : public Backend {
     mo.method = o_.matcher;
     mo.min_score = o_.min_score;
     mo.refine = o_.refine;
+    mo.exhaustive_max_evaluations = o_.exhaustive_max_evaluations;
     std::string err;
     if (!mo.IsValid(&err)) return Status::InvalidInput(c.config.Where("matcher") + err);
     if (!(o_.map_delay_s >= 0 || o_.map_delay_s == -1))
@@ -159,6 +166,7 @@ class EkfSlamBackend : public Backend {
     result->summary.counters["scan_matches_gated"] = rejected_ - failed_;  // outside the Mahalanobis gate
     if (o_.gyro_bias_std_degph > 0) result->summary.counters["gyro_bias_final_degph"] = filter_.yaw_rate_bias() * 180 / M_PI * 3600;
     result->summary.counters["time_match_s"] = match_seconds_;  // wall time of scan matching
+    if (matches_ > 0) result->summary.counters["matcher_evaluations_per_scan"] = static_cast<double>(evaluations_) / matches_;
     if (nis_n_ > 0) result->summary.counters["nis_mean"] = nis_sum_ / nis_n_;
     return Status::Ok();
   }
@@ -208,6 +216,8 @@ class EkfSlamBackend : public Backend {
       req.seed = seed_ * 7919 + static_cast<uint64_t>(scans_);
       const ScanMatchResult m = matcher_->Match(sub, req);
       match_seconds_ += m.summary.time_s;
+      evaluations_ += m.summary.evaluations;
+      ++matches_;
       if (m.success) {
         // eq. (14)-(15): z = [x, y, psi], H = I on those states.
         Eigen::VectorXd y(3);
@@ -262,7 +272,7 @@ class EkfSlamBackend : public Backend {
   Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
   std::vector<TrajectoryPose> trajectory_;
   uint64_t seed_ = 1;
-  long scans_ = 0, used_ = 0, rejected_ = 0, failed_ = 0, nis_n_ = 0;
+  long scans_ = 0, used_ = 0, rejected_ = 0, failed_ = 0, nis_n_ = 0, matches_ = 0, evaluations_ = 0;
   double match_seconds_ = 0, nis_sum_ = 0;
 };
 
