@@ -268,6 +268,15 @@ TEST(RunCommand, EkfRefusesBadOptions) {
                       "field 'backends.ekf.gyro_bias_std_degph'");
   ExpectConfigRefused(data, "ekf", base, "backends:\n  ekf:\n    window_min_m: -2\n",
                       (base / "bad.yaml").string() + ":3: field 'backends.ekf.window_min_m'");
+  // The same rule in the delayed-state EKF, and in the constraints frontend.
+  ExpectConfigRefused(data, "ekf-delayed", base, "backends:\n  ekf-delayed:\n    gyro_bias_std_degph: 20\n",
+                      (base / "bad.yaml").string() + ":3: field 'backends.ekf-delayed.gyro_bias_std_degph'");
+  const std::string lc_cfg = (base / "lc.yaml").string();
+  std::ofstream(lc_cfg) << "loop_closure:\n  heading: absolute\n  gyro_bias_std_degph: 20\n";
+  const Ran lc = Sh("constraints --dataset " + data + " --out " + (base / "lc.csv").string() + " --config " + lc_cfg);
+  EXPECT_EQ(lc.code, 2) << lc.out;
+  EXPECT_NE(lc.out.find(lc_cfg + ":3: field 'loop_closure.gyro_bias_std_degph'"), std::string::npos) << lc.out;
+  EXPECT_FALSE(fs::exists(base / "lc.csv"));
   fs::remove_all(base);
 }
 
@@ -294,6 +303,49 @@ TEST(RunCommand, EkfEstimatesAGyroBias) {
   EXPECT_LT(ate, 0.5 * without) << "without the bias state " << without;
   EXPECT_GT(with["gyro_bias_final_degph"].get<double>(), 20);  // the sign and the order of the true 93 deg/h
   EXPECT_LT(with["gyro_bias_final_degph"].get<double>(), 200);
+  fs::remove_all(base);
+}
+
+// The same gyro-integrated heading, for the constraint-driven backends:
+// the constraints frontend with the gyro-bias DR prior finds the revisits,
+// and both the smoother (without heading factors, which would pin it to
+// the drifting heading) and the delayed-state EKF with its own bias state
+// use them to get well below DR (when written: DR 3.35 m, posegraph
+// 0.99 m, ekf-delayed 1.91 m with 84 constraints used). Without the bias
+// state the delayed-state EKF's gate, trusting the chained heading, rejects
+// them all (3.33 m).
+TEST(RunCommand, ConstraintBackendsCorrectAGyroHeading) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_lcgyro_" + std::to_string(::getpid()));
+  const std::string data = SimulateHarborFls(base, "duration_s: 360\nsensors:\n  multibeam: {enabled: false}\n"
+                                                   "  attitude: {gyro_bias_std_degph: 100}\n");
+  ASSERT_FALSE(data.empty());
+  const std::string lc_cfg = (base / "lc.yaml").string(), lc = (base / "lc.csv").string();
+  std::ofstream(lc_cfg) << "loop_closure: {heading: increments, gyro_bias_std_degph: 100, population: 40}\n";
+  const Ran r = Sh("constraints --dataset " + data + " --out " + lc + " --config " + lc_cfg);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const nlohmann::json lcs = nlohmann::json::parse(r.out);
+  EXPECT_GE(lcs["constraints"].get<int>(), 20);
+  EXPECT_GE(lcs["precision"].get<double>(), 0.85);
+  auto run = [&](const std::string& backend, const std::string& name, const std::string& yaml) {
+    const std::string cfg = (base / (name + ".yaml")).string(), out = (base / name).string();
+    std::ofstream(cfg) << yaml;
+    const Ran rr = Sh("run --dataset " + data + " --backend " + backend + " --config " + cfg + " --constraints " + lc +
+                      " --out " + out);
+    EXPECT_EQ(rr.code, 0) << rr.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in);
+  };
+  const double dr = RunWithConfig(data, "dr", base, "dr", "backends:\n  dr: {}\n")["ate_rmse_m"].get<double>();
+  const nlohmann::json pg = run("posegraph", "pg", "backends:\n  posegraph: {use_heading: false}\n");
+  const nlohmann::json ed = run("ekf-delayed", "ed", "backends:\n  ekf-delayed: {heading: increments, gyro_bias_std_degph: 100}\n");
+  const nlohmann::json ed0 = run("ekf-delayed", "ed0", "backends:\n  ekf-delayed: {heading: increments}\n");
+  EXPECT_LT(pg["ate_rmse_m"].get<double>(), 0.5 * dr) << "dr " << dr;
+  // A filter: its first lap, before any revisit, stays as DR had it.
+  EXPECT_LT(ed["ate_rmse_m"].get<double>(), 0.7 * dr) << "dr " << dr;
+  EXPECT_LT(ed["ate_rmse_m"].get<double>(), 0.7 * ed0["ate_rmse_m"].get<double>());
+  EXPECT_GT(ed["gyro_bias_final_degph"].get<double>(), 20);  // the true 93 deg/h, in sign and order
+  EXPECT_LT(ed["gyro_bias_final_degph"].get<double>(), 200);
+  EXPECT_GT(ed["loop_closures_used"].get<double>(), 20 + 2 * ed0["loop_closures_used"].get<double>());
   fs::remove_all(base);
 }
 

@@ -5,6 +5,8 @@
 // increments predict the current pose, and each loop-closure constraint
 // (the same file every backend reads) updates the joint state with
 // h = relative pose of the current pose in the keyframe at t_from.
+// Optionally a yaw-rate (gyro) bias state in front of the poses, for a
+// gyro-integrated heading: the constraints then estimate it.
 #include <cmath>
 
 #include "backend/backend.h"
@@ -20,6 +22,14 @@ struct DelayedStateOptions {
   // sensor's absolute heading (as in `dr`, seed 003 eq. 9); increments:
   // chained from the DR increments.
   std::string heading = "absolute";
+  // > 0 (with heading: increments): a yaw-rate bias b, this prior and
+  // stationary std (deg/h), Gauss-Markov with correlation time
+  // gyro_bias_tau_s; each increment's yaw becomes dyaw - b dt, as in `ekf`.
+  // The DR covariance then grows with the gyro's drift, so loop closures
+  // on a gyro-integrated heading (datasets/sim/configs/drifting-imu.yaml)
+  // pass the gate. 0: no bias state.
+  double gyro_bias_std_degph = 0;
+  double gyro_bias_tau_s = 3600;
   double keyframe_interval_s = 5.0;
   // A constraint's t_from must be this close to a keyframe (anchors make
   // it exact; the tolerance only matters for constraints without one).
@@ -27,6 +37,8 @@ struct DelayedStateOptions {
   double gate_prob = 0.999;                  // chi-square gate (3 dof); 0: none
   template <class B> void Bind(B& b) {
     b.Field("heading", &heading);
+    b.Field("gyro_bias_std_degph", &gyro_bias_std_degph);
+    b.Field("gyro_bias_tau_s", &gyro_bias_tau_s);
     b.Field("keyframe_interval_s", &keyframe_interval_s);
     b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
     b.Field("gate_prob", &gate_prob);
@@ -40,9 +52,18 @@ class DelayedStateBackend : public Backend {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.keyframe_interval_s <= 0) return Status::InvalidInput(c.config.Where("keyframe_interval_s") + "must be > 0");
     if (Status s = CheckHeadingOption(c.config, o_.heading); !s.ok()) return s;
-    x_ = Eigen::VectorXd(3);
-    x_ << c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2);
-    P_ = Eigen::MatrixXd::Zero(3, 3);
+    if (!(o_.gyro_bias_std_degph >= 0) || !(o_.gyro_bias_tau_s > 0))
+      return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
+                                  "gyro_bias_std_degph must be >= 0 and gyro_bias_tau_s > 0");
+    if (o_.gyro_bias_std_degph > 0 && o_.heading != "increments")
+      return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
+                                  "a gyro bias state needs heading: increments (an absolute heading replaces the chained one)");
+    gyro_std_radps_ = o_.gyro_bias_std_degph * M_PI / 180 / 3600;
+    b0_ = gyro_std_radps_ > 0 ? 1 : 0;
+    x_ = Eigen::VectorXd::Zero(b0_ + 3);
+    x_.tail<3>() << c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2);
+    P_ = Eigen::MatrixXd::Zero(b0_ + 3, b0_ + 3);
+    if (b0_) P_(0, 0) = gyro_std_radps_ * gyro_std_radps_;
     z_ = c.start.position_m.z();
     rp_ = c.start.rpy_rad.head<2>();
     t_ = c.start.t;
@@ -65,6 +86,7 @@ class DelayedStateBackend : public Backend {
     // (the rest failed the Mahalanobis gate).
     result->summary.counters["loop_closures_unplaced"] = unplaced_;
     result->summary.counters["state_dimension"] = static_cast<double>(x_.size());
+    if (b0_) result->summary.counters["gyro_bias_final_degph"] = x_(0) * 180 / M_PI * 3600;
     return Status::Ok();
   }
 
@@ -76,21 +98,39 @@ class DelayedStateBackend : public Backend {
     // Predict the current pose block: pose (+) increment (planar part).
     const int c = Cur();
     Eigen::Vector4d pose(x_(c), x_(c + 1), z_, x_(c + 2)), out;
-    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.delta.yaw(), d.dz_m);
+    const double dt = (d.t_to - d.t_from).seconds();
+    const double bias = b0_ ? x_(0) : 0.0;
+    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.delta.yaw() - bias * dt, d.dz_m);
     Eigen::Matrix4d Jp, Ju;
     ComposePlanarPose(pose, u, &out, &Jp, &Ju);
     const int sel[3] = {0, 1, 3};
     Eigen::Matrix3d F, G;
-    for (int i = 0; i < 3; ++i)
+    Eigen::Vector3d gb;  // d(current pose) / d(bias) = -dt times the yaw-increment column
+    for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
         F(i, j) = Jp(sel[i], sel[j]);
         G(i, j) = Ju(sel[i], j);  // increment order dx, dy, dyaw
       }
+      gb(i) = -dt * Ju(sel[i], 2);
+    }
     const Eigen::Matrix3d Q = d.covariance.topLeftCorner<3, 3>();
-    // P <- A P A^T + B Q B^T with A = diag(I, F) on the current block.
+    // P <- A P A^T + B Q B^T + Q_b. A is the identity but for the current
+    // block's rows, [gb (bias column), F (current block)], and the bias's
+    // Gauss-Markov factor phi: rows first (from the old bias row), then
+    // columns (from the old bias column).
     const int n = static_cast<int>(x_.size());
-    P_.block(c, 0, 3, n) = F * P_.block(c, 0, 3, n);
-    P_.block(0, c, n, 3) = P_.block(0, c, n, 3) * F.transpose();
+    const double phi = b0_ ? std::exp(-dt / o_.gyro_bias_tau_s) : 1.0;
+    if (b0_) {
+      P_.block(c, 0, 3, n) = F * P_.block(c, 0, 3, n) + gb * P_.row(0);
+      P_.row(0) *= phi;
+      P_.block(0, c, n, 3) = P_.block(0, c, n, 3) * F.transpose() + P_.col(0) * gb.transpose();
+      P_.col(0) *= phi;
+      P_(0, 0) += gyro_std_radps_ * gyro_std_radps_ * (1 - phi * phi);
+      x_(0) *= phi;
+    } else {
+      P_.block(c, 0, 3, n) = F * P_.block(c, 0, 3, n);
+      P_.block(0, c, n, 3) = P_.block(0, c, n, 3) * F.transpose();
+    }
     P_.block<3, 3>(c, c) += G * Q * G.transpose();
     // Only the current block changed; the row and column updates are
     // transposes of each other term by term, so only its own 3x3 needs it.
@@ -135,7 +175,7 @@ class DelayedStateBackend : public Backend {
       ++rejected_, ++unplaced_;
       return;
     }
-    const int kf = 3 * best, c = Cur();
+    const int kf = b0_ + 3 * best, c = Cur();
     const Eigen::Vector4d a(x_(kf), x_(kf + 1), 0, x_(kf + 2)), b(x_(c), x_(c + 1), 0, x_(c + 2));
     Eigen::Vector4d rel;
     Eigen::Matrix4d Ja, Jb;
@@ -157,7 +197,7 @@ class DelayedStateBackend : public Backend {
     const KalmanUpdateResult r = KalmanUpdate(y, H, Eigen::MatrixXd(R), &x_, &P_, gate);
     if (r.applied) P_ = 0.5 * (P_ + P_.transpose());
     nis_.Add(r);
-    for (int k = 2; k < x_.size(); k += 3) x_(k) = WrapAngle(x_(k));
+    for (int k = b0_ + 2; k < x_.size(); k += 3) x_(k) = WrapAngle(x_(k));
     (r.applied ? used_ : rejected_)++;
     if (r.applied) Record();
   }
@@ -190,7 +230,9 @@ class DelayedStateBackend : public Backend {
   }
 
   DelayedStateOptions o_;
-  Eigen::VectorXd x_;  // [keyframe poses..., current pose], each [x, y, yaw]
+  Eigen::VectorXd x_;  // [gyro bias (optional), keyframe poses..., current pose], each pose [x, y, yaw]
+  int b0_ = 0;         // 1 with the gyro bias state (index 0)
+  double gyro_std_radps_ = 0;
   Eigen::MatrixXd P_;
   std::vector<Time> keyframe_t_;
   double z_ = 0;
