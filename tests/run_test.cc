@@ -346,6 +346,16 @@ TEST(RunCommand, ConstraintBackendsCorrectAGyroHeading) {
   EXPECT_GT(ed["gyro_bias_final_degph"].get<double>(), 20);  // the true 93 deg/h, in sign and order
   EXPECT_LT(ed["gyro_bias_final_degph"].get<double>(), 200);
   EXPECT_GT(ed["loop_closures_used"].get<double>(), 20 + 2 * ed0["loop_closures_used"].get<double>());
+  // The shipped run config for such a heading sets these options.
+  const std::string shipped = std::string(AUVSLAM_SOURCE_DIR) + "/tools/configs/gyro-heading.yaml";
+  for (const char* backend : {"ekf", "ekf-delayed", "posegraph"}) {
+    const Ran p = Sh("run --dataset " + data + " --backend " + backend + " --out " + (base / "p").string() +
+                     " --print-config --config " + shipped);
+    EXPECT_EQ(p.code, 0) << p.out;
+    EXPECT_NE(p.out.find(std::string(backend) == "posegraph" ? "use_heading: false" : "gyro_bias_std_degph: 100"),
+              std::string::npos)
+        << p.out;
+  }
   fs::remove_all(base);
 }
 
