@@ -18,7 +18,9 @@ RunFunction AddConstraintsCommand(CLI::App* sub) {
   sub->add_option("--out", *out, "Constraints CSV (CONTRACTS.md layout)")->required();
   sub->add_option("--config", *cfg,
                   "YAML with a `loop_closure:` section (scans_per_submap, candidate_distance_m, min_score,\n"
-                  "matcher: exhaustive|ga|pso-ga, ...) and optionally `frontend:` (strict keys)");
+                  "matcher: exhaustive|ga|pso-ga, ...; for a gyro-integrated heading that drifts, heading:\n"
+                  "increments and gyro_bias_std_degph: the gyro's bias spec, deg/h, as in\n"
+                  "tools/configs/gyro-heading.yaml) and optionally `frontend:` (strict keys)");
   sub->footer("Prints a JSON summary; with ground truth it includes precision and recall of the\n"
               "emitted constraints (correct: within 0.5 m and 2 deg of the true relative pose).");
   return [dir, out, cfg]() {
