@@ -235,24 +235,16 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
     submaps.push_back(std::move(m));
   }
   sum->submaps = static_cast<int>(submaps.size());
-  // With a chained heading: the DR covariance of each later anchor relative
-  // to each earlier one, from the increments between them (rel[j][i], i > j;
-  // the gyro bias keeps its prior, as nothing in DR observes it).
-  std::vector<std::vector<Eigen::Matrix4d>> rel;
-  if (chained) {
-    rel.assign(submaps.size(), {});
-    for (size_t j = 0; j < submaps.size(); ++j) {
-      rel[j].assign(submaps.size(), Eigen::Matrix4d::Zero());
-      PlanarPoseEkf f;
-      f.Initialize(submaps[j].t_anchor, Eigen::Vector4d::Zero(), Eigen::Matrix4d::Zero());
-      f.AddYawRateBias(gyro_std_radps, o.gyro_bias_tau_s);
-      size_t k = submaps[j].increments;
-      for (size_t i = j + 1; i < submaps.size(); ++i) {
-        for (; k < submaps[i].increments; ++k) f.Predict(increments[k]);
-        rel[j][i] = f.covariance();
-      }
-    }
-  }
+  // With a chained heading: one DR integrator per earlier anchor j, started
+  // there with zero pose covariance (the gyro bias keeps its prior, as
+  // nothing in DR observes it) and advanced with the current anchor i, so
+  // that its covariance is that of anchor i relative to anchor j. Memory
+  // O(submaps); time O(submaps x increments).
+  struct RelativeDr {
+    PlanarPoseEkf filter;
+    size_t next = 0;  // the next increment to apply
+  };
+  std::vector<RelativeDr> rel;
   // Ground truth, if any, for precision and recall.
   std::vector<std::pair<Time, SE2>> gt;
   {
@@ -281,6 +273,16 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
   const auto t_match0 = std::chrono::steady_clock::now();
   for (size_t i = 0; i < submaps.size(); ++i) {
     const Submap& cur = submaps[i];
+    if (chained) {
+      if (i > 0) {
+        rel.emplace_back();
+        rel.back().filter.Initialize(submaps[i - 1].t_anchor, Eigen::Vector4d::Zero(), Eigen::Matrix4d::Zero());
+        rel.back().filter.AddYawRateBias(gyro_std_radps, o.gyro_bias_tau_s);
+        rel.back().next = submaps[i - 1].increments;
+      }
+      for (RelativeDr& r : rel)
+        for (; r.next < cur.increments; ++r.next) r.filter.Predict(increments[r.next]);
+    }
     if (cur.points.size() < o.min_points) continue;
     for (size_t j = 0; j + o.min_submap_gap <= i; ++j) {
       const Submap& old = submaps[j];
@@ -288,7 +290,7 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
       // Relative DR uncertainty between the anchors: integrated over the
       // increments between them (chained heading), or the growth of the
       // anchors' covariance (a conservative bound).
-      const Eigen::Matrix4d dC = chained ? rel[j][i] : Eigen::Matrix4d(cur.anchor_cov - old.anchor_cov);
+      const Eigen::Matrix4d dC = chained ? rel[j].filter.covariance() : Eigen::Matrix4d(cur.anchor_cov - old.anchor_cov);
       const double sigma = std::sqrt(std::max(0.0, dC(0, 0) + dC(1, 1)));
       const double dist = (cur.anchor.translation() - old.anchor.translation()).norm();
       SE2 ta, tb;

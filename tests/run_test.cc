@@ -277,6 +277,16 @@ TEST(RunCommand, EkfRefusesBadOptions) {
   EXPECT_EQ(lc.code, 2) << lc.out;
   EXPECT_NE(lc.out.find(lc_cfg + ":3: field 'loop_closure.gyro_bias_std_degph'"), std::string::npos) << lc.out;
   EXPECT_FALSE(fs::exists(base / "lc.csv"));
+  // constraints takes a whole run config (tools/configs/gyro-heading.yaml has backends too), but no unknown key.
+  const Ran shipped = Sh("constraints --dataset " + data + " --out " + (base / "lc.csv").string() + " --config " +
+                         std::string(AUVSLAM_SOURCE_DIR) + "/tools/configs/gyro-heading.yaml");
+  EXPECT_EQ(shipped.code, 0) << shipped.out;
+  EXPECT_TRUE(fs::exists(base / "lc.csv"));
+  std::ofstream(lc_cfg) << "loop_closure: {heading: increments}\nbackend: {}\n";
+  const Ran unknown = Sh("constraints --dataset " + data + " --out " + (base / "lc2.csv").string() + " --config " + lc_cfg);
+  EXPECT_EQ(unknown.code, 2) << unknown.out;
+  EXPECT_NE(unknown.out.find(lc_cfg + ":2: field 'backend'"), std::string::npos) << unknown.out;
+  EXPECT_FALSE(fs::exists(base / "lc2.csv"));
   fs::remove_all(base);
 }
 

@@ -20,7 +20,8 @@ RunFunction AddConstraintsCommand(CLI::App* sub) {
                   "YAML with a `loop_closure:` section (scans_per_submap, candidate_distance_m, min_score,\n"
                   "matcher: exhaustive|ga|pso-ga, ...; for a gyro-integrated heading that drifts, heading:\n"
                   "increments and gyro_bias_std_degph: the gyro's bias spec, deg/h, as in\n"
-                  "tools/configs/gyro-heading.yaml) and optionally `frontend:` (strict keys)");
+                  "tools/configs/gyro-heading.yaml) and optionally `frontend:` (strict keys); a run config\n"
+                  "(`run --config`) is accepted as it is");
   sub->footer("Prints a JSON summary; with ground truth it includes precision and recall of the\n"
               "emitted constraints (correct: within 0.5 m and 2 deg of the true relative pose).");
   return [dir, out, cfg]() {
@@ -33,7 +34,11 @@ RunFunction AddConstraintsCommand(CLI::App* sub) {
       ConfigReader r(root);
       r.Section("frontend", [&] { fo.Bind(r); });
       r.Section("loop_closure", [&] { lo.Bind(r); });
-      if (s = r.Finish(); !s.ok()) return ReportStatus("constraints", s);
+      if (!r.status().ok()) return ReportStatus("constraints", r.status());
+      // A run config serves as well (its other sections are the runs').
+      for (const std::string& key : root.Keys())
+        if (key != "frontend" && key != "loop_closure" && key != "seed" && key != "registration" && key != "backends")
+          return ReportStatus("constraints", Status::InvalidInput(root.Where(key) + "unknown key"));
     }
     std::vector<LoopConstraint> cs;
     LoopClosureSummary sum;
