@@ -219,10 +219,12 @@ TEST(ScanMatchers, ExhaustiveSearchKeepsToItsEvaluationBudget) {
   EXPECT_LT((within[0].pose.translation() - truth.translation()).norm(), 0.3);
   EXPECT_LT(std::abs(WrapAngle(within[0].pose.yaw() - truth.yaw())), 0.02);
   EXPECT_LT(within[2].score, full.score - 0.05);  // 600 poses: steps of ~0.3 m and 0.02 rad
-  o.exhaustive_max_evaluations = -1;
   std::string err;
-  EXPECT_FALSE(o.IsValid(&err));
-  EXPECT_NE(err.find("exhaustive_max_evaluations"), std::string::npos);
+  for (long bad : {-1L, 200L}) {  // 245 of any budget go to the covariance
+    o.exhaustive_max_evaluations = bad;
+    EXPECT_FALSE(o.IsValid(&err));
+    EXPECT_NE(err.find("exhaustive_max_evaluations"), std::string::npos);
+  }
 }
 
 // A wall band 0.5 m thick and a scan of points on a line parallel to it:

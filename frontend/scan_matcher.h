@@ -58,7 +58,7 @@ struct ScanMatcherOptions {
   // many evaluations. Seed 003 §3.3: the exhaustive method's
   // candidates are "set up in advance" within a computing budget; set it to
   // another matcher's evaluations per match to compare at equal cost.
-  // 0 (default): no limit.
+  // 0 (default): no limit; otherwise at least 300.
   long exhaustive_max_evaluations = 0;
   // GA / PSO-GA.
   // The search width, for windows up to +-1 m, scaled up with the window's
