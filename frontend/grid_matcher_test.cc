@@ -295,18 +295,24 @@ TEST(ScanMatchers, SameSeedSameResult) {
 namespace auvslam {
 namespace {
 
+// A harbor-fls mission of 2 laps in 330 s with the scenario config `extra`
+// added, simulated into `dir` (its config beside it, dir + ".yaml").
+bool SimulateShortHarbor(const std::string& dir, uint64_t seed, const std::string& extra) {
+  std::ofstream(dir + ".yaml") << "duration_s: 330\nlaps: 2\n" << extra;
+  SimulationRequest req;
+  req.scenario = "harbor-fls";
+  req.config_path = dir + ".yaml";
+  req.out_dir = dir;
+  req.has_seed = true;
+  req.seed = seed;
+  SimulationSummary ss;
+  return Simulate(req, &ss).ok();
+}
+
 TEST(LoopClosures, HarborFlsConstraintsAreCorrect) {
   const std::string dir = std::filesystem::temp_directory_path() / ("auvslam_lc_" + std::to_string(::getpid()));
   const std::string cfg = dir + ".yaml";
-  std::ofstream(cfg) << "duration_s: 330\nlaps: 2\n";
-  SimulationRequest req;
-  req.scenario = "harbor-fls";
-  req.config_path = cfg;
-  req.out_dir = dir;
-  req.has_seed = true;
-  req.seed = 3;
-  SimulationSummary ss;
-  ASSERT_TRUE(Simulate(req, &ss).ok());
+  ASSERT_TRUE(SimulateShortHarbor(dir, 3, ""));
   std::vector<LoopConstraint> cs;
   LoopClosureSummary sum;
   ASSERT_TRUE(GenerateLoopClosures(dir, FrontendOptions{}, LoopClosureOptions{}, &cs, &sum).ok());
@@ -332,15 +338,7 @@ TEST(LoopClosures, HarborFlsConstraintsAreCorrect) {
 TEST(LoopClosures, GyroBiasModelGivesConstraintsOnADriftingHeading) {
   const std::string dir = std::filesystem::temp_directory_path() / ("auvslam_lcg_" + std::to_string(::getpid()));
   const std::string cfg = dir + ".yaml";
-  std::ofstream(cfg) << "duration_s: 330\nlaps: 2\nsensors:\n  attitude: {gyro_bias_std_degph: 100}\n";
-  SimulationRequest req;
-  req.scenario = "harbor-fls";
-  req.config_path = cfg;
-  req.out_dir = dir;
-  req.has_seed = true;
-  req.seed = 1;
-  SimulationSummary ss;
-  ASSERT_TRUE(Simulate(req, &ss).ok());
+  ASSERT_TRUE(SimulateShortHarbor(dir, 1, "sensors:\n  attitude: {gyro_bias_std_degph: 100}\n"));
   auto correct_constraints = [&](const LoopClosureOptions& o, LoopClosureSummary* sum) {
     std::vector<LoopConstraint> cs;
     EXPECT_TRUE(GenerateLoopClosures(dir, FrontendOptions{}, o, &cs, sum).ok());
@@ -357,6 +355,9 @@ TEST(LoopClosures, GyroBiasModelGivesConstraintsOnADriftingHeading) {
   EXPECT_LE(trusted_correct, 2);
   EXPECT_GE(modelled_correct, 5);
   EXPECT_GE(modelled.precision(), 0.9) << modelled.correct << " of " << modelled.emitted;
+  // Recall counts the correct constraints among the true pairs only.
+  EXPECT_LE(modelled.recall(), 1.0);
+  EXPECT_GE(modelled.recall(), 0.5);
   // A bias without a chained heading is refused.
   o.heading = "absolute";
   std::vector<LoopConstraint> cs;

@@ -211,8 +211,10 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
         if (sum->has_truth && gt_at(old.t_anchor, &ta) && gt_at(cur.t_anchor, &tb)) {
           const SE2 tr = Between(ta, tb);
           if ((tr.translation() - Eigen::Vector2d(r.delta(0), r.delta(1))).norm() < 0.5 &&
-              std::abs(WrapAngle(tr.yaw() - r.delta(3))) < 2 * M_PI / 180)
+              std::abs(WrapAngle(tr.yaw() - r.delta(3))) < 2 * M_PI / 180) {
             ++sum->correct;
+            sum->correct_true_pairs += truth_pair;
+          }
         }
       }
     }
@@ -351,8 +353,10 @@ Status GenerateLoopClosures(const std::string& dir, const FrontendOptions& fo, c
       ++sum->emitted;
       if (sum->has_truth && truth_at(old.t_anchor, &ta) && truth_at(cur.t_anchor, &tb)) {
         const SE2 tr = Between(ta, tb);
-        if ((tr.translation() - m.pose.translation()).norm() < 0.5 && std::abs(WrapAngle(tr.yaw() - m.pose.yaw())) < 2 * M_PI / 180)
+        if ((tr.translation() - m.pose.translation()).norm() < 0.5 && std::abs(WrapAngle(tr.yaw() - m.pose.yaw())) < 2 * M_PI / 180) {
           ++sum->correct;
+          sum->correct_true_pairs += truth_pair;
+        }
       }
     }
   }

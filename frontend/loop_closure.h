@@ -99,11 +99,12 @@ struct LoopClosureSummary {
   double match_seconds = 0;
   // With ground truth (groundtruth.tum): emitted constraints within 0.5 m
   // and 2 deg of the true relative pose count as correct; recall is over the
-  // candidate pairs whose true anchor distance is below candidate_distance_m.
+  // pairs whose true anchor distance is below candidate_distance_m (the
+  // correct constraints among those pairs over their number).
   bool has_truth = false;
-  int correct = 0, true_pairs = 0;
+  int correct = 0, true_pairs = 0, correct_true_pairs = 0;
   double precision() const { return emitted ? static_cast<double>(correct) / emitted : 0; }
-  double recall() const { return true_pairs ? static_cast<double>(correct) / true_pairs : 0; }
+  double recall() const { return true_pairs ? static_cast<double>(correct_true_pairs) / true_pairs : 0; }
 };
 
 Status GenerateLoopClosures(const std::string& dataset_dir, const FrontendOptions& frontend,

@@ -52,12 +52,7 @@ class DelayedStateBackend : public Backend {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.keyframe_interval_s <= 0) return Status::InvalidInput(c.config.Where("keyframe_interval_s") + "must be > 0");
     if (Status s = CheckHeadingOption(c.config, o_.heading); !s.ok()) return s;
-    if (!(o_.gyro_bias_std_degph >= 0) || !(o_.gyro_bias_tau_s > 0))
-      return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
-                                  "gyro_bias_std_degph must be >= 0 and gyro_bias_tau_s > 0");
-    if (o_.gyro_bias_std_degph > 0 && o_.heading != "increments")
-      return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
-                                  "a gyro bias state needs heading: increments (an absolute heading replaces the chained one)");
+    if (Status s = CheckGyroBiasOptions(c.config, o_.heading, o_.gyro_bias_std_degph, o_.gyro_bias_tau_s); !s.ok()) return s;
     gyro_std_radps_ = o_.gyro_bias_std_degph * M_PI / 180 / 3600;
     b0_ = gyro_std_radps_ > 0 ? 1 : 0;
     x_ = Eigen::VectorXd::Zero(b0_ + 3);

@@ -109,12 +109,7 @@ class EkfSlamBackend : public Backend {
     if (!mo.IsValid(&err)) return Status::InvalidInput(c.config.Where("matcher") + err);
     if (!(o_.map_delay_s >= 0 || o_.map_delay_s == -1))
       return Status::InvalidInput(c.config.Where("map_delay_s") + "must be >= 0, or -1 (FLS: 30 s, 15 s with gyro_bias_std_degph > 0; laser: 0)");
-    if (!(o_.gyro_bias_std_degph >= 0) || !(o_.gyro_bias_tau_s > 0))
-      return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
-                                  "gyro_bias_std_degph must be >= 0 and gyro_bias_tau_s > 0");
-    if (o_.gyro_bias_std_degph > 0 && o_.heading != "increments")
-      return Status::InvalidInput(c.config.Where("gyro_bias_std_degph") +
-                                  "a gyro bias state needs heading: increments (an absolute heading replaces the chained one)");
+    if (Status s = CheckGyroBiasOptions(c.config, o_.heading, o_.gyro_bias_std_degph, o_.gyro_bias_tau_s); !s.ok()) return s;
     if (!(o_.window_min_m >= 0 || o_.window_min_m == -1) || !(o_.window_max_m > 0))
       return Status::InvalidInput(c.config.Where("window_min_m") +
                                   "window_min_m must be >= 0, or -1 (0.5 m; FLS with gyro_bias_std_degph > 0: 1.5 m), and window_max_m > 0");
