@@ -124,12 +124,13 @@ Ran Sh(const std::string& args) {
 }
 
 // Runs `backend` on `data` with the run config `yaml` (written to
-// base/NAME.yaml), output in base/NAME; returns its metrics.json.
+// base/NAME.yaml) and the extra arguments `args`, output in base/NAME;
+// returns its metrics.json.
 nlohmann::json RunWithConfig(const std::string& data, const std::string& backend, const fs::path& base,
-                             const std::string& name, const std::string& yaml) {
+                             const std::string& name, const std::string& yaml, const std::string& args = "") {
   const std::string cfg = (base / (name + ".yaml")).string(), out = (base / name).string();
   std::ofstream(cfg) << yaml;
-  const Ran r = Sh("run --dataset " + data + " --backend " + backend + " --config " + cfg + " --out " + out);
+  const Ran r = Sh("run --dataset " + data + " --backend " + backend + " --config " + cfg + " --out " + out + " " + args);
   EXPECT_EQ(r.code, 0) << r.out;
   std::ifstream in(out + "/metrics.json");
   return nlohmann::json::parse(in);
@@ -337,13 +338,7 @@ TEST(RunCommand, ConstraintBackendsCorrectAGyroHeading) {
   EXPECT_GE(lcs["constraints"].get<int>(), 20);
   EXPECT_GE(lcs["precision"].get<double>(), 0.85);
   auto run = [&](const std::string& backend, const std::string& name, const std::string& yaml) {
-    const std::string cfg = (base / (name + ".yaml")).string(), out = (base / name).string();
-    std::ofstream(cfg) << yaml;
-    const Ran rr = Sh("run --dataset " + data + " --backend " + backend + " --config " + cfg + " --constraints " + lc +
-                      " --out " + out);
-    EXPECT_EQ(rr.code, 0) << rr.out;
-    std::ifstream in(out + "/metrics.json");
-    return nlohmann::json::parse(in);
+    return RunWithConfig(data, backend, base, name, yaml, "--constraints " + lc);
   };
   const double dr = RunWithConfig(data, "dr", base, "dr", "backends:\n  dr: {}\n")["ate_rmse_m"].get<double>();
   const nlohmann::json pg = run("posegraph", "pg", "backends:\n  posegraph: {use_heading: false}\n");
