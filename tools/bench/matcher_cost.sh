@@ -19,6 +19,8 @@ seeds=("$@")
 [[ $# -eq 0 ]] && seeds=(1 2 3)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 bin=${AUVSLAM:-$src/build/auvslam}
+[[ -f $overlay ]] || overlay=$src/$overlay  # relative to the repository when not found as given
+[[ -f $overlay ]] || { echo "matcher_cost.sh: no such sim overlay: $2" >&2; exit 2; }
 mkdir -p "$out"
 sep=${opts:+, }
 cfg() {  # name 'extra ekf options'
@@ -34,8 +36,7 @@ line() {  # mission label run_seed dir
 for s in "${seeds[@]}"; do
   d="$out/seed-$s"
   mkdir -p "$d"
-  "$bin" simulate --scenario harbor-fls --seed "$s" --config "$src/$overlay" --out "$d/data" > /dev/null 2>&1 ||
-    "$bin" simulate --scenario harbor-fls --seed "$s" --config "$overlay" --out "$d/data" > /dev/null
+  "$bin" simulate --scenario harbor-fls --seed "$s" --config "$overlay" --out "$d/data" > /dev/null
   "$bin" run --dataset "$d/data" --backend dr --out "$d/dr" > /dev/null 2>&1
   echo "$s,dr,0,$(printf '%.3f' "$(field "$d/dr" ate_rmse_m)"),0,0,0"
   for m in pso-ga ga; do
