@@ -13,6 +13,7 @@
 set -euo pipefail
 out=${1:?usage: matcher_cost.sh OUT_DIR SIM_OVERLAY 'EKF OPTIONS' [SEEDS...]}
 overlay=${2:?sim overlay}
+given=$overlay
 opts=${3?ekf options (may be empty)}
 shift 3
 seeds=("$@")
@@ -20,7 +21,7 @@ seeds=("$@")
 src=$(cd "$(dirname "$0")/../.." && pwd)
 bin=${AUVSLAM:-$src/build/auvslam}
 [[ -f $overlay ]] || overlay=$src/$overlay  # relative to the repository when not found as given
-[[ -f $overlay ]] || { echo "matcher_cost.sh: no such sim overlay: $2" >&2; exit 2; }
+[[ -f $overlay ]] || { echo "matcher_cost.sh: no such sim overlay: $given" >&2; exit 2; }
 mkdir -p "$out"
 sep=${opts:+, }
 cfg() {  # name 'extra ekf options'
