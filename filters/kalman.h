@@ -5,6 +5,8 @@
 #ifndef AUVSLAM_FILTERS_KALMAN_H_
 #define AUVSLAM_FILTERS_KALMAN_H_
 
+#include <cmath>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 
@@ -15,6 +17,10 @@ struct KalmanUpdateResult {
   bool applied = false;  // false: gated out or singular innovation covariance
   double nis = 0;        // normalised innovation squared, y^T S^-1 y
   int dof = 0;           // measurement dimension
+  // log N(y; 0, S): the innovation's predictive log-density (the
+  // prediction-error likelihood by which adaptive filters weigh models),
+  // set whenever S has a factor, gated or not.
+  double log_likelihood = 0;
 };
 
 // x <- x + K y, P <- (I - K H) P (I - K H)^T + K R K^T with K = P H^T S^-1,
@@ -32,6 +38,8 @@ KalmanUpdateResult KalmanUpdate(const Innov& y, const Jac& H, const MeasCov& R, 
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return r;
   const Eigen::VectorXd Siy = ldlt.solve(Eigen::VectorXd(y));
   r.nis = Eigen::VectorXd(y).dot(Siy);
+  r.log_likelihood = -0.5 * (r.nis + static_cast<double>(r.dof) * std::log(2 * M_PI) +
+                             ldlt.vectorD().array().log().sum());
   if (gate_nis > 0 && r.nis > gate_nis) return r;
   const Eigen::MatrixXd K = ldlt.solve(PHt.transpose()).transpose();
   *x += K * Eigen::VectorXd(y);

@@ -1,5 +1,7 @@
 #include "filters/kalman.h"
 
+#include <cmath>
+
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
@@ -23,6 +25,26 @@ TEST(KalmanUpdate, ScalarClosedForm) {
   EXPECT_NEAR(x(0), 1.6, 1e-12);   // P/(P+R) z
   EXPECT_NEAR(P(0, 0), 0.8, 1e-12);  // P R/(P+R)
   EXPECT_NEAR(r.nis, 4.0 / 5.0, 1e-12);
+  // log N(2; 0, S = 5).
+  EXPECT_NEAR(r.log_likelihood, -0.5 * (4.0 / 5.0 + std::log(2 * M_PI * 5.0)), 1e-12);
+}
+
+TEST(KalmanUpdate, LogLikelihoodIsTheInnovationDensityEvenWhenGated) {
+  // 2-D, correlated S = P + R: log N(y; 0, S) in closed form.
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(2);
+  Eigen::MatrixXd P(2, 2), R(2, 2), H = Eigen::MatrixXd::Identity(2, 2);
+  P << 2, 0.5, 0.5, 1;
+  R << 1, 0.2, 0.2, 0.5;
+  Eigen::VectorXd y(2);
+  y << 1.5, -0.7;
+  const Eigen::Matrix2d S = P + R;
+  const double expected = -0.5 * (y.dot(S.inverse() * y) + std::log(S.determinant()) + 2 * std::log(2 * M_PI));
+  Eigen::VectorXd x1 = x;
+  Eigen::MatrixXd P1 = P;
+  EXPECT_NEAR(KalmanUpdate(y, H, R, &x1, &P1).log_likelihood, expected, 1e-12);
+  const auto gated = KalmanUpdate(y, H, R, &x, &P, 0.01);
+  EXPECT_FALSE(gated.applied);
+  EXPECT_NEAR(gated.log_likelihood, expected, 1e-12);
 }
 
 TEST(KalmanUpdate, MatchesTheInformationForm) {

@@ -223,6 +223,28 @@ TEST(PlanarPoseEkf, RangeUpdatesPullTowardsTheBeacons) {
   EXPECT_NEAR(f.pose()(1), 10, 0.1);
 }
 
+// With a Huber threshold k, a range's log-likelihood is Gaussian up to
+// NIS = k and grows only linearly in the residual beyond (Huber's rho),
+// continuous at k; below k it equals the plain update's.
+TEST(PlanarPoseEkf, HuberRangeLikelihoodIsContinuousAndLinearBeyondTheThreshold) {
+  const Eigen::Vector3d b(0, 0, 0);
+  const double k = 3.84, sigma = 1.0;  // prior P = 0: S = sigma^2
+  auto ll = [&](double residual, double huber) {
+    PlanarPoseEkf f;
+    f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(100, 0, 0, 0), Eigen::Matrix4d::Zero());
+    return f.UpdateRange(LblRangeRecord{Time::FromSeconds(1), 1, 100 + residual, sigma}, b, true, 0, huber)
+        .log_likelihood;
+  };
+  const double c = -0.5 * std::log(2 * M_PI);
+  EXPECT_NEAR(ll(1.0, k), c - 0.5, 1e-9);
+  EXPECT_NEAR(ll(1.0, k), ll(1.0, 0), 1e-12);
+  const double at = std::sqrt(k);
+  EXPECT_NEAR(ll(at * (1 + 1e-9), k), ll(at * (1 - 1e-9), k), 1e-6);
+  // rho(u) = 2 sqrt(k u) - k: at residual 10, u = 100.
+  EXPECT_NEAR(ll(10.0, k), c - 0.5 * (2 * std::sqrt(k * 100) - k), 1e-9);
+  EXPECT_GT(ll(10.0, k), ll(10.0, 0));
+}
+
 }  // namespace
 }  // namespace auvslam
 

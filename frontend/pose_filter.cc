@@ -139,12 +139,17 @@ KalmanUpdateResult PlanarPoseEkf::UpdateRange(const LblRangeRecord& rec, const E
   y(0) = rec.range_m - scale * range - range_bias();
   const double s = std::max(rec.std_m, 1e-3);
   double var = s * s;
-  if (huber_nis > 0) {
-    const double nis = y(0) * y(0) / ((H * P_ * H.transpose())(0, 0) + var);
-    if (nis > huber_nis) var *= nis / huber_nis;
-  }
-  const KalmanUpdateResult r = KalmanUpdate(y, H, Eigen::MatrixXd::Constant(1, 1, var), &x_, &P_, gate);
+  const double S0 = (H * P_ * H.transpose())(0, 0) + var;
+  const double nis0 = y(0) * y(0) / S0;
+  if (huber_nis > 0 && nis0 > huber_nis) var *= nis0 / huber_nis;
+  KalmanUpdateResult r = KalmanUpdate(y, H, Eigen::MatrixXd::Constant(1, 1, var), &x_, &P_, gate);
   x_(3) = WrapAngle(x_(3));
+  if (huber_nis > 0 && nis0 > huber_nis) {
+    // The likelihood the Huber weight implies: rho(u) = 2 sqrt(k u) - k
+    // beyond u = k (Huber's loss on the standardised residual, doubled),
+    // under the predicted, uninflated S.
+    r.log_likelihood = -0.5 * (2 * std::sqrt(huber_nis * nis0) - huber_nis + std::log(2 * M_PI * S0));
+  }
   return r;
 }
 

@@ -5,11 +5,15 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "datasets/dataset.h"
+#include "datasets/se3.h"
 #include "tools/metrics.h"
 
 namespace auvslam {
@@ -237,6 +241,102 @@ TEST(RunCommand, DrAndFusedDrOnTheSample) {
 // gyros it stays on track, while chaining the heading from the increments
 // (`heading: increments`, the gyro-integrated heading) drifts. A bad mode is
 // refused with the file, line and key, and no output.
+// A GOATS-like log (odometry2d every 6 s, ranges to 4 beacons about 250 m
+// away) whose true noise is odometry `odo_std_m` per axis per step and
+// ranges `range_std_m`, but which states `odo_stated_std_m` and
+// `range_stated_std_m`, written to `dir`.
+void WriteRangeAidedLog(const std::string& dir, double odo_std_m, double odo_stated_std_m, double range_std_m,
+                        double range_stated_std_m, unsigned seed) {
+  Manifest m;
+  m.name = "misstated-noise";
+  m.world_frame = "planar";
+  for (StreamKind k : {StreamKind::kGroundTruth, StreamKind::kOdometry2d, StreamKind::kLbl})
+    m.streams.push_back({k, std::string(StreamName(k)) + StreamExtension(k), {}, 0});
+  const std::vector<Eigen::Vector2d> beacons = {{250, 0}, {0, 250}, {-250, 0}, {0, -250}};
+  for (int i = 0; i < 4; ++i) m.beacons.push_back({i, Eigen::Vector3d(beacons[i].x(), beacons[i].y(), 0)});
+  Status s;
+  auto w = DatasetWriter::Create(dir, m, &s);
+  ASSERT_TRUE(w) << s.message();
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01(0, 1);
+  Eigen::Vector3d x(-100, -60, 0);  // x, y, yaw of the truth
+  const double dt = 6, speed = 0.6;
+  for (int k = 0; k <= 600; ++k) {
+    const Time t = Time::FromSeconds(k * dt);
+    GroundTruthPose g;
+    g.t = t;
+    g.position_m = Eigen::Vector3d(x.x(), x.y(), 0);
+    g.orientation = QuaternionFromRollPitchYaw(0, 0, x.z());
+    ASSERT_TRUE(w->Write(g).ok());
+    for (int b = 0; b < 4; ++b)
+      if ((k + b) % 2 == 0) {
+        const double r = (x.head<2>() - beacons[b]).norm() + range_std_m * n01(rng);
+        ASSERT_TRUE(w->Write(LblRangeRecord{t, b, r, range_stated_std_m}).ok());
+      }
+    // Lawnmower legs of 40 steps joined by half turns.
+    const double dyaw = (k % 40 >= 36) ? M_PI / 4 * ((k / 40) % 2 ? -1 : 1) : 0.0;
+    const Eigen::Vector3d delta(speed * dt, 0, dyaw);
+    x.head<2>() += Eigen::Rotation2Dd(x.z()) * delta.head<2>();
+    x.z() += dyaw;
+    Odometry2dRecord o;
+    o.t = Time::FromSeconds((k + 1) * dt);
+    o.delta = delta + Eigen::Vector3d(odo_std_m * n01(rng), odo_std_m * n01(rng), 0);
+    o.covariance = Eigen::Vector3d(odo_stated_std_m * odo_stated_std_m, odo_stated_std_m * odo_stated_std_m, 1e-8)
+                       .asDiagonal();
+    if (k < 600) ASSERT_TRUE(w->Write(o).ok());
+  }
+  ASSERT_TRUE(w->Finish().ok());
+}
+
+TEST(RunCommand, FusedDrIdentifiesMisstatedNoise) {
+  const fs::path base = fs::temp_directory_path() / ("auvslam_noise_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string fixed = "backends:\n  fused-dr:\n    adapt_noise: false\n";
+  // Odometry stated 10x too precise (covariance 1/100 of the truth).
+  const std::string odo = (base / "odo").string();
+  WriteRangeAidedLog(odo, 0.3, 0.03, 1.0, 1.0, 7);
+  const auto a = RunWithConfig(odo, "fused-dr", base, "a", "");
+  const auto a0 = RunWithConfig(odo, "fused-dr", base, "a0", fixed);
+  EXPECT_EQ(a["noise_models"], 8 * 5);
+  const double odo_scale = a["odometry_cov_scale_estimate"], meas_scale = a["measurement_cov_scale_estimate"];
+  EXPECT_TRUE(odo_scale == 64 || odo_scale == 256) << odo_scale;  // the powers of 4 around 100
+  EXPECT_TRUE(meas_scale >= 0.25 && meas_scale <= 4) << meas_scale;
+  EXPECT_LT(a["ate_rmse_m"].get<double>(), 0.6 * a0["ate_rmse_m"].get<double>());
+  EXPECT_LT(a["nees_mean"].get<double>(), 0.2 * a0["nees_mean"].get<double>());
+  // The smoother takes the same correction as a fixed multiplier.
+  const auto g1 = RunWithConfig(odo, "posegraph", base, "g1", "");
+  const auto g100 = RunWithConfig(odo, "posegraph", base, "g100", "backends:\n  posegraph:\n    odometry_cov_scale: 100\n");
+  EXPECT_LT(g100["ate_rmse_m"].get<double>(), 0.8 * g1["ate_rmse_m"].get<double>());
+  ExpectConfigRefused(odo, "posegraph", base, "backends:\n  posegraph:\n    odometry_cov_scale: -1\n",
+                      "odometry_cov_scale");
+  // Ranges stated 4x too precise (covariance 1/16), odometry as stated.
+  const std::string rng = (base / "rng").string();
+  WriteRangeAidedLog(rng, 0.3, 0.3, 1.0, 0.25, 8);
+  const auto b = RunWithConfig(rng, "fused-dr", base, "b", "");
+  const auto b0 = RunWithConfig(rng, "fused-dr", base, "b0", fixed);
+  EXPECT_TRUE(b["measurement_cov_scale_estimate"] == 16) << b["measurement_cov_scale_estimate"];
+  const double b_odo = b["odometry_cov_scale_estimate"];
+  EXPECT_TRUE(b_odo >= 0.25 && b_odo <= 4) << b_odo;
+  EXPECT_LT(b["ate_rmse_m"].get<double>(), 0.9 * b0["ate_rmse_m"].get<double>());
+  EXPECT_LT(b["nees_mean"].get<double>(), 0.3 * b0["nees_mean"].get<double>());
+  // Noise stated as it is: the bank keeps it, and the estimate is the
+  // fixed filter's.
+  const std::string ok = (base / "ok").string();
+  WriteRangeAidedLog(ok, 0.3, 0.3, 1.0, 1.0, 9);
+  const auto c = RunWithConfig(ok, "fused-dr", base, "c", "");
+  const auto c0 = RunWithConfig(ok, "fused-dr", base, "c0", fixed);
+  EXPECT_EQ(c["odometry_cov_scale_estimate"], 1);
+  EXPECT_EQ(c["measurement_cov_scale_estimate"], 1);
+  EXPECT_NEAR(c["ate_rmse_m"].get<double>(), c0["ate_rmse_m"].get<double>(), 0.05 * c0["ate_rmse_m"].get<double>());
+  // A bank outside the allowed span is refused with its field.
+  ExpectConfigRefused(odo, "fused-dr", base, "backends:\n  fused-dr:\n    adapt_measurement_min: 0\n",
+                      "adapt_measurement_max");
+  ExpectConfigRefused(odo, "fused-dr", base, "backends:\n  fused-dr:\n    adapt_odometry_min: 2\n    adapt_odometry_max: 3\n",
+                      "no power of 4");
+  fs::remove_all(base);
+}
+
 TEST(RunCommand, DeadReckoningUsesTheAbsoluteHeading) {
   const fs::path base = fs::temp_directory_path() / ("auvslam_drhdg_" + std::to_string(::getpid()));
   const std::string data = SimulateHarborFls(base, "duration_s: 200\nfls: {rate_hz: 0.2}\nsensors:\n"

@@ -4,7 +4,9 @@
 // x, y drift; seed 003 eq. 9: psi = psi_I); and `fused-dr`: the same
 // corrected by GPS/USBL fixes and LBL ranges in one EKF (seed 001 §4,
 // "USBL/LBL fused DR").
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "backend/backend.h"
 #include "datasets/config_binder.h"
@@ -39,9 +41,34 @@ struct FusedDrOptions {
   double range_bias_std = 2.0;
   // Multiplies the frontend's increment covariance (1: trust it as given).
   double odometry_cov_scale = 1.0;
+  // Noise identification by multiple-model adaptive estimation (Magill
+  // 1965; each model weighted by its prediction-error likelihood, Mehra
+  // 1970). A bank of filters, one per pair (a, b) of powers of 4: a
+  // multiplies the increment covariance (on top of odometry_cov_scale), b
+  // the fixes' and ranges' stated covariance. Each model's log weight is a
+  // prior that favours the stated noise (log4 a, log4 b ~ N(0,
+  // adapt_prior_std^2)) plus the log-likelihood of its own innovations
+  // (Huber's beyond huber_prob). The output is the leading model's
+  // estimate: the stated noise until the measurements say otherwise (one
+  // GPS fix at the start changes nothing). Causal: the weights use past
+  // measurements only. Real logs state placeholder noise: GOATS's converter
+  // gives 0.02 m per odometry step whatever the motion. false: one filter
+  // with the stated noise.
+  bool adapt_noise = true;
+  double adapt_odometry_min = 0.25;     // range of a
+  double adapt_odometry_max = 4096;
+  double adapt_measurement_min = 0.25;  // range of b
+  double adapt_measurement_max = 64;
+  double adapt_prior_std = 0.5;  // in powers of 4: 0.5 = a factor 2 in std at one sigma
   template <class B> void Bind(B& b) {
     b.Field("heading", &heading);
     b.Field("odometry_cov_scale", &odometry_cov_scale);
+    b.Field("adapt_noise", &adapt_noise);
+    b.Field("adapt_odometry_min", &adapt_odometry_min);
+    b.Field("adapt_odometry_max", &adapt_odometry_max);
+    b.Field("adapt_measurement_min", &adapt_measurement_min);
+    b.Field("adapt_measurement_max", &adapt_measurement_max);
+    b.Field("adapt_prior_std", &adapt_prior_std);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("range_bias_std", &range_bias_std);
     b.Field("huber_prob", &huber_prob);
@@ -51,6 +78,20 @@ struct FusedDrOptions {
     b.Field("gate_prob", &gate_prob);
   }
 };
+
+// The powers of 4 in [lo, hi] (one model axis of the fused-DR bank).
+Status PowersOfFour(const YamlMap& c, const std::string& key, double lo, double hi, std::vector<double>* out) {
+  if (!(lo > 0) || !(hi >= lo) || hi > lo * std::pow(4.0, 15))
+    return Status::InvalidInput(c.Where(key + "_max") + "needs 0 < " + key + "_min <= " + key + "_max <= " + key +
+                                "_min x 4^15");
+  out->clear();
+  for (int k = static_cast<int>(std::ceil(std::log(lo) / std::log(4.0) - 1e-9)); std::pow(4.0, k) <= hi * (1 + 1e-9);
+       ++k)
+    out->push_back(std::pow(4.0, k));
+  if (out->empty())
+    return Status::InvalidInput(c.Where(key + "_min") + "no power of 4 lies in [" + key + "_min, " + key + "_max]");
+  return Status::Ok();
+}
 
 class DrBackend : public Backend {
  public:
@@ -75,11 +116,38 @@ class DrBackend : public Backend {
       if (Status s = CheckHeadingOption(c.config, o.heading); !s.ok()) return s;
       absolute_heading_ = o.heading == "absolute";
     }
+    std::vector<double> odometry = {1.0}, measurement = {1.0};
+    if (fuse_) {
+      if (!(options_.odometry_cov_scale > 0))
+        return Status::InvalidInput(c.config.Where("odometry_cov_scale") + "must be > 0");
+      odometry = {options_.odometry_cov_scale};
+      if (options_.adapt_noise) {
+        if (!(options_.adapt_prior_std > 0))
+          return Status::InvalidInput(c.config.Where("adapt_prior_std") + "must be > 0 (powers of 4)");
+        Status s = PowersOfFour(c.config, "adapt_odometry", options_.adapt_odometry_min,
+                                options_.adapt_odometry_max, &odometry);
+        if (s.ok())
+          s = PowersOfFour(c.config, "adapt_measurement", options_.adapt_measurement_min,
+                           options_.adapt_measurement_max, &measurement);
+        if (!s.ok()) return s;
+        for (double& a : odometry) a *= options_.odometry_cov_scale;
+      }
+    }
     Eigen::Matrix4d P0 = Eigen::Matrix4d::Zero();
     const bool scale = fuse_ && options_.use_lbl && c.manifest->Has(StreamKind::kLbl);
-    filter_.Initialize(c.start.t, Eigen::Vector4d(c.start.position_m.x(), c.start.position_m.y(),
-                                                  c.start.position_m.z(), c.start.rpy_rad(2)),
-                       P0, scale ? options_.range_scale_std : 0.0, scale ? options_.range_bias_std : 0.0);
+    bank_.clear();
+    for (double a : odometry)
+      for (double b : measurement) {
+        Model m;
+        m.odometry_cov_scale = a;
+        m.measurement_cov_scale = b;
+        const double ea = std::log(a / options_.odometry_cov_scale) / std::log(4.0), eb = std::log(b) / std::log(4.0);
+        m.log_weight = -0.5 * (ea * ea + eb * eb) / (options_.adapt_prior_std * options_.adapt_prior_std);
+        m.filter.Initialize(c.start.t, Eigen::Vector4d(c.start.position_m.x(), c.start.position_m.y(),
+                                                       c.start.position_m.z(), c.start.rpy_rad(2)),
+                            P0, scale ? options_.range_scale_std : 0.0, scale ? options_.range_bias_std : 0.0);
+        bank_.push_back(std::move(m));
+      }
     rp_ = c.start.rpy_rad.head<2>();
     Record(c.start.t);
     return Status::Ok();
@@ -96,19 +164,35 @@ class DrBackend : public Backend {
     result->summary.counters["fixes_rejected"] = fixes_rejected_;
     result->summary.counters["ranges_used"] = ranges_used_;
     result->summary.counters["ranges_rejected"] = ranges_rejected_;
+    const PlanarPoseEkf& lead = bank_[Leader()].filter;
     if (fuse_ && ranges_used_ > 0) {
-      result->summary.counters["range_scale"] = filter_.range_scale();
-      result->summary.counters["range_bias_m"] = filter_.range_bias();
+      result->summary.counters["range_scale"] = lead.range_scale();
+      result->summary.counters["range_bias_m"] = lead.range_bias();
+    }
+    if (bank_.size() > 1) {
+      // The leading model's multipliers: the noise levels the data support.
+      result->summary.counters["noise_models"] = static_cast<double>(bank_.size());
+      result->summary.counters["odometry_cov_scale_estimate"] = bank_[Leader()].odometry_cov_scale;
+      result->summary.counters["measurement_cov_scale_estimate"] = bank_[Leader()].measurement_cov_scale;
     }
     return Status::Ok();
   }
 
  private:
+  struct Model {
+    double odometry_cov_scale = 1;  // multiplier of the frontend's increment covariance
+    double measurement_cov_scale = 1;  // multiplier of the fixes' and ranges' stated covariance
+    PlanarPoseEkf filter;
+    double log_weight = 0;  // log posterior weight, up to a common constant
+  };
+
   void Handle(const OdometryIncrement& inc) {
-    PlanarIncrement scaled = inc.increment;
-    if (fuse_) scaled.covariance *= options_.odometry_cov_scale;
-    filter_.Predict(scaled);
-    ApplyObservedStates(inc, absolute_heading_, &filter_);
+    for (Model& m : bank_) {
+      PlanarIncrement scaled = inc.increment;
+      if (fuse_) scaled.covariance *= m.odometry_cov_scale;
+      m.filter.Predict(scaled);
+      ApplyObservedStates(inc, absolute_heading_, &m.filter);
+    }
     rp_ = inc.rpy_rad.head<2>();
     Record(inc.increment.t_to);
   }
@@ -117,10 +201,13 @@ class DrBackend : public Backend {
     const bool gps = f.source == PositionFixRecord::Source::kGps;
     if ((gps && !options_.use_gps) || (!gps && !options_.use_usbl)) return;
     const double gate = options_.gate_prob > 0 ? ChiSquareQuantile(gps ? 2 : 3, options_.gate_prob) : 0.0;
-    const auto r = filter_.UpdateFix(f, gate);
-    nis_.Add(r);
-    (r.applied ? fixes_used_ : fixes_rejected_)++;
-    if (r.applied) Record(f.t);
+    Update(
+        [&](Model& m) {
+          PositionFixRecord g = f;
+          g.covariance_m2 *= m.measurement_cov_scale;
+          return m.filter.UpdateFix(g, gate);
+        },
+        &fixes_used_, &fixes_rejected_, f.t);
   }
   void Handle(const LblRangeRecord& rec) {
     if (!fuse_ || !options_.use_lbl) return;
@@ -128,10 +215,33 @@ class DrBackend : public Backend {
     if (!b) return;
     const double gate = options_.gate_prob > 0 ? ChiSquareQuantile(1, options_.gate_prob) : 0.0;
     const double huber = options_.huber_prob > 0 ? ChiSquareQuantile(1, options_.huber_prob) : 0.0;
-    const auto r = filter_.UpdateRange(rec, b->position_m, planar_, gate, huber);
-    nis_.Add(r);
-    (r.applied ? ranges_used_ : ranges_rejected_)++;
-    if (r.applied) Record(rec.t);
+    Update(
+        [&](Model& m) {
+          LblRangeRecord r = rec;
+          r.std_m *= std::sqrt(m.measurement_cov_scale);
+          return m.filter.UpdateRange(r, b->position_m, planar_, gate, huber);
+        },
+           &ranges_used_, &ranges_rejected_, rec.t);
+  }
+  // One measurement into every model of the bank; each model's weight
+  // takes its innovation's likelihood. NIS and the counts are the leading
+  // model's (the one of highest weight before the update).
+  template <class F> void Update(F&& update, long* used, long* rejected, Time t) {
+    const size_t lead = Leader();
+    bool applied = false;
+    for (size_t k = 0; k < bank_.size(); ++k) {
+      const KalmanUpdateResult r = update(bank_[k]);
+      bank_[k].log_weight += r.log_likelihood;
+      if (k == lead) {
+        nis_.Add(r);
+        (r.applied ? *used : *rejected)++;
+        applied = r.applied;
+      }
+    }
+    double top = bank_[0].log_weight;
+    for (const Model& m : bank_) top = std::max(top, m.log_weight);
+    for (Model& m : bank_) m.log_weight -= top;
+    if (applied) Record(t);
   }
   // Dead reckoning ignores all map-building evidence.
   void Handle(const LandmarkObservation&) {}
@@ -140,14 +250,21 @@ class DrBackend : public Backend {
   void Handle(const RangeScan2d&) {}
   void Handle(const LoopConstraint&) {}
 
-  void Record(Time t) { AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, filter_, rp_)); }
+  size_t Leader() const {
+    size_t best = 0;
+    for (size_t k = 1; k < bank_.size(); ++k)
+      if (bank_[k].log_weight > bank_[best].log_weight) best = k;
+    return best;
+  }
+  // The leading model's pose: its estimate and its own covariance.
+  void Record(Time t) { AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, bank_[Leader()].filter, rp_)); }
 
   bool fuse_;
   bool absolute_heading_ = true;
   bool planar_ = false;
   const Manifest* manifest_ = nullptr;
   FusedDrOptions options_;
-  PlanarPoseEkf filter_;
+  std::vector<Model> bank_;
   Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
   std::vector<TrajectoryPose> trajectory_;
   NisStats nis_;

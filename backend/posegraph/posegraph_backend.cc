@@ -37,6 +37,9 @@ struct PoseGraphBackendOptions {
   int max_iterations = 500;  // Levenberg-Marquardt iterations of the batch solve
   double range_scale_std = 0.02;   // prior std of the shared range scale
   double range_bias_std_m = 2.0;   // prior std of the shared range offset
+  // Multiplies the odometry increments' covariance (1: as stated; for logs
+  // whose stated odometry noise is a placeholder, e.g. GOATS's converter).
+  double odometry_cov_scale = 1.0;
   bool covariances = true;         // marginal covariances of the final poses
   int covariance_max_nodes = 3000; // larger graphs skip them (ceres::Covariance, sparse QR, is slow there)
   double window_s = 0;             // > 0: sliding-window (online) mode, window length
@@ -53,6 +56,7 @@ struct PoseGraphBackendOptions {
     b.Field("max_iterations", &max_iterations);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("range_bias_std_m", &range_bias_std_m);
+    b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("covariances", &covariances);
     b.Field("covariance_max_nodes", &covariance_max_nodes);
     b.Field("window_s", &window_s);
@@ -67,6 +71,8 @@ class PoseGraphBackend : public Backend {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
     if (o_.robust != "none" && o_.robust != "huber" && o_.robust != "cauchy" && o_.robust != "dcs")
       return Status::InvalidInput(c.config.Where("robust") + "expected none, huber, cauchy or dcs");
+    if (!(o_.odometry_cov_scale > 0))
+      return Status::InvalidInput(c.config.Where("odometry_cov_scale") + "must be > 0");
     if (o_.window_s < 0 || o_.window_every < 1 || o_.max_iterations < 1)
       return Status::InvalidInput(c.config.Where("window_s") + "window_s >= 0, window_every >= 1, max_iterations >= 1");
     manifest_ = c.manifest;
@@ -186,7 +192,7 @@ class PoseGraphBackend : public Backend {
     od.from = static_cast<int>(nodes_.size()) - 1;
     od.to = od.from + 1;
     od.delta = Eigen::Vector3d(d.delta.x(), d.delta.y(), d.delta.yaw());
-    od.cov = d.covariance.topLeftCorner<3, 3>() + Eigen::Matrix3d::Identity() * 1e-12;
+    od.cov = o_.odometry_cov_scale * d.covariance.topLeftCorner<3, 3>() + Eigen::Matrix3d::Identity() * 1e-12;
     nodes_.push_back(n);
     odometry_.push_back(od);
     online_.push_back(n.x);
