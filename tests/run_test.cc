@@ -283,7 +283,9 @@ void WriteRangeAidedLog(const std::string& dir, double odo_std_m, double odo_sta
     o.delta = delta + Eigen::Vector3d(odo_std_m * n01(rng), odo_std_m * n01(rng), 0);
     o.covariance = Eigen::Vector3d(odo_stated_std_m * odo_stated_std_m, odo_stated_std_m * odo_stated_std_m, 1e-8)
                        .asDiagonal();
-    if (k < 600) ASSERT_TRUE(w->Write(o).ok());
+    if (k < 600) {
+      ASSERT_TRUE(w->Write(o).ok());
+    }
   }
   ASSERT_TRUE(w->Finish().ok());
 }
@@ -295,7 +297,7 @@ TEST(RunCommand, FusedDrIdentifiesMisstatedNoise) {
   const std::string fixed = "backends:\n  fused-dr:\n    adapt_noise: false\n";
   // Odometry stated 10x too precise (covariance 1/100 of the truth).
   const std::string odo = (base / "odo").string();
-  WriteRangeAidedLog(odo, 0.3, 0.03, 1.0, 1.0, 7);
+  ASSERT_NO_FATAL_FAILURE(WriteRangeAidedLog(odo, 0.3, 0.03, 1.0, 1.0, 7));
   const auto a = RunWithConfig(odo, "fused-dr", base, "a", "");
   const auto a0 = RunWithConfig(odo, "fused-dr", base, "a0", fixed);
   EXPECT_EQ(a["noise_models"], 8 * 5);
@@ -312,7 +314,7 @@ TEST(RunCommand, FusedDrIdentifiesMisstatedNoise) {
                       "odometry_cov_scale");
   // Ranges stated 4x too precise (covariance 1/16), odometry as stated.
   const std::string rng = (base / "rng").string();
-  WriteRangeAidedLog(rng, 0.3, 0.3, 1.0, 0.25, 8);
+  ASSERT_NO_FATAL_FAILURE(WriteRangeAidedLog(rng, 0.3, 0.3, 1.0, 0.25, 8));
   const auto b = RunWithConfig(rng, "fused-dr", base, "b", "");
   const auto b0 = RunWithConfig(rng, "fused-dr", base, "b0", fixed);
   EXPECT_TRUE(b["measurement_cov_scale_estimate"] == 16) << b["measurement_cov_scale_estimate"];
@@ -323,7 +325,7 @@ TEST(RunCommand, FusedDrIdentifiesMisstatedNoise) {
   // Noise stated as it is: the bank keeps it, and the estimate is the
   // fixed filter's.
   const std::string ok = (base / "ok").string();
-  WriteRangeAidedLog(ok, 0.3, 0.3, 1.0, 1.0, 9);
+  ASSERT_NO_FATAL_FAILURE(WriteRangeAidedLog(ok, 0.3, 0.3, 1.0, 1.0, 9));
   const auto c = RunWithConfig(ok, "fused-dr", base, "c", "");
   const auto c0 = RunWithConfig(ok, "fused-dr", base, "c0", fixed);
   EXPECT_EQ(c["odometry_cov_scale_estimate"], 1);
