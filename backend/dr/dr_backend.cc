@@ -174,6 +174,7 @@ class DrBackend : public Backend {
       result->summary.counters["noise_models"] = static_cast<double>(bank_.size());
       result->summary.counters["odometry_cov_scale_estimate"] = bank_[Leader()].odometry_cov_scale;
       result->summary.counters["measurement_cov_scale_estimate"] = bank_[Leader()].measurement_cov_scale;
+      result->summary.counters["noise_leader_changes"] = static_cast<double>(leader_changes_);
     }
     return Status::Ok();
   }
@@ -241,7 +242,8 @@ class DrBackend : public Backend {
     double top = bank_[0].log_weight;
     for (const Model& m : bank_) top = std::max(top, m.log_weight);
     for (Model& m : bank_) m.log_weight -= top;
-    if (applied) Record(t);
+    if (Leader() != lead) ++leader_changes_;
+    if (applied || Leader() != lead) Record(t);
   }
   // Dead reckoning ignores all map-building evidence.
   void Handle(const LandmarkObservation&) {}
@@ -268,6 +270,7 @@ class DrBackend : public Backend {
   Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
   std::vector<TrajectoryPose> trajectory_;
   NisStats nis_;
+  long leader_changes_ = 0;  // times the bank's leading model changed
   long fixes_used_ = 0, fixes_rejected_ = 0, ranges_used_ = 0, ranges_rejected_ = 0;
 };
 
