@@ -52,7 +52,9 @@ class PlanarPoseEkf {
   // Range to a beacon; `planar` uses the horizontal distance only (2D logs).
   // `huber_nis` > 0: a range whose NIS exceeds it is down-weighted (its
   // variance inflated by NIS / huber_nis, the Huber influence) instead of
-  // trusted; `gate` > 0 rejects beyond it.
+  // trusted; `gate` > 0 rejects beyond it. The result's log_likelihood is
+  // then Huber's: -(rho(NIS) + log 2 pi S) / 2 under the uninflated S, with
+  // rho(u) = u up to huber_nis and 2 sqrt(huber_nis u) - huber_nis beyond.
   KalmanUpdateResult UpdateRange(const LblRangeRecord& r, const Eigen::Vector3d& beacon, bool planar,
                                  double gate, double huber_nis = 0.0);
   // A generic update y = z - h(x) with Jacobian H over the pose [x, y, z,

@@ -3,7 +3,8 @@
 // absolutely (seed 001 §3.1: heading is a directly observed state, only
 // x, y drift; seed 003 eq. 9: psi = psi_I); and `fused-dr`: the same
 // corrected by GPS/USBL fixes and LBL ranges in one EKF (seed 001 §4,
-// "USBL/LBL fused DR").
+// "USBL/LBL fused DR"), run as a bank of such filters over noise levels
+// that identifies the odometry and measurement noise from the innovations.
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -164,16 +165,16 @@ class DrBackend : public Backend {
     result->summary.counters["fixes_rejected"] = fixes_rejected_;
     result->summary.counters["ranges_used"] = ranges_used_;
     result->summary.counters["ranges_rejected"] = ranges_rejected_;
-    const PlanarPoseEkf& lead = bank_[Leader()].filter;
+    const Model& lead = bank_[Leader()];
     if (fuse_ && ranges_used_ > 0) {
-      result->summary.counters["range_scale"] = lead.range_scale();
-      result->summary.counters["range_bias_m"] = lead.range_bias();
+      result->summary.counters["range_scale"] = lead.filter.range_scale();
+      result->summary.counters["range_bias_m"] = lead.filter.range_bias();
     }
     if (bank_.size() > 1) {
       // The leading model's multipliers: the noise levels the data support.
       result->summary.counters["noise_models"] = static_cast<double>(bank_.size());
-      result->summary.counters["odometry_cov_scale_estimate"] = bank_[Leader()].odometry_cov_scale;
-      result->summary.counters["measurement_cov_scale_estimate"] = bank_[Leader()].measurement_cov_scale;
+      result->summary.counters["odometry_cov_scale_estimate"] = lead.odometry_cov_scale;
+      result->summary.counters["measurement_cov_scale_estimate"] = lead.measurement_cov_scale;
       result->summary.counters["noise_leader_changes"] = static_cast<double>(leader_changes_);
     }
     return Status::Ok();
@@ -222,7 +223,7 @@ class DrBackend : public Backend {
           r.std_m *= std::sqrt(m.measurement_cov_scale);
           return m.filter.UpdateRange(r, b->position_m, planar_, gate, huber);
         },
-           &ranges_used_, &ranges_rejected_, rec.t);
+        &ranges_used_, &ranges_rejected_, rec.t);
   }
   // One measurement into every model of the bank; each model's weight
   // takes its innovation's likelihood. NIS and the counts are the leading
