@@ -306,6 +306,9 @@ TEST(RunCommand, FusedDrIdentifiesMisstatedNoise) {
   EXPECT_TRUE(meas_scale >= 0.25 && meas_scale <= 4) << meas_scale;
   EXPECT_LT(a["ate_rmse_m"].get<double>(), 0.6 * a0["ate_rmse_m"].get<double>());
   EXPECT_LT(a["nees_mean"].get<double>(), 0.2 * a0["nees_mean"].get<double>());
+  // The Bayes-factor margin keeps near-ties from flipping the leader.
+  const auto a1 = RunWithConfig(odo, "fused-dr", base, "a1", "backends:\n  fused-dr:\n    adapt_switch_bayes_factor: 1\n");
+  EXPECT_LT(a["noise_leader_changes"].get<double>(), a1["noise_leader_changes"].get<double>());
   // The smoother takes the same correction as a fixed multiplier.
   const auto g1 = RunWithConfig(odo, "posegraph", base, "g1", "");
   const auto g100 = RunWithConfig(odo, "posegraph", base, "g100", "backends:\n  posegraph:\n    odometry_cov_scale: 100\n");
@@ -336,6 +339,8 @@ TEST(RunCommand, FusedDrIdentifiesMisstatedNoise) {
                       "adapt_measurement_max");
   ExpectConfigRefused(odo, "fused-dr", base, "backends:\n  fused-dr:\n    adapt_odometry_min: 2\n    adapt_odometry_max: 3\n",
                       "no power of 4");
+  ExpectConfigRefused(odo, "fused-dr", base, "backends:\n  fused-dr:\n    adapt_switch_bayes_factor: 0.5\n",
+                      "adapt_switch_bayes_factor");
   fs::remove_all(base);
 }
 

@@ -51,7 +51,8 @@ struct FusedDrOptions {
   // adapt_prior_std^2)) plus the log-likelihood of its own innovations
   // (Huber's beyond huber_prob). The output is the leading model's
   // estimate: the stated noise until the measurements say otherwise (one
-  // GPS fix at the start changes nothing). Causal: the weights use past
+  // GPS fix at the start changes nothing); another model takes the lead
+  // when its weight beats the leader's by adapt_switch_bayes_factor. Causal: the weights use past
   // measurements only. Real logs state placeholder noise: GOATS's converter
   // gives 0.02 m per odometry step whatever the motion. false: one filter
   // with the stated noise.
@@ -61,6 +62,9 @@ struct FusedDrOptions {
   double adapt_measurement_min = 0.25;  // range of b
   double adapt_measurement_max = 64;
   double adapt_prior_std = 0.5;  // in powers of 4: 0.5 = a factor 2 in std at one sigma
+  // The Bayes factor over the leader a model needs to take the lead (10:
+  // Jeffreys' "strong" evidence), so that near-ties do not flip the output.
+  double adapt_switch_bayes_factor = 10;
   template <class B> void Bind(B& b) {
     b.Field("heading", &heading);
     b.Field("odometry_cov_scale", &odometry_cov_scale);
@@ -70,6 +74,7 @@ struct FusedDrOptions {
     b.Field("adapt_measurement_min", &adapt_measurement_min);
     b.Field("adapt_measurement_max", &adapt_measurement_max);
     b.Field("adapt_prior_std", &adapt_prior_std);
+    b.Field("adapt_switch_bayes_factor", &adapt_switch_bayes_factor);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("range_bias_std", &range_bias_std);
     b.Field("huber_prob", &huber_prob);
@@ -125,6 +130,8 @@ class DrBackend : public Backend {
       if (options_.adapt_noise) {
         if (!(options_.adapt_prior_std > 0))
           return Status::InvalidInput(c.config.Where("adapt_prior_std") + "must be > 0 (powers of 4)");
+        if (!(options_.adapt_switch_bayes_factor >= 1))
+          return Status::InvalidInput(c.config.Where("adapt_switch_bayes_factor") + "must be >= 1");
         Status s = PowersOfFour(c.config, "adapt_odometry", options_.adapt_odometry_min,
                                 options_.adapt_odometry_max, &odometry);
         if (s.ok())
@@ -149,6 +156,8 @@ class DrBackend : public Backend {
                             P0, scale ? options_.range_scale_std : 0.0, scale ? options_.range_bias_std : 0.0);
         bank_.push_back(std::move(m));
       }
+    leader_ = BestModel();
+    switch_margin_ = std::log(options_.adapt_switch_bayes_factor);
     rp_ = c.start.rpy_rad.head<2>();
     Record(c.start.t);
     return Status::Ok();
@@ -243,8 +252,15 @@ class DrBackend : public Backend {
     double top = bank_[0].log_weight;
     for (const Model& m : bank_) top = std::max(top, m.log_weight);
     for (Model& m : bank_) m.log_weight -= top;
-    if (Leader() != lead) ++leader_changes_;
-    if (applied || Leader() != lead) Record(t);
+    // The leader changes only when another model's weight beats it by the
+    // margin (a Bayes factor), so near-ties do not flip the output.
+    const size_t best = BestModel();
+    const bool change = best != lead && bank_[best].log_weight > bank_[lead].log_weight + switch_margin_;
+    if (change) {
+      leader_ = best;
+      ++leader_changes_;
+    }
+    if (applied || change) Record(t);
   }
   // Dead reckoning ignores all map-building evidence.
   void Handle(const LandmarkObservation&) {}
@@ -253,7 +269,8 @@ class DrBackend : public Backend {
   void Handle(const RangeScan2d&) {}
   void Handle(const LoopConstraint&) {}
 
-  size_t Leader() const {
+  size_t Leader() const { return leader_; }
+  size_t BestModel() const {
     size_t best = 0;
     for (size_t k = 1; k < bank_.size(); ++k)
       if (bank_[k].log_weight > bank_[best].log_weight) best = k;
@@ -271,6 +288,8 @@ class DrBackend : public Backend {
   Eigen::Vector2d rp_ = Eigen::Vector2d::Zero();
   std::vector<TrajectoryPose> trajectory_;
   NisStats nis_;
+  size_t leader_ = 0;        // the model whose estimate is the output
+  double switch_margin_ = 0; // log Bayes factor a model needs to take the lead
   long leader_changes_ = 0;  // times the bank's leading model changed
   long fixes_used_ = 0, fixes_rejected_ = 0, ranges_used_ = 0, ranges_rejected_ = 0;
 };
