@@ -236,7 +236,7 @@ class DrBackend : public Backend {
   }
   // One measurement into every model of the bank; each model's weight
   // takes its innovation's likelihood. NIS and the counts are the leading
-  // model's (the one of highest weight before the update).
+  // model's (the leader before the update).
   template <class F> void Update(F&& update, long* used, long* rejected, Time t) {
     const size_t lead = Leader();
     bool applied = false;
