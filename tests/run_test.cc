@@ -38,6 +38,7 @@ TEST(Metrics, HandComputedAteRpeAndDrift) {
   EXPECT_NEAR(m.ate_rmse_m, std::sqrt((0 + 1 + 4 + 9) / 4.0), 1e-12);
   EXPECT_NEAR(m.ate_max_m, 3, 1e-12);
   EXPECT_NEAR(m.final_drift_m, 3, 1e-12);
+  EXPECT_NEAR(m.distance_m, 3, 1e-12);  // along the reference, not the estimate
   // Each step: estimate moves (1, 1), reference (1, 0): RPE translation 1.
   EXPECT_NEAR(m.rpe_trans_rmse_m, 1.0, 1e-12);
   EXPECT_NEAR(m.rpe_rot_rmse_deg, 0.0, 1e-12);

@@ -79,7 +79,9 @@ RunFunction AddSimulateCommand(CLI::App* sub) {
   auto print_config = std::make_shared<bool>(false);
   auto preview = std::make_shared<std::string>();
   sub->add_option("--scenario", req->scenario,
-                  "bathy-survey | harbor-fls | iceberg")
+                  "bathy-survey | harbor-fls | iceberg | tag-survey | "
+                  "butts-survey (the last two: the TAG and Butts Reef "
+                  "experiments of Barkby et al. 2012 §4.2 and §4.1)")
       ->required()
       ->check(CLI::IsMember(ScenarioNames()));
   sub->add_option("--out", req->out_dir,

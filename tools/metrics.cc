@@ -116,6 +116,8 @@ Status ComputeMetrics(const std::vector<StampedPose>& estimate,
   m->ate_rmse_m = std::sqrt(ss / em.size());
   m->ate_mean_m = sum / em.size();
   m->final_drift_m = (pe.back() - pr.back()).norm();
+  for (size_t i = 1; i < pr.size(); ++i)
+    m->distance_m += (pr[i] - pr[i - 1]).norm();
   // RPE, delta = 1 matched pose (evo's default): E = (Q_i^-1 Q_j)^-1 (P_i^-1
   // P_j).
   double st = 0, sr = 0;

@@ -26,6 +26,10 @@ struct TrajectoryMetrics {
   double ate_rmse_m = 0, ate_max_m = 0, ate_mean_m = 0;
   double rpe_trans_rmse_m = 0, rpe_rot_rmse_deg = 0;
   double final_drift_m = 0;  // unaligned, last matched pose
+  // Path length of the reference over the matched poses, m: the "distance
+  // travelled" that AUV navigation drift is quoted against (final_drift_m /
+  // distance_m, %).
+  double distance_m = 0;
   std::optional<double>
       nees_mean;  // horizontal position NEES (2 dof), unaligned only
   // RPE over distance segments (KITTI style): for every matched pose i and

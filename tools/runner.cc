@@ -101,6 +101,10 @@ Status ScoreAgainstGroundTruth(const Dataset& dataset, RunOutcome* out,
   j["rpe_trans_rmse_m"] = out->metrics.rpe_trans_rmse_m;
   j["rpe_rot_rmse_deg"] = out->metrics.rpe_rot_rmse_deg;
   j["final_drift_m"] = out->metrics.final_drift_m;
+  j["distance_travelled_m"] = out->metrics.distance_m;
+  if (out->metrics.distance_m > 0)
+    j["final_drift_pct"] =
+        100 * out->metrics.final_drift_m / out->metrics.distance_m;
   if (!out->metrics.segments.empty()) {
     j["rpe_dist_trans_pct"] = out->metrics.rpe_dist_trans_pct;
     j["rpe_dist_rot_deg_per_100m"] = out->metrics.rpe_dist_rot_deg_per_100m;

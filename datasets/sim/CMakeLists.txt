@@ -1,2 +1,3 @@
 auvslam_test(heightfield_test auvslam_datasets)
 auvslam_test(simulator_test auvslam_datasets)
+auvslam_test(scenario_test auvslam_datasets)

@@ -362,4 +362,36 @@ void AddFractalDetail(uint64_t seed, double amplitude, double wavelength,
   }
 }
 
+void AddPockmarks(uint64_t seed, int count, double diameter_m, double depth_m,
+                  HeightField* field) {
+  if (count <= 0 || diameter_m <= 0 || depth_m == 0) return;
+  Rng rng(seed);
+  const double radius = diameter_m / 2;
+  for (int k = 0; k < count; ++k) {
+    const double cx = rng.Uniform(field->x0(), field->x1()),
+                 cy = rng.Uniform(field->y0(), field->y1());
+    const int i0 =
+        std::max(0, static_cast<int>(std::floor((cx - radius - field->x0()) /
+                                                field->cell())));
+    const int i1 = std::min(field->nx() - 1,
+                            static_cast<int>(std::ceil(
+                                (cx + radius - field->x0()) / field->cell())));
+    const int j0 =
+        std::max(0, static_cast<int>(std::floor((cy - radius - field->y0()) /
+                                                field->cell())));
+    const int j1 = std::min(field->ny() - 1,
+                            static_cast<int>(std::ceil(
+                                (cy + radius - field->y0()) / field->cell())));
+    for (int j = j0; j <= j1; ++j) {
+      for (int i = i0; i <= i1; ++i) {
+        const double r = std::hypot(field->x0() + i * field->cell() - cx,
+                                    field->y0() + j * field->cell() - cy);
+        if (r < radius)
+          field->node(i, j) +=
+              depth_m * 0.5 * (1 + std::cos(M_PI * r / radius));
+      }
+    }
+  }
+}
+
 }  // namespace auvslam

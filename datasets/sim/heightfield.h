@@ -80,6 +80,14 @@ HeightField ResampleDem(const Dem& dem, double width_m, double height_m,
 void AddFractalDetail(uint64_t seed, double amplitude_m, double wavelength_m,
                       int octaves, HeightField* field);
 
+// Deepens the field by `count` seeded bowl-shaped pockmarks: at distance r
+// from a centre drawn uniformly over the field, the depth grows by
+// depth_m * (1 + cos(pi r / R)) / 2 for r < R = diameter_m / 2 (a smooth
+// bowl, deepest at the centre, flush with the seabed at its rim). Values are
+// depths (positive down), so a pockmark adds.
+void AddPockmarks(uint64_t seed, int count, double diameter_m, double depth_m,
+                  HeightField* field);
+
 }  // namespace auvslam
 
 #endif  // AUVSLAM_DATASETS_SIM_HEIGHTFIELD_H_

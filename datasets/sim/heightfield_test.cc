@@ -151,6 +151,37 @@ TEST(Fractal, SeededAndBounded) {
   EXPECT_GT(a.MaxValue() - a.MinValue(), 0.1);
 }
 
+TEST(Pockmarks, BowlsOfTheConfiguredDepthAndDiameter) {
+  const HeightField flat(0, 0, 0.5, 201, 201,
+                         std::vector<double>(201 * 201, 50.0));
+  HeightField a = flat, b = flat, c = flat;
+  AddPockmarks(3, 1, 30, 3, &a);
+  AddPockmarks(3, 1, 30, 3, &b);
+  AddPockmarks(4, 1, 30, 3, &c);
+  EXPECT_EQ(a.values(), b.values());
+  EXPECT_NE(a.values(), c.values());
+  // Deepest node: at most 3 m below the seabed, and within half a cell
+  // diagonal of the centre, so at least 3 (1 + cos(pi 0.36 / 15)) / 2.
+  int bi = 0, bj = 0;
+  for (int j = 0; j < a.ny(); ++j)
+    for (int i = 0; i < a.nx(); ++i)
+      if (a.node(i, j) > a.node(bi, bj)) bi = i, bj = j;
+  EXPECT_LE(a.node(bi, bj), 53.0 + 1e-12);
+  EXPECT_GE(a.node(bi, bj), 50.0 + 3 * 0.5 * (1 + std::cos(M_PI * 0.36 / 15)));
+  // Untouched beyond the rim (15 m from the deepest node plus a cell), and
+  // the depression is rotationally symmetric: equal at equal distances.
+  for (int j = 0; j < a.ny(); ++j)
+    for (int i = 0; i < a.nx(); ++i) {
+      const double r = 0.5 * std::hypot(i - bi, j - bj);
+      if (r > 15.5) EXPECT_EQ(a.node(i, j), 50.0) << i << "," << j;
+      if (r < 14) EXPECT_GT(a.node(i, j), 50.0) << i << "," << j;
+    }
+  // Two pockmarks never make the seabed shallower.
+  HeightField two = flat;
+  AddPockmarks(5, 2, 30, 3, &two);
+  EXPECT_GE(two.MinValue(), 50.0);
+}
+
 TEST(World2d, RayCastSegmentsAndCircles) {
   World2d w;
   w.AddSegment({10, -5}, {10, 5});

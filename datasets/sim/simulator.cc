@@ -166,6 +166,10 @@ std::vector<Eigen::Vector2d> LawnmowerWaypoints(const LawnmowerOptions& m,
       w.emplace_back(x, down ? y_in : y_out);
     }
   }
+  // Every further pass flies the plan again from its first waypoint.
+  const size_t plan = w.size();
+  for (int pass = 1; pass < m.passes; ++pass)
+    w.insert(w.end(), w.begin(), w.begin() + plan);
   // Drop repeated points.
   std::vector<Eigen::Vector2d> out;
   for (const auto& p : w)
@@ -174,6 +178,9 @@ std::vector<Eigen::Vector2d> LawnmowerWaypoints(const LawnmowerOptions& m,
 }
 
 // ------------------------------------------------------------ terrain
+
+// Pockmark centres: a substream apart from the per-sensor ones.
+constexpr uint64_t kRngPockmarks = 64;
 
 Status ResolveTerrain(const std::string& source, std::string* path) {
   if (source == "topobathy") {
@@ -205,6 +212,9 @@ Status BuildTerrain(const TerrainOptions& t, const std::string& override_path,
   AddFractalDetail(static_cast<uint64_t>(seed) ^ kRngTerrain,
                    t.fractal_amplitude_m, t.fractal_wavelength_m,
                    t.fractal_octaves, field);
+  AddPockmarks(
+      Rng::Substream(static_cast<uint64_t>(seed), kRngPockmarks).NextU64(),
+      t.pockmarks, t.pockmark_diameter_m, t.pockmark_depth_m, field);
   return Status::Ok();
 }
 
@@ -573,10 +583,11 @@ Status CheckSensorOptions(const SensorOptions& o, const std::string& where) {
 Status CheckMission(const LawnmowerOptions& m, const std::string& where) {
   if (m.lines < 1 || m.line_length_m <= 0 || m.line_spacing_m <= 0 ||
       m.speed_mps <= 0 || m.turn_radius_m < 0 || m.cross_lines < 0 ||
-      m.duration_s < 0)
+      m.duration_s < 0 || m.passes < 1)
     return Status::InvalidInput(
         where +
-        ": mission needs lines >= 1, positive lengths, spacing and speed");
+        ": mission needs lines >= 1, passes >= 1, positive lengths, spacing "
+        "and speed");
   return Status::Ok();
 }
 
@@ -684,10 +695,18 @@ Manifest BathySurveyManifest(const BathySurveyOptions& o,
   const double margin = o.terrain.margin_m, width = area.width_m,
                height = area.height_m;
   Manifest m;
-  m.name = "bathy-survey";
+  m.name = req.scenario;
   m.description =
       "Simulated multibeam survey: lawnmower tracklines plus cross lines over "
       "a rescaled real DEM";
+  if (req.scenario == "tag-survey")
+    m.description +=
+        " (the TAG experiment of Barkby et al. 2012 section 4.2: repeated "
+        "passes, LBL)";
+  if (req.scenario == "butts-survey")
+    m.description +=
+        " (the Butts Reef experiment of Barkby et al. 2012 section 4.1: an "
+        "orthogonal grid over pockmarks, USBL)";
   AddSensorStreams(o.sensors, o.sensors.multibeam.enabled,
                    Eigen::Vector3d::Zero(), &m);
   m.beacons =
@@ -698,7 +717,7 @@ Manifest BathySurveyManifest(const BathySurveyOptions& o,
                     seabed.Height(x, y, &d);
                     return d;
                   });
-  m.metadata["scenario"] = "bathy-survey";
+  m.metadata["scenario"] = req.scenario;
   m.metadata["seed"] = std::to_string(o.seed);
   m.metadata["terrain"] =
       req.terrain_path.empty() ? o.terrain.source : req.terrain_path;
@@ -732,7 +751,7 @@ Status WriteSurveyMultibeam(const Truth& truth, const BathySurveyOptions& o,
 Status RunBathySurvey(const BathySurveyOptions& o, const SimulationRequest& req,
                       SimulationSummary* sum, const ProgressFn& progress) {
   const std::string where =
-      req.config_path.empty() ? "bathy-survey" : req.config_path;
+      req.config_path.empty() ? req.scenario : req.config_path;
   Status s = CheckMission(o.mission, where);
   if (s.ok()) s = CheckSensorOptions(o.sensors, where);
   if (!s.ok()) return s;
@@ -776,6 +795,85 @@ Status RunBathySurvey(const BathySurveyOptions& o, const SimulationRequest& req,
   sum->terrain = seabed;
   sum->terrain_meaning = "seabed depth";
   return Status::Ok();
+}
+
+// ------------------------------------------------- reference scenarios
+
+// bathy-survey with the mission and the navigation suite of the TAG
+// hydrothermal-field experiment, Barkby et al. 2012 §4.2 (the ROV JASON):
+// several crossing tracklines over one vent area (17 500 m2), flown
+// repeatedly (areas revisited up to 10 times), a 128-beam, 120 deg
+// multibeam with 1 % range noise, a FOG heading of about 0.1 deg, roll and
+// pitch to 0.1 deg, and LBL fixes every 10 s accurate to about 4 m. The
+// paper's mission lasted 11 h; four passes of the 140 m x 125 m plan at
+// 0.5 m/s take about 3.4 h (the speed, the 20 m altitude, the seabed depth,
+// the relief and the per-range LBL noise are assumed, not in the paper).
+BathySurveyOptions TagSurveyDefaults() {
+  BathySurveyOptions o;
+  o.altitude_m = 20;
+  o.mission.lines = 6;
+  o.mission.line_length_m = 140;
+  o.mission.line_spacing_m = 25;
+  o.mission.cross_lines = 2;
+  o.mission.turn_radius_m = 8;
+  o.mission.speed_mps = 0.5;
+  o.mission.passes = 4;
+  // The TAG active mound: a steep vent field at about 3 650 m.
+  o.terrain.source = "volcano";
+  o.terrain.mean_depth_m = 3650;
+  o.terrain.relief_m = 40;
+  o.terrain.fractal_amplitude_m = 1.0;
+  o.sensors.attitude.heading_std_deg = 0.1;
+  o.sensors.attitude.roll_pitch_std_deg = 0.1;
+  o.sensors.multibeam.rate_hz = 1;
+  o.sensors.fixes.gps_initial_fix = false;  // an ROV at 3 650 m
+  o.sensors.fixes.lbl = true;
+  o.sensors.fixes.lbl_rate_hz = 0.1;
+  o.sensors.fixes.lbl_std_m = 4.0;
+  return o;
+}
+
+// bathy-survey with the mission and the navigation suite of the Butts Reef
+// experiment, Barkby et al. 2012 §4.1 (the AUV Sirius): two orthogonal grids
+// of transects at 20 m altitude over a seabed with pockmarks 30 m across and
+// 3 m deep, a 120-beam, 120 deg multibeam whose range noise is modelled as
+// 1.5 %, a 1200 kHz DVL (the default 0.3 % noise) and USBL fixes from a
+// support ship. The 200 m x 160 m grid, the 0.5 m/s speed, the 80 m depth,
+// the relief and the USBL rate are assumed (not in the paper).
+BathySurveyOptions ButtsSurveyDefaults() {
+  BathySurveyOptions o;
+  o.altitude_m = 20;
+  o.mission.lines = 5;
+  o.mission.line_length_m = 200;
+  o.mission.line_spacing_m = 40;
+  o.mission.cross_lines = 5;
+  o.mission.turn_radius_m = 8;
+  o.mission.speed_mps = 0.5;
+  o.terrain.mean_depth_m = 80;
+  o.terrain.relief_m = 4;
+  o.terrain.pockmarks = 6;
+  o.terrain.pockmark_diameter_m = 30;
+  o.terrain.pockmark_depth_m = 3;
+  o.sensors.multibeam.beams = 120;
+  o.sensors.multibeam.range_std_fraction = 0.015;
+  o.sensors.multibeam.rate_hz = 2;
+  o.sensors.fixes.usbl = true;
+  o.sensors.fixes.usbl_rate_hz = 0.1;
+  return o;
+}
+
+// The defaults of the scenarios that run the bathymetric survey; false for
+// any other name.
+bool BathySurveyDefaults(const std::string& scenario, BathySurveyOptions* o) {
+  if (scenario == "bathy-survey")
+    *o = BathySurveyOptions();
+  else if (scenario == "tag-survey")
+    *o = TagSurveyDefaults();
+  else if (scenario == "butts-survey")
+    *o = ButtsSurveyDefaults();
+  else
+    return false;
+  return true;
 }
 
 World2d MakeHarbor() {
@@ -1114,8 +1212,8 @@ Status LoadScenario(const SimulationRequest& req, Options* o) {
 }  // namespace
 
 const std::vector<std::string>& ScenarioNames() {
-  static const std::vector<std::string> kNames = {"bathy-survey", "harbor-fls",
-                                                  "iceberg"};
+  static const std::vector<std::string> kNames = {
+      "bathy-survey", "harbor-fls", "iceberg", "tag-survey", "butts-survey"};
   return kNames;
 }
 
@@ -1124,8 +1222,7 @@ Status DescribeScenario(const std::string& scenario,
   SimulationRequest req;
   req.scenario = scenario;
   req.config_path = config_path;
-  if (scenario == "bathy-survey") {
-    BathySurveyOptions o;
+  if (BathySurveyOptions o; BathySurveyDefaults(scenario, &o)) {
     Status s = LoadScenario(req, &o);
     if (s.ok()) *yaml = OptionsToYaml(o);
     return s;
@@ -1144,15 +1241,15 @@ Status DescribeScenario(const std::string& scenario,
   }
   return Status::InvalidInput(
       "unknown scenario '" + scenario +
-      "' (expected bathy-survey, harbor-fls or iceberg)");
+      "' (expected bathy-survey, harbor-fls, iceberg, tag-survey or "
+      "butts-survey)");
 }
 
 Status Simulate(const SimulationRequest& req, SimulationSummary* sum,
                 const ProgressFn& progress) {
   sum->scenario = req.scenario;
   Status s;
-  if (req.scenario == "bathy-survey") {
-    BathySurveyOptions o;
+  if (BathySurveyOptions o; BathySurveyDefaults(req.scenario, &o)) {
     if (s = LoadScenario(req, &o); !s.ok()) return s;
     sum->seed = o.seed;
     s = RunBathySurvey(o, req, sum, progress);
@@ -1169,7 +1266,8 @@ Status Simulate(const SimulationRequest& req, SimulationSummary* sum,
   } else {
     return Status::InvalidInput(
         "unknown scenario '" + req.scenario +
-        "' (expected bathy-survey, harbor-fls or iceberg)");
+        "' (expected bathy-survey, harbor-fls, iceberg, tag-survey or "
+        "butts-survey)");
   }
   if (!s.ok()) return s;
   std::vector<StreamSummary> streams;

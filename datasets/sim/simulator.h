@@ -1,11 +1,18 @@
 // The AUV mission simulator: `auvslam simulate --scenario NAME`. Writes
 // dataset format v1 with ground truth through the same DatasetWriter as the
 // importers. Scenarios:
-//   bathy-survey  lawnmower multibeam survey over a real DEM (Barkby et al.
-//   2012 §4) harbor-fls    forward-looking sonar in a walled harbour (Mu et al.
-//   2022 §4) iceberg       upward-looking multibeam under a drifting, rotating
-//   ice
+//   bathy-survey  lawnmower multibeam survey over a real DEM
+//                 (Barkby et al. 2012 §4)
+//   harbor-fls    forward-looking sonar in a walled harbour
+//                 (Mu et al. 2022 §4)
+//   iceberg       upward-looking multibeam under a drifting, rotating ice
 //                 keel (NTNU 2016)
+//   tag-survey    bathy-survey with the TAG hydrothermal-mound experiment's
+//                 defaults (Barkby et al. 2012 §4.2): several hours of
+//                 repeated passes over rough terrain, LBL ranges, 128 beams
+//   butts-survey  bathy-survey with the Butts Reef experiment's defaults
+//                 (Barkby et al. 2012 §4.1): an orthogonal grid over a
+//                 pockmarked seabed, USBL fixes, 120 beams
 // Every parameter is an option with a documented default (the shipped
 // datasets/sim/configs/NAME.yaml lists them all); a config file overrides any
 // subset, strictly (unknown keys are errors). All randomness comes from
@@ -186,6 +193,10 @@ struct LawnmowerOptions {
   double turn_radius_m = 10.0;
   double speed_mps = 1.5;   // horizontal speed over ground
   double duration_s = 0.0;  // > 0: stop the mission early
+  // The whole plan (lines, then cross lines) is flown this many times, each
+  // pass from the first waypoint again: repeated coverage of one area, as in
+  // the TAG survey of Barkby et al. 2012 §4.2 (areas seen up to 10 times).
+  int passes = 1;
   template <class B>
   void Bind(B& b) {
     b.Field("lines", &lines);
@@ -195,6 +206,7 @@ struct LawnmowerOptions {
     b.Field("turn_radius_m", &turn_radius_m);
     b.Field("speed_mps", &speed_mps);
     b.Field("duration_s", &duration_s);
+    b.Field("passes", &passes);
   }
 };
 
@@ -210,6 +222,13 @@ struct TerrainOptions {
   double fractal_amplitude_m = 0.3;
   double fractal_wavelength_m = 16.0;
   int fractal_octaves = 3;
+  // Pockmarks: `pockmarks` bowl-shaped depressions, `pockmark_diameter_m`
+  // across and `pockmark_depth_m` deep at the centre, at seeded random
+  // places over the area (the seabed of the Butts Reef survey, Barkby et al.
+  // 2012 §4.1: "several pockmarks 30 m in diameter and 3 m deep"). 0: none.
+  int pockmarks = 0;
+  double pockmark_diameter_m = 30.0;
+  double pockmark_depth_m = 3.0;
   template <class B>
   void Bind(B& b) {
     b.Field("source", &source);
@@ -220,6 +239,9 @@ struct TerrainOptions {
     b.Field("fractal_amplitude_m", &fractal_amplitude_m);
     b.Field("fractal_wavelength_m", &fractal_wavelength_m);
     b.Field("fractal_octaves", &fractal_octaves);
+    b.Field("pockmarks", &pockmarks);
+    b.Field("pockmark_diameter_m", &pockmark_diameter_m);
+    b.Field("pockmark_depth_m", &pockmark_depth_m);
   }
 };
 
@@ -333,7 +355,7 @@ struct IcebergOptions {
 // ---------------------------------------------------------------- running
 
 struct SimulationRequest {
-  std::string scenario;     // bathy-survey | harbor-fls | iceberg
+  std::string scenario;     // one of ScenarioNames()
   std::string config_path;  // optional YAML overriding the defaults
   bool has_seed = false;    // --seed given: overrides the config's seed
   int64_t seed = 1;

@@ -14,6 +14,7 @@ mission:
   turn_radius_m: 10
   speed_mps: 1.5
   duration_s: 0
+  passes: 1
 keel:
   source: "volcano"
   mean_depth_m: 35
@@ -23,6 +24,9 @@ keel:
   fractal_amplitude_m: 0.3
   fractal_wavelength_m: 16
   fractal_octaves: 3
+  pockmarks: 0
+  pockmark_diameter_m: 30
+  pockmark_depth_m: 3
 sensors:
   groundtruth_rate_hz: 10
   dvl:
