@@ -4,6 +4,7 @@ add_library(auvslam_tools
   batch.cc
   cli_common.cc
   cmd_compare.cc
+  dataset_cache.cc
   cmd_constraints.cc
   cmd_eval.cc
   cmd_import.cc

@@ -1,8 +1,9 @@
-// auvslam compare --dataset DIR --out DIR [--backends LIST] [--runs N]
-// [--config FILE]
+// auvslam compare (--dataset DIR | --scenario NAME --dataset-seeds A-B|LIST)
+//                 --out DIR [--backends LIST] [--runs N] [--config FILE]...
 //                 [--constraints FILE] [--jobs N]
 // Runs several backends on the same data with the same loop-closure
-// constraints over N seeds, then writes summary.csv, summary.json and
+// constraints over N filter seeds, on one dataset or on every simulated
+// realisation of a scenario, then writes summary.csv, summary.json and
 // report.html (CONTRACTS.md). Run directories stay under OUT/runs/.
 #include <unistd.h>
 
@@ -10,15 +11,19 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <thread>
 
 #include "datasets/dataset.h"
+#include "datasets/sim/simulator.h"
+#include "datasets/yaml_config.h"
 #include "frontend/constraints_io.h"
 #include "frontend/loop_closure.h"
 #include "tools/batch.h"
 #include "tools/cli_common.h"
 #include "tools/constraint_scoring.h"
+#include "tools/dataset_cache.h"
 #include "tools/report.h"
 #include "tools/run_config.h"
 #include "tools/staged_output.h"
@@ -29,10 +34,51 @@ namespace fs = std::filesystem;
 namespace {
 
 struct CompareRequest {
-  std::string dataset, out, backends, config, constraints;
+  std::string dataset, out, backends, constraints;
+  // --config, in order: run configs and (with --scenario) scenario overlays.
+  std::vector<std::string> configs;
+  std::string scenario, dataset_seeds, terrain, cache;
   int runs = 1;
   int jobs = 0;  // 0: all cores
 };
+
+// What compare runs on: one dataset, or one simulated realisation per
+// dataset seed (label "D": its runs go to runs/BACKEND/dataset-D/seed-K).
+struct Realisation {
+  std::string label;  // "" for a single dataset
+  std::string dir;
+  std::string constraints;  // the loop-closure constraints CSV, if any
+};
+
+// The --config files sorted into the run config and the scenario overlay:
+// a file whose top-level keys are all run-config sections (seed, frontend,
+// registration, loop_closure, backends) is a run config; with --scenario
+// any other file is the scenario overlay (read strictly by the simulator).
+struct ConfigFiles {
+  std::string run, scenario;
+};
+
+Status SortConfigs(const CompareRequest& req, ConfigFiles* out) {
+  static const std::set<std::string> kRunKeys = {
+      "seed", "frontend", "registration", "loop_closure", "backends"};
+  for (const std::string& path : req.configs) {
+    bool run = req.scenario.empty();
+    if (!run) {
+      YamlMap m;
+      if (Status s = YamlMap::LoadFile(path, &m); !s.ok()) return s;
+      run = true;
+      for (const std::string& k : m.Keys()) run = run && kRunKeys.count(k);
+    }
+    std::string* slot = run ? &out->run : &out->scenario;
+    if (!slot->empty())
+      return Status::InvalidInput("--config: " + path + " and " + *slot +
+                                  " are both " +
+                                  (run ? "run configs" : "scenario overlays") +
+                                  "; give at most one " + "of each");
+    *slot = path;
+  }
+  return Status::Ok();
+}
 
 bool Has(const Manifest& m, std::initializer_list<StreamKind> kinds) {
   for (StreamKind k : kinds)
@@ -70,67 +116,117 @@ Status ChooseBackends(const CompareRequest& req, const Manifest& manifest,
   return Status::Ok();
 }
 
-// One set of loop-closure constraints for every backend: --constraints,
-// or (datasets with scans or multibeam) computed once into the staging
-// directory with constraints.json beside it. `*json` stays null when none
-// are computed here.
+// One set of loop-closure constraints for every backend on a dataset:
+// --constraints, or (datasets with scans or multibeam) computed once into
+// `stem`.csv with `stem`.json beside it. `*sum` and `*score` stay empty
+// when none are computed here.
 Status PrepareConstraints(const CompareRequest& req, const RunConfig& rc,
-                          const Manifest& manifest, const fs::path& staging,
-                          std::string* constraints, nlohmann::json* json) {
-  *constraints = req.constraints;
-  if (!constraints->empty() ||
-      !Has(manifest,
+                          const fs::path& stem, Realisation* data,
+                          LoopClosureSummary* sum, ConstraintScore* score) {
+  data->constraints = req.constraints;
+  Status s;
+  const std::unique_ptr<Dataset> dataset = Dataset::Open(data->dir, &s);
+  if (!dataset) return s;
+  if (!data->constraints.empty() ||
+      !Has(dataset->manifest(),
            {StreamKind::kFls, StreamKind::kScan2d, StreamKind::kMultibeam}))
     return Status::Ok();
   std::vector<LoopConstraint> cs;
-  LoopClosureSummary sum;
-  std::cerr << "compare: loop-closure constraints from map matching...\n";
-  Status s;
-  const std::unique_ptr<Dataset> dataset = Dataset::Open(req.dataset, &s);
-  if (!dataset) return s;
-  s = GenerateLoopClosures(*dataset, rc.frontend, rc.loop_closure, &cs, &sum);
+  const std::string which =
+      data->label.empty() ? "" : " (dataset seed " + data->label + ")";
+  std::cerr << "compare: loop-closure constraints from map matching" << which
+            << "...\n";
+  s = GenerateLoopClosures(*dataset, rc.frontend, rc.loop_closure, &cs, sum);
   if (!s.ok()) return s;
-  *constraints = (staging / "constraints.csv").string();
-  if (s = WriteFileAtomically(*constraints, ConstraintsToCsv(cs)); !s.ok())
+  data->constraints = stem.string() + ".csv";
+  if (s = WriteFileAtomically(data->constraints, ConstraintsToCsv(cs)); !s.ok())
     return s;
-  ConstraintScore score;
-  if (s = ScoreConstraints(*dataset, sum, cs, &score); !s.ok()) return s;
-  std::cerr << "compare: " << sum.emitted << " constraints";
-  if (score.has_truth)
-    std::cerr << " (precision " << score.precision() << ", recall "
-              << score.recall() << ")";
+  if (s = ScoreConstraints(*dataset, *sum, cs, score); !s.ok()) return s;
+  std::cerr << "compare: " << sum->emitted << " constraints";
+  if (score->has_truth)
+    std::cerr << " (precision " << score->precision() << ", recall "
+              << score->recall() << ")";
   std::cerr << "\n";
-  *json = ConstraintSummaryJson(sum, score);
-  return WriteFileAtomically((staging / "constraints.json").string(),
-                             json->dump(2) + "\n");
+  return WriteFileAtomically(
+      stem.string() + ".json",
+      ConstraintSummaryJson(*sum, *score).dump(2) + "\n");
 }
 
-// Every backend over seeds base_seed, base_seed + 1, ... into
-// staging/runs/BACKEND/seed-K, logs in staging/logs.
+// The constraints of every realisation (one dataset: staging/constraints.csv
+// and .json; realisations: staging/constraints/dataset-D.csv and .json), and
+// in `*json` their summary for the report, counts summed over realisations
+// (null when none were computed).
+Status PrepareAllConstraints(const CompareRequest& req, const RunConfig& rc,
+                             const fs::path& staging,
+                             std::vector<Realisation>* data,
+                             nlohmann::json* json) {
+  LoopClosureSummary total;
+  ConstraintScore total_score;
+  bool any = false;
+  std::error_code ec;
+  for (Realisation& r : *data) {
+    fs::path stem = staging / "constraints";
+    if (!r.label.empty()) {
+      fs::create_directories(stem, ec);
+      stem /= "dataset-" + r.label;
+    }
+    LoopClosureSummary sum;
+    ConstraintScore score;
+    if (Status s = PrepareConstraints(req, rc, stem, &r, &sum, &score); !s.ok())
+      return s;
+    if (r.constraints.empty() || !req.constraints.empty()) continue;
+    any = true;
+    total.submaps += sum.submaps;
+    total.candidates += sum.candidates;
+    total.matched += sum.matched;
+    total.emitted += sum.emitted;
+    total.match_seconds += sum.match_seconds;
+    total_score.has_truth = score.has_truth;
+    total_score.emitted += score.emitted;
+    total_score.correct += score.correct;
+    total_score.true_pairs += score.true_pairs;
+    total_score.correct_true_pairs += score.correct_true_pairs;
+  }
+  if (any) *json = ConstraintSummaryJson(total, total_score);
+  return Status::Ok();
+}
+
+// Every backend on every realisation over seeds base_seed, base_seed + 1,
+// ... into staging/runs/BACKEND/seed-K (one dataset) or
+// staging/runs/BACKEND/dataset-D/seed-K, logs in staging/logs.
 std::vector<PlannedRun> PlanRuns(const CompareRequest& req,
                                  const std::vector<std::string>& backends,
-                                 int64_t base_seed,
-                                 const std::string& constraints,
+                                 int64_t base_seed, const std::string& config,
+                                 const std::vector<Realisation>& data,
                                  const fs::path& staging) {
   std::error_code ec;
   std::vector<PlannedRun> plan;
   for (const std::string& b : backends)
-    for (int k = 0; k < req.runs; ++k) {
-      PlannedRun p;
-      p.request.dataset_dir = req.dataset;
-      p.request.backend = b;
-      p.request.config_path = req.config;
-      p.request.has_seed = true;
-      p.request.seed = base_seed + k;
-      p.request.constraints_path = constraints;
-      p.request.threads = 1;
-      const std::string seed = std::to_string(p.request.seed);
-      p.out_dir = (staging / "runs" / b / ("seed-" + seed)).string();
-      p.log_path = (staging / "logs" / (b + "-seed-" + seed + ".log")).string();
-      p.label = b + " seed " + seed;
-      fs::create_directories(fs::path(p.out_dir).parent_path(), ec);
-      plan.push_back(p);
-    }
+    for (const Realisation& r : data)
+      for (int k = 0; k < req.runs; ++k) {
+        PlannedRun p;
+        p.request.dataset_dir = r.dir;
+        p.request.backend = b;
+        p.request.config_path = config;
+        p.request.has_seed = true;
+        p.request.seed = base_seed + k;
+        p.request.constraints_path = r.constraints;
+        p.request.threads = 1;
+        const std::string seed = std::to_string(p.request.seed);
+        const std::string data_dir =
+            r.label.empty() ? "" : "dataset-" + r.label;
+        p.out_dir = (staging / "runs" / b / data_dir / ("seed-" + seed))
+                        .lexically_normal()
+                        .string();
+        p.log_path = (staging / "logs" /
+                      (b + (data_dir.empty() ? "" : "-" + data_dir) + "-seed-" +
+                       seed + ".log"))
+                         .string();
+        p.label = b + (r.label.empty() ? "" : " dataset " + r.label) +
+                  " seed " + seed;
+        fs::create_directories(fs::path(p.out_dir).parent_path(), ec);
+        plan.push_back(p);
+      }
   return plan;
 }
 
@@ -155,7 +251,7 @@ Status RunFailures(const std::vector<PlannedRun>& plan,
 }
 
 // summary.json, summary.csv and report.html from the run directories.
-Status WriteSummaries(const CompareRequest& req, const Manifest& manifest,
+Status WriteSummaries(const std::string& title, const std::string& source,
                       const nlohmann::json& constraints_json,
                       const fs::path& staging, nlohmann::json* summary) {
   std::vector<RunRecord> runs;
@@ -170,8 +266,7 @@ Status WriteSummaries(const CompareRequest& req, const Manifest& manifest,
   if (s.ok())
     s = WriteFileAtomically(
         (staging / "report.html").string(),
-        ReportHtml("auvslam compare: " + manifest.name, req.dataset, runs,
-                   *summary, constraints_json));
+        ReportHtml(title, source, runs, *summary, constraints_json));
   return s;
 }
 
@@ -192,17 +287,58 @@ void PrintSummaryTable(const nlohmann::json& summary) {
   }
 }
 
+int Jobs(const CompareRequest& req) {
+  return req.jobs > 0 ? req.jobs
+                      : static_cast<int>(
+                            std::max(1u, std::thread::hardware_concurrency()));
+}
+
+// The data to compare on: --dataset, or each --dataset-seeds realisation of
+// --scenario (with the overlay), simulated or taken from the cache.
+Status ChooseData(const CompareRequest& req, const ConfigFiles& cfg,
+                  std::vector<Realisation>* data) {
+  if (req.scenario.empty() == req.dataset.empty())
+    return Status::InvalidInput(
+        "give either --dataset DIR or --scenario NAME --dataset-seeds A-B");
+  if (req.scenario.empty()) {
+    if (!req.dataset_seeds.empty() || !req.terrain.empty())
+      return Status::InvalidInput(
+          "--dataset-seeds and --terrain need --scenario");
+    data->push_back({"", req.dataset, ""});
+    return Status::Ok();
+  }
+  if (req.dataset_seeds.empty())
+    return Status::InvalidInput("--scenario needs --dataset-seeds A-B|LIST");
+  RealisationRequest sim;
+  sim.scenario = req.scenario;
+  sim.overlay = cfg.scenario;
+  sim.terrain = req.terrain;
+  sim.cache_dir = req.cache.empty() ? DefaultDatasetCache() : req.cache;
+  sim.jobs = Jobs(req);
+  if (Status s = ParseSeedList(req.dataset_seeds, &sim.seeds); !s.ok())
+    return s;
+  std::vector<std::string> dirs;
+  if (Status s = SimulateRealisations(sim, &dirs); !s.ok()) return s;
+  for (size_t i = 0; i < dirs.size(); ++i)
+    data->push_back({std::to_string(sim.seeds[i]), dirs[i], ""});
+  return Status::Ok();
+}
+
 int RunCompare(const CompareRequest& req) {
   auto fail = [](const Status& st) { return ReportStatus("compare", st); };
-  Manifest manifest;
-  Status s = ReadManifest(req.dataset, &manifest);
-  if (!s.ok()) return fail(s);
-  std::vector<std::string> backends;
-  if (s = ChooseBackends(req, manifest, &backends); !s.ok()) return fail(s);
+  ConfigFiles cfg;
+  Status s = SortConfigs(req, &cfg);
   // The run config: compare reads its seed, frontend and loop_closure
   // sections, each run reads the rest.
   RunConfig rc;
-  if (s = LoadRunConfig(req.config, &rc); !s.ok()) return fail(s);
+  if (s.ok()) s = LoadRunConfig(cfg.run, &rc);
+  std::vector<Realisation> data;
+  if (s.ok()) s = ChooseData(req, cfg, &data);
+  Manifest manifest;
+  if (s.ok()) s = ReadManifest(data.front().dir, &manifest);
+  std::vector<std::string> backends;
+  if (s.ok()) s = ChooseBackends(req, manifest, &backends);
+  if (!s.ok()) return fail(s);
 
   // Everything goes to a staging directory, moved into place at the end
   // (a failure returns before Commit: the staging goes with `output`).
@@ -215,21 +351,24 @@ int RunCompare(const CompareRequest& req) {
   std::error_code ec;
   fs::create_directories(staging / "runs", ec);
   fs::create_directories(staging / "logs", ec);
-  std::string constraints;
   nlohmann::json constraints_json;
-  if (s = PrepareConstraints(req, rc, manifest, staging, &constraints,
-                             &constraints_json);
+  if (s = PrepareAllConstraints(req, rc, staging, &data, &constraints_json);
       !s.ok())
     return fail(s);
   const std::vector<PlannedRun> plan =
-      PlanRuns(req, backends, rc.seed, constraints, staging);
-  const int jobs = req.jobs > 0
-                       ? req.jobs
-                       : std::max(1u, std::thread::hardware_concurrency());
-  if (s = RunFailures(plan, ExecuteRuns(plan, jobs, "compare")); !s.ok())
+      PlanRuns(req, backends, rc.seed, cfg.run, data, staging);
+  if (s = RunFailures(plan, ExecuteRuns(plan, Jobs(req), "compare")); !s.ok())
     return fail(s);
+  const std::string title = req.scenario.empty()
+                                ? "auvslam compare: " + manifest.name
+                                : "auvslam compare: " + req.scenario + ", " +
+                                      std::to_string(data.size()) +
+                                      " realisations (dataset seeds " +
+                                      req.dataset_seeds + ")";
   nlohmann::json summary;
-  if (s = WriteSummaries(req, manifest, constraints_json, staging, &summary);
+  if (s = WriteSummaries(title,
+                         req.scenario.empty() ? req.dataset : req.scenario,
+                         constraints_json, staging, &summary);
       !s.ok())
     return fail(s);
   if (s = output->Commit(); !s.ok()) return fail(s);
@@ -243,8 +382,22 @@ int RunCompare(const CompareRequest& req) {
 
 RunFunction AddCompareCommand(CLI::App* sub) {
   auto req = std::make_shared<CompareRequest>();
-  sub->add_option("--dataset", req->dataset, "Dataset directory (format v1)")
-      ->required();
+  sub->add_option("--dataset", req->dataset, "Dataset directory (format v1)");
+  sub->add_option("--scenario", req->scenario,
+                  "Instead of --dataset: a simulated scenario, one "
+                  "realisation per --dataset-seeds seed (Monte Carlo over "
+                  "data)")
+      ->check(CLI::IsMember(ScenarioNames()));
+  sub->add_option("--dataset-seeds", req->dataset_seeds,
+                  "With --scenario: the realisations' seeds, A-B or a comma "
+                  "list (runs go to runs/BACKEND/dataset-D/seed-K)");
+  sub->add_option("--terrain", req->terrain,
+                  "With --scenario: the seabed DEM, as for simulate");
+  sub->add_option("--dataset-cache", req->cache,
+                  "With --scenario: where realisations are kept, named by "
+                  "their content (default $AUVSLAM_CACHE_DIR, else "
+                  "$XDG_CACHE_HOME/auvslam/datasets, else "
+                  "~/.cache/auvslam/datasets)");
   sub->add_option(
          "--out", req->out,
          "Output directory: summary.csv, summary.json, report.html, runs/")
@@ -257,22 +410,26 @@ RunFunction AddCompareCommand(CLI::App* sub) {
                   "scans or multibeam; ekf-landmarks with landmarks; rbpf-grid "
                   "and rbpf-traj with multibeam)");
   sub->add_option("--runs", req->runs,
-                  "Runs (seeds seed, seed+1, ...) per backend")
+                  "Runs (filter seeds seed, seed+1, ...) per backend and "
+                  "dataset")
       ->check(CLI::Range(1, 10000))
       ->capture_default_str();
-  sub->add_option("--config", req->config,
+  sub->add_option("--config", req->configs,
                   "Run config YAML (seed, frontend, loop_closure, "
-                  "registration, backends.NAME)");
+                  "registration, backends.NAME); with --scenario also a "
+                  "scenario overlay, as for simulate (a file with other "
+                  "top-level keys; at most one of each)");
   sub->add_option("--constraints", req->constraints,
                   "Loop-closure constraints CSV for every backend (default: "
-                  "computed once by the frontend)");
+                  "computed once per dataset by the frontend)");
   sub->add_option(
          "--jobs", req->jobs,
          "Runs in parallel (default: all cores); results do not depend on it")
       ->check(CLI::Range(1, 256));
   sub->footer(
       "Every run is a separate process (its own peak memory); run files stay "
-      "in OUT/runs/BACKEND/seed-K.\n"
+      "in OUT/runs/BACKEND/seed-K (OUT/runs/BACKEND/dataset-D/seed-K with "
+      "--scenario).\n"
       "Nothing is written to OUT unless every run succeeds.");
   return [req]() { return RunCompare(*req); };
 }
