@@ -39,4 +39,5 @@ set_target_properties(auvslam_matcher_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY 
 
 if(BUILD_TESTING)
   auvslam_test(constraint_scoring_test auvslam_tools)
+  auvslam_test(dataset_cache_test auvslam_tools)
 endif()
