@@ -37,6 +37,12 @@ enum Substream : uint64_t {
   kRngIce,
   kRngDvlGm,
   kRngAttitudeGm,
+  kRngDvlMission,
+  kRngAttitudeMission,
+  kRngDepthMission,
+  kRngMultibeamMission,
+  kRngUsblOutlier,
+  kRngLblMultipath,
 };
 
 // First-order Gauss-Markov process x' = -x / tau + w, sampled exactly at
@@ -222,6 +228,82 @@ Status ForEachSample(double rate_hz, double duration_s, F&& f) {
   return Status::Ok();
 }
 
+// The per-mission draws, one substream per sensor; every value is drawn
+// whatever its std, so the draws do not depend on which errors are on.
+void DrawDvlErrors(const DvlOptions& o, uint64_t seed, MissionErrors* e) {
+  Rng rng = Rng::Substream(seed, kRngDvlMission);
+  e->dvl_scale_factor = o.scale_factor + rng.Gaussian(0, o.scale_factor_std);
+  for (int i = 0; i < 3; ++i)
+    e->dvl_misalignment_rad[i] =
+        (o.misalignment_rpy_deg[i] + rng.Gaussian(0, o.misalignment_std_deg)) *
+        kDeg;
+}
+void DrawAttitudeErrors(const AttitudeOptions& o, uint64_t seed,
+                        MissionErrors* e) {
+  Rng rng = Rng::Substream(seed, kRngAttitudeMission);
+  e->heading_bias_rad =
+      (o.heading_bias_deg + rng.Gaussian(0, o.heading_bias_std_deg)) * kDeg;
+  const double fixed[5] = {o.deviation_a_deg, o.deviation_b_deg,
+                           o.deviation_c_deg, o.deviation_d_deg,
+                           o.deviation_e_deg};
+  e->deviation_rad[0] = fixed[0] * kDeg;
+  for (int i = 1; i < 5; ++i)
+    e->deviation_rad[i] =
+        (fixed[i] + rng.Gaussian(0, o.deviation_std_deg)) * kDeg;
+}
+double DrawDepthBias(const DepthOptions& o, uint64_t seed) {
+  Rng rng = Rng::Substream(seed, kRngDepthMission);
+  return o.bias_m + rng.Gaussian(0, o.bias_std_m);
+}
+double DrawSoundSpeedError(const MultibeamOptions& o, uint64_t seed) {
+  Rng rng = Rng::Substream(seed, kRngMultibeamMission);
+  return o.sound_speed_error + rng.Gaussian(0, o.sound_speed_error_std);
+}
+
+// The time a sensor with `offset_s` samples for its record stamped t:
+// t - offset, within the mission; exactly t without an offset.
+double SensedTime(const Truth& truth, double t, double offset_s) {
+  if (offset_s == 0) return t;
+  return std::clamp(t - offset_s, 0.0, truth.duration_s);
+}
+
+}  // namespace
+
+MissionErrors DrawMissionErrors(const SensorOptions& o, uint64_t seed) {
+  MissionErrors e;
+  DrawDvlErrors(o.dvl, seed, &e);
+  DrawAttitudeErrors(o.attitude, seed, &e);
+  e.depth_bias_m = DrawDepthBias(o.depth, seed);
+  e.sound_speed_error = DrawSoundSpeedError(o.multibeam, seed);
+  return e;
+}
+
+double CompassDeviation(const double d[5], double yaw_rad) {
+  return d[0] + d[1] * std::sin(yaw_rad) + d[2] * std::cos(yaw_rad) +
+         d[3] * std::sin(2 * yaw_rad) + d[4] * std::cos(2 * yaw_rad);
+}
+
+double StraightLineDriftBudget(const SensorOptions& o) {
+  auto sq = [](double x) { return x * x; };
+  const DvlOptions& d = o.dvl;
+  const AttitudeOptions& a = o.attitude;
+  const double scale2 = sq(d.scale_factor) + sq(d.scale_factor_std);
+  const double misalignment2 =
+      sq(d.misalignment_rpy_deg.z() * kDeg) + sq(d.misalignment_std_deg * kDeg);
+  const double deviation2_deg =
+      (sq(a.deviation_b_deg) + sq(a.deviation_c_deg) + sq(a.deviation_d_deg) +
+       sq(a.deviation_e_deg)) /
+          2 +
+      2 * sq(a.deviation_std_deg);
+  const double heading2 =
+      (sq(a.heading_bias_deg + a.deviation_a_deg) + sq(a.heading_bias_std_deg) +
+       deviation2_deg + sq(a.heading_gm_std_deg)) *
+      kDeg * kDeg;
+  return std::sqrt(scale2 + misalignment2 + heading2);
+}
+
+namespace {
+
 Status WriteGroundTruth(const Truth& truth, double rate, DatasetWriter* w) {
   return ForEachSample(rate, truth.duration_s, [&](double t) {
     const Pose3 x = truth.pose(t);
@@ -235,6 +317,8 @@ Status WriteGroundTruth(const Truth& truth, double rate, DatasetWriter* w) {
 
 Status WriteAttitude(const Truth& truth, const AttitudeOptions& o,
                      uint64_t seed, DatasetWriter* w) {
+  MissionErrors mission;
+  DrawAttitudeErrors(o, seed, &mission);
   Rng rng = Rng::Substream(seed, kRngAttitude);
   const double srp = o.roll_pitch_std_deg * kDeg, sh = o.heading_std_deg * kDeg;
   Rng slow_rng = Rng::Substream(seed, kRngAttitudeGm);
@@ -245,18 +329,21 @@ Status WriteAttitude(const Truth& truth, const AttitudeOptions& o,
   GaussMarkov heading_gm(o.heading_gm_std_deg * kDeg, o.heading_gm_tau_s,
                          slow_rng);
   return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
-    const Pose3 x = truth.pose(t);
+    const double ts = SensedTime(truth, t, o.time_offset_s);
+    const Pose3 x = truth.pose(ts);
     AttitudeRecord a;
     a.t = Time::FromSeconds(t);
     a.roll_rad = x.roll + rng.Gaussian(0, srp);
     a.pitch_rad = x.pitch + rng.Gaussian(0, srp);
-    a.yaw_rad = WrapAngle(x.yaw + o.heading_bias_deg * kDeg + heading_gm.At(t) +
-                          gyro_bias_radps * t + rng.Gaussian(0, sh));
+    a.yaw_rad =
+        WrapAngle(x.yaw + mission.heading_bias_rad +
+                  CompassDeviation(mission.deviation_rad, x.yaw) +
+                  heading_gm.At(t) + gyro_bias_radps * t + rng.Gaussian(0, sh));
     const double sr = o.rate_std_degps * kDeg;
     a.rate_body_radps =
-        BodyRates(truth, t) + Eigen::Vector3d(rng.Gaussian(0, sr),
-                                              rng.Gaussian(0, sr),
-                                              rng.Gaussian(0, sr));
+        BodyRates(truth, ts) + Eigen::Vector3d(rng.Gaussian(0, sr),
+                                               rng.Gaussian(0, sr),
+                                               rng.Gaussian(0, sr));
     a.rate_body_radps.z() += gyro_bias_radps;
     a.std_rad = Eigen::Vector3d(srp, srp, sh);
     a.rate_std_radps = sr;
@@ -267,10 +354,11 @@ Status WriteAttitude(const Truth& truth, const AttitudeOptions& o,
 Status WriteDepth(const Truth& truth, const DepthOptions& o, uint64_t seed,
                   DatasetWriter* w) {
   Rng rng = Rng::Substream(seed, kRngDepth);
+  const double bias_m = DrawDepthBias(o, seed);
   return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
-    return w->Write(DepthRecord{Time::FromSeconds(t),
-                                truth.pose(t).p.z() + rng.Gaussian(0, o.std_m),
-                                o.std_m});
+    return w->Write(DepthRecord{
+        Time::FromSeconds(t),
+        truth.pose(t).p.z() + bias_m + rng.Gaussian(0, o.std_m), o.std_m});
   });
 }
 
@@ -283,9 +371,20 @@ Status WriteDvl(const Truth& truth, const DvlOptions& o, uint64_t seed,
   GaussMarkov gm[3] = {{o.gm_std_mps, o.gm_tau_s, axis_rng(0)},
                        {o.gm_std_mps, o.gm_tau_s, axis_rng(1)},
                        {o.gm_std_mps, o.gm_tau_s, axis_rng(2)}};
+  MissionErrors mission;
+  DrawDvlErrors(o, seed, &mission);
+  const double s = mission.dvl_scale_factor;
+  const Eigen::Vector3d& mis = mission.dvl_misalignment_rad;
+  // Scale factor and misalignment; exactly the identity when both are 0.
+  const bool distort = s != 0 || mis.squaredNorm() > 0;
+  const Eigen::Matrix3d R_mis_t =
+      QuaternionFromRollPitchYaw(mis.x(), mis.y(), mis.z())
+          .toRotationMatrix()
+          .transpose();
   return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
     Eigen::Vector3d v;
-    const bool lock = truth.dvl_velocity(t, &v);
+    const bool lock =
+        truth.dvl_velocity(SensedTime(truth, t, o.time_offset_s), &v);
     DvlRecord d;
     d.t = Time::FromSeconds(t);
     const double sigma = o.std_fraction * v.norm() + o.std_floor_mps;
@@ -295,10 +394,60 @@ Status WriteDvl(const Truth& truth, const DvlOptions& o, uint64_t seed,
     const bool dropped = rng.Uniform() < o.dropout_prob;
     d.valid = lock && !dropped;
     const Eigen::Vector3d slow(gm[0].At(t), gm[1].At(t), gm[2].At(t));
-    d.velocity_body_mps = d.valid
-                              ? Eigen::Vector3d(v + o.bias_mps + slow + noise)
-                              : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d v_dvl =
+        distort ? Eigen::Vector3d((1 + s) * (R_mis_t * v)) : v;
+    d.velocity_body_mps =
+        d.valid ? Eigen::Vector3d(v_dvl + o.bias_mps + slow + noise)
+                : Eigen::Vector3d::Zero();
     return w->Write(d);
+  });
+}
+
+// USBL fixes: N(0, (fraction x slant range)^2) per axis, plus the outliers
+// of their own substream; the covariance is the nominal one.
+Status WriteUsbl(const Truth& truth, const FixOptions& o,
+                 const Eigen::Vector3d& ship, uint64_t seed, DatasetWriter* w) {
+  Rng rng = Rng::Substream(seed, kRngUsbl);
+  Rng outlier_rng = Rng::Substream(seed, kRngUsblOutlier);
+  return ForEachSample(o.usbl_rate_hz, truth.duration_s, [&](double t) {
+    const Eigen::Vector3d p = truth.pose(t).p;
+    const double sigma = o.usbl_std_fraction * (p - ship).norm();
+    PositionFixRecord f;
+    f.t = Time::FromSeconds(t);
+    f.source = PositionFixRecord::Source::kUsbl;
+    f.position_m =
+        p + Eigen::Vector3d(rng.Gaussian(0, sigma), rng.Gaussian(0, sigma),
+                            rng.Gaussian(0, sigma));
+    const bool outlier = outlier_rng.Uniform() < o.usbl_outlier_prob;
+    const double so = o.usbl_outlier_std_m;
+    const Eigen::Vector3d jump(outlier_rng.Gaussian(0, so),
+                               outlier_rng.Gaussian(0, so),
+                               outlier_rng.Gaussian(0, so));
+    if (outlier) f.position_m += jump;
+    f.covariance_m2 = Eigen::Matrix3d::Identity() * sigma * sigma;
+    return w->Write(f);
+  });
+}
+
+// LBL ranges to every beacon: N(0, lbl_std_m^2), plus the multipath
+// lengthening of its own substream; the std is the nominal one.
+Status WriteLbl(const Truth& truth, const FixOptions& o,
+                const std::vector<Beacon>& beacons, uint64_t seed,
+                DatasetWriter* w) {
+  Rng rng = Rng::Substream(seed, kRngLbl);
+  Rng multipath_rng = Rng::Substream(seed, kRngLblMultipath);
+  return ForEachSample(o.lbl_rate_hz, truth.duration_s, [&](double t) {
+    const Eigen::Vector3d p = truth.pose(t).p;
+    for (const Beacon& b : beacons) {
+      double range = (b.position_m - p).norm() + rng.Gaussian(0, o.lbl_std_m);
+      const bool multipath = multipath_rng.Uniform() < o.lbl_multipath_prob;
+      const double extra = multipath_rng.Uniform(0, o.lbl_multipath_max_m);
+      if (multipath) range += extra;
+      Status st = w->Write(LblRangeRecord{Time::FromSeconds(t), b.id,
+                                          std::max(0.0, range), o.lbl_std_m});
+      if (!st.ok()) return st;
+    }
+    return Status::Ok();
   });
 }
 
@@ -320,37 +469,9 @@ Status WriteFixes(const Truth& truth, const FixOptions& o,
     if (s = w->Write(f); !s.ok()) return s;
   }
   if (o.usbl) {
-    Rng rng = Rng::Substream(seed, kRngUsbl);
-    s = ForEachSample(o.usbl_rate_hz, truth.duration_s, [&](double t) {
-      const Eigen::Vector3d p = truth.pose(t).p;
-      const double sigma = o.usbl_std_fraction * (p - ship).norm();
-      PositionFixRecord f;
-      f.t = Time::FromSeconds(t);
-      f.source = PositionFixRecord::Source::kUsbl;
-      f.position_m =
-          p + Eigen::Vector3d(rng.Gaussian(0, sigma), rng.Gaussian(0, sigma),
-                              rng.Gaussian(0, sigma));
-      f.covariance_m2 = Eigen::Matrix3d::Identity() * sigma * sigma;
-      return w->Write(f);
-    });
-    if (!s.ok()) return s;
+    if (s = WriteUsbl(truth, o, ship, seed, w); !s.ok()) return s;
   }
-  if (o.lbl) {
-    Rng rng = Rng::Substream(seed, kRngLbl);
-    s = ForEachSample(o.lbl_rate_hz, truth.duration_s, [&](double t) {
-      const Eigen::Vector3d p = truth.pose(t).p;
-      for (const Beacon& b : beacons) {
-        Status st = w->Write(LblRangeRecord{
-            Time::FromSeconds(t), b.id,
-            std::max(0.0,
-                     (b.position_m - p).norm() + rng.Gaussian(0, o.lbl_std_m)),
-            o.lbl_std_m});
-        if (!st.ok()) return st;
-      }
-      return Status::Ok();
-    });
-    if (!s.ok()) return s;
-  }
+  if (o.lbl) return WriteLbl(truth, o, beacons, seed, w);
   return Status::Ok();
 }
 
@@ -377,6 +498,7 @@ Status WriteMultibeam(const Truth& truth, const MultibeamOptions& o,
                       uint64_t seed, DatasetWriter* w,
                       const ProgressFn& progress) {
   Rng rng = Rng::Substream(seed, kRngMultibeam);
+  const double range_scale = 1.0 + DrawSoundSpeedError(o, seed);
   const long total = static_cast<long>(truth.duration_s * o.rate_hz) + 1;
   long done = 0;
   return ForEachSample(o.rate_hz, truth.duration_s, [&](double t) {
@@ -414,8 +536,9 @@ Status WriteMultibeam(const Truth& truth, const MultibeamOptions& o,
         b.quality = 0.0f;
         continue;
       }
-      double measured = r * (1.0 + o.range_std_fraction * g);
-      if (u_out < o.outlier_prob) measured = r * u_scale;
+      const double r_sound = r * range_scale;  // the sound-speed error
+      double measured = r_sound * (1.0 + o.range_std_fraction * g);
+      if (u_out < o.outlier_prob) measured = r_sound * u_scale;
       b.range_m = static_cast<float>(std::max(0.0, measured));
       b.quality = 1.0f;
     }
@@ -540,6 +663,40 @@ std::vector<Beacon> MakeBeacons(
   return b;
 }
 
+// The error-model options: stds >= 0, probabilities in [0, 1], scale
+// factors > -1 (a positive measured speed or range), finite offsets.
+Status CheckErrorModelOptions(const SensorOptions& o,
+                              const std::string& where) {
+  auto bad = [&](const std::string& what) {
+    return Status::InvalidInput(where + ": " + what);
+  };
+  const DvlOptions& d = o.dvl;
+  const AttitudeOptions& a = o.attitude;
+  const MultibeamOptions& m = o.multibeam;
+  const FixOptions& f = o.fixes;
+  if (!(d.scale_factor_std >= 0) || !(d.misalignment_std_deg >= 0) ||
+      !(a.heading_bias_std_deg >= 0) || !(a.deviation_std_deg >= 0) ||
+      !(o.depth.bias_std_m >= 0) || !(m.sound_speed_error_std >= 0) ||
+      !(f.usbl_outlier_std_m >= 0) || !(f.lbl_multipath_max_m >= 0))
+    return bad(
+        "the per-mission stds (scale_factor_std, misalignment_std_deg, "
+        "heading_bias_std_deg, deviation_std_deg, bias_std_m, "
+        "sound_speed_error_std), usbl_outlier_std_m and lbl_multipath_max_m "
+        "must be >= 0");
+  auto probability = [](double p) { return p >= 0 && p <= 1; };
+  if (!probability(f.usbl_outlier_prob) || !probability(f.lbl_multipath_prob))
+    return bad(
+        "sensors.fixes.usbl_outlier_prob and lbl_multipath_prob must be in "
+        "[0, 1]");
+  if (!(d.scale_factor > -1) || !(m.sound_speed_error > -1))
+    return bad(
+        "sensors.dvl.scale_factor and sensors.multibeam.sound_speed_error "
+        "must be > -1");
+  if (!std::isfinite(d.time_offset_s) || !std::isfinite(a.time_offset_s))
+    return bad("sensor time_offset_s must be finite");
+  return Status::Ok();
+}
+
 Status CheckSensorOptions(const SensorOptions& o, const std::string& where) {
   auto bad = [&](const std::string& what) {
     return Status::InvalidInput(where + ": " + what);
@@ -567,7 +724,7 @@ Status CheckSensorOptions(const SensorOptions& o, const std::string& where) {
     return bad("sensors.multibeam.fan_deg must be in (0, 179)");
   if (o.fixes.lbl_beacons_m.size() % 3 != 0)
     return bad("sensors.fixes.lbl_beacons_m needs x, y, z triples");
-  return Status::Ok();
+  return CheckErrorModelOptions(o, where);
 }
 
 Status CheckMission(const LawnmowerOptions& m, const std::string& where) {

@@ -46,6 +46,27 @@ struct DvlOptions {
   double gm_tau_s = 300.0;
   double max_range_m = 200.0;  // bottom (or ice) lock range
   double dropout_prob = 0.0;   // per sample, valid = 0
+  // Scale-factor error s (a fraction; the sound-speed and beam-angle errors
+  // of the transducer): measured velocity = (1 + s) v, so dead reckoning on
+  // a straight line errs along track by s x distance. s = scale_factor +
+  // N(0, scale_factor_std^2), drawn once per mission. Both 0 by default.
+  double scale_factor = 0.0;
+  double scale_factor_std = 0.0;
+  // DVL-to-attitude misalignment: the DVL frame is the body frame rotated by
+  // R_mis = R(roll, pitch, yaw) (deg, the convention of the attitude
+  // records), each angle the fixed one plus N(0, misalignment_std_deg^2)
+  // drawn once per mission; the DVL reports R_mis^T v. A yaw misalignment
+  // delta turns the dead-reckoned track by -delta: on a straight line the
+  // cross-track (starboard) error is -sin(delta) x distance and the
+  // along-track one (cos(delta) - 1) x distance. 0 by default (a perfectly
+  // calibrated mounting).
+  Eigen::Vector3d misalignment_rpy_deg = Eigen::Vector3d::Zero();
+  double misalignment_std_deg = 0.0;
+  // Sensor time offset (s; may be negative): the record stamped t carries
+  // the velocity (and the bottom lock) at t - time_offset_s, held at the
+  // first / last value outside the mission. 0 by default (synchronised
+  // clocks).
+  double time_offset_s = 0.0;
   template <class B>
   void Bind(B& b) {
     b.Field("rate_hz", &rate_hz);
@@ -56,6 +77,11 @@ struct DvlOptions {
     b.Field("gm_tau_s", &gm_tau_s);
     b.Field("max_range_m", &max_range_m);
     b.Field("dropout_prob", &dropout_prob);
+    b.Field("scale_factor", &scale_factor);
+    b.Field("scale_factor_std", &scale_factor_std);
+    b.Field("misalignment_rpy_deg", &misalignment_rpy_deg);
+    b.Field("misalignment_std_deg", &misalignment_std_deg);
+    b.Field("time_offset_s", &time_offset_s);
   }
 };
 
@@ -75,6 +101,35 @@ struct AttitudeOptions {
   // aligned at the start, drifts by b * t. Not in the reported stds. 0: none.
   double gyro_bias_std_degph = 0.0;
   double rate_std_degps = 0.02;  // gyro noise on each body rate
+  // Per-mission heading bias: N(0, heading_bias_std_deg^2) drawn once per
+  // mission, added to heading_bias_deg (the residual of a compass
+  // calibration or a FOG's north-seeking alignment). 0 by default.
+  double heading_bias_std_deg = 0.0;
+  // Heading-dependent magnetic-compass deviation (the classic coefficients
+  // A..E of Bowditch, The American Practical Navigator, magnetic compass
+  // adjustment): measured - true heading =
+  //   A + B sin(psi) + C cos(psi) + D sin(2 psi) + E cos(2 psi),
+  // psi the TRUE heading (the vehicle's own magnetic field turns with it).
+  // Sign: measured minus true, so a navigator's easterly deviation
+  // (magnetic = compass + deviation) is negative here. Each coefficient is
+  // the fixed deviation_X_deg; B..E also get N(0, deviation_std_deg^2)
+  // drawn once per mission (A's random part is heading_bias_std_deg), so
+  // the drawn deviation's RMS over all headings is sqrt(2) deviation_std_deg.
+  // Unlike a constant bias, the B and C terms do not cancel on reciprocal
+  // lines: C cos(psi) is +C heading north and -C heading south, and both
+  // displace the track to the same side. All 0 by default (a gyro or FOG).
+  double deviation_a_deg = 0.0;
+  double deviation_b_deg = 0.0;  // sin(psi)
+  double deviation_c_deg = 0.0;  // cos(psi)
+  double deviation_d_deg = 0.0;  // sin(2 psi)
+  double deviation_e_deg = 0.0;  // cos(2 psi)
+  double deviation_std_deg = 0.0;
+  // Sensor time offset (s; may be negative): the record stamped t carries
+  // the attitude and body rates at t - time_offset_s (held at the first /
+  // last value outside the mission); in a turn at rate r the recorded
+  // heading lags by r x time_offset_s. The slowly varying errors and the
+  // gyro-bias drift run on the record time. 0 by default.
+  double time_offset_s = 0.0;
   template <class B>
   void Bind(B& b) {
     b.Field("rate_std_degps", &rate_std_degps);
@@ -85,16 +140,31 @@ struct AttitudeOptions {
     b.Field("heading_gm_std_deg", &heading_gm_std_deg);
     b.Field("heading_gm_tau_s", &heading_gm_tau_s);
     b.Field("gyro_bias_std_degph", &gyro_bias_std_degph);
+    b.Field("heading_bias_std_deg", &heading_bias_std_deg);
+    b.Field("deviation_a_deg", &deviation_a_deg);
+    b.Field("deviation_b_deg", &deviation_b_deg);
+    b.Field("deviation_c_deg", &deviation_c_deg);
+    b.Field("deviation_d_deg", &deviation_d_deg);
+    b.Field("deviation_e_deg", &deviation_e_deg);
+    b.Field("deviation_std_deg", &deviation_std_deg);
+    b.Field("time_offset_s", &time_offset_s);
   }
 };
 
 struct DepthOptions {
   double rate_hz = 1.0;
   double std_m = 0.05;
+  // Constant depth-sensor bias (m, positive = reads deeper): bias_m plus
+  // N(0, bias_std_m^2) drawn once per mission (pressure-sensor offset,
+  // atmospheric pressure and water-density errors). 0 by default.
+  double bias_m = 0.0;
+  double bias_std_m = 0.0;
   template <class B>
   void Bind(B& b) {
     b.Field("rate_hz", &rate_hz);
     b.Field("std_m", &std_m);
+    b.Field("bias_m", &bias_m);
+    b.Field("bias_std_m", &bias_std_m);
   }
 };
 
@@ -113,6 +183,13 @@ struct MultibeamOptions {
   // dropouts.
   bool trim_swath = false;
   double swath_overlap_m = 11.5;
+  // Sound-speed error e (a fraction of the true mean sound speed): every
+  // range, noise and outliers included, scales by (1 + e); e =
+  // sound_speed_error + N(0, sound_speed_error_std^2) drawn once per
+  // mission. Only the range is modelled: the refraction of the beam angles
+  // by a wrong sound-speed profile is not. 0 by default.
+  double sound_speed_error = 0.0;
+  double sound_speed_error_std = 0.0;
   template <class B>
   void Bind(B& b) {
     b.Field("enabled", &enabled);
@@ -125,6 +202,8 @@ struct MultibeamOptions {
     b.Field("max_range_m", &max_range_m);
     b.Field("trim_swath", &trim_swath);
     b.Field("swath_overlap_m", &swath_overlap_m);
+    b.Field("sound_speed_error", &sound_speed_error);
+    b.Field("sound_speed_error_std", &sound_speed_error_std);
   }
 };
 
@@ -142,6 +221,17 @@ struct FixOptions {
   std::vector<double> lbl_beacons_m;
   bool gps_initial_fix = true;  // one GPS fix at t = 0 (before the dive)
   double gps_std_m = 2.0;
+  // USBL outliers (acoustic multipath, wrong bearing): with probability
+  // usbl_outlier_prob per fix, the position is displaced further by
+  // N(0, usbl_outlier_std_m^2) on each axis, in metres whatever the range.
+  // LBL multipath: with probability lbl_multipath_prob per range, the range
+  // is lengthened by U(0, lbl_multipath_max_m) (a reflected path is always
+  // longer). The reported covariance / std stays the nominal one: the
+  // estimator is not told. All 0 by default.
+  double usbl_outlier_prob = 0.0;
+  double usbl_outlier_std_m = 0.0;
+  double lbl_multipath_prob = 0.0;
+  double lbl_multipath_max_m = 0.0;
   template <class B>
   void Bind(B& b) {
     b.Field("usbl", &usbl);
@@ -155,6 +245,10 @@ struct FixOptions {
     b.Field("lbl_beacons_m", &lbl_beacons_m);
     b.Field("gps_initial_fix", &gps_initial_fix);
     b.Field("gps_std_m", &gps_std_m);
+    b.Field("usbl_outlier_prob", &usbl_outlier_prob);
+    b.Field("usbl_outlier_std_m", &usbl_outlier_std_m);
+    b.Field("lbl_multipath_prob", &lbl_multipath_prob);
+    b.Field("lbl_multipath_max_m", &lbl_multipath_max_m);
   }
 };
 
@@ -175,6 +269,41 @@ struct SensorOptions {
     b.Section("fixes", [&] { fixes.Bind(b); });
   }
 };
+
+// The constant errors of one mission: the fixed parts of the options plus
+// the per-mission draws from `seed`, each sensor from its own random
+// substream (so that enabling one error never changes another's draw, and
+// a std of 0 gives exactly the fixed part). What the sensor writers apply.
+struct MissionErrors {
+  double dvl_scale_factor = 0;  // s: measured velocity = (1 + s) v
+  Eigen::Vector3d dvl_misalignment_rad = Eigen::Vector3d::Zero();  // r, p, y
+  double heading_bias_rad = 0;  // heading_bias_deg + the drawn bias
+  // Compass-deviation coefficients A, B, C, D, E (rad), drawn part included.
+  double deviation_rad[5] = {0, 0, 0, 0, 0};
+  double depth_bias_m = 0;
+  double sound_speed_error = 0;  // e: ranges scale by 1 + e
+};
+MissionErrors DrawMissionErrors(const SensorOptions& o, uint64_t seed);
+
+// Heading error (rad, measured - true) of the compass-deviation
+// coefficients `deviation_rad` (A..E) at the true heading `yaw_rad`.
+double CompassDeviation(const double deviation_rad[5], double yaw_rad);
+
+// The straight-line drift rate (a fraction of the distance travelled) the
+// constant and slowly varying errors predict, 1 sigma: the RSS of
+//   the DVL scale factor   sqrt(scale_factor^2 + scale_factor_std^2),
+//   the yaw misalignment   sqrt(misalignment_yaw^2 + misalignment_std^2),
+//   the heading error      sqrt((bias + A)^2 + bias_std^2
+//                               + (B^2 + C^2 + D^2 + E^2) / 2
+//                               + 2 deviation_std^2 + heading_gm_std^2)
+// (angles in rad; the deviation's mean square over all headings). Not
+// included: velocity biases and the DVL Gauss-Markov error (their drift
+// rate depends on the speed), the gyro bias (its drift grows with time),
+// and white noise (it averages out). The Gauss-Markov heading error counts
+// in full, as over a line shorter than its correlation time; on longer
+// lines it partly averages out, and on reciprocal lines a constant heading
+// bias cancels in the end position (not in the map).
+double StraightLineDriftBudget(const SensorOptions& o);
 
 // A lawnmower plan: `lines` parallel tracklines along x, `line_spacing_m`
 // apart, then optional cross lines along y over all of them.
