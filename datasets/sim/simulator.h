@@ -106,8 +106,8 @@ struct AttitudeOptions {
   // calibration or a FOG's north-seeking alignment). 0 by default.
   double heading_bias_std_deg = 0.0;
   // Heading-dependent magnetic-compass deviation (the classic coefficients
-  // A..E of Bowditch, The American Practical Navigator, magnetic compass
-  // adjustment): measured - true heading =
+  // A..E, Bowditch 2002, magnetic compass adjustment): measured - true
+  // heading =
   //   A + B sin(psi) + C cos(psi) + D sin(2 psi) + E cos(2 psi),
   // psi the TRUE heading (the vehicle's own magnetic field turns with it).
   // Sign: measured minus true, so a navigator's easterly deviation
