@@ -646,7 +646,7 @@ TEST(NavigationErrors, CompassDeviationFollowsTheTrueHeading) {
 
 // On reciprocal lawnmower lines a constant heading error displaces the two
 // lines to opposite sides (its effect cancels), the C cos(psi) deviation to
-// the same side: +C heading north, -C heading south, both to starboard.
+// the same side: +C heading north, -C heading south, both east (+y).
 TEST(NavigationErrors, CosineDeviationAddsUpOnReciprocalLines) {
   const double c = 1.0 * kDegree;
   const std::string out = Tmp("reciprocal");
