@@ -114,11 +114,13 @@ TEST(SourceRules, BackendsNeverIncludeEachOther) {
 // The simulator writes datasets; nothing a run uses may depend on it
 // (a backend cannot tell simulated from real data). Tests may build worlds
 // with it, and `auvslam simulate` runs it.
-TEST(SourceRules, OnlyTestsAndTheSimulateCommandIncludeTheSimulator) {
+// The simulator is a dataset source like the importers: only `simulate` and
+// the realisation cache of `compare --scenario` run it.
+TEST(SourceRules, OnlyTestsAndTheSimulatingCommandsIncludeTheSimulator) {
   std::vector<std::string> bad;
   for (const Source& s : ReadSources()) {
     if (IsTest(s.path) || s.path.rfind("datasets/sim/", 0) == 0 ||
-        s.path == "tools/cmd_simulate.cc")
+        s.path == "tools/cmd_simulate.cc" || s.path == "tools/dataset_cache.cc")
       continue;
     for (const Include& inc : ProjectIncludes(s.text))
       if (inc.target.rfind("datasets/sim/", 0) == 0)

@@ -16,7 +16,6 @@
 #include <thread>
 
 #include "datasets/dataset.h"
-#include "datasets/sim/simulator.h"
 #include "datasets/yaml_config.h"
 #include "frontend/constraints_io.h"
 #include "frontend/loop_closure.h"
@@ -387,7 +386,7 @@ RunFunction AddCompareCommand(CLI::App* sub) {
                   "Instead of --dataset: a simulated scenario, one "
                   "realisation per --dataset-seeds seed (Monte Carlo over "
                   "data)")
-      ->check(CLI::IsMember(ScenarioNames()));
+      ->check(CLI::IsMember(SimulatedScenarios()));
   sub->add_option("--dataset-seeds", req->dataset_seeds,
                   "With --scenario: the realisations' seeds, A-B or a comma "
                   "list (runs go to runs/BACKEND/dataset-D/seed-K)");

@@ -56,6 +56,8 @@ Status Fingerprint(const RealisationRequest& req, uint64_t* h) {
 
 }  // namespace
 
+const std::vector<std::string>& SimulatedScenarios() { return ScenarioNames(); }
+
 Status ParseSeedList(const std::string& text, std::vector<int64_t>* seeds) {
   seeds->clear();
   auto bad = [&] {

@@ -16,6 +16,9 @@
 
 namespace auvslam {
 
+// The scenarios that can be simulated (for --scenario's choices).
+const std::vector<std::string>& SimulatedScenarios();
+
 // "A-B" (A <= B) or a comma list "1,4,9" of non-negative seeds, no
 // repeats, at most 10 000; error naming --dataset-seeds otherwise.
 Status ParseSeedList(const std::string& text, std::vector<int64_t>* seeds);

@@ -6,6 +6,7 @@
 
 #include "datasets/config_binder.h"
 #include "datasets/dataset.h"
+#include "datasets/number_format.h"
 #include "datasets/random.h"
 #include "datasets/se2.h"
 #include "datasets/se3.h"
@@ -641,8 +642,14 @@ StreamInfo Stream(StreamKind k,
   return s;
 }
 
+// The sensor streams, and in the metadata the straight-line drift budget
+// of the navigation errors (`drift_budget_pct`, % of distance travelled,
+// StraightLineDriftBudget) so that a benchmark can set a run's drift
+// against it.
 void AddSensorStreams(const SensorOptions& o, bool multibeam,
                       const Eigen::Vector3d& mb_rpy, Manifest* m) {
+  m->metadata["drift_budget_pct"] =
+      FormatDouble(100 * StraightLineDriftBudget(o));
   m->streams.push_back(Stream(StreamKind::kGroundTruth));
   m->streams.push_back(Stream(StreamKind::kAttitude));
   m->streams.push_back(Stream(StreamKind::kDepth));
@@ -964,7 +971,8 @@ Status RunBathySurvey(const BathySurveyOptions& o, const SimulationRequest& req,
 // pitch to 0.1 deg, and LBL fixes every 10 s accurate to about 4 m. The
 // paper's mission lasted 11 h; four passes of the 140 m x 125 m plan at
 // 0.5 m/s take about 3.4 h (the speed, the 20 m altitude, the seabed depth,
-// the relief and the per-range LBL noise are assumed, not in the paper).
+// the relief, the per-range LBL noise and multipath are assumed, not in the
+// paper).
 BathySurveyOptions TagSurveyDefaults() {
   BathySurveyOptions o;
   o.altitude_m = 20;
@@ -987,6 +995,10 @@ BathySurveyOptions TagSurveyDefaults() {
   o.sensors.fixes.lbl = true;
   o.sensors.fixes.lbl_rate_hz = 0.1;
   o.sensors.fixes.lbl_std_m = 4.0;
+  // LBL over a vent field "may suffer from multipath" (Barkby et al. 2012
+  // §1): 5 % of the ranges lengthened by up to 20 m (assumed).
+  o.sensors.fixes.lbl_multipath_prob = 0.05;
+  o.sensors.fixes.lbl_multipath_max_m = 20;
   return o;
 }
 
@@ -996,7 +1008,7 @@ BathySurveyOptions TagSurveyDefaults() {
 // 3 m deep, a 120-beam, 120 deg multibeam whose range noise is modelled as
 // 1.5 %, a 1200 kHz DVL (the default 0.3 % noise) and USBL fixes from a
 // support ship. The 200 m x 160 m grid, the 0.5 m/s speed, the 80 m depth,
-// the relief and the USBL rate are assumed (not in the paper).
+// the relief, the USBL rate and outliers are assumed (not in the paper).
 BathySurveyOptions ButtsSurveyDefaults() {
   BathySurveyOptions o;
   o.altitude_m = 20;
@@ -1016,6 +1028,10 @@ BathySurveyOptions ButtsSurveyDefaults() {
   o.sensors.multibeam.rate_hz = 2;
   o.sensors.fixes.usbl = true;
   o.sensors.fixes.usbl_rate_hz = 0.1;
+  // 2 % of the fixes off by a further 5 m per axis (assumed: USBL fixes
+  // relayed from a moving ship have occasional gross errors).
+  o.sensors.fixes.usbl_outlier_prob = 0.02;
+  o.sensors.fixes.usbl_outlier_std_m = 5;
   return o;
 }
 

@@ -39,6 +39,11 @@ sensors:
     gm_tau_s: 300
     max_range_m: 200
     dropout_prob: 0
+    scale_factor: 0
+    scale_factor_std: 0
+    misalignment_rpy_deg: [0, 0, 0]
+    misalignment_std_deg: 0
+    time_offset_s: 0
   attitude:
     rate_std_degps: 0.02
     rate_hz: 20
@@ -48,9 +53,19 @@ sensors:
     heading_gm_std_deg: 0
     heading_gm_tau_s: 300
     gyro_bias_std_degph: 0
+    heading_bias_std_deg: 0
+    deviation_a_deg: 0
+    deviation_b_deg: 0
+    deviation_c_deg: 0
+    deviation_d_deg: 0
+    deviation_e_deg: 0
+    deviation_std_deg: 0
+    time_offset_s: 0
   depth:
     rate_hz: 1
     std_m: 0.05
+    bias_m: 0
+    bias_std_m: 0
   multibeam:
     enabled: true
     rate_hz: 1
@@ -62,6 +77,8 @@ sensors:
     max_range_m: 200
     trim_swath: false
     swath_overlap_m: 11.5
+    sound_speed_error: 0
+    sound_speed_error_std: 0
   fixes:
     usbl: false
     usbl_rate_hz: 0.2
@@ -74,3 +91,7 @@ sensors:
     lbl_beacons_m: []
     gps_initial_fix: false
     gps_std_m: 2
+    usbl_outlier_prob: 0
+    usbl_outlier_std_m: 0
+    lbl_multipath_prob: 0.05
+    lbl_multipath_max_m: 20
