@@ -370,18 +370,16 @@ void AddPockmarks(uint64_t seed, int count, double diameter_m, double depth_m,
   for (int k = 0; k < count; ++k) {
     const double cx = rng.Uniform(field->x0(), field->x1()),
                  cy = rng.Uniform(field->y0(), field->y1());
-    const int i0 =
-        std::max(0, static_cast<int>(std::floor((cx - radius - field->x0()) /
-                                                field->cell())));
-    const int i1 = std::min(field->nx() - 1,
-                            static_cast<int>(std::ceil(
-                                (cx + radius - field->x0()) / field->cell())));
-    const int j0 =
-        std::max(0, static_cast<int>(std::floor((cy - radius - field->y0()) /
-                                                field->cell())));
-    const int j1 = std::min(field->ny() - 1,
-                            static_cast<int>(std::ceil(
-                                (cy + radius - field->y0()) / field->cell())));
+    // The node index range [lo, hi] within `radius` of c along one axis.
+    auto span = [&](double c, double origin, int n, int* lo, int* hi) {
+      *lo = std::max(0, static_cast<int>(
+                            std::floor((c - radius - origin) / field->cell())));
+      *hi = std::min(n - 1, static_cast<int>(std::ceil((c + radius - origin) /
+                                                       field->cell())));
+    };
+    int i0, i1, j0, j1;
+    span(cx, field->x0(), field->nx(), &i0, &i1);
+    span(cy, field->y0(), field->ny(), &j0, &j1);
     for (int j = j0; j <= j1; ++j) {
       for (int i = i0; i <= i1; ++i) {
         const double r = std::hypot(field->x0() + i * field->cell() - cx,

@@ -13,13 +13,16 @@
 #        NAV_CONFIGS=DIR takes the nav-*.yaml overlays from DIR)
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
-bin=${AUVSLAM:-$src/build/auvslam}
 w=${1:-out/bench/reference}
 first=${2:-1}
 last=${3:-10}
 mkdir -p "$w"
+# A private copy of the program: a rebuild during the runs cannot touch them.
+cp "${AUVSLAM:-$src/build/auvslam}" "$w/auvslam"
+bin="$w/auvslam"
 export bin w src NAV_CONFIGS
 one() {  # scenario preset seed: one dataset, its runs, one CSV block
+  set -euo pipefail
   local sc=$1 preset=$2 seed=$3
   local d="$w/$sc-$preset-$seed" cfg=()
   [ "$preset" != white ] && cfg=(--config "${NAV_CONFIGS:-$src/datasets/sim/configs}/nav-$preset.yaml")
