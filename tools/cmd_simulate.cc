@@ -106,8 +106,11 @@ RunFunction AddSimulateCommand(CLI::App* sub) {
       "Writes dataset format v1 with ground truth (groundtruth.tum). Default "
       "missions are\n"
       "about 10 minutes of vehicle time; the config scales them up (see\n"
-      "datasets/sim/configs/bathy-survey-11h.yaml for the TAG-scale 11-hour "
-      "survey).");
+      "datasets/sim/configs/bathy-survey-11h.yaml for an 11-hour survey); "
+      "tag-survey and butts-survey\n"
+      "are the experiments of Barkby et al. 2012; "
+      "datasets/sim/configs/nav-*.yaml overlay the errors of real\n"
+      "navigation suites.");
   return [req, print_config, preview]() {
     if (*print_config) {
       std::string yaml;

@@ -1,7 +1,7 @@
 #!/bin/bash
 # rbpf-grid benchmarks (docs/BENCHMARKS.md): time and memory against the
 # particle count N on a 1-hour survey (6 lines of 900 m, multibeam 128 beams
-# at 1 Hz), and the 11-hour TAG-scale survey (datasets/sim/configs/
+# at 1 Hz), and the 11-hour survey (datasets/sim/configs/
 # bathy-survey-11h.yaml) with N = 640. Usage: rbpf_benchmarks.sh [WORKDIR]
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
