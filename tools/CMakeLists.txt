@@ -20,6 +20,7 @@ add_library(auvslam_tools
   constraint_scoring.cc
   progress.cc
   report.cc
+  stats.cc
   svg.cc)
 # Backends register themselves at static-init time: link their library whole.
 target_link_libraries(auvslam_tools PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,auvslam_backend>"
@@ -38,4 +39,5 @@ set_target_properties(auvslam_matcher_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY 
 
 if(BUILD_TESTING)
   auvslam_test(constraint_scoring_test auvslam_tools)
+  auvslam_test(stats_test auvslam_tools)
 endif()
