@@ -39,5 +39,6 @@ set_target_properties(auvslam_matcher_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY 
 
 if(BUILD_TESTING)
   auvslam_test(constraint_scoring_test auvslam_tools)
+  auvslam_test(report_test auvslam_tools)
   auvslam_test(stats_test auvslam_tools)
 endif()

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -9,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "tools/stats.h"
 #include "tools/svg.h"
 
 namespace auvslam {
@@ -71,14 +73,6 @@ json Grid(const std::vector<float>& values, int nx, int ny, double x0,
   g["ny"] = vy;
   g["values"] = std::move(vals);
   return g;
-}
-
-std::string Fmt(double v, int digits = 3) {
-  if (!std::isfinite(v)) return "–";
-  std::ostringstream s;
-  s.precision(digits);
-  s << v;
-  return s.str();
 }
 
 std::vector<Eigen::Vector2d> Points(const json& curve, int a = 1, int b = 2) {
@@ -227,21 +221,50 @@ json ReportData(const RunOutcome& out) {
   return d;
 }
 
+namespace {
+
+// "seed-K" directories hold runs; "dataset-D" directories hold the runs on
+// realisation D.
+bool IsRunDir(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_directory(p, ec) && fs::exists(p / "metrics.json", ec);
+}
+
+// Realisations in numeric order when both are numbers, else by text.
+bool RealisationLess(const std::string& a, const std::string& b) {
+  const bool na = !a.empty() && a.find_first_not_of("0123456789") == a.npos;
+  const bool nb = !b.empty() && b.find_first_not_of("0123456789") == b.npos;
+  if (na && nb && a.size() != b.size()) return a.size() < b.size();
+  return a < b;
+}
+
+}  // namespace
+
 Status ReadRuns(const std::string& runs_dir, std::vector<RunRecord>* runs) {
   runs->clear();
   std::error_code ec;
   if (!fs::is_directory(runs_dir, ec))
     return Status::InvalidInput(runs_dir + ": no run directories");
-  std::vector<fs::path> dirs;
-  for (const auto& b : fs::directory_iterator(runs_dir, ec))
-    if (b.is_directory())
-      for (const auto& r : fs::directory_iterator(b.path(), ec))
-        if (r.is_directory() && fs::exists(r.path() / "metrics.json"))
-          dirs.push_back(r.path());
+  std::vector<std::pair<fs::path, std::string>> dirs;  // run, realisation
+  const std::string prefix = "dataset-";
+  for (const auto& b : fs::directory_iterator(runs_dir, ec)) {
+    if (!b.is_directory()) continue;
+    for (const auto& r : fs::directory_iterator(b.path(), ec)) {
+      const std::string name = r.path().filename().string();
+      if (IsRunDir(r.path())) {
+        dirs.push_back({r.path(), ""});
+      } else if (r.is_directory() && name.rfind(prefix, 0) == 0) {
+        for (const auto& k : fs::directory_iterator(r.path(), ec))
+          if (IsRunDir(k.path()))
+            dirs.push_back({k.path(), name.substr(prefix.size())});
+      }
+    }
+  }
   std::sort(dirs.begin(), dirs.end());
-  for (const fs::path& d : dirs) {
+  for (const auto& [d, realisation] : dirs) {
     RunRecord rec;
     rec.dir = d.string();
+    rec.realisation = realisation;
     std::ifstream m(d / "metrics.json");
     try {
       rec.metrics = json::parse(m);
@@ -251,49 +274,217 @@ Status ReadRuns(const std::string& runs_dir, std::vector<RunRecord>* runs) {
       return Status::InvalidInput(rec.dir +
                                   ": unreadable run files: " + e.what());
     }
-    rec.backend =
-        rec.metrics.value("backend", d.parent_path().filename().string());
+    const fs::path backend_dir =
+        realisation.empty() ? d.parent_path() : d.parent_path().parent_path();
+    rec.backend = rec.metrics.value("backend", backend_dir.filename().string());
     rec.seed = rec.metrics.value("seed", int64_t{0});
     runs->push_back(std::move(rec));
   }
-  std::stable_sort(
-      runs->begin(), runs->end(), [](const RunRecord& a, const RunRecord& b) {
-        return a.backend != b.backend ? a.backend < b.backend : a.seed < b.seed;
-      });
+  std::stable_sort(runs->begin(), runs->end(),
+                   [](const RunRecord& a, const RunRecord& b) {
+                     if (a.backend != b.backend) return a.backend < b.backend;
+                     if (a.realisation != b.realisation)
+                       return RealisationLess(a.realisation, b.realisation);
+                     return a.seed < b.seed;
+                   });
   return Status::Ok();
 }
 
-json Summarize(const std::vector<RunRecord>& runs) {
-  std::map<std::string, std::map<std::string, std::vector<double>>> values;
-  for (const RunRecord& r : runs)
+MetricSense SenseOf(const std::string& m) {
+  auto starts = [&](const char* p) { return m.rfind(p, 0) == 0; };
+  auto has = [&](const char* p) { return m.find(p) != std::string::npos; };
+  auto ends = [&](const std::string& p) {
+    return m.size() >= p.size() &&
+           m.compare(m.size() - p.size(), p.npos, p) == 0;
+  };
+  if (m == "nees_mean" || ends("_per_dof_mean"))
+    return MetricSense::kConsistency;
+  if (starts("ate_") || starts("rpe_") || starts("final_drift_") ||
+      starts("time_") || starts("peak_rss") || has("rmse") ||
+      has("registration_error") || m == "runtime_s")
+    return MetricSense::kLowerIsBetter;
+  return MetricSense::kNone;
+}
+
+double ConsistencyTarget(const std::string& metric) {
+  return metric == "nees_mean" ? 2.0 : 1.0;
+}
+
+namespace {
+
+// backend -> metric -> unit -> the values of the backend's runs on it.
+using UnitValues =
+    std::map<std::string,
+             std::map<std::string, std::map<std::string, std::vector<double>>>>;
+
+// The summary's units: realisations when the runs span >= 2, else seeds.
+bool PairByRealisation(const std::vector<RunRecord>& runs) {
+  std::set<std::string> r;
+  for (const RunRecord& x : runs) r.insert(x.realisation);
+  return r.size() >= 2;
+}
+
+UnitValues GroupByUnit(const std::vector<RunRecord>& runs) {
+  const bool by_realisation = PairByRealisation(runs);
+  UnitValues u;
+  for (const RunRecord& r : runs) {
+    const std::string unit =
+        by_realisation ? r.realisation : std::to_string(r.seed);
     for (const auto& [k, v] : r.metrics.items())
       if (v.is_number() && k != "seed")
-        values[r.backend][k].push_back(v.get<double>());
+        u[r.backend][k][unit].push_back(v.get<double>());
+  }
+  return u;
+}
+
+// The paired comparison of `mine` against `theirs` (unit -> runs' values)
+// on their common units; null when there are none.
+json PairedEntry(const std::string& metric,
+                 const std::map<std::string, std::vector<double>>& mine,
+                 const std::map<std::string, std::vector<double>>& theirs,
+                 bool by_realisation) {
+  const MetricSense sense = SenseOf(metric);
+  auto value = [&](const std::vector<double>& runs) {
+    const double x = Mean(runs);
+    if (sense != MetricSense::kConsistency) return x;
+    return std::fabs(std::log(std::max(x, 1e-300) / ConsistencyTarget(metric)));
+  };
+  std::vector<double> a, b;
+  for (const auto& [unit, v] : mine) {
+    auto it = theirs.find(unit);
+    if (it == theirs.end()) continue;
+    a.push_back(value(v));
+    b.push_back(value(it->second));
+  }
+  if (a.empty()) return json();
+  const std::vector<double> d = PairedDifferences(a, b);
+  json e = {{"median_difference", Median(d)},
+            {"wilcoxon_p", WilcoxonSignedRank(d).p},
+            {"n", a.size()},
+            {"pairs_of", by_realisation ? "realisations" : "seeds"}};
+  if (sense != MetricSense::kNone) e["win_fraction"] = WinFraction(a, b);
+  if (sense == MetricSense::kConsistency)
+    e["compared"] = "|ln(" + metric + " / " +
+                    FormatNumber(ConsistencyTarget(metric)) + ")|";
+  return e;
+}
+
+}  // namespace
+
+json Summarize(const std::vector<RunRecord>& runs) {
+  const bool by_realisation = PairByRealisation(runs);
+  const UnitValues u = GroupByUnit(runs);
   json s = json::object();
-  for (const auto& [backend, metrics] : values)
-    for (const auto& [name, v] : metrics) {
-      double mean = 0;
-      for (double x : v) mean += x;
-      mean /= v.size();
-      double var = 0;
-      for (double x : v) var += (x - mean) * (x - mean);
-      const double std = v.size() > 1 ? std::sqrt(var / (v.size() - 1)) : 0.0;
-      s[backend][name] = {{"mean", mean}, {"std", std}, {"runs", v.size()}};
+  for (const auto& [backend, metrics] : u)
+    for (const auto& [name, units] : metrics) {
+      std::vector<double> x;
+      size_t nruns = 0;
+      for (const auto& [unit, v] : units)
+        x.push_back(Mean(v)), nruns += v.size();
+      const Interval ci = BootstrapMeanCi95(x, kSummaryBootstrapSeed);
+      json e = {{"mean", Mean(x)},     {"median", Median(x)},
+                {"std", SampleStd(x)}, {"ci95", {ci.lo, ci.hi}},
+                {"n", x.size()},       {"runs", nruns}};
+      json paired = json::object();
+      for (const auto& [other, om] : u) {
+        if (other == backend || !om.count(name)) continue;
+        json p = PairedEntry(name, units, om.at(name), by_realisation);
+        if (!p.is_null()) paired[other] = std::move(p);
+      }
+      if (!paired.empty()) e["paired"] = std::move(paired);
+      s[backend][name] = std::move(e);
     }
   return s;
 }
 
+std::string SummaryCsvHeader() {
+  return "backend,metric,mean,std,runs,median,ci95_lo,ci95_hi,n";
+}
+
 std::string SummaryCsv(const json& summary) {
-  std::string csv = "backend,metric,mean,std,runs\n";
+  std::string csv = SummaryCsvHeader() + "\n";
   for (const auto& [backend, metrics] : summary.items())
     for (const auto& [name, v] : metrics.items()) {
       std::ostringstream line;
       line.precision(17);
       line << backend << ',' << name << ',' << v["mean"].get<double>() << ','
-           << v["std"].get<double>() << ',' << v["runs"].get<long>() << '\n';
+           << v["std"].get<double>() << ',' << v["runs"].get<long>() << ','
+           << v["median"].get<double>() << ',' << v["ci95"][0].get<double>()
+           << ',' << v["ci95"][1].get<double>() << ',' << v["n"].get<long>()
+           << '\n';
       csv += line.str();
     }
   return csv;
+}
+
+std::string FormatNumber(double v, double scale, int digits) {
+  if (!std::isfinite(v)) return "–";
+  if (v == 0 || std::fabs(v) <= 1e-9 * std::fabs(scale)) return "0";
+  char b[64];
+  std::snprintf(b, sizeof(b), "%.*g", digits, v);
+  // Whole numbers instead of "1e+02" (also when rounding reaches 10^digits).
+  if (std::strstr(b, "e+") && std::fabs(v) < 1e15)
+    std::snprintf(b, sizeof(b), "%.0f", v);
+  return b;
+}
+
+namespace {
+
+// "< 0.001" or two significant digits.
+std::string FormatP(double p) {
+  return p < 0.001 ? "< 0.001" : FormatNumber(p, 0, 2);
+}
+
+// The verdict of one paired entry against `baseline` at p < 0.05.
+std::string Verdict(const json& e, const std::string& baseline) {
+  const double p =
+      e["wilcoxon_p"].is_number() ? e["wilcoxon_p"].get<double>() : 1.0;
+  if (!(p < 0.05)) return "not significantly different from " + baseline;
+  if (!e.contains("win_fraction"))
+    return "significantly different from " + baseline;
+  const double md = e["median_difference"].get<double>();
+  const double wf = e["win_fraction"].get<double>();
+  const int dir = md < 0 ? 1 : md > 0 ? -1 : wf > 0.5 ? 1 : wf < 0.5 ? -1 : 0;
+  if (dir == 0) return "not significantly different from " + baseline;
+  return (dir > 0 ? "better than " : "worse than ") + baseline;
+}
+
+const json* PairedWith(const json& summary, const std::string& backend,
+                       const std::string& metric, const std::string& other) {
+  if (!summary.contains(backend) || !summary[backend].contains(metric))
+    return nullptr;
+  const json& m = summary[backend][metric];
+  if (!m.contains("paired") || !m["paired"].contains(other)) return nullptr;
+  return &m["paired"][other];
+}
+
+}  // namespace
+
+std::string VerdictLines(const json& summary, const std::string& metric,
+                         const std::string& baseline) {
+  std::string out;
+  for (const auto& [b, _] : summary.items()) {
+    if (b == baseline) continue;
+    char name[64];
+    std::snprintf(name, sizeof(name), "%-16s ", b.c_str());
+    const json* e = PairedWith(summary, b, metric, baseline);
+    if (!e) {
+      out += name + std::string("no paired runs with ") + baseline + "\n";
+      continue;
+    }
+    std::string line = name + Verdict(*e, baseline) +
+                       " (p = " + FormatP((*e)["wilcoxon_p"].get<double>()) +
+                       "; median difference " +
+                       FormatNumber((*e)["median_difference"].get<double>());
+    if (e->contains("win_fraction"))
+      line += "; wins " +
+              FormatNumber(100 * (*e)["win_fraction"].get<double>(), 0, 2) +
+              " %";
+    line += "; " + std::to_string((*e)["n"].get<long>()) + " " +
+            (*e)["pairs_of"].get<std::string>() + ")";
+    out += line + "\n";
+  }
+  return out;
 }
 
 namespace {
@@ -305,8 +496,13 @@ struct ReportView {
   std::vector<std::string> backends;
   std::map<std::string, const RunRecord*> first;
   const json& summary;
+  bool by_realisation;
+  UnitValues units;  // the summary's sample: per backend, metric and unit
 
-  ReportView(const std::vector<RunRecord>& runs, const json& s) : summary(s) {
+  ReportView(const std::vector<RunRecord>& runs, const json& s)
+      : summary(s),
+        by_realisation(PairByRealisation(runs)),
+        units(GroupByUnit(runs)) {
     for (const auto& [b, _] : summary.items()) backends.push_back(b);
     for (const RunRecord& r : runs)
       if (!first.count(r.backend)) first[r.backend] = &r;
@@ -321,6 +517,25 @@ struct ReportView {
   }
   double Std(const std::string& b, const char* m) const {
     return summary[b].contains(m) ? summary[b][m]["std"].get<double>() : 0.0;
+  }
+  // One value per unit (the mean of the backend's runs on it).
+  std::vector<double> Sample(const std::string& b, const char* m) const {
+    std::vector<double> x;
+    auto it = units.find(b);
+    if (it == units.end() || !it->second.count(m)) return x;
+    for (const auto& [unit, runs] : it->second.at(m))
+      x.push_back(auvslam::Mean(runs));
+    return x;
+  }
+  size_t NumUnits() const {
+    std::set<std::string> all;
+    for (const auto& [b, metrics] : units)
+      for (const auto& [m, u] : metrics)
+        for (const auto& [unit, runs] : u) all.insert(unit);
+    return all.size();
+  }
+  std::string UnitName() const {
+    return by_realisation ? "realisation" : "filter seed";
   }
 };
 
@@ -371,7 +586,7 @@ std::string ErrorOverTimeFigure(const ReportView& v) {
                 p.ToString());
 }
 
-// 3. One bar per backend: the metric's mean, error bar = std over runs.
+// 3. One bar per backend: the metric's mean, error bar = std over units.
 std::string BarsFigure(const ReportView& v, const char* metric,
                        const std::string& id, const std::string& title,
                        const std::string& unit, const std::string& caption) {
@@ -388,20 +603,95 @@ std::string BarsFigure(const ReportView& v, const char* metric,
   return Figure(id, caption, p.ToString());
 }
 
-// ATE, registration error, runtime, memory.
-std::string MetricBars(const ReportView& v) {
-  return BarsFigure(
-             v, "ate_rmse_m", "ate", "ATE RMSE", "m",
-             "Absolute trajectory error (unaligned), mean ± std over runs.") +
-         BarsFigure(v, "registration_error_m", "registration",
-                    "Map registration error", "m",
-                    "Mean registration error of the bathymetry georeferenced "
-                    "with each trajectory (Barkby et al. 2012 §3.8).") +
+// 3b. Box plot of a metric over the units, one box per backend: quartiles
+// (Quantile), median line, whiskers to the furthest value within 1.5 IQR of
+// the box (Tukey), every unit's value as a point. `expected` (if finite):
+// a dashed reference line; `log10_axis`: values drawn as log10.
+std::string BoxFigure(
+    const ReportView& v, const char* metric, const std::string& id,
+    const std::string& title, const std::string& unit,
+    const std::string& caption,
+    double expected = std::numeric_limits<double>::quiet_NaN(),
+    bool log10_axis = false) {
+  auto axis = [&](double x) {
+    return log10_axis ? std::log10(std::max(x, 1e-12)) : x;
+  };
+  const double ey = axis(expected);
+  std::vector<std::string> labels;
+  std::vector<std::vector<double>> samples;
+  double lo = std::isfinite(ey) ? ey : 1e300;
+  double hi = std::isfinite(ey) ? ey : -1e300;
+  for (const std::string& b : v.backends) {
+    std::vector<double> x = v.Sample(b, metric);
+    if (x.empty()) continue;
+    for (double& e : x) e = axis(e);
+    for (double e : x) lo = std::min(lo, e), hi = std::max(hi, e);
+    labels.push_back(b);
+    samples.push_back(std::move(x));
+  }
+  if (samples.empty()) return "";
+  const double m = hi > lo ? 0.08 * (hi - lo) : 0.05 * std::fabs(hi) + 1e-3;
+  const int n = static_cast<int>(samples.size());
+  SvgPlot p(120 + 90 * n, 340, title);
+  p.SetRange(-0.5, n - 0.5, lo - m, hi + m);
+  p.SetCategories(labels);
+  p.SetLabels("", unit);
+  using P = Eigen::Vector2d;
+  for (int k = 0; k < n; ++k) {
+    const std::vector<double>& x = samples[k];
+    const std::string c = v.Colour(labels[k]);
+    const double q1 = Quantile(x, 0.25), q2 = Quantile(x, 0.5),
+                 q3 = Quantile(x, 0.75), fence = 1.5 * (q3 - q1);
+    double w0 = q1, w1 = q3;
+    for (double e : x) {
+      if (e >= q1 - fence) w0 = std::min(w0, e);
+      if (e <= q3 + fence) w1 = std::max(w1, e);
+    }
+    p.AddLine({P(k - 0.3, q1), P(k + 0.3, q1), P(k + 0.3, q3), P(k - 0.3, q3),
+               P(k - 0.3, q1)},
+              c, 1.5);
+    p.AddLine({P(k - 0.3, q2), P(k + 0.3, q2)}, c, 3.0);
+    p.AddLine({P(k, q3), P(k, w1)}, c, 1.2);
+    p.AddLine({P(k, q1), P(k, w0)}, c, 1.2);
+    p.AddLine({P(k - 0.12, w1), P(k + 0.12, w1)}, c, 1.2);
+    p.AddLine({P(k - 0.12, w0), P(k + 0.12, w0)}, c, 1.2);
+    std::vector<P> pts;
+    for (size_t i = 0; i < x.size(); ++i)
+      pts.emplace_back(k - 0.2 + 0.4 * (i + 0.5) / x.size(), x[i]);
+    p.AddPoints(pts, c + "b0", 2.5);
+  }
+  if (std::isfinite(ey))
+    p.AddLine({P(-0.5, ey), P(n - 0.5, ey)}, "#000000", 1.0,
+              "expected " + FormatNumber(expected), true);
+  return Figure(id,
+                caption + " One point per " + v.UnitName() +
+                    (v.by_realisation ? " (mean over its filter seeds)" : "") +
+                    "; box: quartiles and median, whiskers: 1.5 IQR.",
+                p.ToString());
+}
+
+// Distributions of the key metrics, runtime and memory.
+std::string MetricPlots(const ReportView& v) {
+  return BoxFigure(v, "ate_rmse_m", "ate", "ATE RMSE", "m",
+                   "Absolute trajectory error (unaligned).") +
+         BoxFigure(v, "registration_error_m", "registration",
+                   "Map registration error", "m",
+                   "Mean registration error of the bathymetry georeferenced "
+                   "with each trajectory (Barkby et al. 2012 §3.8).") +
+         BoxFigure(v, "final_drift_m", "drift", "Final drift", "m",
+                   "Horizontal position error at the end of the mission.") +
+         BoxFigure(v, "nees_mean", "nees", "Mean NEES (log axis)",
+                   "log10 mean NEES (2 dof)",
+                   "Mean NEES of the horizontal position on a log10 axis; a "
+                   "consistent filter has mean 2 (dashed).",
+                   2.0, true) +
          BarsFigure(v, "runtime_s", "runtime", "Runtime", "s",
-                    "Wall-clock time per run (frontend + backend).") +
+                    "Wall-clock time per run (frontend + backend), mean ± "
+                    "std.") +
          BarsFigure(
              v, "peak_rss_mb", "memory", "Peak memory", "MB",
-             "Peak resident memory per run (each run in its own process).");
+             "Peak resident memory per run (each run in its own process), "
+             "mean ± std.");
 }
 
 // 4. Registration-error histograms.
@@ -481,11 +771,11 @@ std::string MapFigures(const ReportView& v) {
                               "Soundings georeferenced with the " + b +
                                   " trajectory, mean depth per cell.");
       if (reg.contains("error_map") && !reg["error_map"].is_null())
-        figs += HeatmapFigure("regerr-" + b, "Registration error: " + b,
-                              reg["error_map"], "m error",
-                              "Per-cell registration error of the " + b +
-                                  " map (mean " +
-                                  Fmt(reg["mean_m"].get<double>()) + " m).");
+        figs += HeatmapFigure(
+            "regerr-" + b, "Registration error: " + b, reg["error_map"],
+            "m error",
+            "Per-cell registration error of the " + b + " map (mean " +
+                FormatNumber(reg["mean_m"].get<double>()) + " m).");
     } else if (r->plots.contains("map") && !r->plots["map"].is_null()) {
       const json& m = r->plots["map"];
       figs += HeatmapFigure(
@@ -516,9 +806,10 @@ std::string CloudsFigure(const std::string& b, const json& clouds) {
   int k = 0;
   for (const json& c : clouds) {
     const bool labelled = k == 0 || k == n - 1;
-    p.AddPoints(Points(c["offsets"], 0, 1),
-                Viridis(n > 1 ? k / double(n - 1) : 0), 1.8,
-                labelled ? "t = " + Fmt(c["t"].get<double>(), 4) + " s" : "");
+    p.AddPoints(
+        Points(c["offsets"], 0, 1), Viridis(n > 1 ? k / double(n - 1) : 0), 1.8,
+        labelled ? "t = " + FormatNumber(c["t"].get<double>(), 0, 4) + " s"
+                 : "");
     ++k;
   }
   return Figure(
@@ -530,7 +821,8 @@ std::string CloudsFigure(const std::string& b, const json& clouds) {
       p.ToString());
 }
 
-// The summary table: one row per backend, mean (± std over several runs).
+// The summary table: one row per backend, mean ± std over the units and the
+// bootstrap 95 % CI of the mean (when the units spread).
 std::string SummaryTable(const ReportView& v) {
   static const char* kColumns[][2] = {
       {"ate_rmse_m", "ATE RMSE [m]"},
@@ -543,25 +835,79 @@ std::string SummaryTable(const ReportView& v) {
       {"loop_closures_used", "loops used"},
       {"runtime_s", "runtime [s]"},
       {"peak_rss_mb", "peak memory [MB]"}};
-  std::string table = "<table><thead><tr><th>backend</th><th>runs</th>";
+  std::string table =
+      "<table id=\"summary\"><thead><tr><th>backend</th>"
+      "<th>runs</th><th>n</th>";
   for (const auto& c : kColumns) table += std::string("<th>") + c[1] + "</th>";
   table += "</tr></thead><tbody>\n";
   for (const std::string& b : v.backends) {
-    const long nruns = v.summary[b].contains("runtime_s")
-                           ? v.summary[b]["runtime_s"]["runs"].get<long>()
-                           : 0;
-    table +=
-        "<tr><td>" + Escape(b) + "</td><td>" + std::to_string(nruns) + "</td>";
+    const json& rt = v.summary[b].contains("runtime_s")
+                         ? v.summary[b]["runtime_s"]
+                         : json::object();
+    const long nruns = rt.value("runs", 0L), n = rt.value("n", 0L);
+    table += "<tr><td>" + Escape(b) + "</td><td>" + std::to_string(nruns) +
+             "</td><td>" + std::to_string(n) + "</td>";
     for (const auto& c : kColumns) {
       const double m = v.Mean(b, c[0]);
-      table += "<td>" + Fmt(m) +
-               (std::isfinite(m) && nruns > 1 ? " ± " + Fmt(v.Std(b, c[0]), 2)
-                                              : "") +
-               "</td>";
+      std::string cell = FormatNumber(m);
+      const std::string sd = FormatNumber(v.Std(b, c[0]), m, 2);
+      if (std::isfinite(m) && v.summary[b][c[0]]["n"].get<long>() > 1)
+        cell += " ± " + sd;
+      if (std::isfinite(m) && sd != "0") {  // no spread, no interval
+        const json& ci = v.summary[b][c[0]]["ci95"];
+        cell += "<br><small>[" + FormatNumber(ci[0].get<double>(), m) + ", " +
+                FormatNumber(ci[1].get<double>(), m) + "]</small>";
+      }
+      table += "<td>" + cell + "</td>";
     }
     table += "</tr>\n";
   }
   return table + "</tbody></table>\n";
+}
+
+// Each backend against dr on the key metrics: the paired statistics of
+// summary.json and the verdict at p < 0.05.
+std::string SignificanceTable(const ReportView& v) {
+  static const std::string kBaseline = "dr";
+  static const char* kMetrics[][2] = {
+      {"ate_rmse_m", "ATE RMSE [m]"},
+      {"registration_error_m", "registration [m]"},
+      {"final_drift_m", "final drift [m]"},
+      {"nees_mean", "NEES: |ln(NEES / 2)|"}};
+  if (!v.summary.contains(kBaseline)) return "";
+  std::string rows;
+  for (const auto& m : kMetrics)
+    for (const std::string& b : v.backends) {
+      const json* e = PairedWith(v.summary, b, m[0], kBaseline);
+      if (!e) continue;
+      const double md = (*e)["median_difference"].get<double>();
+      const double scale = v.Mean(kBaseline, m[0]);
+      rows += "<tr><td>" + std::string(m[1]) + "</td><td>" + Escape(b) +
+              "</td><td>" + std::to_string((*e)["n"].get<long>()) +
+              "</td><td>" + FormatNumber(md, scale) + "</td><td>" +
+              Escape(FormatP((*e)["wilcoxon_p"].get<double>())) + "</td><td>" +
+              (e->contains("win_fraction")
+                   ? FormatNumber((*e)["win_fraction"].get<double>(), 0, 2)
+                   : "–") +
+              "</td><td>" + Verdict(*e, kBaseline) + "</td></tr>\n";
+    }
+  if (rows.empty()) return "";
+  const std::string unit = v.by_realisation ? "realisation" : "filter seed";
+  return "<h2>Significance against dr</h2>\n<p>Paired by " + unit +
+         " (each backend's value on a " + unit +
+         (v.by_realisation ? " is the mean over its filter seeds" : "") +
+         "): median of the differences backend − dr (negative: lower than "
+         "dr), two-sided Wilcoxon signed-rank p-value (Wilcoxon 1945; zero "
+         "differences dropped), fraction of " +
+         unit +
+         "s on which the backend is better (ties count ½); verdict at p &lt; "
+         "0.05. NEES compares the distance |ln(NEES / 2)| from its expected "
+         "value. With n pairs the exact test cannot go below p = 2 / 2ⁿ, so "
+         "at least 6 are needed for p &lt; 0.05.</p>\n"
+         "<table id=\"significance\"><thead><tr><th>metric</th>"
+         "<th>backend</th><th>n</th><th>median difference</th><th>p</th>"
+         "<th>win fraction</th><th>verdict</th></tr></thead><tbody>\n" +
+         rows + "</tbody></table>\n";
 }
 
 // " (N constraints, precision p and recall r against ground truth)", or
@@ -573,21 +919,21 @@ std::string ConstraintsNote(const json& constraints) {
                      std::to_string(constraints["constraints"].get<long>()) +
                      " constraints";
   if (constraints.contains("precision"))
-    note += ", precision " + Fmt(constraints["precision"].get<double>()) +
-            " and recall " + Fmt(constraints["recall"].get<double>()) +
+    note += ", precision " +
+            FormatNumber(constraints["precision"].get<double>()) +
+            " and recall " + FormatNumber(constraints["recall"].get<double>()) +
             " against ground truth";
   return note + ")";
 }
 
 }  // namespace
 
-std::string ReportHtml(const std::string& title,
-                         const std::string& dataset_dir,
-                         const std::vector<RunRecord>& runs,
-                         const json& summary, const json& constraints) {
+std::string ReportHtml(const std::string& title, const std::string& dataset_dir,
+                       const std::vector<RunRecord>& runs, const json& summary,
+                       const json& constraints) {
   const ReportView v(runs, summary);
   std::string figs = TrajectoriesFigure(v) + ErrorOverTimeFigure(v) +
-                     MetricBars(v) + RegistrationHistogramFigure(v) +
+                     MetricPlots(v) + RegistrationHistogramFigure(v) +
                      ErrorHistogramFigure(v) + MapFigures(v);
   for (const auto& [b, r] : v.first)
     if (r->plots.contains("clouds"))
@@ -611,9 +957,12 @@ std::string ReportHtml(const std::string& title,
          ConstraintsNote(constraints) +
          ". "
          "Errors are against the dataset's ground truth; formulas in "
-         "docs/METRICS.md. Mean ± sample standard deviation "
-         "over seeds.</p>\n<h2>Summary</h2>\n" +
-         SummaryTable(v) + "<h2>Plots</h2>\n" + figs + "</body></html>\n";
+         "docs/METRICS.md. Statistics over the " +
+         std::to_string(v.NumUnits()) + " " + v.UnitName() +
+         "s: mean ± sample standard deviation and, below, the bootstrap 95 % "
+         "confidence interval of the mean.</p>\n<h2>Summary</h2>\n" +
+         SummaryTable(v) + SignificanceTable(v) + "<h2>Plots</h2>\n" + figs +
+         "</body></html>\n";
 }
 
 }  // namespace auvslam

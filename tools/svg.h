@@ -37,6 +37,10 @@ class SvgPlot {
                const std::vector<std::string>& labels,
                const std::string& colour,
                const std::vector<double>& errors = {});
+  // Category labels under x = 0, 1, ... instead of numeric ticks.
+  void SetCategories(std::vector<std::string> labels) {
+    category_labels_ = std::move(labels);
+  }
   std::string ToString() const;
 
   // A colour of a fixed palette (series k).

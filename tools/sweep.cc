@@ -288,7 +288,7 @@ Status WriteSweepSummaries(const SweepPlan& plan, const std::string& out_dir,
   json points = json::array();
   std::string csv = "point";
   for (const auto& p : plan.parameters) csv += "," + p.key;
-  csv += ",backend,metric,mean,std,runs\n";
+  csv += "," + SummaryCsvHeader() + "\n";
   for (size_t p = 0; p < merged.size(); ++p) {
     points.push_back({{"point", PointId(p)},
                       {"parameters", merged[p].parameters},

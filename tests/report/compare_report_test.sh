@@ -16,8 +16,12 @@ for f in summary.csv summary.json report.html constraints.csv constraints.json; 
 done
 backends=$(tail -n +2 "$T/cmp/summary.csv" | cut -d, -f1 | sort -u | wc -l)
 [ "$backends" -ge 4 ] || { echo "FAIL: only $backends backends"; exit 1; }
-# The header row and one row per backend and metric, with mean, std, runs.
-head -1 "$T/cmp/summary.csv" | grep -qx 'backend,metric,mean,std,runs' || { echo "FAIL: summary.csv header"; exit 1; }
+# The header row and one row per backend and metric: the old columns first.
+head -1 "$T/cmp/summary.csv" | grep -qx 'backend,metric,mean,std,runs,median,ci95_lo,ci95_hi,n' || { echo "FAIL: summary.csv header"; exit 1; }
+# summary.json: the statistics and the paired comparison entries.
+for k in mean median std ci95 n runs paired median_difference wilcoxon_p win_fraction; do
+  grep -q "\"$k\":" "$T/cmp/summary.json" || { echo "FAIL: summary.json has no $k"; exit 1; }
+done
 for b in rbpf-grid rbpf-traj; do
   grep -q "^$b,registration_error_m," "$T/cmp/summary.csv" || { echo "FAIL: no $b registration error"; exit 1; }
 done
@@ -27,7 +31,8 @@ if grep -Eq '<script|src="http|href="http|@import' "$T/cmp/report.html"; then ec
 expected=$(grep -o '<figure id="plot-[a-z0-9-]*"' "$T/cmp/report.html" | sort -u)
 n=$(echo "$expected" | grep -c plot-)
 [ "$n" -ge 5 ] || { echo "FAIL: only $n plots"; exit 1; }
-for id in trajectories error-over-time error-histogram ate registration runtime memory registration-histogram clouds-rbpf-grid map-rbpf-grid clouds-rbpf-traj map-rbpf-traj regerr-dr; do
+grep -q '<table id="significance">' "$T/cmp/report.html" || { echo "FAIL: no significance table"; exit 1; }
+for id in trajectories error-over-time error-histogram ate registration drift nees runtime memory registration-histogram clouds-rbpf-grid map-rbpf-grid clouds-rbpf-traj map-rbpf-traj regerr-dr; do
   echo "$expected" | grep -q "\"plot-$id\"" || { echo "FAIL: plot-$id missing"; exit 1; }
 done
 # Render in headless Chromium; every figure must be in the rendered DOM
