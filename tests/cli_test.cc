@@ -200,6 +200,56 @@ TEST(SampleDataset, CommittedSampleEqualsItsGenerator) {
 
 // A bad sweep plan is refused before anything runs, naming file, line and
 // field; nothing is written.
+// Monte Carlo over data: one realisation per dataset seed, runs in
+// runs/BACKEND/dataset-D/seed-K, summary statistics paired on realisations,
+// the overlay and the run config told apart, bad input refused with nothing
+// written.
+TEST(Cli, CompareOverDatasetSeeds) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("auvslam_cli_mc_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  const std::string overlay = (dir / "short.yaml").string();
+  std::ofstream(overlay) << "mission: {duration_s: 60}\nterrain: {cell_m: 2}\n"
+                            "sensors: {multibeam: {enabled: false}}\n";
+  const std::string run = (dir / "run.yaml").string();
+  std::ofstream(run) << "seed: 5\n";
+  const std::string common = " --dataset-cache " + (dir / "cache").string() +
+                             " --config " + overlay + " --config " + run;
+  const fs::path out = dir / "mc";
+  RunResult r =
+      RunCli("compare --scenario bathy-survey --dataset-seeds 2-4" + common +
+             " --backends dr,fused-dr --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  for (const char* b : {"dr", "fused-dr"})
+    for (int d = 2; d <= 4; ++d)
+      EXPECT_TRUE(fs::exists(out / "runs" / b /
+                             ("dataset-" + std::to_string(d)) / "seed-5" /
+                             "metrics.json"))
+          << b << " " << d;
+  std::ifstream in(out / "summary.json");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string summary = ss.str();
+  for (const char* key :
+       {"\"median\"", "\"ci95\"", "\"paired\"", "\"wilcoxon_p\"",
+        "\"win_fraction\"", "\"median_difference\""})
+    EXPECT_NE(summary.find(key), std::string::npos) << key;
+  EXPECT_NE(r.out.find("3 realisations"), std::string::npos) << r.out;
+  // Bad input: nothing written, exit 2, the option named.
+  const fs::path bad = dir / "bad";
+  for (const std::string& args :
+       {"--scenario bathy-survey --dataset-seeds 4-2" + common,
+        "--scenario bathy-survey" + common,
+        "--dataset " + out.string() + " --dataset-seeds 1-3",
+        "--scenario bathy-survey --dataset-seeds 1 --config " + overlay +
+            " --config " + overlay}) {
+    r = RunCli("compare " + args + " --out " + bad.string());
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.out;
+    EXPECT_FALSE(fs::exists(bad)) << args;
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Cli, SweepRejectsBadPlans) {
   const fs::path dir = fs::temp_directory_path() /
                        ("auvslam_sweep_" + std::to_string(::getpid()));

@@ -365,13 +365,20 @@ int RunCompare(const CompareRequest& req) {
                                       " realisations (dataset seeds " +
                                       req.dataset_seeds + ")";
   nlohmann::json summary;
-  if (s = WriteSummaries(title,
-                         req.scenario.empty() ? req.dataset : req.scenario,
-                         constraints_json, staging, &summary);
+  if (s = WriteSummaries(
+          title,
+          req.scenario.empty()
+              ? req.dataset
+              : req.scenario + ", dataset seeds " + req.dataset_seeds,
+          constraints_json, staging, &summary);
       !s.ok())
     return fail(s);
   if (s = output->Commit(); !s.ok()) return fail(s);
   PrintSummaryTable(summary);
+  // Against dead reckoning, paired on the same realisations (or seeds).
+  if (summary.contains("dr") && summary.size() > 1)
+    std::cout << "ATE against dr (Wilcoxon signed-rank, paired):\n"
+              << VerdictLines(summary, "ate_rmse_m", "dr");
   std::cout << "report: " << (output->target() / "report.html").string()
             << "\n";
   return 0;
