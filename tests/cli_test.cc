@@ -282,7 +282,30 @@ TEST(Cli, SweepRejectsBadPlans) {
            "backends: [rbpf-grid]\nparameters:\n  "
            "backends.rbpf-grid.particles: [5, -1]\n");
   EXPECT_EQ(r.exit_code, 2) << r.out;
+  // A scenario plan: dataset or scenario, not both; seeds as for compare.
+  r = plan(ds + "scenario: bathy-survey\ndataset_seeds: 1-2\nbackends: [dr]\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("give either dataset or scenario"), std::string::npos)
+      << r.out;
+  r = plan("scenario: bathy-survey\ndataset_seeds: 2-1\nbackends: [dr]\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("plan.yaml:2: field 'dataset_seeds'"), std::string::npos)
+      << r.out;
   EXPECT_FALSE(fs::exists(dir / "out"));
+  // And one that runs: every point over every realisation, paired on them.
+  std::ofstream(dir / "short.yaml")
+      << "mission: {duration_s: 30}\nterrain: {cell_m: 4}\n"
+         "sensors: {multibeam: {enabled: false}}\n";
+  r = plan(
+      "scenario: bathy-survey\ndataset_seeds: 3,5\nscenario_config: "
+      "short.yaml\ndataset_cache: cache\nbackends: [dr]\nseeds: [1]\n"
+      "parameters:\n  registration.cell_m: [1, 2]\n");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  for (const char* p : {"p000", "p001"})
+    for (const char* d : {"dataset-3", "dataset-5"})
+      EXPECT_TRUE(fs::exists(dir / "out" / "points" / p / "runs" / "dr" / d /
+                             "seed-1" / "metrics.json"))
+          << p << " " << d;
   fs::remove_all(dir);
 }
 

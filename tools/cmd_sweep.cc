@@ -55,6 +55,13 @@ int RunSweep(const SweepRequest& req) {
               << "/report.html\n";
     return 0;
   }
+  const int jobs = req.jobs > 0
+                       ? req.jobs
+                       : std::max(1u, std::thread::hardware_concurrency());
+  // A scenario's realisations are simulated here, before any run (array
+  // tasks find them in the cache, which must then be on a shared disk).
+  if (s = SimulateSweepData(plan, jobs); !s.ok())
+    return ReportStatus("sweep", s);
   if (!req.slurm_dir.empty()) {
     if (s = PrepareSweep(plan, req.out, &runs); !s.ok())
       return ReportStatus("sweep", s);
@@ -62,7 +69,8 @@ int RunSweep(const SweepRequest& req) {
       return ReportStatus("sweep", s);
     std::cout << plan.tasks() << " array tasks (" << plan.points()
               << " points x " << plan.backends.size() << " backends x "
-              << plan.seeds.size() << " seeds) and a merge job.\nsubmit: bash "
+              << plan.datasets.size() << " datasets x " << plan.seeds.size()
+              << " seeds) and a merge job.\nsubmit: bash "
               << fs::absolute(req.slurm_dir).string() << "/submit.sh\n";
     return 0;
   }
@@ -77,9 +85,6 @@ int RunSweep(const SweepRequest& req) {
     return ReportStatus("sweep", st);
   };  // staging removed with `output`
   if (s = PrepareSweep(plan, staging.string(), &runs); !s.ok()) return fail(s);
-  const int jobs = req.jobs > 0
-                       ? req.jobs
-                       : std::max(1u, std::thread::hardware_concurrency());
   const std::vector<int> codes = ExecuteRuns(runs, jobs, "sweep");
   for (size_t k = 0; k < runs.size(); ++k)
     if (codes[k] != 0)

@@ -105,30 +105,36 @@ std::string DefaultDatasetCache() {
       .string();
 }
 
-Status SimulateRealisations(const RealisationRequest& req,
-                            std::vector<std::string>* dirs) {
+Status RealisationDirs(const RealisationRequest& req,
+                       std::vector<std::string>* dirs) {
   uint64_t h = 0;
   if (Status s = Fingerprint(req, &h); !s.ok()) return s;
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  dirs->clear();
+  for (int64_t seed : req.seeds)
+    dirs->push_back(
+        (fs::path(req.cache_dir) /
+         (req.scenario + "-seed-" + std::to_string(seed) + "-" + hex))
+            .string());
+  return Status::Ok();
+}
+
+Status SimulateRealisations(const RealisationRequest& req,
+                            std::vector<std::string>* dirs) {
+  if (Status s = RealisationDirs(req, dirs); !s.ok()) return s;
   std::error_code ec;
   fs::create_directories(req.cache_dir, ec);
   if (ec)
     return Status::InvalidInput(req.cache_dir +
                                 ": cannot create the dataset cache (" +
                                 ec.message() + ")");
-  dirs->assign(req.seeds.size(), "");
   std::vector<size_t> todo;
-  for (size_t i = 0; i < req.seeds.size(); ++i) {
-    (*dirs)[i] =
-        (fs::path(req.cache_dir) /
-         (req.scenario + "-seed-" + std::to_string(req.seeds[i]) + "-" + hex))
-            .string();
+  for (size_t i = 0; i < req.seeds.size(); ++i)
     if (!fs::exists(fs::path((*dirs)[i]) / "dataset.yaml")) todo.push_back(i);
-  }
-  std::cerr << "compare: " << req.seeds.size() << " realisations of "
-            << req.scenario << " (" << req.seeds.size() - todo.size()
-            << " cached in " << req.cache_dir << ")\n";
+  std::cerr << req.seeds.size() << " realisations of " << req.scenario << " ("
+            << req.seeds.size() - todo.size() << " cached in " << req.cache_dir
+            << ")\n";
   std::atomic<size_t> next{0};
   std::mutex mu;
   Status first_error;
@@ -146,7 +152,7 @@ Status SimulateRealisations(const RealisationRequest& req,
       std::lock_guard<std::mutex> lock(mu);
       if (!s.ok() && first_error.ok()) first_error = s;
       if (s.ok())
-        std::cerr << "compare: simulated dataset seed " << sim.seed << " ("
+        std::cerr << "simulated dataset seed " << sim.seed << " ("
                   << sum.duration_s / 3600 << " h)\n";
     }
   };

@@ -36,6 +36,11 @@ struct RealisationRequest {
   int jobs = 1;  // simulations in parallel
 };
 
+// The cache directory of every seed's realisation, in seed order, whether
+// it exists yet or not (bad scenario options are refused here).
+Status RealisationDirs(const RealisationRequest& request,
+                       std::vector<std::string>* dirs);
+
 // The dataset directory of every seed, in seed order: taken from the cache
 // or simulated into it (`jobs` at a time). Bad scenario options are refused
 // before anything is simulated.

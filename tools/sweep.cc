@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "datasets/dataset.h"
+#include "tools/dataset_cache.h"
 #include "tools/report.h"
 #include "tools/run_config.h"
 #include "tools/svg.h"
@@ -109,7 +110,64 @@ Status ReadParameters(const YamlMap& root,
   return Status::Ok();
 }
 
+// The realisation request of a scenario plan.
+RealisationRequest SweepRealisations(const SweepPlan& plan, int jobs) {
+  RealisationRequest r;
+  r.scenario = plan.scenario;
+  r.overlay = plan.scenario_config;
+  r.seeds = plan.dataset_seeds;
+  r.cache_dir = plan.dataset_cache;
+  r.jobs = jobs;
+  return r;
+}
+
+// dataset: DIR, or scenario: NAME with dataset_seeds, scenario_config and
+// dataset_cache: the data every point runs on.
+Status ReadSweepData(const YamlMap& root, const fs::path& dir,
+                     SweepPlan* plan) {
+  if (root.Has("dataset") == root.Has("scenario"))
+    return Status::InvalidInput(root.Where("dataset") +
+                                "give either dataset or scenario");
+  if (root.Has("dataset")) {
+    std::string dataset;
+    if (Status s = root.Get("dataset", &dataset); !s.ok()) return s;
+    plan->dataset = Resolve(dir, dataset);
+    Manifest m;
+    if (Status s = ReadManifest(plan->dataset, &m); !s.ok())
+      return Status::InvalidInput(root.Where("dataset") + s.message());
+    plan->datasets = {{"", plan->dataset}};
+    return Status::Ok();
+  }
+  std::string seeds, overlay, cache;
+  Status s = root.Get("scenario", &plan->scenario);
+  if (s.ok()) s = root.Get("dataset_seeds", &seeds);
+  if (s.ok()) s = root.Optional("scenario_config", &overlay);
+  if (s.ok()) s = root.Optional("dataset_cache", &cache);
+  if (!s.ok()) return s;
+  const auto& names = SimulatedScenarios();
+  if (std::find(names.begin(), names.end(), plan->scenario) == names.end())
+    return Status::InvalidInput(root.Where("scenario") + "unknown scenario '" +
+                                plan->scenario + "'");
+  if (s = ParseSeedList(seeds, &plan->dataset_seeds); !s.ok())
+    return Status::InvalidInput(root.Where("dataset_seeds") + s.message());
+  if (!overlay.empty()) plan->scenario_config = Resolve(dir, overlay);
+  plan->dataset_cache =
+      cache.empty() ? DefaultDatasetCache() : Resolve(dir, cache);
+  std::vector<std::string> dirs;
+  if (s = RealisationDirs(SweepRealisations(*plan, 1), &dirs); !s.ok())
+    return s;
+  for (size_t i = 0; i < dirs.size(); ++i)
+    plan->datasets.push_back({std::to_string(plan->dataset_seeds[i]), dirs[i]});
+  return Status::Ok();
+}
+
 }  // namespace
+
+Status SimulateSweepData(const SweepPlan& plan, int jobs) {
+  if (plan.scenario.empty()) return Status::Ok();
+  std::vector<std::string> dirs;
+  return SimulateRealisations(SweepRealisations(plan, jobs), &dirs);
+}
 
 Status LoadSweepPlan(const std::string& path, SweepPlan* plan) {
   *plan = SweepPlan();
@@ -117,8 +175,8 @@ Status LoadSweepPlan(const std::string& path, SweepPlan* plan) {
   const fs::path dir = fs::path(plan->plan_path).parent_path();
   YamlMap root;
   Status s = YamlMap::LoadFile(path, &root);
-  std::string dataset, config;
-  if (s.ok()) s = root.Get("dataset", &dataset);
+  std::string config;
+  if (s.ok()) s = ReadSweepData(root, dir, plan);
   if (s.ok()) s = root.Get("backends", &plan->backends);
   if (s.ok() && plan->backends.empty())
     s = Status::InvalidInput(root.Where("backends") + "empty");
@@ -131,11 +189,7 @@ Status LoadSweepPlan(const std::string& path, SweepPlan* plan) {
   if (s.ok()) s = ReadParameters(root, &plan->parameters);
   if (s.ok()) s = root.CheckAllKeysRead();
   if (!s.ok()) return s;
-  plan->dataset = Resolve(dir, dataset);
   if (!config.empty()) plan->base_config = Resolve(dir, config);
-  Manifest m;
-  if (s = ReadManifest(plan->dataset, &m); !s.ok())
-    return Status::InvalidInput(path + ": field 'dataset': " + s.message());
   // The base config is a run config of its own (errors name its lines);
   // each point's config is checked again when the sweep is prepared.
   RunConfig base;
@@ -197,22 +251,28 @@ Status PrepareSweep(const SweepPlan& plan, const std::string& out_dir,
         !s.ok())
       return s;
     for (const std::string& b : plan.backends) {
-      for (int64_t seed : plan.seeds) {
-        PlannedRun r;
-        r.request.dataset_dir = plan.dataset;
-        r.request.backend = b;
-        r.request.config_path = cfg;
-        r.request.has_seed = true;
-        r.request.seed = seed;
-        r.out_dir =
-            (pd / "runs" / b / ("seed-" + std::to_string(seed))).string();
-        r.log_path =
-            (pd / "logs" / (b + "-seed-" + std::to_string(seed) + ".log"))
-                .string();
-        r.label = PointId(p) + " " + b + " seed " + std::to_string(seed);
-        fs::create_directories(fs::path(r.out_dir).parent_path(), ec);
-        runs->push_back(r);
-      }
+      for (const SweepPlan::Data& d : plan.datasets)
+        for (int64_t seed : plan.seeds) {
+          const std::string data = d.label.empty() ? "" : "dataset-" + d.label;
+          const std::string run = "seed-" + std::to_string(seed);
+          PlannedRun r;
+          r.request.dataset_dir = d.dir;
+          r.request.backend = b;
+          r.request.config_path = cfg;
+          r.request.has_seed = true;
+          r.request.seed = seed;
+          r.out_dir =
+              (pd / "runs" / b / data / run).lexically_normal().string();
+          r.log_path =
+              (pd / "logs" /
+               (b + (data.empty() ? "" : "-" + data) + "-" + run + ".log"))
+                  .string();
+          r.label = PointId(p) + " " + b +
+                    (d.label.empty() ? "" : " dataset " + d.label) + " seed " +
+                    std::to_string(seed);
+          fs::create_directories(fs::path(r.out_dir).parent_path(), ec);
+          runs->push_back(r);
+        }
       // Bad parameter names or values fail here, before anything runs.
       PlannedRun probe = runs->back();
       if (Status v = ValidateRunRequest(probe.request); !v.ok()) {
@@ -271,7 +331,8 @@ Status ReadPoints(const SweepPlan& plan, const std::string& out_dir,
     std::vector<RunRecord> runs;
     Status s = ReadRuns((pd / "runs").string(), &runs);
     if (!s.ok()) return s;
-    const size_t want = plan.backends.size() * plan.seeds.size();
+    const size_t want =
+        plan.backends.size() * plan.datasets.size() * plan.seeds.size();
     if (runs.size() != want)
       return Status::RunFailed(
           pd.string() + ": " + std::to_string(runs.size()) + " of " +
@@ -304,10 +365,11 @@ Status WriteSweepSummaries(const SweepPlan& plan, const std::string& out_dir,
   }
   json keys = json::array();
   for (const auto& p : plan.parameters) keys.push_back(p.key);
-  const json all = {{"plan", plan.plan_path},
-                    {"dataset", plan.dataset},
-                    {"parameters", keys},
-                    {"points", points}};
+  const json all = {
+      {"plan", plan.plan_path},
+      {"dataset", plan.scenario.empty() ? plan.dataset : plan.scenario},
+      {"parameters", keys},
+      {"points", points}};
   Status s = WriteFileAtomically((fs::path(out_dir) / "summary.json").string(),
                                  all.dump(2) + "\n");
   if (s.ok())
@@ -445,8 +507,12 @@ Status MergeSweep(const SweepPlan& plan, const std::string& out_dir) {
       "td,th{border:1px solid #ccc;padding:3px "
       "7px;text-align:right}figure{display:inline-block;margin:8px}</style>"
       "</head><body>\n<h1>auvslam sweep</h1>\n<p>Plan <code>" +
-      plan.plan_path + "</code>, dataset <code>" + plan.dataset +
-      "</code>: " + std::to_string(plan.points()) + " points × " +
+      plan.plan_path + "</code>, " +
+      (plan.scenario.empty()
+           ? "dataset <code>" + plan.dataset + "</code>"
+           : "scenario <code>" + plan.scenario + "</code> over " +
+                 std::to_string(plan.datasets.size()) + " realisations") +
+      ": " + std::to_string(plan.points()) + " points × " +
       std::to_string(plan.backends.size()) + " backends × " +
       std::to_string(plan.seeds.size()) +
       " seeds.</p>\n<h2>Metrics against parameters</h2>\n" +

@@ -5,7 +5,11 @@
 // write the same run directories and merge into the same summary.
 //
 // Plan (YAML, strict; paths relative to the plan file):
-//   dataset: ../data/bathy-survey   # dataset directory
+//   dataset: ../data/bathy-survey   # dataset directory, or instead:
+//   scenario: tag-survey            #   simulated realisations of a scenario,
+//   dataset_seeds: 1-10             #   one per seed (A-B or a comma list),
+//   scenario_config: nav.yaml       #   optional overlay, as for simulate,
+//   dataset_cache: cache            #   optional (default as for compare)
 //   backends: [rbpf-grid]           # or one name
 //   seeds: [1, 2, 3]                # or `runs: 3` for seeds 1..3
 //   config: base.yaml               # optional run config the points start from
@@ -25,7 +29,17 @@ namespace auvslam {
 
 struct SweepPlan {
   std::string plan_path;  // absolute
-  std::string dataset;    // absolute
+  std::string dataset;    // absolute (empty with a scenario)
+  // With a scenario: its overlay (absolute, or empty), the dataset seeds
+  // and the cache; `datasets` then holds one directory per seed, with the
+  // seed as label (runs in runs/BACKEND/dataset-D/seed-K); with a dataset,
+  // the dataset alone with an empty label.
+  std::string scenario, scenario_config, dataset_cache;
+  std::vector<int64_t> dataset_seeds;
+  struct Data {
+    std::string label, dir;
+  };
+  std::vector<Data> datasets;
   std::vector<std::string> backends;
   std::vector<int64_t> seeds;
   std::string base_config;  // absolute, or empty
@@ -36,12 +50,20 @@ struct SweepPlan {
   };
   std::vector<Parameter> parameters;
   size_t points() const;
-  size_t tasks() const { return points() * backends.size() * seeds.size(); }
+  size_t tasks() const {
+    return points() * backends.size() * datasets.size() * seeds.size();
+  }
   // The value index of each parameter at point p (first parameter slowest).
   std::vector<size_t> PointValues(size_t p) const;
 };
 
+// Reads and checks the plan. With a scenario, `datasets` names the
+// realisations' cache directories; SimulateSweepData makes them.
 Status LoadSweepPlan(const std::string& path, SweepPlan* plan);
+
+// Simulates the realisations a scenario plan lacks (`jobs` at a time);
+// nothing to do for a dataset plan.
+Status SimulateSweepData(const SweepPlan& plan, int jobs);
 
 // The run config of point p (the base config with the point's values).
 Status PointConfigYaml(const SweepPlan& plan, size_t point, std::string* yaml);
