@@ -3,9 +3,11 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
+#include "datasets/config_binder.h"
 #include "datasets/random.h"
 #include "datasets/sim/world2d.h"
 #include "frontend/depth_grid.h"
+#include "frontend/loop_closure.h"
 #include "frontend/occupancy_grid.h"
 #include "frontend/scan_matcher.h"
 
@@ -242,11 +244,34 @@ TEST(ScanMatchers, ExhaustiveSearchKeepsToItsEvaluationBudget) {
   EXPECT_LT(std::abs(WrapAngle(within[0].pose.yaw() - truth.yaw())), 0.02);
   EXPECT_LT(within[2].score,
             full.score - 0.05);  // 600 poses: steps of ~0.3 m and 0.02 rad
-  std::string err;
-  for (long bad : {-1L, 200L}) {  // 245 of any budget go to the covariance
-    o.exhaustive_max_evaluations = bad;
-    EXPECT_FALSE(o.IsValid(&err));
-    EXPECT_NE(err.find("exhaustive_max_evaluations"), std::string::npos);
+}
+
+// The scan-matcher options refuse, when read, an evaluation budget below
+// what the covariance alone takes (245 poses), with the key's file and line;
+// 0 (no limit) and 300 are accepted.
+TEST(ScanMatcherOptions, RefuseAnExhaustiveBudgetBelowTheCovariance) {
+  for (const char* bad : {"-1", "200"}) {
+    YamlMap map;
+    ASSERT_TRUE(YamlMap::LoadString(
+                    std::string("exhaustive_max_evaluations: ") + bad + "\n",
+                    "sm.yaml", &map)
+                    .ok());
+    ScanMatcherOptions o;
+    const Status s = LoadOptions(map, &o);
+    ASSERT_FALSE(s.ok()) << bad;
+    EXPECT_NE(s.message().find("sm.yaml:1"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("exhaustive_max_evaluations"), std::string::npos)
+        << s.message();
+  }
+  for (const char* good : {"0", "300"}) {
+    YamlMap map;
+    ASSERT_TRUE(YamlMap::LoadString(
+                    std::string("exhaustive_max_evaluations: ") + good + "\n",
+                    "sm.yaml", &map)
+                    .ok());
+    ScanMatcherOptions o;
+    EXPECT_TRUE(LoadOptions(map, &o).ok()) << good;
+    EXPECT_EQ(o.exhaustive_max_evaluations, std::stol(good));
   }
 }
 
@@ -369,15 +394,6 @@ TEST(Icp, RecoversAKnownSubmapOffset) {
             0.0);
   EXPECT_LT(r.rmse_m, 0.05);
 }
-
-}  // namespace
-}  // namespace auvslam
-
-#include "datasets/config_binder.h"
-#include "frontend/loop_closure.h"
-
-namespace auvslam {
-namespace {
 
 // The loop-closure options refuse, with the key's file and line, a gyro bias
 // without a chained heading (an absolute heading replaces the chained one).

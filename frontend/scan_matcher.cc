@@ -24,23 +24,6 @@ double MatchScore(const BinaryGrid& map,
   return static_cast<double>(hits) / pts.size();
 }
 
-bool ScanMatcherOptions::IsValid(std::string* error) const {
-  if (!IsMethod(method)) {
-    *error = "scan matcher method must be exhaustive, ga, pso-ga or bnb";
-    return false;
-  }
-  if (population < 4 || generations < 1 || exhaustive_step_cells <= 0 ||
-      (exhaustive_max_evaluations != 0 && exhaustive_max_evaluations < 300) ||
-      min_score < 0 || min_score > 1) {
-    *error =
-        "scan matcher: population >= 4, generations >= 1, "
-        "exhaustive_step_cells > 0, exhaustive_max_evaluations 0 "
-        "or >= 300 (its covariance alone takes 245), min_score in [0, 1]";
-    return false;
-  }
-  return true;
-}
-
 namespace {
 
 using Pose3 = Eigen::Vector3d;  // x, y, yaw

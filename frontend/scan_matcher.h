@@ -78,7 +78,32 @@ struct ScanMatcherOptions {
   static bool IsMethod(const std::string& m) {
     return m == "exhaustive" || m == "ga" || m == "pso-ga" || m == "bnb";
   }
-  bool IsValid(std::string* error) const;
+  // The field list (datasets/config_binder.h), keys named as the fields. The
+  // loop-closure and ekf options expose a subset of these under their own
+  // keys (`matcher`, ...) and check those where they bind them.
+  template <class B>
+  void Bind(B& b) {
+    b.OneOf("method", &method, {"exhaustive", "ga", "pso-ga", "bnb"});
+    b.Field("exhaustive_step_cells", &exhaustive_step_cells);
+    b.Check(exhaustive_step_cells > 0, "exhaustive_step_cells", "must be > 0");
+    b.Field("exhaustive_max_evaluations", &exhaustive_max_evaluations);
+    b.Check(
+        exhaustive_max_evaluations == 0 || exhaustive_max_evaluations >= 300,
+        "exhaustive_max_evaluations",
+        "must be 0 or >= 300 (its covariance alone takes 245)");
+    b.Field("population", &population);
+    b.Check(population >= 4, "population", "must be >= 4");
+    b.Field("generations", &generations);
+    b.Check(generations >= 1, "generations", "must be >= 1");
+    b.Field("mutation_std_fraction", &mutation_std_fraction);
+    b.Field("pso_inertia", &pso_inertia);
+    b.Field("pso_c1", &pso_c1);
+    b.Field("pso_c2", &pso_c2);
+    b.Field("bnb_levels", &bnb_levels);
+    b.Field("refine", &refine);
+    b.Field("min_score", &min_score);
+    b.Check(min_score >= 0 && min_score <= 1, "min_score", "must be in [0, 1]");
+  }
 };
 
 class ScanMatcher {
