@@ -10,6 +10,7 @@
 #include "filters/kalman.h"
 #include "frontend/icp.h"
 #include "frontend/pose_filter.h"
+#include "frontend/swath_raytrace.h"
 
 namespace auvslam {
 namespace {
@@ -88,10 +89,7 @@ void AddSoundings(const MultibeamPing& ping, const Eigen::Vector4d& x,
   for (size_t b = 0; b < ping.beams.size(); b += std::max(1, beam_stride)) {
     const MultibeamBeam& beam = ping.beams[b];
     if (beam.quality <= 0 || beam.range_m <= 0) continue;
-    const Eigen::Vector3d d =
-        R * Eigen::Vector3d(std::tan(beam.along_rad), std::tan(beam.across_rad),
-                            1.0)
-                .normalized();
+    const Eigen::Vector3d d = R * BeamDirection(beam);
     const Eigen::Vector3d w =
         x.head<3>() + beam.range_m * d;  // sounding, world frame
     const double dx = w.x() - cl->anchor(0), dy = w.y() - cl->anchor(1);

@@ -14,6 +14,12 @@ Eigen::Vector3d BeamDirection(double across_rad, double along_rad) {
       .normalized();
 }
 
+Eigen::Vector3d BeamDirection(const MultibeamBeam& beam) {
+  return Eigen::Vector3d(std::tan(beam.along_rad), std::tan(beam.across_rad),
+                         1.0)
+      .normalized();
+}
+
 namespace {
 
 DepthSounding Projection(const SwathBeam& beam, const Eigen::Matrix3d& R) {

@@ -25,6 +25,8 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "datasets/sensors.h"
+
 namespace auvslam {
 
 struct SwathRaytraceOptions {
@@ -75,8 +77,17 @@ void RaytraceSwath(const std::vector<SwathBeam>& beams,
                    const SwathRaytraceOptions& options,
                    std::vector<DepthSounding>* out);
 
-// The sensor-frame unit direction of a beam.
+// The sensor-frame unit direction of a beam (x along track, y across, z down;
+// datasets/sensors.h): (tan along, tan across, 1) normalised.
 Eigen::Vector3d BeamDirection(double across_rad, double along_rad);
+
+// The same direction for a logged beam, whose angles are floats: the
+// tangents are taken in float, as the soundings of loop-closure submaps
+// and the particle filters' ping geometry have always been computed. The
+// double overload above (swath raytracing, whose SwathBeam angles are
+// double) differs from it by float rounding, about 1e-9 in the ICP
+// constraints, so the two are kept apart to keep results unchanged.
+Eigen::Vector3d BeamDirection(const MultibeamBeam& beam);
 
 }  // namespace auvslam
 

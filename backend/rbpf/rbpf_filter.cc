@@ -10,6 +10,7 @@
 #include "datasets/parallel.h"
 #include "frontend/backend_common.h"
 #include "frontend/registration_error.h"
+#include "frontend/swath_raytrace.h"
 
 namespace auvslam {
 namespace {
@@ -192,10 +193,7 @@ PingGeometry BathymetricRbpf::Geometry(const MultibeamPing& ping) const {
   for (size_t b = 0; b < ping.beams.size(); b += o_.beam_stride) {
     const MultibeamBeam& beam = ping.beams[b];
     if (beam.quality <= 0 || beam.range_m <= 0) continue;
-    const Eigen::Vector3d d =
-        R * Eigen::Vector3d(std::tan(beam.along_rad), std::tan(beam.across_rad),
-                            1.0)
-                .normalized();
+    const Eigen::Vector3d d = R * BeamDirection(beam);
     const Eigen::Vector3d v = lever + beam.range_m * d;
     g.offset.emplace_back(static_cast<float>(v.x()), static_cast<float>(v.y()));
     g.depth.push_back(static_cast<float>(depth + v.z()));
