@@ -6,7 +6,7 @@
 // - A planar filter state (PlanarPoseEkf, the EKF backends' poses, the
 //   composed dead reckoning): [x y z yaw].
 // - A dead-reckoning increment (PlanarIncrement::covariance, the u of
-//   ComposePlanarPose): [dx dy dyaw dz].
+//   ComposePlanarPose): [dx dy dz dyaw], the planar state's order.
 #ifndef AUVSLAM_DATASETS_POSE_LAYOUT_H_
 #define AUVSLAM_DATASETS_POSE_LAYOUT_H_
 
@@ -35,10 +35,13 @@ inline constexpr std::array<int, 3> kPlanarXyYaw = {
 inline constexpr std::array<int, 4> kPlanarXyzYaw = {
     PlanarState::kX, PlanarState::kY, PlanarState::kZ, PlanarState::kYaw};
 
-// [dx dy dyaw dz].
+// [dx dy dz dyaw].
 struct IncrementLayout {
-  static constexpr int kDx = 0, kDy = 1, kDyaw = 2, kDz = 3;
+  static constexpr int kDx = 0, kDy = 1, kDz = 2, kDyaw = 3;
 };
+// [dx dy dyaw] (the SE(2) part) within an increment.
+inline constexpr std::array<int, 3> kIncrementDxDyDyaw = {
+    IncrementLayout::kDx, IncrementLayout::kDy, IncrementLayout::kDyaw};
 
 }  // namespace auvslam
 

@@ -108,26 +108,22 @@ OdometryIncrement OdometryDeadReckoner::CloseMotion() {
 
 void OdometryDeadReckoner::Compose(const SE2& motion, const Eigen::Matrix3d& Q3,
                                    Time t_end) {
-  const Eigen::Vector4d u(motion.x(), motion.y(), motion.yaw(), 0.0);
+  const Eigen::Vector4d u(motion.x(), motion.y(), 0.0, motion.yaw());
   Eigen::Matrix4d Q = Eigen::Matrix4d::Zero();
-  Q.topLeftCorner<3, 3>() = Q3;
+  const auto& se2 = kIncrementDxDyDyaw;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) Q(se2[i], se2[j]) = Q3(i, j);
   Eigen::Vector4d pose_new, inc_new;
   Eigen::Matrix4d Jp, Ju;
   ComposePlanarPose(pose_, u, &pose_new, &Jp, &Ju);
   pose_ = pose_new;
-  // Increment since the last cut: inc (+) u, as a pose in the frame of the
-  // cut (z and yaw slots reordered).
-  const Eigen::Vector4d inc_pose(inc_(0), inc_(1), inc_(3), inc_(2));
-  ComposePlanarPose(inc_pose, u, &inc_new, &Jp, &Ju);
-  Eigen::Matrix4d P_pose;  // covariance in pose order [x, y, z, yaw]
-  const int perm[4] = {0, 1, 3, 2};
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) P_pose(i, j) = inc_cov_(perm[i], perm[j]);
+  // Increment since the last cut: inc (+) u, inc taken as a pose in the
+  // frame of the cut (the increment's order is the pose's).
+  ComposePlanarPose(inc_, u, &inc_new, &Jp, &Ju);
   const Eigen::Matrix4d Pn =
-      Jp * P_pose * Jp.transpose() + Ju * Q * Ju.transpose();
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) inc_cov_(perm[i], perm[j]) = Pn(i, j);
-  inc_ << inc_new(0), inc_new(1), inc_new(3), inc_new(2);
+      Jp * inc_cov_ * Jp.transpose() + Ju * Q * Ju.transpose();
+  inc_cov_ = Pn;
+  inc_ = inc_new;
   last_ = t_end;
 }
 
@@ -135,8 +131,10 @@ OdometryIncrement OdometryDeadReckoner::EndIncrement() {
   OdometryIncrement out;
   out.increment.t_from = from_;
   out.increment.t_to = last_;
-  out.increment.delta = SE2(inc_(0), inc_(1), inc_(2));
-  out.increment.dz_m = inc_(3);
+  out.increment.delta =
+      SE2(inc_(IncrementLayout::kDx), inc_(IncrementLayout::kDy),
+          inc_(IncrementLayout::kDyaw));
+  out.increment.dz_m = inc_(IncrementLayout::kDz);
   out.increment.covariance = inc_cov_;
   out.rpy_rad = Eigen::Vector3d(0, 0, pose_(3));
   out.depth_m = pose_(2);

@@ -88,7 +88,7 @@ class OdometryDeadReckoner : public DeadReckoner {
   OdometryIncrement EndIncrement();
 
   Eigen::Vector4d pose_ = Eigen::Vector4d::Zero();  // [x, y, z, yaw]
-  // The increment since the last cut, [dx, dy, dyaw, dz], and its
+  // The increment since the last cut, [dx, dy, dz, dyaw], and its
   // covariance.
   Eigen::Vector4d inc_ = Eigen::Vector4d::Zero();
   Eigen::Matrix4d inc_cov_ = Eigen::Matrix4d::Zero();

@@ -208,12 +208,12 @@ void NavigationEkf::StartIncrement() {
 void RelativePlanarPose(const Eigen::Vector4d& a, const Eigen::Vector4d& b,
                         Eigen::Vector4d* rel, Eigen::Matrix4d* Ja,
                         Eigen::Matrix4d* Jb) {
-  // a, b = [x, y, z, yaw]; rel = [R(yaw_a)^T (b_xy - a_xy), wrap(yaw_b -
-  // yaw_a), z_b - z_a].
+  // a, b = [x, y, z, yaw]; rel = [R(yaw_a)^T (b_xy - a_xy), z_b - z_a,
+  // wrap(yaw_b - yaw_a)].
   const double c = std::cos(a(3)), s = std::sin(a(3));
   const double dx = b(0) - a(0), dy = b(1) - a(1);
-  (*rel) << c * dx + s * dy, -s * dx + c * dy, WrapAngle(b(3) - a(3)),
-      b(2) - a(2);
+  (*rel) << c * dx + s * dy, -s * dx + c * dy, b(2) - a(2),
+      WrapAngle(b(3) - a(3));
   Ja->setZero();
   Jb->setZero();
   (*Ja)(0, 0) = -c;
@@ -222,23 +222,23 @@ void RelativePlanarPose(const Eigen::Vector4d& a, const Eigen::Vector4d& b,
   (*Ja)(1, 0) = s;
   (*Ja)(1, 1) = -c;
   (*Ja)(1, 3) = -c * dx - s * dy;
-  (*Ja)(2, 3) = -1;
-  (*Ja)(3, 2) = -1;
+  (*Ja)(2, 2) = -1;
+  (*Ja)(3, 3) = -1;
   (*Jb)(0, 0) = c;
   (*Jb)(0, 1) = s;
   (*Jb)(1, 0) = -s;
   (*Jb)(1, 1) = c;
-  (*Jb)(2, 3) = 1;
-  (*Jb)(3, 2) = 1;
+  (*Jb)(2, 2) = 1;
+  (*Jb)(3, 3) = 1;
 }
 
 void ComposePlanarPose(const Eigen::Vector4d& p, const Eigen::Vector4d& u,
                        Eigen::Vector4d* out, Eigen::Matrix4d* Jp,
                        Eigen::Matrix4d* Ju) {
-  // p = [x, y, z, yaw], u = [dx, dy, dyaw, dz].
+  // p = [x, y, z, yaw], u = [dx, dy, dz, dyaw].
   const double c = std::cos(p(3)), s = std::sin(p(3));
-  (*out) << p(0) + c * u(0) - s * u(1), p(1) + s * u(0) + c * u(1), p(2) + u(3),
-      WrapAngle(p(3) + u(2));
+  (*out) << p(0) + c * u(0) - s * u(1), p(1) + s * u(0) + c * u(1), p(2) + u(2),
+      WrapAngle(p(3) + u(3));
   Jp->setIdentity();
   (*Jp)(0, 3) = -s * u(0) - c * u(1);
   (*Jp)(1, 3) = c * u(0) - s * u(1);
@@ -247,8 +247,8 @@ void ComposePlanarPose(const Eigen::Vector4d& p, const Eigen::Vector4d& u,
   (*Ju)(0, 1) = -s;
   (*Ju)(1, 0) = s;
   (*Ju)(1, 1) = c;
-  (*Ju)(2, 3) = 1;
-  (*Ju)(3, 2) = 1;
+  (*Ju)(2, 2) = 1;
+  (*Ju)(3, 3) = 1;
 }
 
 PlanarIncrement NavigationEkf::Increment() const {
@@ -274,8 +274,8 @@ PlanarIncrement NavigationEkf::Increment() const {
   J << Jb, Ja;
   const Eigen::Matrix4d C = J * Pj * J.transpose();
   inc.covariance = 0.5 * (C + C.transpose());
-  inc.delta = SE2(rel(0), rel(1), rel(2));
-  inc.dz_m = rel(3);
+  inc.delta = SE2(rel(0), rel(1), rel(3));
+  inc.dz_m = rel(2);
   return inc;
 }
 

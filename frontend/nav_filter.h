@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "datasets/pose_layout.h"
 #include "datasets/se2.h"
 #include "datasets/sensors.h"
 #include "datasets/status.h"
@@ -77,12 +78,20 @@ struct NavFilterOptions {
 
 // A dead-reckoning increment: the pose at t_to in the body frame at t_from
 // (planar SE(2) part and depth change), with the covariance of
-// [dx, dy, dyaw, dz].
+// [dx, dy, dz, dyaw] (IncrementLayout, datasets/pose_layout.h).
 struct PlanarIncrement {
   Time t_from, t_to;
   SE2 delta;
   double dz_m = 0;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();
+  // The covariance of the SE(2) part [dx, dy, dyaw].
+  Eigen::Matrix3d Se2Covariance() const {
+    Eigen::Matrix3d c;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        c(i, j) = covariance(kIncrementDxDyDyaw[i], kIncrementDxDyDyaw[j]);
+    return c;
+  }
 };
 
 class NavigationEkf {
@@ -155,12 +164,12 @@ class NavigationEkf {
 };
 
 // Relative pose of `to` seen from `from` (both [x, y, z, yaw]) and its
-// Jacobians with respect to each (4 x 4, rows [dx, dy, dyaw, dz]).
+// Jacobians with respect to each (4 x 4, rows [dx, dy, dz, dyaw]).
 void RelativePlanarPose(const Eigen::Vector4d& from, const Eigen::Vector4d& to,
                         Eigen::Vector4d* rel, Eigen::Matrix4d* J_from,
                         Eigen::Matrix4d* J_to);
 // Composition pose (+) increment for [x, y, z, yaw] states and increments
-// [dx, dy, dyaw, dz], with Jacobians (Mu et al. 2022 eq. 9-11 in form).
+// [dx, dy, dz, dyaw], with Jacobians (Mu et al. 2022 eq. 9-11 in form).
 void ComposePlanarPose(const Eigen::Vector4d& pose, const Eigen::Vector4d& inc,
                        Eigen::Vector4d* out, Eigen::Matrix4d* J_pose,
                        Eigen::Matrix4d* J_inc);

@@ -293,7 +293,7 @@ TEST(PlanarPoseEkf, UnscentedPredictionAgreesWithTheLinearisedOne) {
   PlanarIncrement inc;
   inc.delta = SE2(0.5, 0.01, 0.02);
   inc.dz_m = 0.01;
-  inc.covariance = Eigen::Vector4d(1e-6, 1e-6, 1e-8, 1e-6).asDiagonal();
+  inc.covariance = Eigen::Vector4d(1e-6, 1e-6, 1e-6, 1e-8).asDiagonal();
   for (int k = 0; k < 50; ++k) {
     inc.t_from = Time::FromSeconds(k);
     inc.t_to = Time::FromSeconds(k + 1);
@@ -308,7 +308,7 @@ TEST(PlanarPoseEkf, UnscentedPredictionAgreesWithTheLinearisedOne) {
             0.05 * ekf.covariance().norm());
   EXPECT_LT(std::fabs(ukf.pose()(3)), M_PI + 1e-12);  // 3.1 + 50 * 0.02 wrapped
   // Large uncertainty: still symmetric positive semidefinite.
-  inc.covariance = Eigen::Vector4d(0.5, 0.5, 0.3, 0.1).asDiagonal();
+  inc.covariance = Eigen::Vector4d(0.5, 0.5, 0.1, 0.3).asDiagonal();
   for (int k = 0; k < 20; ++k) ASSERT_TRUE(ukf.PredictUnscented(inc));
   const Eigen::Matrix4d C = ukf.covariance();
   EXPECT_LT((C - C.transpose()).norm(), 1e-12);
@@ -420,7 +420,7 @@ PlanarIncrement GyroIncrement(double t0, double dt, double yaw_rate_radps) {
   inc.t_from = Time::FromSeconds(t0);
   inc.t_to = Time::FromSeconds(t0 + dt);
   inc.delta = SE2(1.0 * dt, 0, yaw_rate_radps * dt);
-  inc.covariance = Eigen::Vector4d(1e-6, 1e-6, 1e-6, 1e-8).asDiagonal() * dt;
+  inc.covariance = Eigen::Vector4d(1e-6, 1e-6, 1e-8, 1e-6).asDiagonal() * dt;
   return inc;
 }
 
@@ -447,12 +447,12 @@ TEST(PlanarPoseEkf, YawRateBiasPredictionMatchesNumericDerivative) {
   Eigen::Vector4d up, um;
   Eigen::Matrix4d J1, J2;
   ComposePlanarPose(x0,
-                    Eigen::Vector4d(inc.delta.x(), inc.delta.y(),
-                                    inc.delta.yaw() - eps * dt, 0),
+                    Eigen::Vector4d(inc.delta.x(), inc.delta.y(), 0,
+                                    inc.delta.yaw() - eps * dt),
                     &up, &J1, &J2);
   ComposePlanarPose(x0,
-                    Eigen::Vector4d(inc.delta.x(), inc.delta.y(),
-                                    inc.delta.yaw() + eps * dt, 0),
+                    Eigen::Vector4d(inc.delta.x(), inc.delta.y(), 0,
+                                    inc.delta.yaw() + eps * dt),
                     &um, &J1, &J2);
   const Eigen::Vector4d dpose_db = (up - um) / (2 * eps);
   const Eigen::MatrixXd& P = ekf.full_covariance();
@@ -546,8 +546,8 @@ double MeanNisOnTheToy(double r_scale_told, double* mean_nees) {
     inc.t_from = Time::FromSeconds(k);
     inc.t_to = Time::FromSeconds(k + 1);
     inc.delta = SE2(0, 0, 0);
-    inc.covariance = Eigen::Vector4d(q_xy, q_xy, q_yaw, 1e-12)
-                         .asDiagonal();  // [dx, dy, dyaw, dz]
+    inc.covariance = Eigen::Vector4d(q_xy, q_xy, 1e-12, q_yaw)
+                         .asDiagonal();  // [dx, dy, dz, dyaw]
     f.Predict(inc);
     truth += Eigen::Vector4d(std::sqrt(q_xy) * rng.Gaussian(),
                              std::sqrt(q_xy) * rng.Gaussian(), 0,

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "datasets/pose_layout.h"
 #include "datasets/se2.h"
 #include "filters/unscented.h"
 
@@ -47,8 +48,8 @@ double PlanarPoseEkf::GyroBiasDecay(double dt) const {
 
 void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   const double dt = (inc.t_to - inc.t_from).seconds(), phi = GyroBiasDecay(dt);
-  const Eigen::Vector4d u(inc.delta.x(), inc.delta.y(),
-                          inc.delta.yaw() - yaw_rate_bias() * dt, inc.dz_m);
+  const Eigen::Vector4d u(inc.delta.x(), inc.delta.y(), inc.dz_m,
+                          inc.delta.yaw() - yaw_rate_bias() * dt);
   Eigen::Vector4d out;
   Eigen::Matrix4d Jp, Ju;
   ComposePlanarPose(x_.head<4>(), u, &out, &Jp, &Ju);
@@ -59,7 +60,7 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   G.topRows<4>() = Ju;
   if (gyro_index_ >= 0) {
     // d(yaw increment)/db = -dt; b decays by phi.
-    F.block<4, 1>(0, gyro_index_) = -dt * Ju.col(2);
+    F.block<4, 1>(0, gyro_index_) = -dt * Ju.col(IncrementLayout::kDyaw);
     F(gyro_index_, gyro_index_) = phi;
   }
   Eigen::MatrixXd Pn =
@@ -90,16 +91,26 @@ void PlanarPoseEkf::SetDepth(double depth_m, double std_m) {
 
 bool PlanarPoseEkf::PredictUnscented(const PlanarIncrement& inc) {
   const int n = static_cast<int>(x_.size());
+  // The sigma points are drawn over [x; dx, dy, dyaw, dz] (the yaw
+  // increment before the depth change), an order fixed with the UKF's
+  // results: over the increment's own order the Cholesky factor and the
+  // order of the sums differ, and the output changes in its last digits.
+  static constexpr int kAug[4] = {IncrementLayout::kDx, IncrementLayout::kDy,
+                                  IncrementLayout::kDyaw, IncrementLayout::kDz};
   Eigen::VectorXd z(n + 4);
   z << x_, inc.delta.x(), inc.delta.y(), inc.delta.yaw(), inc.dz_m;
   Eigen::MatrixXd C = Eigen::MatrixXd::Zero(n + 4, n + 4);
   C.topLeftCorner(n, n) = P_;
-  C.bottomRightCorner<4, 4>() = inc.covariance;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      C(n + i, n + j) = inc.covariance(kAug[i], kAug[j]);
   const int g = gyro_index_;
   const double dt = (inc.t_to - inc.t_from).seconds(), phi = GyroBiasDecay(dt);
   auto f = [n, g, dt, phi](const Eigen::VectorXd& s) {
-    Eigen::Vector4d u = s.segment<4>(n), out;
-    if (g >= 0) u(2) -= s(g) * dt;  // the gyro bias, as in Predict
+    Eigen::Vector4d u, out;
+    for (int i = 0; i < 4; ++i) u(kAug[i]) = s(n + i);
+    if (g >= 0)
+      u(IncrementLayout::kDyaw) -= s(g) * dt;  // the gyro bias, as in Predict
     Eigen::Matrix4d Jp, Ju;
     ComposePlanarPose(s.head<4>(), u, &out, &Jp, &Ju);
     Eigen::VectorXd y = s.head(n);

@@ -210,8 +210,8 @@ TEST(Pipeline, OdometryLogsAreCutAtConstraintTimesAndAnchors) {
     for (const auto& e : events)
       if (auto* inc = std::get_if<OdometryIncrement>(&e)) {
         const Eigen::Vector4d u(inc->increment.delta.x(),
-                                inc->increment.delta.y(),
-                                inc->increment.delta.yaw(), 0);
+                                inc->increment.delta.y(), 0,
+                                inc->increment.delta.yaw());
         ComposePlanarPose(pose, u, &out, &Jp, &Ju);
         pose = out;
       }

@@ -102,8 +102,8 @@ class DelayedStateBackend : public Backend {
     Eigen::Vector4d pose(x_(c), x_(c + 1), z_, x_(c + 2)), out;
     const double dt = (d.t_to - d.t_from).seconds();
     const double bias = b0_ ? x_(0) : 0.0;
-    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.delta.yaw() - bias * dt,
-                            d.dz_m);
+    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.dz_m,
+                            d.delta.yaw() - bias * dt);
     Eigen::Matrix4d Jp, Ju;
     ComposePlanarPose(pose, u, &out, &Jp, &Ju);
     const auto& sel = kPlanarXyYaw;
@@ -113,11 +113,11 @@ class DelayedStateBackend : public Backend {
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
         F(i, j) = Jp(sel[i], sel[j]);
-        G(i, j) = Ju(sel[i], j);  // increment order dx, dy, dyaw
+        G(i, j) = Ju(sel[i], kIncrementDxDyDyaw[j]);
       }
-      gb(i) = -dt * Ju(sel[i], 2);
+      gb(i) = -dt * Ju(sel[i], IncrementLayout::kDyaw);
     }
-    const Eigen::Matrix3d Q = d.covariance.topLeftCorner<3, 3>();
+    const Eigen::Matrix3d Q = d.Se2Covariance();
     // P <- A P A^T + B Q B^T + Q_b. A is the identity but for the current
     // block's rows, [gb (bias column), F (current block)], and the bias's
     // Gauss-Markov factor phi: rows first (from the old bias row), then
@@ -190,17 +190,18 @@ class DelayedStateBackend : public Backend {
         b(x_(c), x_(c + 1), 0, x_(c + 2));
     Eigen::Vector4d rel;
     Eigen::Matrix4d Ja, Jb;
-    RelativePlanarPose(a, b, &rel, &Ja, &Jb);  // rows dx, dy, dyaw, dz
+    RelativePlanarPose(a, b, &rel, &Ja, &Jb);  // rows dx, dy, dz, dyaw
     const auto& sel = kPlanarXyYaw;
+    const auto& row = kIncrementDxDyDyaw;
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, x_.size());
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) {
-        H(i, kf + j) = Ja(i, sel[j]);
-        H(i, c + j) = Jb(i, sel[j]);
+        H(i, kf + j) = Ja(row[i], sel[j]);
+        H(i, c + j) = Jb(row[i], sel[j]);
       }
     Eigen::VectorXd y(3);
     y << lc.relative(0) - rel(0), lc.relative(1) - rel(1),
-        WrapAngle(lc.relative(5) - rel(2));
+        WrapAngle(lc.relative(5) - rel(IncrementLayout::kDyaw));
     Eigen::Matrix3d R;
     const auto& idx = kPose6XyYaw;
     for (int i = 0; i < 3; ++i)

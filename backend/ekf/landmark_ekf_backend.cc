@@ -115,7 +115,7 @@ class LandmarkEkfBackend : public Backend {
     if (failed_) return;
     const PlanarIncrement& d = inc.increment;
     Eigen::Vector4d pose(x_(0), x_(1), z_, x_(2)), out;
-    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.delta.yaw(), d.dz_m);
+    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.dz_m, d.delta.yaw());
     Eigen::Matrix4d Jp, Ju;
     ComposePlanarPose(pose, u, &out, &Jp, &Ju);
     const auto& sel = kPlanarXyYaw;
@@ -123,13 +123,13 @@ class LandmarkEkfBackend : public Backend {
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) {
         F(i, j) = Jp(sel[i], sel[j]);
-        G(i, j) = Ju(sel[i], j);
+        G(i, j) = Ju(sel[i], kIncrementDxDyDyaw[j]);
       }
     const int n = static_cast<int>(x_.size());
     P_.topRows(3) = F * P_.topRows(3);
     P_.leftCols(3) = P_.leftCols(3) * F.transpose();
-    P_.topLeftCorner<3, 3>() += G * d.covariance.topLeftCorner<3, 3>() *
-                                G.transpose() * o_.odometry_cov_scale;
+    P_.topLeftCorner<3, 3>() +=
+        G * d.Se2Covariance() * G.transpose() * o_.odometry_cov_scale;
     // Only the robot block changed; the cross blocks are F P_rl and its
     // transpose, symmetric by construction.
     const Eigen::Matrix3d Prr = P_.topLeftCorner<3, 3>();

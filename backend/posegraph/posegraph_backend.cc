@@ -169,7 +169,7 @@ class PoseGraphBackend : public Backend {
     od.from = static_cast<int>(nodes_.size()) - 1;
     od.to = od.from + 1;
     od.delta = Eigen::Vector3d(d.delta.x(), d.delta.y(), d.delta.yaw());
-    od.cov = o_.odometry_cov_scale * d.covariance.topLeftCorner<3, 3>() +
+    od.cov = o_.odometry_cov_scale * d.Se2Covariance() +
              Eigen::Matrix3d::Identity() * 1e-12;
     nodes_.push_back(n);
     odometry_.push_back(od);

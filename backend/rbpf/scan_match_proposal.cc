@@ -49,7 +49,7 @@ void ScanMatchProposal::AddIncrement(const PlanarIncrement& p) {
   Eigen::Vector4d out;
   Eigen::Matrix4d Jp, Ji;
   ComposePlanarPose(
-      u_, Eigen::Vector4d(p.delta.x(), p.delta.y(), p.delta.yaw(), 0.0), &out,
+      u_, Eigen::Vector4d(p.delta.x(), p.delta.y(), 0.0, p.delta.yaw()), &out,
       &Jp, &Ji);
   u_cov_ = Jp * u_cov_ * Jp.transpose() + Ji * p.covariance * Ji.transpose();
   u_ = out;
