@@ -6,6 +6,7 @@
 
 #include "datasets/check.h"
 #include "datasets/dataset.h"
+#include "frontend/swath_raytrace.h"
 
 namespace auvslam {
 
@@ -181,11 +182,8 @@ void GeoreferencePing(const MultibeamPing& ping, const SE3& body,
   const Eigen::Vector3d origin = body * mount.lever_arm_m;
   for (const MultibeamBeam& b : ping.beams) {
     if (b.quality <= 0 || b.range_m <= 0) continue;
-    // Beam direction in the sensor frame (datasets/sensors.h).
-    const Eigen::Vector3d d =
-        Eigen::Vector3d(std::tan(b.along_rad), std::tan(b.across_rad), 1.0)
-            .normalized();
-    points->push_back((origin + b.range_m * (R * d)).cast<float>());
+    points->push_back(
+        (origin + b.range_m * (R * BeamDirection(b))).cast<float>());
   }
 }
 
