@@ -325,10 +325,11 @@ TEST(Repository, CiRunsExactlyTheReadmeTestCommand) {
   }
   ASSERT_EQ(commands.size(), 2u) << "the Quick start has exactly two commands";
   EXPECT_NE(commands[1].find("ctest"), std::string::npos);
-  // The main job is the demo comparison on the simulated bathy-survey.
-  EXPECT_NE(commands[0].find("simulate --scenario bathy-survey"),
+  // The main job is the demo comparison over realisations of a reference
+  // scenario.
+  EXPECT_NE(commands[0].find("auvslam compare --scenario butts-survey"),
             std::string::npos);
-  EXPECT_NE(commands[0].find("auvslam compare"), std::string::npos);
+  EXPECT_NE(commands[0].find("--dataset-seeds"), std::string::npos);
   while (std::getline(ci, line))
     if (line.rfind("bash scripts/install-deps.sh", 0) == 0) ci_cmd = line;
   EXPECT_EQ(ci_cmd, commands[1]);

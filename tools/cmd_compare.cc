@@ -7,10 +7,12 @@
 // report.html (CONTRACTS.md). Run directories stay under OUT/runs/.
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -121,7 +123,8 @@ Status ChooseBackends(const CompareRequest& req, const Manifest& manifest,
 // when none are computed here.
 Status PrepareConstraints(const CompareRequest& req, const RunConfig& rc,
                           const fs::path& stem, Realisation* data,
-                          LoopClosureSummary* sum, ConstraintScore* score) {
+                          LoopClosureSummary* sum, ConstraintScore* score,
+                          std::ostream* log) {
   data->constraints = req.constraints;
   Status s;
   const std::unique_ptr<Dataset> dataset = Dataset::Open(data->dir, &s);
@@ -133,19 +136,19 @@ Status PrepareConstraints(const CompareRequest& req, const RunConfig& rc,
   std::vector<LoopConstraint> cs;
   const std::string which =
       data->label.empty() ? "" : " (dataset seed " + data->label + ")";
-  std::cerr << "compare: loop-closure constraints from map matching" << which
-            << "...\n";
+  *log << "compare: loop-closure constraints from map matching" << which
+       << "...\n";
   s = GenerateLoopClosures(*dataset, rc.frontend, rc.loop_closure, &cs, sum);
   if (!s.ok()) return s;
   data->constraints = stem.string() + ".csv";
   if (s = WriteFileAtomically(data->constraints, ConstraintsToCsv(cs)); !s.ok())
     return s;
   if (s = ScoreConstraints(*dataset, *sum, cs, score); !s.ok()) return s;
-  std::cerr << "compare: " << sum->emitted << " constraints";
+  *log << "compare: " << sum->emitted << " constraints";
   if (score->has_truth)
-    std::cerr << " (precision " << score->precision() << ", recall "
-              << score->recall() << ")";
-  std::cerr << "\n";
+    *log << " (precision " << score->precision() << ", recall "
+         << score->recall() << ")";
+  *log << "\n";
   return WriteFileAtomically(
       stem.string() + ".json",
       ConstraintSummaryJson(*sum, *score).dump(2) + "\n");
@@ -156,25 +159,44 @@ Status PrepareConstraints(const CompareRequest& req, const RunConfig& rc,
 // in `*json` their summary for the report, counts summed over realisations
 // (null when none were computed).
 Status PrepareAllConstraints(const CompareRequest& req, const RunConfig& rc,
-                             const fs::path& staging,
+                             int jobs, const fs::path& staging,
                              std::vector<Realisation>* data,
                              nlohmann::json* json) {
+  std::error_code ec;
+  if (data->size() > 1) fs::create_directories(staging / "constraints", ec);
+  std::vector<LoopClosureSummary> sums(data->size());
+  std::vector<ConstraintScore> scores(data->size());
+  std::vector<Status> status(data->size());
+  // Realisations in parallel (each its own dataset and files); messages
+  // one realisation at a time.
+  std::atomic<size_t> next{0};
+  std::mutex mu;
+  auto worker = [&] {
+    for (size_t i = next++; i < data->size(); i = next++) {
+      Realisation& r = (*data)[i];
+      const fs::path stem =
+          r.label.empty() ? staging / "constraints"
+                          : staging / "constraints" / ("dataset-" + r.label);
+      std::ostringstream log;
+      status[i] =
+          PrepareConstraints(req, rc, stem, &r, &sums[i], &scores[i], &log);
+      std::lock_guard<std::mutex> lock(mu);
+      std::cerr << log.str();
+    }
+  };
+  std::vector<std::thread> pool;
+  const int n = std::max(1, std::min<int>(jobs, data->size()));
+  for (int t = 0; t < n; ++t) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
   LoopClosureSummary total;
   ConstraintScore total_score;
   bool any = false;
-  std::error_code ec;
-  for (Realisation& r : *data) {
-    fs::path stem = staging / "constraints";
-    if (!r.label.empty()) {
-      fs::create_directories(stem, ec);
-      stem /= "dataset-" + r.label;
-    }
-    LoopClosureSummary sum;
-    ConstraintScore score;
-    if (Status s = PrepareConstraints(req, rc, stem, &r, &sum, &score); !s.ok())
-      return s;
-    if (r.constraints.empty() || !req.constraints.empty()) continue;
+  for (size_t i = 0; i < data->size(); ++i) {
+    if (!status[i].ok()) return status[i];
+    if ((*data)[i].constraints.empty() || !req.constraints.empty()) continue;
     any = true;
+    const LoopClosureSummary& sum = sums[i];
+    const ConstraintScore& score = scores[i];
     total.submaps += sum.submaps;
     total.candidates += sum.candidates;
     total.matched += sum.matched;
@@ -351,7 +373,8 @@ int RunCompare(const CompareRequest& req) {
   fs::create_directories(staging / "runs", ec);
   fs::create_directories(staging / "logs", ec);
   nlohmann::json constraints_json;
-  if (s = PrepareAllConstraints(req, rc, staging, &data, &constraints_json);
+  if (s = PrepareAllConstraints(req, rc, Jobs(req), staging, &data,
+                                &constraints_json);
       !s.ok())
     return fail(s);
   const std::vector<PlannedRun> plan =

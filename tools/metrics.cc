@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "datasets/dataset.h"
@@ -174,14 +175,17 @@ Status ComputeMetrics(const std::vector<StampedPose>& estimate,
   if (alignment == Alignment::kNone) {
     double nees = 0;
     long n = 0;
+    m->nees.assign(em.size(), std::numeric_limits<double>::quiet_NaN());
     for (size_t i = 0; i < em.size(); ++i) {
       if (!em[i].covariance) continue;
       const Eigen::Matrix2d P = em[i].covariance->topLeftCorner<2, 2>();
       if (P.determinant() <= 1e-18) continue;
       const Eigen::Vector2d e = (pe[i] - pr[i]).head<2>();
-      nees += e.dot(P.ldlt().solve(e));
+      m->nees[i] = e.dot(P.ldlt().solve(e));
+      nees += m->nees[i];
       ++n;
     }
+    if (n == 0) m->nees.clear();
     if (n > 0) m->nees_mean = nees / n;
   }
   return Status::Ok();

@@ -45,6 +45,9 @@ struct TrajectoryMetrics {
   double rpe_dist_trans_pct = 0;  // mean over the lengths that had pairs
   double rpe_dist_rot_deg_per_100m = 0;
   std::vector<double> times_s, errors_m;  // per matched pose, for plots
+  // Per matched pose, the horizontal-position NEES (NaN where the estimate
+  // has no usable covariance); unaligned metrics only, else empty.
+  std::vector<double> nees;
 };
 
 // Pairs each estimate pose with the reference at its time: the nearest

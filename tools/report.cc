@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "filters/kalman.h"
 #include "tools/stats.h"
 #include "tools/svg.h"
 
@@ -161,6 +162,15 @@ json ReportData(const RunOutcome& out) {
     for (size_t k = 0; k < e.size(); k += step)
       a.push_back({out.metrics.times_s[k], out.metrics.errors_m[k]});
     d["error_over_time"] = a;
+    // NEES at the same downsampled times (null where it has none).
+    if (out.metrics.nees.size() == e.size()) {
+      json n = json::array();
+      for (size_t k = 0; k < e.size(); k += step)
+        n.push_back({out.metrics.times_s[k], std::isfinite(out.metrics.nees[k])
+                                                 ? json(out.metrics.nees[k])
+                                                 : json()});
+      d["nees_over_time"] = n;
+    }
   }
   if (out.registration) {
     const RegistrationErrorResult& r = *out.registration;
@@ -586,6 +596,65 @@ std::string ErrorOverTimeFigure(const ReportView& v) {
                 p.ToString());
 }
 
+// 2b. The NEES of each backend averaged over its runs (those sampled at the
+// first run's times: the realisations of one scenario, or filter seeds),
+// against time on a log10 axis, with the two-sided 95 % band of such an
+// average for a consistent estimator (ChiSquareMeanBounds95, 2 dof).
+std::string NeesOverTimeFigure(const ReportView& v,
+                               const std::vector<RunRecord>& runs) {
+  std::map<std::string, std::vector<const json*>> by_backend;
+  for (const RunRecord& r : runs)
+    if (r.plots.contains("nees_over_time"))
+      by_backend[r.backend].push_back(&r.plots["nees_over_time"]);
+  if (by_backend.empty()) return "";
+  SvgPlot p(720, 360, "NEES over time (mean over runs, log10 axis)");
+  double t0 = 1e300, t1 = -1e300, y0 = std::log10(0.02), y1 = std::log10(20.0);
+  int n_min = std::numeric_limits<int>::max();
+  std::map<std::string, std::vector<Eigen::Vector2d>> curves;
+  for (const auto& [b, series] : by_backend) {
+    const json& first = *series.front();
+    std::vector<const json*> same;
+    for (const json* s : series)
+      if (s->size() == first.size() &&
+          std::abs((*s)[0][0].get<double>() - first[0][0].get<double>()) <
+              1e-6 &&
+          std::abs(s->back()[0].get<double>() - first.back()[0].get<double>()) <
+              1e-6)
+        same.push_back(s);
+    n_min = std::min<int>(n_min, same.size());
+    for (size_t k = 0; k < first.size(); ++k) {
+      double sum = 0;
+      int n = 0;
+      for (const json* s : same)
+        if (!(*s)[k][1].is_null()) sum += (*s)[k][1].get<double>(), ++n;
+      if (n == 0) continue;
+      const double t = first[k][0].get<double>(),
+                   y = std::log10(std::max(sum / n, 1e-6));
+      curves[b].emplace_back(t, y);
+      t0 = std::min(t0, t), t1 = std::max(t1, t);
+      y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+  }
+  if (!(t1 > t0)) return "";
+  p.SetRange(t0, t1, y0 - 0.1, y1 + 0.1);
+  p.SetLabels("time [s]", "log10 NEES (2 dof)");
+  double lo, hi;
+  ChiSquareMeanBounds95(2, n_min, &lo, &hi);
+  for (double y : {lo, hi})
+    p.AddLine({{t0, std::log10(y)}, {t1, std::log10(y)}}, "#444", 1.0,
+              y == hi ? "95 % band, " + std::to_string(n_min) + " runs" : "",
+              true);
+  for (const auto& [b, c] : curves) p.AddLine(c, v.Colour(b), 1.2, b);
+  return Figure("nees-over-time",
+                "Normalised estimation error squared of the horizontal "
+                "position, averaged over each backend's runs at each time; "
+                "dashed: the two-sided 95 % band of that average for a "
+                "consistent estimator (chi-square, 2 dof, " +
+                    std::to_string(n_min) +
+                    " runs). Above the band: overconfident.",
+                p.ToString());
+}
+
 // 3. One bar per backend: the metric's mean, error bar = std over units.
 std::string BarsFigure(const ReportView& v, const char* metric,
                        const std::string& id, const std::string& title,
@@ -933,8 +1002,9 @@ std::string ReportHtml(const std::string& title, const std::string& dataset_dir,
                        const json& constraints) {
   const ReportView v(runs, summary);
   std::string figs = TrajectoriesFigure(v) + ErrorOverTimeFigure(v) +
-                     MetricPlots(v) + RegistrationHistogramFigure(v) +
-                     ErrorHistogramFigure(v) + MapFigures(v);
+                     NeesOverTimeFigure(v, runs) + MetricPlots(v) +
+                     RegistrationHistogramFigure(v) + ErrorHistogramFigure(v) +
+                     MapFigures(v);
   for (const auto& [b, r] : v.first)
     if (r->plots.contains("clouds"))
       figs += CloudsFigure(b, r->plots["clouds"]);

@@ -265,3 +265,34 @@ TEST(Summary, ReportShowsDistributionsAndSignificance) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// NEES against time: each backend's NEES averaged over its runs at each
+// sample (runs sampled at the same times), with the 95 % band of an
+// average over that many runs; samples without covariance are skipped.
+TEST(Summary, NeesOverTimeAveragesRunsWithTheBand) {
+  std::vector<RunRecord> runs;
+  for (int k = 0; k < 4; ++k) {
+    RunRecord r = MakeRun("dr", std::to_string(k + 1), 1, {{"nees_mean", 2}});
+    // NEES 10^k at t = 0 .. 2 except a gap at t = 1 in the first run.
+    r.plots["nees_over_time"] = json::array({{0.0, std::pow(10.0, k)},
+                                             {1.0, k == 0 ? json() : json(1.0)},
+                                             {2.0, 1.0}});
+    runs.push_back(r);
+  }
+  const std::string html = ReportHtml("t", "d", runs, Summarize(runs));
+  const std::string fig = FigureHtml(html, "nees-over-time");
+  ASSERT_FALSE(fig.empty());
+  EXPECT_NE(fig.find("95 % band, 4 runs"), std::string::npos);
+  EXPECT_NE(fig.find("4 runs). Above the band"), std::string::npos);
+  // No covariance anywhere: no figure.
+  for (RunRecord& r : runs) r.plots = json::object();
+  EXPECT_TRUE(
+      FigureHtml(ReportHtml("t", "d", runs, Summarize(runs)), "nees-over-time")
+          .empty());
+}
+
+}  // namespace
+}  // namespace auvslam

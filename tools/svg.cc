@@ -23,10 +23,14 @@ double TickStep(double span, int target) {
 
 std::string TickLabel(double v) {
   char b[32];
+  // Ticks are multiples of the step: a rounding residue (1e-17, -0) is 0.
+  if (std::abs(v) < 1e-12) v = 0;
+  double r = std::round(v * 1000) / 1000;
+  if (r == 0) r = 0;  // no "-0"
   if (std::abs(v) >= 1e4 || (std::abs(v) < 1e-2 && v != 0))
     std::snprintf(b, sizeof(b), "%.2g", v);
   else
-    std::snprintf(b, sizeof(b), "%g", std::round(v * 1000) / 1000);
+    std::snprintf(b, sizeof(b), "%g", r);
   return b;
 }
 

@@ -28,7 +28,7 @@ one() {  # scenario preset seed: one dataset, its runs, one CSV block
   [ "$preset" != white ] && cfg=(--config "${NAV_CONFIGS:-$src/datasets/sim/configs}/nav-$preset.yaml")
   "$bin" simulate --scenario "$sc" --seed "$seed" "${cfg[@]}" --out "$d/data" > "$d.sim.log" 2>&1
   local budget
-  budget=$(grep -o 'drift_budget_pct: *"*[0-9.e-]*' "$d/data/dataset.yaml" | grep -o '[0-9.e-]*$' || echo nan)
+  budget=$(grep -o 'drift_budget_pct"*: *"*[0-9.e-]*' "$d/data/dataset.yaml" | grep -o '[0-9.e-]*$' || echo nan)
   for b in dr fused-dr; do
     "$bin" run --dataset "$d/data" --backend "$b" --out "$d/$b" > "$d.$b.log" 2>&1
     python3 - "$d/$b/metrics.json" "$sc,$preset,$seed,$b,$budget" <<'PY'

@@ -91,14 +91,14 @@ for b, m, pr, sc in pts:
         out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="3.5" fill="{c}" fill-opacity="0.7"/>')
 out.append(f'<text x="{(W+L)/2}" y="{H-B+36}" text-anchor="middle">straight-line error budget, % of distance travelled</text>')
 out.append(f'<text x="16" y="{(H-B+T)/2}" transform="rotate(-90 16 {(H-B+T)/2})" text-anchor="middle">dr final drift, % of distance travelled</text>')
-x = L
-for pr in presets:
+x = 20
+for pr in [p for p in presets if any(q[2] == p for q in pts)]:
     out.append(f'<circle cx="{x+6}" cy="{H-14}" r="4" fill="{colours[pr]}"/><text x="{x+14}" y="{H-10}">nav-{pr}</text>')
-    x += 100
+    x += 105
 for sc, mk in marks.items():
     shape = (f'<rect x="{x}" y="{H-18}" width="8" height="8" fill="none" stroke="black"/>' if mk == "square"
              else f'<circle cx="{x+4}" cy="{H-14}" r="4" fill="black"/>')
     out.append(f'{shape}<text x="{x+14}" y="{H-10}">{sc}</text>')
-    x += 120
+    x += 110
 out.append("</svg>")
 open(sys.argv[2], "w").write("\n".join(out) + "\n")
