@@ -10,6 +10,7 @@
 #ifndef AUVSLAM_BACKEND_BACKEND_H_
 #define AUVSLAM_BACKEND_BACKEND_H_
 
+#include <array>
 #include <functional>
 #include <map>
 #include <memory>
@@ -70,6 +71,9 @@ struct BackendResult {
   std::vector<StampedPose> trajectory;
   std::optional<GridMap> map;
   std::vector<CloudSnapshot> clouds;  // empty unless the backend has particles
+  // (t s, NIS / dof) of every applied measurement update, for filters that
+  // report innovation consistency (empty otherwise).
+  std::vector<std::array<double, 2>> nis_over_time;
   BackendSummary summary;
 };
 

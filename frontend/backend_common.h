@@ -50,11 +50,16 @@ void AppendOrReplace(std::vector<StampedPose>* trajectory,
 // the applied updates (1 for a consistent filter; 95 % bounds of the mean
 // of n values of chi2(d)/d: 1 +- 1.96 sqrt(2 / (d n))). Reported as
 // nis_per_dof_mean and nis_updates.
+// `series` keeps (t s, NIS / dof) of each applied update, in order, for
+// the report's NIS-over-time plot (BackendResult::nis_over_time).
 struct NisStats {
   double sum = 0;
   long n = 0;
-  void Add(const KalmanUpdateResult& r) {
-    if (r.applied && r.dof > 0) sum += r.nis / r.dof, ++n;
+  std::vector<std::array<double, 2>> series;
+  void Add(const KalmanUpdateResult& r, Time t) {
+    if (!(r.applied && r.dof > 0)) return;
+    sum += r.nis / r.dof, ++n;
+    series.push_back({t.seconds(), r.nis / r.dof});
   }
   void Report(std::map<std::string, double>* counters) const {
     if (n == 0) return;

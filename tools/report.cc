@@ -172,6 +172,20 @@ json ReportData(const RunOutcome& out) {
       d["nees_over_time"] = n;
     }
   }
+  // NIS / dof in bins of consecutive updates (at least 10 per bin, at most
+  // 500 bins): [mean time, mean NIS / dof, updates in the bin].
+  if (const auto& nis = out.result.nis_over_time; !nis.empty()) {
+    const size_t step = std::max<size_t>(10, (nis.size() + 499) / 500);
+    json a = json::array();
+    for (size_t k = 0; k < nis.size(); k += step) {
+      const size_t end = std::min(nis.size(), k + step);
+      double t = 0, v = 0;
+      for (size_t i = k; i < end; ++i) t += nis[i][0], v += nis[i][1];
+      const double n = static_cast<double>(end - k);
+      a.push_back({t / n, v / n, end - k});
+    }
+    d["nis_over_time"] = a;
+  }
   if (out.registration) {
     const RegistrationErrorResult& r = *out.registration;
     json reg;
@@ -655,6 +669,47 @@ std::string NeesOverTimeFigure(const ReportView& v,
                 p.ToString());
 }
 
+// 2c. NIS / dof of the first run of each backend that reports it, averaged
+// over bins of consecutive updates, on a log10 axis, with the two-sided
+// 95 % band of a bin mean of 1-dof updates (the widest for a bin of that
+// size; ChiSquareMeanBounds95).
+std::string NisOverTimeFigure(const ReportView& v) {
+  double t0 = 1e300, t1 = -1e300, y0 = std::log10(0.2), y1 = std::log10(5.0);
+  long bin = std::numeric_limits<long>::max();
+  std::map<std::string, std::vector<Eigen::Vector2d>> curves;
+  for (const auto& [b, r] : v.first) {
+    if (!r->plots.contains("nis_over_time")) continue;
+    for (const json& x : r->plots["nis_over_time"]) {
+      const double t = x[0].get<double>(),
+                   y = std::log10(std::max(x[1].get<double>(), 1e-6));
+      curves[b].emplace_back(t, y);
+      bin = std::min(bin, x[2].get<long>());
+      t0 = std::min(t0, t), t1 = std::max(t1, t);
+      y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+  }
+  if (curves.empty() || !(t1 > t0)) return "";
+  SvgPlot p(720, 360, "NIS / dof over time (first run, log10 axis)");
+  p.SetLabels("time [s]", "log10 NIS / dof");
+  double lo, hi;
+  ChiSquareMeanBounds95(1, bin, &lo, &hi);
+  p.SetRange(t0, t1, std::min(y0, std::log10(lo)) - 0.1,
+             std::max(y1, std::log10(hi)) + 0.1);
+  for (double y : {lo, hi})
+    p.AddLine({{t0, std::log10(y)}, {t1, std::log10(y)}}, "#444", 1.0,
+              y == hi ? "95 % band" : "", true);
+  for (const auto& [b, c] : curves) p.AddLine(c, v.Colour(b), 1.2, b);
+  return Figure("nis-over-time",
+                "Normalised innovation squared per degree of freedom of the "
+                "measurement updates (fixes, ranges, constraints), averaged "
+                "over bins of " +
+                    std::to_string(bin) +
+                    " or more consecutive updates; dashed: the two-sided "
+                    "95 % band of such a bin mean (chi-square, 1 dof). Above "
+                    "the band the filter is surprised by its measurements.",
+                p.ToString());
+}
+
 // 3. One bar per backend: the metric's mean, error bar = std over units.
 std::string BarsFigure(const ReportView& v, const char* metric,
                        const std::string& id, const std::string& title,
@@ -1002,9 +1057,9 @@ std::string ReportHtml(const std::string& title, const std::string& dataset_dir,
                        const json& constraints) {
   const ReportView v(runs, summary);
   std::string figs = TrajectoriesFigure(v) + ErrorOverTimeFigure(v) +
-                     NeesOverTimeFigure(v, runs) + MetricPlots(v) +
-                     RegistrationHistogramFigure(v) + ErrorHistogramFigure(v) +
-                     MapFigures(v);
+                     NeesOverTimeFigure(v, runs) + NisOverTimeFigure(v) +
+                     MetricPlots(v) + RegistrationHistogramFigure(v) +
+                     ErrorHistogramFigure(v) + MapFigures(v);
   for (const auto& [b, r] : v.first)
     if (r->plots.contains("clouds"))
       figs += CloudsFigure(b, r->plots["clouds"]);

@@ -296,3 +296,27 @@ TEST(Summary, NeesOverTimeAveragesRunsWithTheBand) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// NIS against time: the first run's binned NIS / dof with the band of a
+// bin mean; nothing without NIS.
+TEST(Summary, NisOverTimeShowsTheBinnedSeriesAndTheBand) {
+  std::vector<RunRecord> runs = {
+      MakeRun("fused-dr", "", 1, {{"ate_rmse_m", 1}})};
+  runs[0].plots["nis_over_time"] =
+      json::array({{10.0, 1.2, 4}, {20.0, 0.8, 4}, {30.0, 9.0, 3}});
+  const std::string html = ReportHtml("t", "d", runs, Summarize(runs));
+  const std::string fig = FigureHtml(html, "nis-over-time");
+  ASSERT_FALSE(fig.empty());
+  EXPECT_NE(fig.find("bins of 3 or more"), std::string::npos);  // the smallest
+  EXPECT_NE(fig.find("95 % band"), std::string::npos);
+  runs[0].plots = json::object();
+  EXPECT_TRUE(
+      FigureHtml(ReportHtml("t", "d", runs, Summarize(runs)), "nis-over-time")
+          .empty());
+}
+
+}  // namespace
+}  // namespace auvslam

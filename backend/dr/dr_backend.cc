@@ -230,6 +230,7 @@ class FusedDrBackend : public Backend {
   Status Finish(BackendResult* result) override {
     result->trajectory = std::move(trajectory_);
     nis_.Report(&result->summary.counters);
+    result->nis_over_time = nis_.series;
     ReportFixCounters(fixes_used_, fixes_rejected_, ranges_used_,
                       ranges_rejected_, &result->summary);
     const Model& lead = bank_[leader_];
@@ -331,7 +332,7 @@ class FusedDrBackend : public Backend {
       const KalmanUpdateResult r = update(bank_[k]);
       bank_[k].log_weight += r.log_likelihood;
       if (k == lead) {
-        nis_.Add(r);
+        nis_.Add(r, t);
         (r.applied ? *used : *rejected)++;
         applied = r.applied;
       }

@@ -76,6 +76,7 @@ class DelayedStateBackend : public Backend {
 
   Status Finish(BackendResult* result) override {
     nis_.Report(&result->summary.counters);
+    result->nis_over_time = nis_.series;
     result->trajectory = std::move(trajectory_);
     result->summary.counters["keyframes"] =
         static_cast<double>(keyframe_t_.size());
@@ -211,7 +212,7 @@ class DelayedStateBackend : public Backend {
     const KalmanUpdateResult r =
         KalmanUpdate(y, H, Eigen::MatrixXd(R), &x_, &P_, gate);
     if (r.applied) P_ = 0.5 * (P_ + P_.transpose());
-    nis_.Add(r);
+    nis_.Add(r, t_);
     for (int k = b0_ + 2; k < x_.size(); k += 3) x_(k) = WrapAngle(x_(k));
     (r.applied ? used_ : rejected_)++;
     if (r.applied) Record();

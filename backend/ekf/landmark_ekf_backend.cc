@@ -71,6 +71,7 @@ class LandmarkEkfBackend : public Backend {
 
   Status Finish(BackendResult* result) override {
     nis_.Report(&result->summary.counters);
+    result->nis_over_time = nis_.series;
     Flush();
     result->trajectory = std::move(trajectory_);
     if (failed_)
@@ -227,7 +228,7 @@ class LandmarkEkfBackend : public Backend {
         r += 2;
       }
       const KalmanUpdateResult u = KalmanUpdate(y, H, R, &x_, &P_);
-      nis_.Add(u);
+      nis_.Add(u, t_);
       x_(2) = WrapAngle(x_(2));
       if (u.applied) used_ += k;
     }
