@@ -241,12 +241,20 @@ TEST(Cli, CompareOverDatasetSeeds) {
        {"--scenario bathy-survey --dataset-seeds 4-2" + common,
         "--scenario bathy-survey" + common,
         "--dataset " + out.string() + " --dataset-seeds 1-3",
-        "--scenario bathy-survey --dataset-seeds 1 --config " + overlay +
-            " --config " + overlay}) {
+        "--scenario bathy-survey --dataset-seeds 1 --config " + run +
+            " --config " + run}) {
     r = RunCli("compare " + args + " --out " + bad.string());
     EXPECT_EQ(r.exit_code, 2) << args << ": " << r.out;
     EXPECT_FALSE(fs::exists(bad)) << args;
   }
+  // Overlays apply in order, as for simulate: the second one's keys win.
+  const std::string later = (dir / "later.yaml").string();
+  std::ofstream(later) << "mission: {duration_s: 40}\n";
+  r = RunCli("simulate --scenario bathy-survey --config " + overlay +
+             " --config " + later + " --print-config");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("duration_s: 40"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cell_m: 2"), std::string::npos) << r.out;
   fs::remove_all(dir);
 }
 

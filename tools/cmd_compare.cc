@@ -51,12 +51,14 @@ struct Realisation {
   std::string constraints;  // the loop-closure constraints CSV, if any
 };
 
-// The --config files sorted into the run config and the scenario overlay:
+// The --config files sorted into the run config and the scenario overlays:
 // a file whose top-level keys are all run-config sections (seed, frontend,
-// registration, loop_closure, backends) is a run config; with --scenario
-// any other file is the scenario overlay (read strictly by the simulator).
+// registration, loop_closure, backends) is a run config (at most one);
+// with --scenario any other file is a scenario overlay, applied in the
+// order given (read strictly by the simulator).
 struct ConfigFiles {
-  std::string run, scenario;
+  std::string run;
+  std::vector<std::string> scenario;
 };
 
 Status SortConfigs(const CompareRequest& req, ConfigFiles* out) {
@@ -70,13 +72,14 @@ Status SortConfigs(const CompareRequest& req, ConfigFiles* out) {
       run = true;
       for (const std::string& k : m.Keys()) run = run && kRunKeys.count(k);
     }
-    std::string* slot = run ? &out->run : &out->scenario;
-    if (!slot->empty())
-      return Status::InvalidInput("--config: " + path + " and " + *slot +
-                                  " are both " +
-                                  (run ? "run configs" : "scenario overlays") +
-                                  "; give at most one " + "of each");
-    *slot = path;
+    if (!run) {
+      out->scenario.push_back(path);
+      continue;
+    }
+    if (!out->run.empty())
+      return Status::InvalidInput("--config: " + path + " and " + out->run +
+                                  " are both run configs; give at most one");
+    out->run = path;
   }
   return Status::Ok();
 }
@@ -332,7 +335,7 @@ Status ChooseData(const CompareRequest& req, const ConfigFiles& cfg,
     return Status::InvalidInput("--scenario needs --dataset-seeds A-B|LIST");
   RealisationRequest sim;
   sim.scenario = req.scenario;
-  sim.overlay = cfg.scenario;
+  sim.overlays = cfg.scenario;
   sim.terrain = req.terrain;
   sim.cache_dir = req.cache.empty() ? DefaultDatasetCache() : req.cache;
   sim.jobs = Jobs(req);
@@ -447,7 +450,7 @@ RunFunction AddCompareCommand(CLI::App* sub) {
                   "Run config YAML (seed, frontend, loop_closure, "
                   "registration, backends.NAME); with --scenario also a "
                   "scenario overlay, as for simulate (a file with other "
-                  "top-level keys; at most one of each)");
+                  "top-level keys; several apply in order)");
   sub->add_option("--constraints", req->constraints,
                   "Loop-closure constraints CSV for every backend (default: "
                   "computed once per dataset by the frontend)");

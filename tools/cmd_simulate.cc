@@ -89,10 +89,12 @@ RunFunction AddSimulateCommand(CLI::App* sub) {
   sub->add_option("--seed", req->seed,
                   "Random seed (overrides the config's `seed`; default 1)")
       ->each([req](const std::string&) { req->has_seed = true; });
-  sub->add_option("--config", req->config_path,
+  auto configs = std::make_shared<std::vector<std::string>>();
+  sub->add_option("--config", *configs,
                   "YAML overriding any scenario parameter (strict keys); the "
                   "defaults are in\n"
-                  "datasets/sim/configs/<scenario>.yaml");
+                  "datasets/sim/configs/<scenario>.yaml; several apply in "
+                  "order (e.g. a scenario config, then nav-compass.yaml)");
   sub->add_option("--terrain", req->terrain_path,
                   "Seabed (or ice keel) DEM: ESRI ASCII grid .asc, CSV matrix "
                   ".csv or XYZ lattice .xyz");
@@ -111,10 +113,14 @@ RunFunction AddSimulateCommand(CLI::App* sub) {
       "are the experiments of Barkby et al. 2012; "
       "datasets/sim/configs/nav-*.yaml overlay the errors of real\n"
       "navigation suites.");
-  return [req, print_config, preview]() {
+  return [req, configs, print_config, preview]() {
+    if (!configs->empty()) {
+      req->config_path = configs->front();
+      req->overlays.assign(configs->begin() + 1, configs->end());
+    }
     if (*print_config) {
       std::string yaml;
-      const Status s = DescribeScenario(req->scenario, req->config_path, &yaml);
+      const Status s = DescribeScenario(*req, &yaml);
       if (!s.ok()) return ReportStatus("simulate", s);
       std::cout << yaml;
       return 0;

@@ -43,8 +43,10 @@ Status Fingerprint(const RealisationRequest& req, uint64_t* h) {
   if (ReadFile("/proc/self/exe", &bytes).ok()) Fnv1a(bytes, h);
   Fnv1a(req.scenario, h);
   std::string yaml;
-  if (Status s = DescribeScenario(req.scenario, req.overlay, &yaml); !s.ok())
-    return s;
+  SimulationRequest sim;
+  sim.scenario = req.scenario;
+  sim.overlays = req.overlays;
+  if (Status s = DescribeScenario(sim, &yaml); !s.ok()) return s;
   Fnv1a(yaml, h);
   if (!req.terrain.empty()) {
     if (Status s = ReadFile(req.terrain, &bytes); !s.ok())
@@ -142,7 +144,7 @@ Status SimulateRealisations(const RealisationRequest& req,
     for (size_t k = next++; k < todo.size(); k = next++) {
       SimulationRequest sim;
       sim.scenario = req.scenario;
-      sim.config_path = req.overlay;
+      sim.overlays = req.overlays;
       sim.terrain_path = req.terrain;
       sim.has_seed = true;
       sim.seed = req.seeds[todo[k]];

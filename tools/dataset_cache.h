@@ -29,8 +29,8 @@ std::string DefaultDatasetCache();
 
 struct RealisationRequest {
   std::string scenario;
-  std::string overlay;  // scenario config overlay (may be empty)
-  std::string terrain;  // --terrain (may be empty)
+  std::vector<std::string> overlays;  // scenario config overlays, in order
+  std::string terrain;                // --terrain (may be empty)
   std::vector<int64_t> seeds;
   std::string cache_dir;
   int jobs = 1;  // simulations in parallel

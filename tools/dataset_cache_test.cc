@@ -40,7 +40,7 @@ TEST(SimulateRealisations, EachSeedOnceThenFromTheCache) {
                             "sensors: {multibeam: {enabled: false}}\n";
   RealisationRequest req;
   req.scenario = "bathy-survey";
-  req.overlay = overlay;
+  req.overlays = {overlay};
   req.seeds = {2, 1};
   req.cache_dir = cache;
   req.jobs = 2;

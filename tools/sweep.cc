@@ -114,7 +114,7 @@ Status ReadParameters(const YamlMap& root,
 RealisationRequest SweepRealisations(const SweepPlan& plan, int jobs) {
   RealisationRequest r;
   r.scenario = plan.scenario;
-  r.overlay = plan.scenario_config;
+  r.overlays = plan.scenario_configs;
   r.seeds = plan.dataset_seeds;
   r.cache_dir = plan.dataset_cache;
   r.jobs = jobs;
@@ -138,10 +138,11 @@ Status ReadSweepData(const YamlMap& root, const fs::path& dir,
     plan->datasets = {{"", plan->dataset}};
     return Status::Ok();
   }
-  std::string seeds, overlay, cache;
+  std::string seeds, cache;
+  std::vector<std::string> overlays;
   Status s = root.Get("scenario", &plan->scenario);
   if (s.ok()) s = root.Get("dataset_seeds", &seeds);
-  if (s.ok()) s = root.Optional("scenario_config", &overlay);
+  if (s.ok()) s = root.Optional("scenario_config", &overlays);
   if (s.ok()) s = root.Optional("dataset_cache", &cache);
   if (!s.ok()) return s;
   const auto& names = SimulatedScenarios();
@@ -150,7 +151,8 @@ Status ReadSweepData(const YamlMap& root, const fs::path& dir,
                                 plan->scenario + "'");
   if (s = ParseSeedList(seeds, &plan->dataset_seeds); !s.ok())
     return Status::InvalidInput(root.Where("dataset_seeds") + s.message());
-  if (!overlay.empty()) plan->scenario_config = Resolve(dir, overlay);
+  for (const std::string& o : overlays)
+    plan->scenario_configs.push_back(Resolve(dir, o));
   plan->dataset_cache =
       cache.empty() ? DefaultDatasetCache() : Resolve(dir, cache);
   std::vector<std::string> dirs;

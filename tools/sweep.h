@@ -8,7 +8,7 @@
 //   dataset: ../data/bathy-survey   # dataset directory, or instead:
 //   scenario: tag-survey            #   simulated realisations of a scenario,
 //   dataset_seeds: 1-10             #   one per seed (A-B or a comma list),
-//   scenario_config: nav.yaml       #   optional overlay, as for simulate,
+//   scenario_config: nav.yaml       #   optional overlay(s): [a.yaml, b.yaml],
 //   dataset_cache: cache            #   optional (default as for compare)
 //   backends: [rbpf-grid]           # or one name
 //   seeds: [1, 2, 3]                # or `runs: 3` for seeds 1..3
@@ -30,11 +30,12 @@ namespace auvslam {
 struct SweepPlan {
   std::string plan_path;  // absolute
   std::string dataset;    // absolute (empty with a scenario)
-  // With a scenario: its overlay (absolute, or empty), the dataset seeds
+  // With a scenario: its overlays, the dataset seeds
   // and the cache; `datasets` then holds one directory per seed, with the
   // seed as label (runs in runs/BACKEND/dataset-D/seed-K); with a dataset,
   // the dataset alone with an empty label.
-  std::string scenario, scenario_config, dataset_cache;
+  std::string scenario, dataset_cache;
+  std::vector<std::string> scenario_configs;  // overlays, absolute, in order
   std::vector<int64_t> dataset_seeds;
   struct Data {
     std::string label, dir;

@@ -1377,6 +1377,8 @@ Status RunIceberg(const IcebergOptions& o, const SimulationRequest& req,
 template <typename Options>
 Status LoadScenario(const SimulationRequest& req, Options* o) {
   Status s = LoadOptions(req.config_path, o);
+  for (size_t k = 0; s.ok() && k < req.overlays.size(); ++k)
+    s = LoadOptions(req.overlays[k], o);
   if (!s.ok()) return s;
   if (req.has_seed) o->seed = req.seed;
   return Status::Ok();
@@ -1395,6 +1397,11 @@ Status DescribeScenario(const std::string& scenario,
   SimulationRequest req;
   req.scenario = scenario;
   req.config_path = config_path;
+  return DescribeScenario(req, yaml);
+}
+
+Status DescribeScenario(const SimulationRequest& req, std::string* yaml) {
+  const std::string& scenario = req.scenario;
   if (BathySurveyOptions o; BathySurveyDefaults(scenario, &o)) {
     Status s = LoadScenario(req, &o);
     if (s.ok()) *yaml = OptionsToYaml(o);

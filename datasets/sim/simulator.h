@@ -486,7 +486,9 @@ struct IcebergOptions {
 struct SimulationRequest {
   std::string scenario;     // one of ScenarioNames()
   std::string config_path;  // optional YAML overriding the defaults
-  bool has_seed = false;    // --seed given: overrides the config's seed
+  // Further overlays, applied in order after config_path (each strict).
+  std::vector<std::string> overlays;
+  bool has_seed = false;  // --seed given: overrides the config's seed
   int64_t seed = 1;
   std::string terrain_path;  // optional: overrides terrain/keel source
   std::string out_dir;
@@ -514,6 +516,8 @@ const std::vector<std::string>& ScenarioNames();
 // The effective options of a scenario after applying `config_path`, as YAML.
 Status DescribeScenario(const std::string& scenario,
                         const std::string& config_path, std::string* yaml);
+// The same after every overlay of `request` (its seed and paths unused).
+Status DescribeScenario(const SimulationRequest& request, std::string* yaml);
 Status Simulate(const SimulationRequest& request, SimulationSummary* summary,
                 const ProgressFn& progress = nullptr);
 
