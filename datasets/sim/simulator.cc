@@ -757,6 +757,22 @@ Status CheckMission(const LawnmowerOptions& m, const std::string& where) {
 
 // ------------------------------------------------------------ scenarios
 
+// Where a scenario's options came from, for messages: its config files
+// ("a.yaml + b.yaml"), or the scenario's name for the defaults.
+std::string ConfigWhere(const SimulationRequest& req) {
+  std::string w = req.config_path;
+  for (const std::string& o : req.overlays) w += (w.empty() ? "" : " + ") + o;
+  return w.empty() ? req.scenario : w;
+}
+
+// The checks every lawnmower scenario makes before simulating.
+Status CheckSurvey(const LawnmowerOptions& mission,
+                   const SensorOptions& sensors, const std::string& where) {
+  Status s = CheckMission(mission, where);
+  if (s.ok()) s = CheckSensorOptions(sensors, where);
+  return s;
+}
+
 // A lawnmower mission and the area it is flown in: the first line starts at
 // (margin, margin + 2.5 turn radii) and the area [0, width] x [0, height]
 // leaves `margin` beyond the farthest waypoint.
@@ -914,10 +930,8 @@ Status WriteSurveyMultibeam(const Truth& truth, const BathySurveyOptions& o,
 
 Status RunBathySurvey(const BathySurveyOptions& o, const SimulationRequest& req,
                       SimulationSummary* sum, const ProgressFn& progress) {
-  const std::string where =
-      req.config_path.empty() ? req.scenario : req.config_path;
-  Status s = CheckMission(o.mission, where);
-  if (s.ok()) s = CheckSensorOptions(o.sensors, where);
+  const std::string where = ConfigWhere(req);
+  Status s = CheckSurvey(o.mission, o.sensors, where);
   if (!s.ok()) return s;
   const uint64_t seed = static_cast<uint64_t>(o.seed);
   // Survey area: the mission plus a margin on every side.
@@ -1078,8 +1092,7 @@ World2d MakeHarbor() {
 
 Status RunHarborFls(const HarborFlsOptions& o, const SimulationRequest& req,
                     SimulationSummary* sum, const ProgressFn& progress) {
-  const std::string where =
-      req.config_path.empty() ? "harbor-fls" : req.config_path;
+  const std::string where = ConfigWhere(req);
   Status s = CheckSensorOptions(o.sensors, where);
   if (!s.ok()) return s;
   if (o.speed_mps <= 0 || o.laps <= 0 || o.fls.beams < 1 || o.fls.bins < 1 ||
@@ -1315,10 +1328,8 @@ Status WriteKeelMultibeam(const Truth& truth, const IceFramePose& in_ice,
 
 Status RunIceberg(const IcebergOptions& o, const SimulationRequest& req,
                   SimulationSummary* sum, const ProgressFn& progress) {
-  const std::string where =
-      req.config_path.empty() ? "iceberg" : req.config_path;
-  Status s = CheckMission(o.mission, where);
-  if (s.ok()) s = CheckSensorOptions(o.sensors, where);
+  const std::string where = ConfigWhere(req);
+  Status s = CheckSurvey(o.mission, o.sensors, where);
   if (!s.ok()) return s;
   if ((o.ice_time_constant_s.array() <= 0).any())
     return Status::InvalidInput(where + ": ice_time_constant_s must be > 0");
