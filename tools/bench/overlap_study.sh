@@ -11,10 +11,10 @@
 # With a third argument CROSS_LINES (e.g. 0) the survey has that many cross
 # lines (default 1: the cross line revisits every trackline whatever the
 # trimming); the plot is then docs/img/overlap_study_crossN.svg.
-# Usage: overlap_study.sh [WORKDIR] [RUNS] [CROSS_LINES]
+# Usage: overlap_study.sh [WORKDIR] [RUNS] [CROSS_LINES]   (AUVSLAM=BIN: another program)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
-A="$ROOT/build/auvslam"
+A="${AUVSLAM:-$ROOT/build/auvslam}"
 W=${1:-out/bench/overlap}
 RUNS=${2:-4}
 CROSS=${3:-}
