@@ -588,3 +588,124 @@ TEST(PlanarPoseEkf, InnovationsAreConsistentOnALinearToy) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// The pose after one increment with the navigation errors: the heading
+// corrected by b(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi,
+// the displacement divided by (1 + s), the sensor's heading kept.
+Eigen::Vector4d ComposeWithErrors(const Eigen::Vector4d& x,
+                                  const Eigen::Vector4d& u,
+                                  const Eigen::VectorXd& beta, double s) {
+  const double p = x(3);
+  const double b = beta(0) + beta(1) * std::sin(p) + beta(2) * std::cos(p) +
+                   beta(3) * std::sin(2 * p) + beta(4) * std::cos(2 * p);
+  Eigen::Vector4d xe = x, ue = u, out;
+  xe(3) -= b;
+  ue.head<2>() /= 1 + s;
+  Eigen::Matrix4d J1, J2;
+  ComposePlanarPose(xe, ue, &out, &J1, &J2);
+  out(3) = WrapAngle(out(3) + b);
+  return out;
+}
+
+// One prediction's cross-covariance between the pose and each error state
+// is the numeric derivative of the composed pose with respect to that state
+// times its prior variance; the covariance stays symmetric PSD.
+TEST(PlanarPoseEkf, NavigationErrorPredictionMatchesNumericDerivative) {
+  const double sa = 0.5 * M_PI / 180, sd = 0.3 * M_PI / 180, ss = 0.004;
+  PlanarPoseEkf f;
+  const Eigen::Vector4d x0(3, -2, 5, 2.0);
+  f.Initialize(Time::FromSeconds(0), x0, Eigen::Matrix4d::Zero());
+  f.AddNavigationErrors(sa, sd, ss);
+  ASSERT_EQ(f.full_covariance().rows(), 4 + 5 + 1);
+  PlanarIncrement inc;
+  inc.t_from = Time::FromSeconds(0);
+  inc.t_to = Time::FromSeconds(1);
+  inc.delta = SE2(2.0, 0.5, 0.1);
+  inc.dz_m = 0.2;
+  inc.covariance.setZero();
+  f.Predict(inc);
+  const Eigen::Vector4d u(2.0, 0.5, 0.2, 0.1);
+  EXPECT_LT(
+      (f.pose() - ComposeWithErrors(x0, u, Eigen::VectorXd::Zero(5), 0)).norm(),
+      1e-12);
+  const Eigen::MatrixXd& P = f.full_covariance();
+  const double eps = 1e-6;
+  for (int j = 0; j < 6; ++j) {
+    Eigen::VectorXd bp = Eigen::VectorXd::Zero(5), bm = bp;
+    double sp = 0, sm = 0;
+    if (j < 5)
+      bp(j) = eps, bm(j) = -eps;
+    else
+      sp = eps, sm = -eps;
+    const Eigen::Vector4d d =
+        (ComposeWithErrors(x0, u, bp, sp) - ComposeWithErrors(x0, u, bm, sm)) /
+        (2 * eps);
+    const double var = j == 0 ? sa * sa : j < 5 ? sd * sd : ss * ss;
+    for (int i = 0; i < 4; ++i)
+      EXPECT_NEAR(P(i, 4 + j), d(i) * var, 1e-7 * var) << i << "," << j;
+  }
+  EXPECT_LT((P - P.transpose()).norm(), 1e-18);
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P)
+                .eigenvalues()
+                .minCoeff(),
+            -1e-18);
+}
+
+// Dead reckoning along +x with a heading sensor reading 1 deg too much and
+// a DVL reading 0.4 % long: with the states the position covariance grows
+// as the errors predict (cross-track sigma_A d, along-track sigma_s d);
+// with position fixes (1 m, every 10 s) both errors are estimated within
+// 3 sigma and the position error before each fix falls well below that of
+// the filter without the states.
+TEST(PlanarPoseEkf, HeadingBiasAndDvlScaleAreEstimatedFromFixes) {
+  const double A = 1.0 * M_PI / 180, s = 0.004, sa = 1.0 * M_PI / 180,
+               ss = 0.005, sf = 1.0;
+  Rng rng(5);
+  PlanarPoseEkf with, without, grow;
+  for (PlanarPoseEkf* f : {&with, &without, &grow})
+    f->Initialize(Time::FromSeconds(0), Eigen::Vector4d::Zero(),
+                  Eigen::Matrix4d::Zero());
+  with.AddNavigationErrors(sa, 0, ss);
+  grow.AddNavigationErrors(sa, 0, ss);
+  double x = 0, sum_with = 0, sum_without = 0;
+  for (int k = 1; k <= 1200; ++k) {  // 1200 s at 1 m/s
+    PlanarIncrement inc;
+    inc.t_from = Time::FromSeconds(k - 1);
+    inc.t_to = Time::FromSeconds(k);
+    inc.delta = SE2(1.0 + s, 0, 0);  // the DVL's (scaled) displacement
+    inc.covariance = Eigen::Vector4d(1e-6, 1e-6, 1e-8, 1e-8).asDiagonal();
+    x += 1.0;
+    for (PlanarPoseEkf* f : {&with, &without, &grow}) {
+      f->Predict(inc);
+      f->SetHeading(A, 0.01 * M_PI / 180);  // the biased sensor
+    }
+    if (k % 10 != 0) continue;
+    PositionFixRecord fix;
+    fix.t = Time::FromSeconds(k);
+    fix.source = PositionFixRecord::Source::kGps;
+    fix.position_m =
+        Eigen::Vector3d(x + rng.Gaussian(0, sf), rng.Gaussian(0, sf), 0);
+    fix.covariance_m2 = Eigen::Matrix3d::Identity() * sf * sf;
+    for (PlanarPoseEkf* f : {&with, &without}) {
+      const double e = (f->pose().head<2>() - Eigen::Vector2d(x, 0)).norm();
+      if (k > 600) (f == &with ? sum_with : sum_without) += e;
+      f->UpdateFix(fix, 0);
+    }
+  }
+  // Unaided: the covariance the errors imply after 1200 m.
+  const Eigen::MatrixXd& G = grow.full_covariance();
+  EXPECT_NEAR(std::sqrt(G(1, 1)), sa * 1200, 0.02 * sa * 1200);
+  EXPECT_NEAR(std::sqrt(G(0, 0)), ss * 1200, 0.02 * ss * 1200);
+  // Aided: the errors estimated.
+  const Eigen::MatrixXd& P = with.full_covariance();
+  EXPECT_NEAR(with.heading_error(A), A, 3 * std::sqrt(P(4, 4)));
+  EXPECT_NEAR(with.dvl_scale_error(), s, 3 * std::sqrt(P(5, 5)));
+  EXPECT_LT(std::sqrt(P(4, 4)), 0.3 * sa);
+  EXPECT_LT(sum_with, 0.7 * sum_without);
+}
+
+}  // namespace
+}  // namespace auvslam

@@ -42,6 +42,61 @@ void PlanarPoseEkf::AddYawRateBias(double std_radps, double tau_s) {
   P_(gyro_index_, gyro_index_) = std_radps * std_radps;
 }
 
+void PlanarPoseEkf::AddNavigationErrors(double bias_std_rad,
+                                        double deviation_std_rad,
+                                        double scale_std) {
+  if (heading_index_ >= 0 || dvl_scale_index_ >= 0) return;
+  std::vector<std::pair<int, double>> terms;  // (basis id, prior std)
+  if (bias_std_rad > 0) terms.emplace_back(0, bias_std_rad);
+  if (deviation_std_rad > 0)
+    for (int k = 1; k <= 4; ++k) terms.emplace_back(k, deviation_std_rad);
+  const int n0 = static_cast<int>(x_.size());
+  const int n = n0 + static_cast<int>(terms.size()) + (scale_std > 0 ? 1 : 0);
+  if (n == n0) return;
+  x_.conservativeResize(n);
+  x_.tail(n - n0).setZero();
+  P_.conservativeResize(n, n);
+  P_.rightCols(n - n0).setZero();
+  P_.bottomRows(n - n0).setZero();
+  if (!terms.empty()) heading_index_ = n0;
+  for (size_t k = 0; k < terms.size(); ++k) {
+    heading_terms_.push_back(terms[k].first);
+    P_(n0 + k, n0 + k) = terms[k].second * terms[k].second;
+  }
+  if (scale_std > 0) {
+    dvl_scale_index_ = n - 1;
+    P_(n - 1, n - 1) = scale_std * scale_std;
+  }
+}
+
+double PlanarPoseEkf::HeadingBasis(int state, double psi,
+                                   double* derivative) const {
+  switch (heading_terms_[state]) {
+    case 0:
+      *derivative = 0;
+      return 1;
+    case 1:
+      *derivative = std::cos(psi);
+      return std::sin(psi);
+    case 2:
+      *derivative = -std::sin(psi);
+      return std::cos(psi);
+    case 3:
+      *derivative = 2 * std::cos(2 * psi);
+      return std::sin(2 * psi);
+    default:
+      *derivative = -2 * std::sin(2 * psi);
+      return std::cos(2 * psi);
+  }
+}
+
+double PlanarPoseEkf::heading_error(double psi) const {
+  double b = 0, d;
+  for (size_t k = 0; k < heading_terms_.size(); ++k)
+    b += x_(heading_index_ + k) * HeadingBasis(k, psi, &d);
+  return b;
+}
+
 double PlanarPoseEkf::GyroBiasDecay(double dt) const {
   return gyro_index_ >= 0 ? std::exp(-std::max(dt, 0.0) / gyro_tau_s_) : 1.0;
 }
@@ -52,12 +107,17 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
                           inc.delta.yaw() - yaw_rate_bias() * dt);
   Eigen::Vector4d out;
   Eigen::Matrix4d Jp, Ju;
-  ComposePlanarPose(x_.head<4>(), u, &out, &Jp, &Ju);
   const int n = static_cast<int>(x_.size());
   Eigen::MatrixXd F = Eigen::MatrixXd::Identity(n, n),
                   G = Eigen::MatrixXd::Zero(n, 4);
-  F.topLeftCorner<4, 4>() = Jp;
-  G.topRows<4>() = Ju;
+  if (heading_index_ < 0 && dvl_scale_index_ < 0) {
+    ComposePlanarPose(x_.head<4>(), u, &out, &Jp, &Ju);
+    F.topLeftCorner<4, 4>() = Jp;
+    G.topRows<4>() = Ju;
+  } else {
+    PredictWithNavigationErrors(u, &out, &F, &G);
+    Ju = G.topRows<4>();  // for the gyro-bias column below
+  }
   if (gyro_index_ >= 0) {
     // d(yaw increment)/db = -dt; b decays by phi.
     F.block<4, 1>(0, gyro_index_) = -dt * Ju.col(IncrementLayout::kDyaw);
@@ -73,6 +133,42 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   P_ = 0.5 * (Pn + Pn.transpose());
   x_.head<4>() = out;
   t_ = inc.t_to;
+}
+
+// The prediction with the navigation-error states: the increment u
+// composed on the pose whose heading is corrected by b(psi), its
+// displacement divided by (1 + s); the pose keeps the sensor's heading
+// (psi + dyaw). F and G as in Predict, with the error states' columns.
+void PlanarPoseEkf::PredictWithNavigationErrors(const Eigen::Vector4d& u,
+                                                Eigen::Vector4d* out,
+                                                Eigen::MatrixXd* F,
+                                                Eigen::MatrixXd* G) const {
+  const double psi = x_(3);
+  const int nh = static_cast<int>(heading_terms_.size());
+  Eigen::VectorXd h(nh);
+  double b = 0, db = 0;
+  for (int k = 0; k < nh; ++k) {
+    double d;
+    h(k) = HeadingBasis(k, psi, &d);
+    b += x_(heading_index_ + k) * h(k);
+    db += x_(heading_index_ + k) * d;
+  }
+  const double k = 1 / (1 + dvl_scale_error());
+  Eigen::Vector4d ue = u, xe = x_.head<4>();
+  ue.head<2>() *= k;
+  xe(3) -= b;
+  Eigen::Matrix4d Jp, Ju;
+  ComposePlanarPose(xe, ue, out, &Jp, &Ju);
+  (*out)(3) = WrapAngle((*out)(3) + b);
+  F->topLeftCorner<4, 4>() = Jp;
+  F->block<2, 1>(0, 3) *= 1 - db;  // d(psi - b(psi)) / d psi
+  for (int j = 0; j < nh; ++j)
+    F->block<2, 1>(0, heading_index_ + j) = -Jp.block<2, 1>(0, 3) * h(j);
+  if (dvl_scale_index_ >= 0)
+    F->block<2, 1>(0, dvl_scale_index_) =
+        -Ju.topLeftCorner<2, 2>() * u.head<2>() * (k * k);
+  G->topRows<4>() = Ju;
+  G->block<4, 2>(0, 0) *= k;
 }
 
 void PlanarPoseEkf::SetHeading(double yaw_rad, double std_rad) {

@@ -8,6 +8,7 @@
 #define AUVSLAM_FRONTEND_POSE_FILTER_H_
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "datasets/sensors.h"
 #include "filters/kalman.h"
@@ -37,6 +38,25 @@ class PlanarPoseEkf {
   void AddYawRateBias(double std_radps, double tau_s);
   double yaw_rate_bias() const {
     return gyro_index_ >= 0 ? x_(gyro_index_) : 0.0;
+  }
+  // Appends the navigation-error states of a DVL and an absolute heading
+  // sensor, constant over the mission (prior 0): the heading error
+  // b(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi (a bias A
+  // with prior std `bias_std_rad`, the compass-deviation coefficients B..E
+  // with `deviation_std_rad` each; Bowditch 2002) and the DVL scale factor
+  // s (measured displacement = (1 + s) x true; prior std `scale_std`); a
+  // std of 0 leaves its states out. Each prediction then moves the position
+  // along the heading less b(psi) by the increment over (1 + s): the
+  // position covariance grows as the errors make dead reckoning drift, and
+  // fixes and ranges estimate them. Predict only (not PredictUnscented).
+  // Call after Initialize, once.
+  void AddNavigationErrors(double bias_std_rad, double deviation_std_rad,
+                           double scale_std);
+  // The heading error b(psi) at `psi` (rad) and the DVL scale factor, as
+  // estimated (0 without the states).
+  double heading_error(double psi) const;
+  double dvl_scale_error() const {
+    return dvl_scale_index_ >= 0 ? x_(dvl_scale_index_) : 0.0;
   }
   // The full state's covariance (pose, then the optional states).
   const Eigen::MatrixXd& full_covariance() const { return P_; }
@@ -76,7 +96,18 @@ class PlanarPoseEkf {
   // The gyro bias's Gauss-Markov factor exp(-dt / tau) over dt seconds (1
   // without the state).
   double GyroBiasDecay(double dt) const;
+  void PredictWithNavigationErrors(const Eigen::Vector4d& u,
+                                   Eigen::Vector4d* out, Eigen::MatrixXd* F,
+                                   Eigen::MatrixXd* G) const;
+  // The heading-error basis h(psi): term k of
+  // [1, sin psi, cos psi, sin 2psi, cos 2psi] for each heading state, and
+  // its derivative.
+  double HeadingBasis(int state, double psi, double* derivative) const;
   int scale_index_ = -1, bias_index_ = -1, gyro_index_ = -1;
+  // Heading-error states at heading_index_ .. + heading_terms_.size() - 1,
+  // term ids into the basis; the DVL scale state.
+  int heading_index_ = -1, dvl_scale_index_ = -1;
+  std::vector<int> heading_terms_;
   double gyro_std_radps_ = 0, gyro_tau_s_ = 0;
   Eigen::VectorXd x_ = Eigen::VectorXd::Zero(4);
   Eigen::MatrixXd P_ = Eigen::MatrixXd::Zero(4, 4);

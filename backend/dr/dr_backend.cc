@@ -17,15 +17,46 @@
 namespace auvslam {
 namespace {
 
+// The navigation errors dr and fused-dr model as states (all 0: none):
+// the constant heading error of the attitude sensor, a bias and the
+// compass-deviation coefficients, and the DVL scale factor
+// (PlanarPoseEkf::AddNavigationErrors). Their stds are the navigation
+// suite's (e.g. those of datasets/sim/configs/nav-*.yaml): dead reckoning's
+// covariance then grows with the drift they cause, and fixes estimate them.
+struct NavigationErrorOptions {
+  double heading_bias_std_deg = 0;       // prior std of the bias A, deg
+  double compass_deviation_std_deg = 0;  // of each coefficient B..E, deg
+  double dvl_scale_std = 0;              // of the scale factor (0.003: 0.3 %)
+  template <class B>
+  void Bind(B& b) {
+    b.Field("heading_bias_std_deg", &heading_bias_std_deg);
+    b.Field("compass_deviation_std_deg", &compass_deviation_std_deg);
+    b.Field("dvl_scale_std", &dvl_scale_std);
+    b.Check(heading_bias_std_deg >= 0, "heading_bias_std_deg", "must be >= 0");
+    b.Check(compass_deviation_std_deg >= 0, "compass_deviation_std_deg",
+            "must be >= 0");
+    b.Check(dvl_scale_std >= 0 && dvl_scale_std < 0.5, "dvl_scale_std",
+            "must be in [0, 0.5)");
+  }
+  void AddTo(PlanarPoseEkf* filter) const {
+    constexpr double kDeg = M_PI / 180;
+    filter->AddNavigationErrors(heading_bias_std_deg * kDeg,
+                                compass_deviation_std_deg * kDeg,
+                                dvl_scale_std);
+  }
+};
+
 struct DrOptions {
   // absolute: after each increment the heading is the DR attitude's absolute
   // heading (where the log has one; odometry-only logs chain it); increments:
   // the heading is chained from the relative increments as well, so it drifts
   // like integrated gyros even with a compass (the weaker baseline).
   std::string heading = "absolute";
+  NavigationErrorOptions errors;
   template <class B>
   void Bind(B& b) {
     b.OneOf("heading", &heading, {"absolute", "increments"});
+    errors.Bind(b);
   }
 };
 
@@ -92,9 +123,11 @@ struct FusedDrOptions {
   // The Bayes factor over the leader a model needs to take the lead (10:
   // Jeffreys' "strong" evidence), so that near-ties do not flip the output.
   double adapt_switch_bayes_factor = 10;
+  NavigationErrorOptions errors;
   template <class B>
   void Bind(B& b) {
     b.OneOf("heading", &heading, {"absolute", "increments"});
+    errors.Bind(b);
     b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("adapt_noise", &adapt_noise);
     b.Field("adapt_odometry_min", &adapt_odometry_min);
@@ -155,6 +188,7 @@ class DrBackend : public Backend {
     if (Status s = LoadOptions(c.config, &o); !s.ok()) return s;
     absolute_heading_ = o.heading == "absolute";
     StartDeadReckoning(c.start, 0.0, 0.0, &filter_);
+    o.errors.AddTo(&filter_);
     rp_ = c.start.rpy_rad.head<2>();
     Record(c.start.t);
     return Status::Ok();
@@ -214,6 +248,7 @@ class FusedDrBackend : public Backend {
                        (options_.adapt_prior_std * options_.adapt_prior_std);
         StartDeadReckoning(c.start, scale ? options_.range_scale_std : 0.0,
                            scale ? options_.range_bias_std : 0.0, &m.filter);
+        options_.errors.AddTo(&m.filter);
         bank_.push_back(std::move(m));
       }
     leader_ = BestModel();
