@@ -7,7 +7,6 @@
 // report.html (CONTRACTS.md). Run directories stay under OUT/runs/.
 #include <unistd.h>
 
-#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -18,6 +17,7 @@
 #include <thread>
 
 #include "datasets/dataset.h"
+#include "datasets/parallel.h"
 #include "datasets/yaml_config.h"
 #include "frontend/constraints_io.h"
 #include "frontend/loop_closure.h"
@@ -172,10 +172,9 @@ Status PrepareAllConstraints(const CompareRequest& req, const RunConfig& rc,
   std::vector<Status> status(data->size());
   // Realisations in parallel (each its own dataset and files); messages
   // one realisation at a time.
-  std::atomic<size_t> next{0};
   std::mutex mu;
-  auto worker = [&] {
-    for (size_t i = next++; i < data->size(); i = next++) {
+  ParallelFor(static_cast<int>(data->size()), jobs, [&](int b, int e) {
+    for (int i = b; i < e; ++i) {
       Realisation& r = (*data)[i];
       const fs::path stem =
           r.label.empty() ? staging / "constraints"
@@ -186,11 +185,7 @@ Status PrepareAllConstraints(const CompareRequest& req, const RunConfig& rc,
       std::lock_guard<std::mutex> lock(mu);
       std::cerr << log.str();
     }
-  };
-  std::vector<std::thread> pool;
-  const int n = std::max(1, std::min<int>(jobs, data->size()));
-  for (int t = 0; t < n; ++t) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
+  });
   LoopClosureSummary total;
   ConstraintScore total_score;
   bool any = false;

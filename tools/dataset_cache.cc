@@ -1,6 +1,5 @@
 #include "tools/dataset_cache.h"
 
-#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -9,8 +8,8 @@
 #include <mutex>
 #include <set>
 #include <sstream>
-#include <thread>
 
+#include "datasets/parallel.h"
 #include "datasets/sim/simulator.h"
 
 namespace auvslam {
@@ -137,11 +136,11 @@ Status SimulateRealisations(const RealisationRequest& req,
   std::cerr << req.seeds.size() << " realisations of " << req.scenario << " ("
             << req.seeds.size() - todo.size() << " cached in " << req.cache_dir
             << ")\n";
-  std::atomic<size_t> next{0};
   std::mutex mu;
   Status first_error;
-  auto worker = [&] {
-    for (size_t k = next++; k < todo.size(); k = next++) {
+  // Each realisation its own output directory (datasets/parallel.h).
+  ParallelFor(static_cast<int>(todo.size()), req.jobs, [&](int b, int e) {
+    for (int k = b; k < e; ++k) {
       SimulationRequest sim;
       sim.scenario = req.scenario;
       sim.overlays = req.overlays;
@@ -157,11 +156,7 @@ Status SimulateRealisations(const RealisationRequest& req,
         std::cerr << "simulated dataset seed " << sim.seed << " ("
                   << sum.duration_s / 3600 << " h)\n";
     }
-  };
-  std::vector<std::thread> pool;
-  const int n = std::max(1, std::min<int>(req.jobs, todo.size()));
-  for (int t = 0; t < n; ++t) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
+  });
   return first_error;
 }
 
