@@ -74,6 +74,9 @@ struct BackendResult {
   // (t s, NIS / dof) of every applied measurement update, for filters that
   // report innovation consistency (empty otherwise).
   std::vector<std::array<double, 2>> nis_over_time;
+  // (t s, effective sample size / N, 1 if it resampled else 0) at every
+  // weighting of a particle filter (empty otherwise).
+  std::vector<std::array<double, 3>> ess_over_time;
   BackendSummary summary;
 };
 

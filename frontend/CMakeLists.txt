@@ -7,6 +7,7 @@ add_library(auvslam_frontend
   icp.cc
   loop_closure.cc
   nav_filter.cc
+  navigation_errors.cc
   occupancy_grid.cc
   backend_common.cc
   pose_filter.cc

@@ -654,6 +654,43 @@ TEST(PlanarPoseEkf, NavigationErrorPredictionMatchesNumericDerivative) {
             -1e-18);
 }
 
+// The slow heading error g is a Gauss-Markov heading state: over dt its
+// variance stays the stationary sigma^2 (decay phi^2 plus the driving
+// noise 1 - phi^2), its cross-covariance with the pose is the numeric
+// derivative of the composed pose with respect to g times sigma^2 phi.
+TEST(PlanarPoseEkf, SlowHeadingErrorIsAStationaryGaussMarkovState) {
+  const double sg = 0.3 * M_PI / 180, tau = 600, dt = 200;
+  const double phi = std::exp(-dt / tau);
+  PlanarPoseEkf f;
+  const Eigen::Vector4d x0(1, 2, 3, 0.7);
+  f.Initialize(Time::FromSeconds(0), x0, Eigen::Matrix4d::Zero());
+  f.AddNavigationErrors(0, 0, 0, sg, tau);
+  ASSERT_EQ(f.full_covariance().rows(), 5);
+  PlanarIncrement inc;
+  inc.t_from = Time::FromSeconds(0);
+  inc.t_to = Time::FromSeconds(dt);
+  inc.delta = SE2(300.0, -20.0, 0.05);
+  inc.covariance.setZero();
+  f.Predict(inc);
+  const Eigen::MatrixXd& P = f.full_covariance();
+  EXPECT_NEAR(P(4, 4), sg * sg, 1e-15);
+  const Eigen::Vector4d u(300.0, -20.0, 0.0, 0.05);
+  const double eps = 1e-6;
+  Eigen::VectorXd bp = Eigen::VectorXd::Zero(5), bm = bp;
+  bp(0) = eps, bm(0) = -eps;
+  const Eigen::Vector4d d =
+      (ComposeWithErrors(x0, u, bp, 0) - ComposeWithErrors(x0, u, bm, 0)) /
+      (2 * eps);
+  for (int i = 0; i < 4; ++i)
+    EXPECT_NEAR(P(i, 4), d(i) * sg * sg * phi, 1e-6 * sg * sg) << i;
+  // The cross-track variance is that of a bias of std sigma over 300 m.
+  EXPECT_NEAR(P(1, 1), d(1) * d(1) * sg * sg, 1e-9);
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P)
+                .eigenvalues()
+                .minCoeff(),
+            -1e-15);
+}
+
 // Dead reckoning along +x with a heading sensor reading 1 deg too much and
 // a DVL reading 0.4 % long: with the states the position covariance grows
 // as the errors predict (cross-track sigma_A d, along-track sigma_s d);

@@ -44,12 +44,18 @@ void PlanarPoseEkf::AddYawRateBias(double std_radps, double tau_s) {
 
 void PlanarPoseEkf::AddNavigationErrors(double bias_std_rad,
                                         double deviation_std_rad,
-                                        double scale_std) {
+                                        double scale_std, double slow_std_rad,
+                                        double slow_tau_s) {
   if (heading_index_ >= 0 || dvl_scale_index_ >= 0) return;
   std::vector<std::pair<int, double>> terms;  // (basis id, prior std)
   if (bias_std_rad > 0) terms.emplace_back(0, bias_std_rad);
   if (deviation_std_rad > 0)
     for (int k = 1; k <= 4; ++k) terms.emplace_back(k, deviation_std_rad);
+  if (slow_std_rad > 0 && slow_tau_s > 0) {
+    terms.emplace_back(5, slow_std_rad);
+    slow_std_rad_ = slow_std_rad;
+    slow_tau_s_ = slow_tau_s;
+  }
   const int n0 = static_cast<int>(x_.size());
   const int n = n0 + static_cast<int>(terms.size()) + (scale_std > 0 ? 1 : 0);
   if (n == n0) return;
@@ -60,6 +66,7 @@ void PlanarPoseEkf::AddNavigationErrors(double bias_std_rad,
   P_.bottomRows(n - n0).setZero();
   if (!terms.empty()) heading_index_ = n0;
   for (size_t k = 0; k < terms.size(); ++k) {
+    if (terms[k].first == 5) slow_index_ = n0 + static_cast<int>(k);
     heading_terms_.push_back(terms[k].first);
     P_(n0 + k, n0 + k) = terms[k].second * terms[k].second;
   }
@@ -73,6 +80,7 @@ double PlanarPoseEkf::HeadingBasis(int state, double psi,
                                    double* derivative) const {
   switch (heading_terms_[state]) {
     case 0:
+    case 5:
       *derivative = 0;
       return 1;
     case 1:
@@ -84,7 +92,7 @@ double PlanarPoseEkf::HeadingBasis(int state, double psi,
     case 3:
       *derivative = 2 * std::cos(2 * psi);
       return std::sin(2 * psi);
-    default:
+    default:  // 4
       *derivative = -2 * std::sin(2 * psi);
       return std::cos(2 * psi);
   }
@@ -123,12 +131,22 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
     F.block<4, 1>(0, gyro_index_) = -dt * Ju.col(IncrementLayout::kDyaw);
     F(gyro_index_, gyro_index_) = phi;
   }
+  // The slow heading error decays over dt (its effect on this step's
+  // motion, through b(psi), is in F already).
+  const double phi_g =
+      slow_index_ >= 0 ? std::exp(-std::max(dt, 0.0) / slow_tau_s_) : 1.0;
+  if (slow_index_ >= 0) F(slow_index_, slow_index_) = phi_g;
   Eigen::MatrixXd Pn =
       F * P_ * F.transpose() + G * inc.covariance * G.transpose();
   if (gyro_index_ >= 0) {
     Pn(gyro_index_, gyro_index_) += gyro_std_radps_ * gyro_std_radps_ *
                                     (1 - phi * phi);  // the GM driving noise
     x_(gyro_index_) *= phi;
+  }
+  if (slow_index_ >= 0) {
+    Pn(slow_index_, slow_index_) +=
+        slow_std_rad_ * slow_std_rad_ * (1 - phi_g * phi_g);
+    x_(slow_index_) *= phi_g;
   }
   P_ = 0.5 * (Pn + Pn.transpose());
   x_.head<4>() = out;

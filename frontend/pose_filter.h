@@ -45,13 +45,17 @@ class PlanarPoseEkf {
   // with prior std `bias_std_rad`, the compass-deviation coefficients B..E
   // with `deviation_std_rad` each; Bowditch 2002) and the DVL scale factor
   // s (measured displacement = (1 + s) x true; prior std `scale_std`); a
-  // std of 0 leaves its states out. Each prediction then moves the position
+  // std of 0 leaves its states out. `slow_std_rad` > 0 adds a slowly
+  // varying heading error g to b(psi), a first-order Gauss-Markov process
+  // with that stationary std and correlation time `slow_tau_s` (the
+  // simulator's heading_gm_*). Each prediction then moves the position
   // along the heading less b(psi) by the increment over (1 + s): the
   // position covariance grows as the errors make dead reckoning drift, and
   // fixes and ranges estimate them. Predict only (not PredictUnscented).
   // Call after Initialize, once.
   void AddNavigationErrors(double bias_std_rad, double deviation_std_rad,
-                           double scale_std);
+                           double scale_std, double slow_std_rad = 0,
+                           double slow_tau_s = 0);
   // The heading error b(psi) at `psi` (rad) and the DVL scale factor, as
   // estimated (0 without the states).
   double heading_error(double psi) const;
@@ -100,15 +104,17 @@ class PlanarPoseEkf {
                                    Eigen::Vector4d* out, Eigen::MatrixXd* F,
                                    Eigen::MatrixXd* G) const;
   // The heading-error basis h(psi): term k of
-  // [1, sin psi, cos psi, sin 2psi, cos 2psi] for each heading state, and
-  // its derivative.
+  // [1, sin psi, cos psi, sin 2psi, cos 2psi, 1 (the slow error g)] for each
+  // heading state, and its derivative.
   double HeadingBasis(int state, double psi, double* derivative) const;
   int scale_index_ = -1, bias_index_ = -1, gyro_index_ = -1;
   // Heading-error states at heading_index_ .. + heading_terms_.size() - 1,
   // term ids into the basis; the DVL scale state.
   int heading_index_ = -1, dvl_scale_index_ = -1;
   std::vector<int> heading_terms_;
+  int slow_index_ = -1;  // the slow heading error g (a heading state)
   double gyro_std_radps_ = 0, gyro_tau_s_ = 0;
+  double slow_std_rad_ = 0, slow_tau_s_ = 0;
   Eigen::VectorXd x_ = Eigen::VectorXd::Zero(4);
   Eigen::MatrixXd P_ = Eigen::MatrixXd::Zero(4, 4);
   Time t_;

@@ -128,6 +128,25 @@ std::string HeatmapFigure(const std::string& id, const std::string& title,
   return Figure(id, caption, p.ToString());
 }
 
+// Column means of consecutive entries in bins (at least 10 per bin, at
+// most 500 bins), each followed by the bin's entry count.
+template <size_t N>
+json BinnedSeries(const std::vector<std::array<double, N>>& series) {
+  const size_t step = std::max<size_t>(10, (series.size() + 499) / 500);
+  json a = json::array();
+  for (size_t k = 0; k < series.size(); k += step) {
+    const size_t end = std::min(series.size(), k + step);
+    std::array<double, N> sum{};
+    for (size_t i = k; i < end; ++i)
+      for (size_t c = 0; c < N; ++c) sum[c] += series[i][c];
+    json row = json::array();
+    for (size_t c = 0; c < N; ++c) row.push_back(sum[c] / (end - k));
+    row.push_back(end - k);
+    a.push_back(row);
+  }
+  return a;
+}
+
 }  // namespace
 
 json ReportData(const RunOutcome& out) {
@@ -172,20 +191,13 @@ json ReportData(const RunOutcome& out) {
       d["nees_over_time"] = n;
     }
   }
-  // NIS / dof in bins of consecutive updates (at least 10 per bin, at most
-  // 500 bins): [mean time, mean NIS / dof, updates in the bin].
-  if (const auto& nis = out.result.nis_over_time; !nis.empty()) {
-    const size_t step = std::max<size_t>(10, (nis.size() + 499) / 500);
-    json a = json::array();
-    for (size_t k = 0; k < nis.size(); k += step) {
-      const size_t end = std::min(nis.size(), k + step);
-      double t = 0, v = 0;
-      for (size_t i = k; i < end; ++i) t += nis[i][0], v += nis[i][1];
-      const double n = static_cast<double>(end - k);
-      a.push_back({t / n, v / n, end - k});
-    }
-    d["nis_over_time"] = a;
-  }
+  // NIS / dof ([mean time, mean NIS / dof, updates in the bin]) and the
+  // particle filters' ESS / N and resampling rate ([mean time, mean ESS / N,
+  // fraction that resampled, weightings]) in bins of consecutive entries.
+  if (!out.result.nis_over_time.empty())
+    d["nis_over_time"] = BinnedSeries(out.result.nis_over_time);
+  if (!out.result.ess_over_time.empty())
+    d["ess_over_time"] = BinnedSeries(out.result.ess_over_time);
   if (out.registration) {
     const RegistrationErrorResult& r = *out.registration;
     json reg;
@@ -710,6 +722,43 @@ std::string NisOverTimeFigure(const ReportView& v) {
                 p.ToString());
 }
 
+// 2d. The particle filters' effective sample size / N (solid) and the
+// fraction of weightings that resampled (dashed), over bins of consecutive
+// weightings of each backend's first run.
+std::string EssOverTimeFigure(const ReportView& v) {
+  double t0 = 1e300, t1 = -1e300;
+  long bin = std::numeric_limits<long>::max();
+  std::map<std::string, std::array<std::vector<Eigen::Vector2d>, 2>> curves;
+  for (const auto& [b, r] : v.first) {
+    if (!r->plots.contains("ess_over_time")) continue;
+    for (const json& x : r->plots["ess_over_time"]) {
+      const double t = x[0].get<double>();
+      curves[b][0].emplace_back(t, x[1].get<double>());
+      curves[b][1].emplace_back(t, x[2].get<double>());
+      bin = std::min(bin, x[3].get<long>());
+      t0 = std::min(t0, t), t1 = std::max(t1, t);
+    }
+  }
+  if (curves.empty() || !(t1 > t0)) return "";
+  SvgPlot p(720, 360, "Effective sample size and resampling (first run)");
+  p.SetLabels("time [s]", "ESS / N; resampled fraction");
+  p.SetRange(t0, t1, 0, 1.05);
+  for (const auto& [b, c] : curves) {
+    p.AddLine(c[0], v.Colour(b), 1.2, b + " ESS / N");
+    p.AddLine(c[1], v.Colour(b), 1.0, b + " resampled", true);
+  }
+  return Figure("ess-over-time",
+                "Effective sample size over the number of particles before "
+                "each weighting's resampling decision (solid) and the "
+                "fraction of weightings that resampled (dashed), averaged "
+                "over bins of " +
+                    std::to_string(bin) +
+                    " or more consecutive weightings. A cloud resampled at "
+                    "almost every weighting has collapsed: its spread no "
+                    "longer covers the drift.",
+                p.ToString());
+}
+
 // 3. One bar per backend: the metric's mean, error bar = std over units.
 std::string BarsFigure(const ReportView& v, const char* metric,
                        const std::string& id, const std::string& title,
@@ -1058,8 +1107,9 @@ std::string ReportHtml(const std::string& title, const std::string& dataset_dir,
   const ReportView v(runs, summary);
   std::string figs = TrajectoriesFigure(v) + ErrorOverTimeFigure(v) +
                      NeesOverTimeFigure(v, runs) + NisOverTimeFigure(v) +
-                     MetricPlots(v) + RegistrationHistogramFigure(v) +
-                     ErrorHistogramFigure(v) + MapFigures(v);
+                     EssOverTimeFigure(v) + MetricPlots(v) +
+                     RegistrationHistogramFigure(v) + ErrorHistogramFigure(v) +
+                     MapFigures(v);
   for (const auto& [b, r] : v.first)
     if (r->plots.contains("clouds"))
       figs += CloudsFigure(b, r->plots["clouds"]);

@@ -320,3 +320,27 @@ TEST(Summary, NisOverTimeShowsTheBinnedSeriesAndTheBand) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// ESS against time: the first run's binned ESS / N and resampling rate;
+// nothing without them.
+TEST(Summary, EssOverTimeShowsTheBinnedSeries) {
+  std::vector<RunRecord> runs = {
+      MakeRun("rbpf-grid", "", 1, {{"ate_rmse_m", 1}})};
+  runs[0].plots["ess_over_time"] =
+      json::array({{10.0, 0.9, 0.0, 12}, {20.0, 0.4, 0.5, 10}});
+  const std::string html = ReportHtml("t", "d", runs, Summarize(runs));
+  const std::string fig = FigureHtml(html, "ess-over-time");
+  ASSERT_FALSE(fig.empty());
+  EXPECT_NE(fig.find("bins of 10 or more"), std::string::npos);
+  EXPECT_NE(fig.find("rbpf-grid resampled"), std::string::npos);
+  runs[0].plots = json::object();
+  EXPECT_TRUE(
+      FigureHtml(ReportHtml("t", "d", runs, Summarize(runs)), "ess-over-time")
+          .empty());
+}
+
+}  // namespace
+}  // namespace auvslam

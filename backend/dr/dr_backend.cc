@@ -12,39 +12,11 @@
 #include "backend/backend.h"
 #include "datasets/config_binder.h"
 #include "frontend/backend_common.h"
+#include "frontend/navigation_errors.h"
 #include "frontend/pose_filter.h"
 
 namespace auvslam {
 namespace {
-
-// The navigation errors dr and fused-dr model as states (all 0: none):
-// the constant heading error of the attitude sensor, a bias and the
-// compass-deviation coefficients, and the DVL scale factor
-// (PlanarPoseEkf::AddNavigationErrors). Their stds are the navigation
-// suite's (e.g. those of datasets/sim/configs/nav-*.yaml): dead reckoning's
-// covariance then grows with the drift they cause, and fixes estimate them.
-struct NavigationErrorOptions {
-  double heading_bias_std_deg = 0;       // prior std of the bias A, deg
-  double compass_deviation_std_deg = 0;  // of each coefficient B..E, deg
-  double dvl_scale_std = 0;              // of the scale factor (0.003: 0.3 %)
-  template <class B>
-  void Bind(B& b) {
-    b.Field("heading_bias_std_deg", &heading_bias_std_deg);
-    b.Field("compass_deviation_std_deg", &compass_deviation_std_deg);
-    b.Field("dvl_scale_std", &dvl_scale_std);
-    b.Check(heading_bias_std_deg >= 0, "heading_bias_std_deg", "must be >= 0");
-    b.Check(compass_deviation_std_deg >= 0, "compass_deviation_std_deg",
-            "must be >= 0");
-    b.Check(dvl_scale_std >= 0 && dvl_scale_std < 0.5, "dvl_scale_std",
-            "must be in [0, 0.5)");
-  }
-  void AddTo(PlanarPoseEkf* filter) const {
-    constexpr double kDeg = M_PI / 180;
-    filter->AddNavigationErrors(heading_bias_std_deg * kDeg,
-                                compass_deviation_std_deg * kDeg,
-                                dvl_scale_std);
-  }
-};
 
 struct DrOptions {
   // absolute: after each increment the heading is the DR attitude's absolute

@@ -82,7 +82,11 @@ void LineageParticleFilter::RecordStep(Time t, const std::vector<SE2>& poses) {
 bool LineageParticleFilter::ResampleIfDegenerate(std::vector<int>* parents) {
   const int n = particles();
   const std::vector<double> w = NormalizeLogWeights(logw_);
-  if (!(EffectiveSampleSize(w) < o_.ess_threshold * n)) return false;
+  const double ess = EffectiveSampleSize(w);
+  const bool degenerate = ess < o_.ess_threshold * n;
+  ess_.push_back({steps_.empty() ? 0.0 : steps_.back().t.seconds(), ess / n,
+                  degenerate ? 1.0 : 0.0});
+  if (!degenerate) return false;
   const auto t0 = Clock::now();
   *parents = Resample(w, n, scheme_, &rng_);
   // New leaves start their trajectory segments at the next step.
@@ -144,6 +148,7 @@ Status LineageParticleFilter::Finish(BackendResult* result) {
   }
   result->map = map_->Render(tree_, leaf);
   result->clouds = std::move(clouds_);
+  result->ess_over_time = std::move(ess_);
   auto& c = result->summary.counters;
   c["particles"] = o_.particles;
   c["resamplings"] = resamplings_;

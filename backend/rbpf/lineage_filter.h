@@ -16,6 +16,7 @@
 #define AUVSLAM_BACKEND_RBPF_LINEAGE_FILTER_H_
 
 #include <Eigen/Core>
+#include <array>
 #include <chrono>
 #include <map>
 #include <memory>
@@ -104,7 +105,8 @@ class LineageParticleFilter : public Backend, private AncestryTree::Listener {
   // The steps recorded so far are not part of the trajectory (a prior
   // map's log entries).
   void ExcludeStepsFromTrajectory() { prior_steps_ = steps_.size(); }
-  // Normalises the log weights; when the effective sample size is below
+  // Normalises the log weights and records the effective sample size (for
+  // BackendResult::ess_over_time, at the last step's time); when it is below
   // ess_threshold * N draws the parents (`*parents`, new particle k copies
   // old particle parents[k]), resamples the tree and resets the weights.
   // The caller copies its particle state. Returns whether it resampled.
@@ -188,7 +190,8 @@ class LineageParticleFilter : public Backend, private AncestryTree::Listener {
   std::vector<Step> steps_;
   size_t prior_steps_ = 0;
   std::vector<CloudSnapshot> clouds_;
-  std::vector<uint32_t> stamp_;  // FindOwners: node seen at serial_
+  std::vector<std::array<double, 3>> ess_;  // BackendResult::ess_over_time
+  std::vector<uint32_t> stamp_;             // FindOwners: node seen at serial_
   uint32_t serial_ = 0;
   std::vector<Owner> owners_;
   long resamplings_ = 0;

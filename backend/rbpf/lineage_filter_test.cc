@@ -113,6 +113,21 @@ TEST(LineageParticleFilter, ResamplesOnlyADegenerateSetAndSharesLineages) {
   EXPECT_EQ(owners1.size(), 1u);
   ASSERT_EQ(owners2.size(), 3u);
   EXPECT_TRUE(std::is_sorted(owners2.begin(), owners2.end()));
+  // Each decision is recorded at its step's time with ESS / N: 1 for equal
+  // weights; weights (1, e^-1, e^-1) give ESS = (1 + 2/e)^2 / (1 + 2/e^2).
+  f.log_weights() = {0, -1, -1};
+  EXPECT_FALSE(f.ResampleIfDegenerate(&parents));
+  BackendResult r;
+  ASSERT_TRUE(f.Finish(&r).ok());
+  ASSERT_EQ(r.ess_over_time.size(), 3u);
+  EXPECT_EQ(r.ess_over_time[0], (std::array<double, 3>{1, 1, 0}));
+  EXPECT_EQ(r.ess_over_time[1][2], 1);
+  EXPECT_NEAR(r.ess_over_time[1][1], 1.0 / 3, 1e-12);
+  const double e = std::exp(-1.0);
+  EXPECT_EQ(r.ess_over_time[2][0], 2);
+  EXPECT_NEAR(r.ess_over_time[2][1],
+              (1 + 2 * e) * (1 + 2 * e) / (1 + 2 * e * e) / 3, 1e-12);
+  EXPECT_EQ(r.ess_over_time[2][2], 0);
 }
 
 }  // namespace

@@ -45,6 +45,10 @@ Status BathymetricRbpf::StartFilter(const std::string& name,
                 /*headings=*/false);
   const int n = o_.lineage.particles;
   xy_.assign(n, c.start.position_m.head<2>());
+  errors_ = NavigationErrorModel(o_.errors);
+  err_.clear();
+  if (errors_.enabled())
+    for (int i = 0; i < n; ++i) err_.push_back(errors_.Draw(rng()));
   dr_xy_ = c.start.position_m.head<2>();
   hist_.assign(static_cast<size_t>(n) * kHistBins, 0);
   if (!o_.prior_map.empty())
@@ -133,7 +137,9 @@ void BathymetricRbpf::AddCounters(
 }
 
 // Motion: every particle samples its increment from the navigation
-// filter's distribution (Barkby et al. 2012 §3.1).
+// filter's distribution (Barkby et al. 2012 §3.1); with navigation errors
+// modelled it moves along the heading less its b(psi), by the increment
+// over its (1 + s).
 void BathymetricRbpf::Handle(const OdometryIncrement& inc) {
   const PlanarIncrement& p = inc.increment;
   Eigen::Matrix2d cov =
@@ -141,13 +147,23 @@ void BathymetricRbpf::Handle(const OdometryIncrement& inc) {
   Eigen::LLT<Eigen::Matrix2d> llt(cov + 1e-18 * Eigen::Matrix2d::Identity());
   const Eigen::Matrix2d L = llt.matrixL();
   const double yaw = nav().rpy_rad(2);
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  Eigen::Matrix2d R;
-  R << c, -s, s, c;
+  const Eigen::Rotation2Dd R(yaw);
   const Eigen::Vector2d mean = p.delta.translation();
-  for (Eigen::Vector2d& x : xy_) {
-    const Eigen::Vector2d n(rng().Gaussian(), rng().Gaussian());
-    x += R * (mean + L * n);
+  if (err_.empty()) {
+    for (Eigen::Vector2d& x : xy_) {
+      const Eigen::Vector2d n(rng().Gaussian(), rng().Gaussian());
+      x += R * (mean + L * n);
+    }
+  } else {
+    const double dt = (p.t_to - p.t_from).seconds();
+    const std::array<double, 5> basis = NavigationErrorDraw::Basis(yaw);
+    for (size_t i = 0; i < xy_.size(); ++i) {
+      NavigationErrorDraw& e = err_[i];
+      const Eigen::Vector2d n(rng().Gaussian(), rng().Gaussian());
+      xy_[i] += Eigen::Rotation2Dd(yaw - e.HeadingError(basis)) *
+                (mean + L * n) / (1 + e.scale);
+      errors_.Propagate(dt, rng(), &e);
+    }
   }
   dr_xy_ += R * mean;
   FollowNavigation(inc);
@@ -286,6 +302,7 @@ void BathymetricRbpf::Resample() {
   std::vector<int> parents;
   if (!ResampleIfDegenerate(&parents)) return;
   CopyParents(parents, &xy_);
+  if (!err_.empty()) CopyParents(parents, &err_);
   std::vector<uint32_t> hist(hist_.size());
   for (size_t k = 0; k < parents.size(); ++k)
     std::copy_n(&hist_[static_cast<size_t>(parents[k]) * kHistBins], kHistBins,

@@ -5,7 +5,9 @@
 //
 // Each particle holds only [x, y] (Barkby et al. 2012 eq. 2); depth, attitude
 // and velocity come from the shared navigation filter (§3.1), and each particle
-// samples its motion from the filter's increment distribution. A multibeam
+// samples its motion from the filter's increment distribution, optionally
+// along its own heading and speed corrected by its draw of the navigation
+// errors (frontend/navigation_errors.h). A multibeam
 // ping weights every particle by the joint likelihood of its soundings that
 // its map can predict (Algorithm 3, minimum overlap B_min = N_beams *
 // gamma_overlap, joint likelihood over the L_min soundings common to all
@@ -25,6 +27,7 @@
 #include "backend/backend.h"
 #include "backend/rbpf/lineage_filter.h"
 #include "backend/rbpf/particle_map.h"
+#include "frontend/navigation_errors.h"
 
 namespace auvslam {
 
@@ -47,6 +50,11 @@ struct BathymetricRbpfOptions {
       5.0;  // a ping enters the map this long after it is weighted
   double motion_noise_scale =
       1.0;  // multiplies the increment covariance before sampling
+  // Per-particle navigation errors (all stds 0: none): each particle draws
+  // its heading error and DVL scale factor and moves along its own
+  // corrected heading, so the cloud spreads as the drift they cause and
+  // the map picks the particles whose errors are right.
+  NavigationErrorOptions errors;
   std::string final_selection = "offline";  // offline | online | weight
   int offline_candidates = 8;  // best-weighted particles scored by Algorithm 5
   // Prior map (Barkby et al. 2012 §3.3): an ESRI ASCII grid of seabed depth (m,
@@ -65,6 +73,7 @@ struct BathymetricRbpfOptions {
       b.Field("likelihood_exponent", &likelihood_exponent);
       b.Field("map_delay_s", &map_delay_s);
       b.Field("motion_noise_scale", &motion_noise_scale);
+      errors.Bind(b);
       b.Field("final_selection", &final_selection);
       b.Field("offline_candidates", &offline_candidates);
       b.Check(overlap_fraction > 0 && overlap_fraction <= 1, "overlap_fraction",
@@ -139,6 +148,8 @@ class BathymetricRbpf : public LineageParticleFilter {
   Eigen::Matrix3d R_mount_ = Eigen::Matrix3d::Identity();
   ParticleMap* map_ = nullptr;  // owned by the lineage filter
   std::vector<Eigen::Vector2d> xy_;
+  NavigationErrorModel errors_{NavigationErrorOptions{}};
+  std::vector<NavigationErrorDraw> err_;  // per particle, when modelled
   Eigen::Vector2d dr_xy_ = Eigen::Vector2d::Zero();  // mean increments only
   std::vector<uint32_t> hist_;
   std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>> placed_;
