@@ -676,6 +676,71 @@ TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
   EXPECT_EQ(pf1["ate_rmse_m"], pf2["ate_rmse_m"]);
 }
 
+// A 5-minute bathy-survey whose heading sensor reads 2 deg too much: with
+// per-particle heading errors (prior std 2 deg, tempered weights) every
+// particle-cloud snapshot contains the truth (squared Mahalanobis distance
+// of the truth from the cloud below the 99.9 % chi-square quantile, 2 dof),
+// while the cloud without them sits far from it. rbpf-traj refuses the
+// heading errors (its GP training cannot rotate logged soundings).
+TEST(RunCommand, RbpfGridCloudCoversAnInjectedHeadingBias) {
+  const fs::path base = fs::temp_directory_path() /
+                        ("auvslam_bias_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string data = (base / "data").string();
+  std::ofstream(base / "bias.yaml")
+      << "mission: {duration_s: 300}\n"
+         "sensors: {attitude: {heading_bias_deg: 2}}\n";
+  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --config " +
+               (base / "bias.yaml").string() + " --out " + data)
+                .code,
+            0);
+  auto worst_d2 = [&](const std::string& name, const std::string& opts) {
+    const fs::path cfg = base / (name + ".yaml");
+    std::ofstream(cfg) << "backends: {rbpf-grid: {" << opts << "}}\n";
+    const std::string out = (base / name).string();
+    const Ran r =
+        Sh("run --dataset " + data + " --backend rbpf-grid --config " +
+           cfg.string() + " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/report_data.json");
+    const nlohmann::json d = nlohmann::json::parse(in);
+    double worst = 0;
+    int snapshots = 0;
+    for (const auto& c : d["clouds"]) {
+      if (c["t"].get<double>() <= 0) continue;
+      EXPECT_TRUE(c["from_truth"].get<bool>());
+      Eigen::Vector2d m = Eigen::Vector2d::Zero();
+      std::vector<Eigen::Vector2d> o;
+      for (const auto& p : c["offsets"])
+        o.emplace_back(p[0].get<double>(), p[1].get<double>()), m += o.back();
+      m /= o.size();
+      Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+      for (const auto& x : o) C += (x - m) * (x - m).transpose();
+      C /= o.size() - 1;
+      worst = std::max(worst, m.dot(C.ldlt().solve(m)));
+      ++snapshots;
+    }
+    EXPECT_GE(snapshots, 2);
+    return worst;
+  };
+  EXPECT_LT(worst_d2("states",
+                     "heading_bias_std_deg: 2, "
+                     "likelihood_exponent: 0.02"),
+            13.8);
+  EXPECT_GT(worst_d2("none", "likelihood_exponent: 0.02"), 100);
+  std::ofstream(base / "traj.yaml")
+      << "backends: {rbpf-traj: {heading_bias_std_deg: 1}}\n";
+  const Ran traj =
+      Sh("run --dataset " + data + " --backend rbpf-traj --config " +
+         (base / "traj.yaml").string() + " --out " + (base / "traj").string());
+  EXPECT_EQ(traj.code, 2);
+  EXPECT_NE(traj.out.find("heading_bias_std_deg"), std::string::npos)
+      << traj.out;
+  EXPECT_FALSE(fs::exists(base / "traj" / "metrics.json"));
+  fs::remove_all(base);
+}
+
 // rbpf-traj on the bathy-survey with realistic errors: it fits GPs,
 // raytraces, resamples, stays within reach of dead reckoning (on this short
 // survey it does not beat it: docs/BENCHMARKS.md), and its result does not

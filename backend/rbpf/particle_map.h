@@ -20,9 +20,12 @@ namespace auvslam {
 // One ping's soundings relative to the vehicle's horizontal position. The
 // attitude and depth are the shared navigation filter's (Barkby et al. 2012
 // §3.1), so the geometry is the same for every particle; a particle at (x, y)
-// puts sounding b at (x, y) + offset[b].
+// puts sounding b at (x, y) + offset[b]. A filter whose particles correct
+// the heading rotates the offsets about the vehicle by the particle's
+// heading less `heading_rad` before scoring or inserting.
 struct PingGeometry {
   Time t;
+  float heading_rad = 0;  // the heading the offsets were computed with
   std::vector<Eigen::Vector2f> offset;  // world-frame horizontal offset, m
   std::vector<float> depth;             // world depth of the sounding (down), m
   std::vector<float> var;               // depth variance of the sounding, m^2

@@ -26,6 +26,17 @@ double MeanOfLargest(std::vector<double> v, size_t n_errors) {
                    std::greater<double>());
   return std::accumulate(v.begin(), v.begin() + n_errors, 0.0) / n_errors;
 }
+
+// `out` = `g` with its offsets rotated by `dyaw` (rad) about the vehicle
+// (out's other fields must already be g's).
+void RotateOffsets(const PingGeometry& g, double dyaw, PingGeometry* out) {
+  const float c = static_cast<float>(std::cos(dyaw)),
+              s = static_cast<float>(std::sin(dyaw));
+  for (size_t b = 0; b < g.size(); ++b) {
+    const Eigen::Vector2f& o = g.offset[b];
+    out->offset[b] = {c * o.x() - s * o.y(), s * o.x() + c * o.y()};
+  }
+}
 }  // namespace
 
 Status BathymetricRbpf::StartFilter(const std::string& name,
@@ -37,24 +48,31 @@ Status BathymetricRbpf::StartFilter(const std::string& name,
     return Status::InvalidInput(c.dataset->dir() + ": " + name +
                                 " needs a multibeam stream (bathymetric SLAM)");
   mount_ = c.manifest().Find(StreamKind::kMultibeam)->mount;
+  manifest_ = &c.manifest();
   R_mount_ = QuaternionFromRollPitchYaw(mount_.rpy_rad(0), mount_.rpy_rad(1),
                                         mount_.rpy_rad(2))
                  .toRotationMatrix();
   map_ = map.get();
+  const NavigationErrorOptions& e = o_.errors;
+  heading_errors_ = e.heading_bias_std_deg > 0 ||
+                    e.compass_deviation_std_deg > 0 || e.heading_gm_std_deg > 0;
   StartLineages(c, o_.lineage, 0x7262 /* "rb" */, std::move(map),
-                /*headings=*/false);
+                /*headings=*/heading_errors_);
   const int n = o_.lineage.particles;
   xy_.assign(n, c.start.position_m.head<2>());
   errors_ = NavigationErrorModel(o_.errors);
   err_.clear();
   if (errors_.enabled())
     for (int i = 0; i < n; ++i) err_.push_back(errors_.Draw(rng()));
+  // The prior map's entries (world offsets) are recorded at heading 0.
+  yaw_.assign(heading_errors_ ? n : 0, 0.0);
   dr_xy_ = c.start.position_m.head<2>();
   hist_.assign(static_cast<size_t>(n) * kHistBins, 0);
   if (!o_.prior_map.empty())
     if (Status s = AddPriorMap(c); !s.ok()) return s;
   ExcludeStepsFromTrajectory();
-  RecordStep(c.start.t, xy_);
+  UpdateHeadings();
+  RecordStep(c.start.t, xy_, yaw_);
   return Status::Ok();
 }
 
@@ -97,8 +115,8 @@ Status BathymetricRbpf::AddPriorMap(const BackendContext& c) {
       // One step per entry, a millisecond apart before the start (the
       // trajectory output skips them).
       RecordStep(
-          Time::FromSeconds(c.start.t.seconds() - 1e-3 * (blocks - block)),
-          xy_);
+          Time::FromSeconds(c.start.t.seconds() - 1e-3 * (blocks - block)), xy_,
+          yaw_);
       ParticleHistory::PingPlace place;
       place.cloud_mean = start.cast<float>();
       place.cloud_radius_m = 1e-3f;
@@ -125,6 +143,10 @@ void BathymetricRbpf::AddCounters(
   if (selection_error_m_ >= 0)
     c["selection_registration_error_m"] = selection_error_m_;
   c["declined_weightings"] = declined_;
+  if (o_.use_fixes) {
+    c["fixes_used"] = fixes_used_;
+    c["ranges_used"] = ranges_used_;
+  }
   c["time_weight_s"] = weight_s_;  // wall time: scoring the particles
   c["time_score_s"] = score_s_;
   // Lineage nodes each inserted ping was written for (mean): the map's
@@ -167,12 +189,23 @@ void BathymetricRbpf::Handle(const OdometryIncrement& inc) {
   }
   dr_xy_ += R * mean;
   FollowNavigation(inc);
-  RecordStep(p.t_to, xy_);
+  UpdateHeadings();
+  RecordStep(p.t_to, xy_, yaw_);
+}
+
+// Each particle's heading: the navigation heading less its b(psi).
+void BathymetricRbpf::UpdateHeadings() {
+  if (!heading_errors_) return;
+  const double psi = nav().rpy_rad(2);
+  const std::array<double, 5> basis = NavigationErrorDraw::Basis(psi);
+  for (size_t i = 0; i < yaw_.size(); ++i)
+    yaw_[i] = WrapAngle(psi - err_[i].HeadingError(basis));
 }
 
 void BathymetricRbpf::Handle(const MultibeamPing& ping) {
   ++pings_;
   auto geo = std::make_shared<PingGeometry>(Geometry(ping));
+  geo->heading_rad = static_cast<float>(nav().rpy_rad(2));
   // Pings older than the delay enter the maps (not the ones just taken:
   // a ping is never weighted against its own neighbours in time).
   ParticleHistory& h = history();
@@ -194,6 +227,57 @@ void BathymetricRbpf::Handle(const MultibeamPing& ping) {
   const double resample_s0 = resample_seconds();
   if (geo->size() > 0) Weight(*geo);
   weight_s_ += Since(t0) - (resample_seconds() - resample_s0);
+}
+
+// A fix's robust likelihood: (1 - eps) N(r; 0, S) + eps / W^dof.
+template <class F>
+void BathymetricRbpf::WeightByFix(const F& gaussian_loglik, int dof) {
+  const double log_eps = o_.fix_outlier_prob > 0
+                             ? std::log(o_.fix_outlier_prob) -
+                                   dof * std::log(o_.fix_outlier_window_m)
+                             : -std::numeric_limits<double>::infinity();
+  const double log_in = std::log1p(-o_.fix_outlier_prob);
+  std::vector<double>& logw = log_weights();
+  for (size_t i = 0; i < xy_.size(); ++i) {
+    const double a = log_in + gaussian_loglik(i), m = std::max(a, log_eps);
+    logw[i] += m + std::log(std::exp(a - m) + std::exp(log_eps - m));
+  }
+  SubtractMaxLogWeight();
+  Resample();
+}
+
+void BathymetricRbpf::Handle(const PositionFixRecord& f) {
+  if (!o_.use_fixes) return;
+  const Eigen::Matrix2d S = f.covariance_m2.topLeftCorner<2, 2>();
+  Eigen::LLT<Eigen::Matrix2d> llt(S);
+  if (llt.info() != Eigen::Success) return;
+  const double log_norm =
+      -std::log(2 * M_PI) -
+      std::log(llt.matrixL().toDenseMatrix().diagonal().prod());
+  const Eigen::Vector2d z = f.position_m.head<2>();
+  WeightByFix(
+      [&](size_t i) {
+        const Eigen::Vector2d w = llt.matrixL().solve(z - xy_[i]);
+        return log_norm - 0.5 * w.squaredNorm();
+      },
+      2);
+  ++fixes_used_;
+}
+
+void BathymetricRbpf::Handle(const LblRangeRecord& r) {
+  if (!o_.use_fixes || !(r.std_m > 0)) return;
+  const Beacon* b = manifest_->FindBeacon(r.beacon_id);
+  if (!b) return;
+  const double depth = nav().depth_m,
+               log_norm = -0.5 * std::log(2 * M_PI) - std::log(r.std_m);
+  WeightByFix(
+      [&](size_t i) {
+        const Eigen::Vector3d p(xy_[i].x(), xy_[i].y(), depth);
+        const double e = (r.range_m - (p - b->position_m).norm()) / r.std_m;
+        return log_norm - 0.5 * e * e;
+      },
+      1);
+  ++ranges_used_;
 }
 
 PingGeometry BathymetricRbpf::Geometry(const MultibeamPing& ping) const {
@@ -233,6 +317,14 @@ void BathymetricRbpf::Weight(const PingGeometry& g) {
   // fewer than B_min remain no particle can qualify (exact shortcut).
   Eigen::Vector2d lo = xy_[0], hi = xy_[0];
   for (const auto& x : xy_) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+  if (heading_errors_) {
+    // A sounding at range r rotated by dyaw moves at most r |dyaw|.
+    double r = 0, d = 0;
+    for (const auto& o : g.offset) r = std::max(r, double(o.norm()));
+    for (double y : yaw_)
+      d = std::max(d, std::fabs(WrapAngle(y - g.heading_rad)));
+    lo.array() -= r * d + 1e-3, hi.array() += r * d + 1e-3;
+  }
   map_->ActiveSoundings(g, lo, hi, &active_);
   if (std::accumulate(active_.begin(), active_.end(), 0) < bmin) return;
   if (!map_->Prepare(tree(), xy_, g, threads())) {
@@ -241,11 +333,15 @@ void BathymetricRbpf::Weight(const PingGeometry& g) {
   }
   const auto ts0 = Clock::now();
   ParallelFor(n, threads(), [&](int b, int e) {
-    for (int i = b; i < e; ++i)
-      counts_[i] =
-          map_->Score(tree(), tree().leaf(i), xy_[i], g,
-                      &loglik_[static_cast<size_t>(i) * B],
-                      &diff_[static_cast<size_t>(i) * B], active_.data());
+    PingGeometry rotated;
+    if (heading_errors_) rotated = g;
+    for (int i = b; i < e; ++i) {
+      if (heading_errors_) RotateOffsets(g, yaw_[i] - g.heading_rad, &rotated);
+      counts_[i] = map_->Score(
+          tree(), tree().leaf(i), xy_[i], heading_errors_ ? rotated : g,
+          &loglik_[static_cast<size_t>(i) * B],
+          &diff_[static_cast<size_t>(i) * B], active_.data());
+    }
   });
   score_s_ += Since(ts0);
   std::vector<char> qualifies(n, 0);
@@ -303,6 +399,7 @@ void BathymetricRbpf::Resample() {
   if (!ResampleIfDegenerate(&parents)) return;
   CopyParents(parents, &xy_);
   if (!err_.empty()) CopyParents(parents, &err_);
+  if (!yaw_.empty()) CopyParents(parents, &yaw_);
   std::vector<uint32_t> hist(hist_.size());
   for (size_t k = 0; k < parents.size(); ++k)
     std::copy_n(&hist_[static_cast<size_t>(parents[k]) * kHistBins], kHistBins,
@@ -319,7 +416,19 @@ void BathymetricRbpf::InsertPing(int p) {
     for (const Owner& o : owners)
       placed_.emplace_back(o.node,
                            history().PositionAt(o.node, step).cast<double>());
-    map_->InsertMany(placed_, history().ping(p), threads());
+    const PingGeometry& ping = history().ping(p);
+    if (!heading_errors_) {
+      map_->InsertMany(placed_, ping, threads());
+      return;
+    }
+    // Each owner's soundings rotate with its heading at that step.
+    PingGeometry rotated = ping;
+    for (const auto& placed : placed_) {
+      RotateOffsets(ping,
+                    history().YawAt(placed.first, step) - ping.heading_rad,
+                    &rotated);
+      map_->InsertMany({placed}, rotated, threads());
+    }
   });
   owners_inserted_ += static_cast<long>(placed_.size());
   history().SetInserted(p + 1);
@@ -376,14 +485,20 @@ int BathymetricRbpf::SelectParticle() {
       errors[c] = errors[path_of[same - paths.begin()]];
       continue;
     }
+    const std::vector<float> yaw =
+        heading_errors_ ? history().YawPath(tree(), tree().leaf(order[c]))
+                        : std::vector<float>();
     std::vector<GeoPing> pings(history().pings());
     for (int p = 0; p < history().pings(); ++p) {
       const PingGeometry& g = history().ping(p);
-      const Eigen::Vector2f x = path[history().ping_step(p)];
+      const uint32_t step = history().ping_step(p);
+      const Eigen::Vector2f x = path[step];
+      const Eigen::Rotation2Df R(yaw.empty() ? 0.f : yaw[step] - g.heading_rad);
       pings[p].t = g.t;
-      for (size_t b = 0; b < g.size(); ++b)
-        pings[p].points.emplace_back(x.x() + g.offset[b].x(),
-                                     x.y() + g.offset[b].y(), g.depth[b]);
+      for (size_t b = 0; b < g.size(); ++b) {
+        const Eigen::Vector2f o = R * g.offset[b];
+        pings[p].points.emplace_back(x.x() + o.x(), x.y() + o.y(), g.depth[b]);
+      }
     }
     RegistrationErrorResult r;
     ComputeRegistrationError(pings, ro, &r);

@@ -55,6 +55,12 @@ struct BathymetricRbpfOptions {
   // corrected heading, so the cloud spreads as the drift they cause and
   // the map picks the particles whose errors are right.
   NavigationErrorOptions errors;
+  // Earth-frame aiding: GPS/USBL fixes (horizontal) and LBL ranges weight
+  // the particles (robust: a mixture with a uniform outlier density).
+  // false: as Barkby et al. 2012 §4, the fixes only place the start.
+  bool use_fixes = false;
+  double fix_outlier_prob = 0.05;     // prior probability of an outlier
+  double fix_outlier_window_m = 100;  // width of the uniform outlier density
   std::string final_selection = "offline";  // offline | online | weight
   int offline_candidates = 8;  // best-weighted particles scored by Algorithm 5
   // Prior map (Barkby et al. 2012 §3.3): an ESRI ASCII grid of seabed depth (m,
@@ -74,6 +80,12 @@ struct BathymetricRbpfOptions {
       b.Field("map_delay_s", &map_delay_s);
       b.Field("motion_noise_scale", &motion_noise_scale);
       errors.Bind(b);
+      b.Field("use_fixes", &use_fixes);
+      b.Field("fix_outlier_prob", &fix_outlier_prob);
+      b.Field("fix_outlier_window_m", &fix_outlier_window_m);
+      b.Check(fix_outlier_prob >= 0 && fix_outlier_prob < 1, "fix_outlier_prob",
+              "must be in [0, 1)");
+      b.Check(fix_outlier_window_m > 0, "fix_outlier_window_m", "must be > 0");
       b.Field("final_selection", &final_selection);
       b.Field("offline_candidates", &offline_candidates);
       b.Check(overlap_fraction > 0 && overlap_fraction <= 1, "overlap_fraction",
@@ -127,15 +139,22 @@ class BathymetricRbpf : public LineageParticleFilter {
  private:
   void Handle(const OdometryIncrement& inc);
   void Handle(const MultibeamPing& ping);
-  // The RBPF uses multibeam pings only; everything else is ignored
-  // explicitly (fixes are for fused-dr; constraints for the smoother).
-  void Handle(const PositionFixRecord&) {}
-  void Handle(const LblRangeRecord&) {}
+  // Fixes and ranges weight the particles with use_fixes; landmarks,
+  // sonar and laser scans and constraints are ignored explicitly.
+  void Handle(const PositionFixRecord& f);
+  void Handle(const LblRangeRecord& r);
   void Handle(const LandmarkObservation&) {}
   void Handle(const FlsScan&) {}
   void Handle(const RangeScan2d&) {}
   void Handle(const LoopConstraint&) {}
   void Weight(const PingGeometry& g);
+  // Adds the robust log-likelihood of each particle's residual to its
+  // log weight and resamples when degenerate; `gaussian_loglik(i)` is the
+  // Gaussian log density of particle i's residual, `dof` the measurement's
+  // dimension.
+  template <class F>
+  void WeightByFix(const F& gaussian_loglik, int dof);
+  void UpdateHeadings();
   void Resample();
   void InsertPing(int p);
   Status AddPriorMap(const BackendContext& c);
@@ -150,13 +169,19 @@ class BathymetricRbpf : public LineageParticleFilter {
   std::vector<Eigen::Vector2d> xy_;
   NavigationErrorModel errors_{NavigationErrorOptions{}};
   std::vector<NavigationErrorDraw> err_;  // per particle, when modelled
+  // With heading errors modelled: each particle's corrected heading, rad
+  // (recorded with its positions; its soundings rotate with it).
+  bool heading_errors_ = false;
+  std::vector<double> yaw_;
   Eigen::Vector2d dr_xy_ = Eigen::Vector2d::Zero();  // mean increments only
   std::vector<uint32_t> hist_;
   std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>> placed_;
   std::vector<float> loglik_, diff_;
   std::vector<int> counts_;
   std::vector<char> active_;
+  const Manifest* manifest_ = nullptr;
   long weightings_ = 0, pings_ = 0, declined_ = 0, owners_inserted_ = 0;
+  long fixes_used_ = 0, ranges_used_ = 0;
   double selection_error_m_ = -1;
   double score_s_ = 0, weight_s_ = 0;
 };

@@ -37,6 +37,15 @@ struct RbpfTrajOptions {
             "train_window must be > 0");
     b.Check(raytracing.samples >= 3, "raytracing", "samples must be >= 3");
     b.Check(selection_cell_m > 0, "selection_cell_m", "must be > 0");
+    // The GP training places logged soundings at each particle's past
+    // positions without its heading, so only the DVL scale is modelled.
+    const NavigationErrorOptions& e = filter.errors;
+    b.Check(e.heading_bias_std_deg == 0 && e.compass_deviation_std_deg == 0 &&
+                e.heading_gm_std_deg == 0,
+            "heading_bias_std_deg",
+            "rbpf-traj models no heading errors (set it, "
+            "compass_deviation_std_deg and heading_gm_std_deg to 0; rbpf-grid "
+            "models them)");
   }
 };
 
