@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "datasets/testing/temp_paths.h"
@@ -13,7 +14,8 @@
 namespace {
 namespace fs = std::filesystem;
 
-nlohmann::json Posegraph(const std::string& args, int* code = nullptr) {
+// `auvslam posegraph ARGS`: its stdout and stderr, and its exit code.
+std::string PosegraphText(const std::string& args, int* code = nullptr) {
   FILE* p = popen(
       (std::string(AUVSLAM_BINARY_DIR) + "/auvslam posegraph " + args + " 2>&1")
           .c_str(),
@@ -24,6 +26,11 @@ nlohmann::json Posegraph(const std::string& args, int* code = nullptr) {
   while ((n = fread(b, 1, sizeof(b), p)) > 0) out.append(b, n);
   const int st = pclose(p);
   if (code) *code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return out;
+}
+
+nlohmann::json Posegraph(const std::string& args, int* code = nullptr) {
+  const std::string out = PosegraphText(args, code);
   try {
     return nlohmann::json::parse(out);
   } catch (...) {
@@ -115,6 +122,49 @@ TEST(PosegraphCli, DcsKeepsManhattanWithinTwiceTheCleanAteUnderOutliers) {
   for (const char* frac : {"0.1", "0.5"}) {
     const nlohmann::json j = Posegraph(args + " --add-outliers " + frac);
     EXPECT_LT(j["ate_m"].get<double>(), 2 * clean) << frac;
+  }
+}
+
+// --ground-truth reads 'x y theta' in vertex order and 'id x y theta' by
+// id (the same ATE, in any order); any other layout is refused with
+// file:line and exit 2, and nothing is written.
+TEST(PosegraphCli, GroundTruthLayoutsAreReadOrRefusedNeverGuessed) {
+  const std::string g = Tmp("gt_graph");
+  std::ofstream(g) << "VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 1 0 0\n"
+                      "VERTEX_SE2 2 2 0.1 0\n"
+                      "EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\n"
+                      "EDGE_SE2 1 2 1 0.1 0 1 0 0 1 0 1\n";
+  const std::string t = Tmp("gt_truth"), out = Tmp("gt_out");
+  auto run = [&](const std::string& truth, int* code) {
+    std::ofstream(t) << truth;
+    fs::remove(out);
+    return Posegraph("--input " + g + " --output " + out + " --ground-truth " +
+                         t + " --init input",
+                     code);
+  };
+  int code = -1;
+  const double plain =
+      run("0 0 0\n1 0.5 0\n# comment\n2 -1 0\n", &code)["ate_m"];
+  EXPECT_EQ(code, 0);
+  const double by_id = run("2 2 -1 0\n0 0 0 0\n\n1 1 0.5 0\n", &code)["ate_m"];
+  EXPECT_EQ(code, 0);
+  EXPECT_GT(plain, 0.1);
+  EXPECT_DOUBLE_EQ(plain, by_id);
+  const std::pair<const char*, const char*> bad[] = {
+      {"0 0 0\n1 1 0 0\n2 2 0\n", ":2: 4 fields after lines of 3"},
+      {"0 0 0 0 0\n", ":1: expected 'x y theta' or 'id x y theta'"},
+      {"0 0 0 0\n0 1 0 0\n2 2 0 0\n", ":2: id 0 appears twice"},
+      {"0 0 0\n1 nan 0\n2 0 0\n", ":2: field 2 'nan' is not a finite"},
+      {"0 0 0 0\n1.5 1 0 0\n", ":2: id '1.5' is not a vertex id"},
+      {"0 0 0 0\n2 1 0 0\n", "no pose for vertex id 1"}};
+  for (const auto& [truth, what] : bad) {
+    std::ofstream(t) << truth;
+    fs::remove(out);
+    const std::string msg = PosegraphText(
+        "--input " + g + " --output " + out + " --ground-truth " + t, &code);
+    EXPECT_EQ(code, 2) << truth;
+    EXPECT_NE(msg.find(what), std::string::npos) << msg;
+    EXPECT_FALSE(fs::exists(out)) << truth;
   }
 }
 

@@ -2,6 +2,7 @@
 //                   [--cost geodesic|chordal] [--robust none|huber|cauchy|dcs]
 // Uses only the pose-graph engine's public API (pose_graph_solver.h).
 #include <Eigen/SVD>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -64,23 +65,64 @@ void AddFalseLoopClosures(double fraction, uint64_t seed, PoseGraph* g) {
 }
 
 // Ground truth as "x y theta" per line, line k = pose k (vertigo format).
+// One 2D pose per vertex, one per line: 'x y theta' (vertex k on the k-th
+// pose line) or 'id x y theta' (matched by id, any order); blank lines and
+// '#' comments skipped. Any other layout, a mixture of the two, a
+// non-finite value, a non-integer, negative or repeated id is refused with
+// file:line: the reader never guesses.
 Status ReadGroundTruth2d(const std::string& path,
                          std::vector<Eigen::Vector3d>* poses) {
   std::ifstream in(path);
   if (!in) return Status::InvalidInput(path + ": cannot open file");
   std::string line;
   long ln = 0;
+  int layout = 0;  // fields per line, once known
+  std::vector<bool> seen;
   while (std::getline(in, line)) {
     ++ln;
     std::istringstream ss(line);
-    std::string a, b, c;
-    if (!(ss >> a >> b >> c)) continue;
+    std::vector<std::string> f;
+    for (std::string w; ss >> w;) f.push_back(w);
+    if (f.empty() || f[0][0] == '#') continue;
+    if (f.size() != 3 && f.size() != 4)
+      return Status::InvalidInput(
+          Where(path, ln) + "expected 'x y theta' or 'id x y theta', got " +
+          std::to_string(f.size()) + " fields");
+    if (layout == 0) layout = static_cast<int>(f.size());
+    if (static_cast<int>(f.size()) != layout)
+      return Status::InvalidInput(Where(path, ln) + std::to_string(f.size()) +
+                                  " fields after lines of " +
+                                  std::to_string(layout) +
+                                  " (one layout per file)");
+    const size_t k0 = f.size() - 3;
     Eigen::Vector3d p;
-    if (!ParseDouble(a, &p(0)) || !ParseDouble(b, &p(1)) ||
-        !ParseDouble(c, &p(2)))
-      return Status::InvalidInput(Where(path, ln) + "expected 'x y theta'");
-    poses->push_back(p);
+    for (int k = 0; k < 3; ++k)
+      if (!ParseDouble(f[k0 + k], &p(k)) || !std::isfinite(p(k)))
+        return Status::InvalidInput(Where(path, ln) + "field " +
+                                    std::to_string(k0 + k + 1) + " '" +
+                                    f[k0 + k] + "' is not a finite number");
+    size_t id = poses->size();
+    if (layout == 4) {
+      double v;
+      if (!ParseDouble(f[0], &v) || v < 0 || v != std::floor(v) || v > 1e9)
+        return Status::InvalidInput(Where(path, ln) + "id '" + f[0] +
+                                    "' is not a vertex id (integer >= 0)");
+      id = static_cast<size_t>(v);
+      if (id < seen.size() && seen[id])
+        return Status::InvalidInput(Where(path, ln) + "id " + f[0] +
+                                    " appears twice");
+    }
+    if (id >= poses->size()) {
+      poses->resize(id + 1, Eigen::Vector3d::Constant(NAN));
+      seen.resize(id + 1, false);
+    }
+    (*poses)[id] = p;
+    seen[id] = true;
   }
+  for (size_t id = 0; id < seen.size(); ++id)
+    if (!seen[id])
+      return Status::InvalidInput(path + ": no pose for vertex id " +
+                                  std::to_string(id));
   return Status::Ok();
 }
 
@@ -128,8 +170,9 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
   sub->add_option("--outlier-seed", a->outlier_seed,
                   "Seed of --add-outliers (default 1)");
   sub->add_option("--ground-truth", a->ground_truth,
-                  "2D ground truth 'x y theta' per pose (vertigo format): adds "
-                  "ate_m to the summary");
+                  "2D ground truth, one pose per line: 'x y theta' in vertex "
+                  "order (vertigo format) or 'id x y theta' (matched by id); "
+                  "adds ate_m to the summary");
   sub->footer(
       "Prints one JSON object: poses, edges, dimension, init, cost_type, "
       "initial_cost, final_cost\n"
