@@ -133,6 +133,7 @@ struct PoseGraphArgs {
   double outliers = 0;  // fraction of the loop closures added as false ones
   int64_t outlier_seed = 1;
   std::string ground_truth;  // vertigo 'x y theta' per pose (2D)
+  bool allow_gaps = false;   // chain vertices missing from the file
 };
 
 void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
@@ -169,6 +170,9 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
       ->check(CLI::Range(0.0, 10.0));
   sub->add_option("--outlier-seed", a->outlier_seed,
                   "Seed of --add-outliers (default 1)");
+  sub->add_flag("--allow-gaps", a->allow_gaps,
+                "Accept a gap in the VERTEX ids (the missing vertices start "
+                "from the odometry chain); refused by default");
   sub->add_option("--ground-truth", a->ground_truth,
                   "2D ground truth, one pose per line: 'x y theta' in vertex "
                   "order (vertigo format) or 'id x y theta' (matched by id); "
@@ -232,7 +236,7 @@ nlohmann::json SummaryJson(const PoseGraphSolver::Summary& sum) {
 // Reads the graph and, if given, its ground truth (one 2D pose per vertex).
 Status ReadInputs(const PoseGraphArgs& a, PoseGraph* g,
                   std::vector<Eigen::Vector3d>* truth) {
-  if (Status s = ReadPoseGraph(a.input, g); !s.ok()) return s;
+  if (Status s = ReadPoseGraph(a.input, g, a.allow_gaps); !s.ok()) return s;
   if (a.ground_truth.empty()) return Status::Ok();
   if (Status s = ReadGroundTruth2d(a.ground_truth, truth); !s.ok()) return s;
   if (static_cast<int>(truth->size()) != g->num_poses() || g->dimension != 2)

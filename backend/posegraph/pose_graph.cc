@@ -68,8 +68,8 @@ const std::vector<std::string>& FieldNames(const std::string& tag) {
 // Reads a g2o / TORO file line by line into vertices (by id) and edges.
 class PoseGraphFileReader {
  public:
-  PoseGraphFileReader(const std::string& path, PoseGraph* g)
-      : path_(path), g_(g) {}
+  PoseGraphFileReader(const std::string& path, PoseGraph* g, bool allow_gaps)
+      : path_(path), g_(g), allow_gaps_(allow_gaps) {}
 
   Status Read() {
     std::ifstream in(path_);
@@ -128,23 +128,42 @@ class PoseGraphFileReader {
                            : "missing"));
   }
 
+  // The vertex id of the line (field 'id'): an integer >= 0 not defined
+  // before.
+  Status VertexId(double v, int* id) {
+    if (!(v >= 0 && v < 1e9 && v == std::floor(v)))
+      return Status::InvalidInput(Where(path_, ln_, "id") +
+                                  "not a vertex id (integer >= 0): '" +
+                                  tok_[1] + "'");
+    *id = static_cast<int>(v);
+    if (const auto it = vertex_line_.find(*id); it != vertex_line_.end())
+      return Status::InvalidInput(Where(path_, ln_, "id") + "vertex " +
+                                  tok_[1] + " defined twice (first on line " +
+                                  std::to_string(it->second) + ")");
+    vertex_line_[*id] = ln_;
+    return Status::Ok();
+  }
+
   Status ParseVertex2d() {
     std::vector<double> v;
+    int id;
     if (Status s = Fields(2, &v); !s.ok()) return s;
-    vertices_[static_cast<int>(v[0])] = FromSE2(v[1], v[2], v[3]);
+    if (Status s = VertexId(v[0], &id); !s.ok()) return s;
+    vertices_[id] = FromSE2(v[1], v[2], v[3]);
     return Status::Ok();
   }
 
   Status ParseVertex3d(const std::string& tag) {
     std::vector<double> v;
+    int id;
     if (Status s = Fields(3, &v); !s.ok()) return s;
+    if (Status s = VertexId(v[0], &id); !s.ok()) return s;
     if (tag == "VERTEX_SE3:QUAT") {
-      vertices_[static_cast<int>(v[0])] =
-          SE3(Eigen::Quaterniond(v[7], v[4], v[5], v[6]),
-              Eigen::Vector3d(v[1], v[2], v[3]));
+      vertices_[id] = SE3(Eigen::Quaterniond(v[7], v[4], v[5], v[6]),
+                          Eigen::Vector3d(v[1], v[2], v[3]));
     } else {
-      vertices_[static_cast<int>(v[0])] = SE3::FromRollPitchYaw(
-          Eigen::Vector3d(v[1], v[2], v[3]), v[4], v[5], v[6]);
+      vertices_[id] = SE3::FromRollPitchYaw(Eigen::Vector3d(v[1], v[2], v[3]),
+                                            v[4], v[5], v[6]);
     }
     return Status::Ok();
   }
@@ -210,11 +229,19 @@ class PoseGraphFileReader {
     g_->poses.assign(n, SE3());
     g_->has_vertex.assign(n, false);
     for (const auto& [id, p] : vertices_) {
-      if (id < 0) return Status::InvalidInput(path_ + ": negative vertex id");
       g_->poses[id] = p;
       g_->has_vertex[id] = true;
     }
     if (vertices_.size() == static_cast<size_t>(n)) return Status::Ok();
+    // A file with VERTEX lines must give them all (an edges-only file
+    // chains every pose from the odometry).
+    if (!vertices_.empty() && !allow_gaps_)
+      for (int k = 0; k < n; ++k)
+        if (!g_->has_vertex[k])
+          return Status::InvalidInput(
+              path_ + ": vertex " + std::to_string(k) +
+              " has no VERTEX line (a gap in the ids; --allow-gaps chains "
+              "missing vertices from the odometry)");
     std::vector<const PoseGraphEdge*> odo(n, nullptr);
     for (const auto& e : g_->edges)
       if (e.j == e.i + 1 && !odo[e.j]) odo[e.j] = &e;
@@ -232,7 +259,9 @@ class PoseGraphFileReader {
 
   const std::string& path_;
   PoseGraph* g_;
+  bool allow_gaps_;
   long ln_ = 0;
+  std::map<int, long> vertex_line_;  // id -> line of its VERTEX
   int dim_ = 0;
   std::vector<std::string> tok_;
   std::map<int, SE3> vertices_;
@@ -240,8 +269,8 @@ class PoseGraphFileReader {
 
 }  // namespace
 
-Status ReadPoseGraph(const std::string& path, PoseGraph* g) {
-  return PoseGraphFileReader(path, g).Read();
+Status ReadPoseGraph(const std::string& path, PoseGraph* g, bool allow_gaps) {
+  return PoseGraphFileReader(path, g, allow_gaps).Read();
 }
 
 std::string PoseGraphToG2o(const PoseGraph& g) {

@@ -54,11 +54,14 @@ SE3 FromSE2(double x, double y, double yaw);
 
 // ------------------------------------------------------------ files
 
-// Reads g2o or TORO text (detected from the tags). Vertex ids are 0..n-1;
-// a vertex without a VERTEX line (e.g. every vertex of an edges-only file)
-// gets the odometry-chained guess (edges k-1 -> k composed from pose 0 =
-// identity). Errors name the file, the line and the field.
-Status ReadPoseGraph(const std::string& path, PoseGraph* graph);
+// Reads g2o or TORO text (detected from the tags). Vertex ids are 0..n-1,
+// each defined once. In an edges-only file every vertex gets the
+// odometry-chained guess (edges k-1 -> k composed from pose 0 = identity); a
+// file with VERTEX lines and a gap in their ids is refused unless
+// `allow_gaps` (then the missing ones are chained). Non-finite numbers are
+// refused. Errors name the file, the line and the field.
+Status ReadPoseGraph(const std::string& path, PoseGraph* graph,
+                     bool allow_gaps = false);
 // g2o text: one VERTEX_SE2 / VERTEX_SE3:QUAT line per pose and the edges.
 std::string PoseGraphToG2o(const PoseGraph& graph);
 

@@ -285,6 +285,41 @@ TEST(PoseGraphIo, G2oRoundTripAndEdgesOnlyFiles) {
   std::filesystem::remove(path);
 }
 
+// Vertex ids: a gap (with VERTEX lines present), a repeated or
+// non-integer id and a non-finite number are refused with file:line; with
+// allow_gaps the gap is chained from the odometry.
+TEST(PoseGraphIo, GapsDuplicatesAndNonFiniteValuesAreRefused) {
+  const std::string path =
+      std::filesystem::temp_directory_path() /
+      ("auvslam_pgs_" + std::to_string(::getpid()) + ".g2o");
+  const std::string edges =
+      "EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\nEDGE_SE2 1 2 1 0 0 1 0 0 1 0 1\n";
+  PoseGraph g;
+  std::ofstream(path) << "VERTEX_SE2 0 0 0 0\nVERTEX_SE2 2 2 0 0\n" << edges;
+  Status s = ReadPoseGraph(path, &g);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("vertex 1 has no VERTEX line"), std::string::npos)
+      << s.message();
+  ASSERT_TRUE(ReadPoseGraph(path, &g, /*allow_gaps=*/true).ok());
+  EXPECT_NEAR(g.poses[1].translation().x(), 1.0, 1e-12);
+  const std::pair<const char*, const char*> bad[] = {
+      {"VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 1 0 0\nVERTEX_SE2 1 1 0 0\n",
+       ":3: field 'id': vertex 1 defined twice (first on line 2)"},
+      {"VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1.5 1 0 0\n",
+       ":2: field 'id': not a vertex id"},
+      {"VERTEX_SE2 -1 0 0 0\n", ":1: field 'id': not a vertex id"},
+      {"VERTEX_SE2 0 0 inf 0\n", ":1: field 'y': not a finite number"},
+      {"VERTEX_SE2 0 0 0 0\nEDGE_SE2 0 1 1 0 0 nan 0 0 1 0 1\n",
+       ":2: field 'i11': not a finite number"}};
+  for (const auto& [text, what] : bad) {
+    std::ofstream(path) << text;
+    s = ReadPoseGraph(path, &g, /*allow_gaps=*/true);
+    ASSERT_FALSE(s.ok()) << text;
+    EXPECT_NE(s.message().find(what), std::string::npos) << s.message();
+  }
+  std::filesystem::remove(path);
+}
+
 TEST(DcsLoss, MatchesTheDcsScalingFactor) {
   // DCS weight s^2 = min(1, 2 phi / (phi + chi2))^2 ... the kernel's
   // derivative rho'(chi2) = 4 phi^2 / (phi + chi2)^2 = (2 phi / (phi +
