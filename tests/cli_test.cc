@@ -4,9 +4,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -255,6 +257,60 @@ TEST(Cli, CompareOverDatasetSeeds) {
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("duration_s: 40"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("cell_m: 2"), std::string::npos) << r.out;
+  fs::remove_all(dir);
+}
+
+// A compare killed mid-way (SIGTERM to its process group, as Ctrl-C or a
+// batch scheduler would) writes nothing under OUT; the same command again
+// resumes from .OUT.partial, reruns only the unfinished runs and ends with
+// the summary of an uninterrupted compare (less wall times and memory). A
+// different request does not reuse the partial runs.
+TEST(Cli, CompareResumesAfterAnInterruption) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("auvslam_cli_resume_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string args = "compare --dataset " +
+                           Src("datasets/samples/mini-survey") +
+                           " --backends dr,rbpf-occ --runs 4 --jobs 1 --out ";
+  const fs::path out = dir / "cmp", partial = dir / ".cmp.partial";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setpgid(0, 0);
+    const std::string cmd = std::string(AUVSLAM_BINARY_DIR) + "/auvslam " +
+                            args + out.string() + " > /dev/null 2>&1";
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), nullptr);
+    _exit(127);
+  }
+  ASSERT_GT(pid, 0);
+  const fs::path first = partial / "runs" / "rbpf-occ" / "seed-1";
+  for (int i = 0; i < 600 && !fs::exists(first / "metrics.json"); ++i)
+    usleep(100000);
+  ASSERT_TRUE(fs::exists(first / "metrics.json"));
+  kill(-pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_FALSE(fs::exists(out));
+  ASSERT_TRUE(fs::exists(partial));
+  RunResult r = RunCli(args + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("runs already complete"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(partial));
+  r = RunCli(args + (dir / "whole").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(r.out.find("resuming"), std::string::npos) << r.out;
+  auto summary = [](const fs::path& d) {
+    std::ifstream in(d / "summary.json");
+    nlohmann::json j = nlohmann::json::parse(in);
+    nlohmann::json kept;
+    for (const auto& [backend, metrics] : j.items())
+      for (const auto& [k, v] : metrics.items())
+        if (!(k.size() > 3 && (k.compare(k.size() - 2, 2, "_s") == 0 ||
+                               k.compare(k.size() - 3, 3, "_mb") == 0)))
+          kept[backend][k] = v;
+    return kept.dump();
+  };
+  EXPECT_EQ(summary(out), summary(dir / "whole"));
   fs::remove_all(dir);
 }
 

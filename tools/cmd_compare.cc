@@ -343,6 +343,68 @@ Status ChooseData(const CompareRequest& req, const ConfigFiles& cfg,
   return Status::Ok();
 }
 
+// Everything a compare's runs depend on (not --jobs): the program, the
+// request and the contents of the files it names.
+std::string RequestFingerprint(const CompareRequest& req,
+                               const ConfigFiles& cfg) {
+  uint64_t h = kFingerprintStart;
+  FoldProgramFingerprint(&h);
+  std::string bytes;
+  for (const std::string& f :
+       {req.dataset, req.backends, req.constraints, req.scenario,
+        req.dataset_seeds, req.terrain, req.cache, std::to_string(req.runs)})
+    FoldFingerprint(f + '\n', &h);
+  std::vector<std::string> files = cfg.scenario;
+  files.push_back(cfg.run);
+  files.push_back(req.constraints);
+  for (const std::string& f : files)
+    if (!f.empty() && ReadFileBytes(f, &bytes).ok())
+      FoldFingerprint(f + '\n' + bytes, &h);
+  char text[32];
+  std::snprintf(text, sizeof(text), "%016llx\n",
+                static_cast<unsigned long long>(h));
+  return text;
+}
+
+// A compare interrupted or failed before keeps its staging directory: a
+// rerun of the same request (request.id) keeps its complete runs (those
+// with metrics.json: a run directory appears only complete) and removes
+// the staging of runs that were cut short; any other request starts
+// afresh. Returns whether it resumes.
+bool PrepareResume(const fs::path& staging, const std::string& id) {
+  std::error_code ec;
+  std::string old;
+  const fs::path id_file = staging / "request.id";
+  if (!ReadFileBytes(id_file.string(), &old).ok() || old != id) {
+    for (const auto& e : fs::directory_iterator(staging, ec))
+      fs::remove_all(e.path(), ec);
+    WriteFileAtomically(id_file.string(), id);
+    return false;
+  }
+  std::vector<fs::path> stale;
+  for (auto it = fs::recursive_directory_iterator(staging / "runs", ec);
+       it != fs::recursive_directory_iterator(); it.increment(ec))
+    if (it->path().filename().string().find(".writing-") != std::string::npos)
+      stale.push_back(it->path()), it.disable_recursion_pending();
+  for (const fs::path& p : stale) fs::remove_all(p, ec);
+  return true;
+}
+
+// The runs of `plan` not complete yet, run `jobs` at a time; exit codes
+// in plan order (0 for the complete ones).
+std::vector<int> RunRemaining(const std::vector<PlannedRun>& plan, int jobs) {
+  std::vector<PlannedRun> todo;
+  std::vector<size_t> index;
+  std::error_code ec;
+  for (size_t k = 0; k < plan.size(); ++k)
+    if (!fs::exists(fs::path(plan[k].out_dir) / "metrics.json", ec))
+      todo.push_back(plan[k]), index.push_back(k);
+  std::vector<int> codes(plan.size(), 0);
+  const std::vector<int> ran = ExecuteRuns(todo, jobs, "compare");
+  for (size_t k = 0; k < todo.size(); ++k) codes[index[k]] = ran[k];
+  return codes;
+}
+
 int RunCompare(const CompareRequest& req) {
   auto fail = [](const Status& st) { return ReportStatus("compare", st); };
   ConfigFiles cfg;
@@ -359,14 +421,15 @@ int RunCompare(const CompareRequest& req) {
   if (s.ok()) s = ChooseBackends(req, manifest, &backends);
   if (!s.ok()) return fail(s);
 
-  // Everything goes to a staging directory, moved into place at the end
-  // (a failure returns before Commit: the staging goes with `output`).
+  // Everything goes to a staging directory, moved into place at the end;
+  // a failure or an interruption leaves it for a rerun to resume.
   std::unique_ptr<StagedOutput> output;
-  if (s = StagedOutput::Begin(req.out, "summary.json", "a compare output",
-                              &output);
+  if (s = StagedOutput::BeginResumable(req.out, "summary.json",
+                                       "a compare output", &output);
       !s.ok())
     return fail(s);
   const fs::path staging = output->staging();
+  const bool resuming = PrepareResume(staging, RequestFingerprint(req, cfg));
   std::error_code ec;
   fs::create_directories(staging / "runs", ec);
   fs::create_directories(staging / "logs", ec);
@@ -377,7 +440,14 @@ int RunCompare(const CompareRequest& req) {
     return fail(s);
   const std::vector<PlannedRun> plan =
       PlanRuns(req, backends, rc.seed, cfg.run, data, staging);
-  if (s = RunFailures(plan, ExecuteRuns(plan, Jobs(req), "compare")); !s.ok())
+  if (resuming) {
+    size_t complete = 0;
+    for (const PlannedRun& r : plan)
+      complete += fs::exists(fs::path(r.out_dir) / "metrics.json", ec);
+    std::cerr << "compare: resuming " << req.out << ": " << complete << " of "
+              << plan.size() << " runs already complete\n";
+  }
+  if (s = RunFailures(plan, RunRemaining(plan, Jobs(req))); !s.ok())
     return fail(s);
   const std::string title = req.scenario.empty()
                                 ? "auvslam compare: " + manifest.name
@@ -394,6 +464,7 @@ int RunCompare(const CompareRequest& req) {
           constraints_json, staging, &summary);
       !s.ok())
     return fail(s);
+  fs::remove(staging / "request.id", ec);
   if (s = output->Commit(); !s.ok()) return fail(s);
   PrintSummaryTable(summary);
   // Against dead reckoning, paired on the same realisations (or seeds).
@@ -457,7 +528,10 @@ RunFunction AddCompareCommand(CLI::App* sub) {
       "Every run is a separate process (its own peak memory); run files stay "
       "in OUT/runs/BACKEND/seed-K (OUT/runs/BACKEND/dataset-D/seed-K with "
       "--scenario).\n"
-      "Nothing is written to OUT unless every run succeeds.");
+      "Nothing is written to OUT unless every run succeeds. A compare that "
+      "fails or is interrupted keeps its runs in .OUT.partial beside OUT: "
+      "the same command again resumes, rerunning only the runs that did "
+      "not finish.");
   return [req]() { return RunCompare(*req); };
 }
 

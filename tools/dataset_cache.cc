@@ -17,15 +17,36 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// FNV-1a, 64 bit: a content fingerprint, not a security hash.
-void Fnv1a(const std::string& bytes, uint64_t* h) {
+// The fingerprint of everything a realisation depends on except its seed.
+Status Fingerprint(const RealisationRequest& req, uint64_t* h) {
+  *h = kFingerprintStart;
+  std::string bytes;
+  FoldProgramFingerprint(h);
+  FoldFingerprint(req.scenario, h);
+  std::string yaml;
+  SimulationRequest sim;
+  sim.scenario = req.scenario;
+  sim.overlays = req.overlays;
+  if (Status s = DescribeScenario(sim, &yaml); !s.ok()) return s;
+  FoldFingerprint(yaml, h);
+  if (!req.terrain.empty()) {
+    if (Status s = ReadFileBytes(req.terrain, &bytes); !s.ok())
+      return Status::InvalidInput("--terrain: " + s.message());
+    FoldFingerprint(bytes, h);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+void FoldFingerprint(const std::string& bytes, uint64_t* h) {
   for (unsigned char c : bytes) {
     *h ^= c;
     *h *= 0x100000001b3ull;
   }
 }
 
-Status ReadFile(const std::string& path, std::string* bytes) {
+Status ReadFileBytes(const std::string& path, std::string* bytes) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::InvalidInput(path + ": cannot open");
   std::ostringstream ss;
@@ -34,28 +55,10 @@ Status ReadFile(const std::string& path, std::string* bytes) {
   return Status::Ok();
 }
 
-// The fingerprint of everything a realisation depends on except its seed.
-Status Fingerprint(const RealisationRequest& req, uint64_t* h) {
-  *h = 0xcbf29ce484222325ull;
+void FoldProgramFingerprint(uint64_t* h) {
   std::string bytes;
-  // The program: another build may simulate differently.
-  if (ReadFile("/proc/self/exe", &bytes).ok()) Fnv1a(bytes, h);
-  Fnv1a(req.scenario, h);
-  std::string yaml;
-  SimulationRequest sim;
-  sim.scenario = req.scenario;
-  sim.overlays = req.overlays;
-  if (Status s = DescribeScenario(sim, &yaml); !s.ok()) return s;
-  Fnv1a(yaml, h);
-  if (!req.terrain.empty()) {
-    if (Status s = ReadFile(req.terrain, &bytes); !s.ok())
-      return Status::InvalidInput("--terrain: " + s.message());
-    Fnv1a(bytes, h);
-  }
-  return Status::Ok();
+  if (ReadFileBytes("/proc/self/exe", &bytes).ok()) FoldFingerprint(bytes, h);
 }
-
-}  // namespace
 
 const std::vector<std::string>& SimulatedScenarios() { return ScenarioNames(); }
 

@@ -8,6 +8,19 @@ namespace fs = std::filesystem;
 Status StagedOutput::Begin(const std::string& out_dir,
                            const std::string& marker, const std::string& kind,
                            std::unique_ptr<StagedOutput>* out) {
+  return Start(out_dir, marker, kind, /*resumable=*/false, out);
+}
+
+Status StagedOutput::BeginResumable(const std::string& out_dir,
+                                    const std::string& marker,
+                                    const std::string& kind,
+                                    std::unique_ptr<StagedOutput>* out) {
+  return Start(out_dir, marker, kind, /*resumable=*/true, out);
+}
+
+Status StagedOutput::Start(const std::string& out_dir,
+                           const std::string& marker, const std::string& kind,
+                           bool resumable, std::unique_ptr<StagedOutput>* out) {
   std::error_code ec;
   if (fs::exists(out_dir, ec) && !fs::is_empty(out_dir, ec) &&
       !fs::exists(fs::path(out_dir) / marker, ec))
@@ -17,10 +30,12 @@ Status StagedOutput::Begin(const std::string& out_dir,
   fs::path target = fs::absolute(out_dir).lexically_normal();
   if (!target.has_filename()) target = target.parent_path();  // "dir/"
   o->target_ = target;
+  o->resumable_ = resumable;
   o->staging_ =
-      target.parent_path() / ("." + target.filename().string() + ".writing-" +
-                              std::to_string(::getpid()));
-  fs::remove_all(o->staging_, ec);
+      target.parent_path() /
+      ("." + target.filename().string() +
+       (resumable ? ".partial" : ".writing-" + std::to_string(::getpid())));
+  if (!resumable) fs::remove_all(o->staging_, ec);
   fs::create_directories(o->staging_, ec);
   if (ec)
     return Status::RunFailed(o->staging_.string() +
@@ -49,7 +64,7 @@ Status StagedOutput::Commit() {
 }
 
 StagedOutput::~StagedOutput() {
-  if (committed_) return;
+  if (committed_ || resumable_) return;
   std::error_code ec;
   fs::remove_all(staging_, ec);
 }

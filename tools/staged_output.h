@@ -3,7 +3,9 @@
 // directory beside the target; Commit() moves it into place, replacing an
 // earlier output of the same kind (recognised by its marker file); without
 // Commit() the destructor removes the staging directory. Used by `run`,
-// `compare` and `sweep`.
+// `compare` and `sweep`. A resumable output (compare) keeps its staging
+// directory when the command fails or is interrupted, so that a rerun of
+// the same request can reuse the runs it holds.
 #ifndef AUVSLAM_TOOLS_STAGED_OUTPUT_H_
 #define AUVSLAM_TOOLS_STAGED_OUTPUT_H_
 
@@ -22,6 +24,12 @@ class StagedOutput {
   static Status Begin(const std::string& out_dir, const std::string& marker,
                       const std::string& kind,
                       std::unique_ptr<StagedOutput>* out);
+  // The same with the staging directory ".NAME.partial" beside the target,
+  // kept (not emptied) if it exists and never removed without Commit().
+  static Status BeginResumable(const std::string& out_dir,
+                               const std::string& marker,
+                               const std::string& kind,
+                               std::unique_ptr<StagedOutput>* out);
   ~StagedOutput();
   StagedOutput(const StagedOutput&) = delete;
   StagedOutput& operator=(const StagedOutput&) = delete;
@@ -32,8 +40,11 @@ class StagedOutput {
 
  private:
   StagedOutput() = default;
+  static Status Start(const std::string& out_dir, const std::string& marker,
+                      const std::string& kind, bool resumable,
+                      std::unique_ptr<StagedOutput>* out);
   std::filesystem::path target_, staging_;
-  bool committed_ = false;
+  bool committed_ = false, resumable_ = false;
 };
 
 }  // namespace auvslam
