@@ -260,57 +260,94 @@ TEST(Cli, CompareOverDatasetSeeds) {
   fs::remove_all(dir);
 }
 
-// A compare killed mid-way (SIGTERM to its process group, as Ctrl-C or a
-// batch scheduler would) writes nothing under OUT; the same command again
-// resumes from .OUT.partial, reruns only the unfinished runs and ends with
-// the summary of an uninterrupted compare (less wall times and memory). A
-// different request does not reuse the partial runs.
-TEST(Cli, CompareResumesAfterAnInterruption) {
+// Starts `auvslam ARGS` in its own process group, waits until `partial`
+// holds `runs` complete runs (metrics.json files) and kills the group with
+// SIGTERM, as Ctrl-C or a batch scheduler would. False if it never got
+// there.
+bool InterruptAfterRuns(const std::string& args, const fs::path& partial,
+                        int runs) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setpgid(0, 0);
+    const std::string cmd = "exec " + std::string(AUVSLAM_BINARY_DIR) +
+                            "/auvslam " + args + " > /dev/null 2>&1";
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), nullptr);
+    _exit(127);
+  }
+  if (pid < 0) return false;
+  auto complete = [&] {
+    int n = 0;
+    std::error_code ec;
+    for (auto it = fs::recursive_directory_iterator(partial, ec);
+         it != fs::recursive_directory_iterator(); it.increment(ec))
+      n += it->path().filename() == "metrics.json";
+    return n;
+  };
+  for (int i = 0; i < 600 && complete() < runs; ++i) usleep(100000);
+  const bool reached = complete() >= runs;
+  kill(-pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return reached;
+}
+
+// A JSON value less wall times and memory (keys ending _s or _mb, at any
+// depth).
+nlohmann::json WithoutTimes(const nlohmann::json& j) {
+  if (j.is_array()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& v : j) a.push_back(WithoutTimes(v));
+    return a;
+  }
+  if (!j.is_object()) return j;
+  nlohmann::json kept = nlohmann::json::object();
+  for (const auto& [k, v] : j.items())
+    if (!(k.size() > 3 && (k.compare(k.size() - 2, 2, "_s") == 0 ||
+                           k.compare(k.size() - 3, 3, "_mb") == 0)))
+      kept[k] = WithoutTimes(v);
+  return kept;
+}
+
+std::string SummaryWithoutTimes(const fs::path& dir) {
+  std::ifstream in(dir / "summary.json");
+  return WithoutTimes(nlohmann::json::parse(in)).dump();
+}
+
+// A compare or a sweep killed mid-way writes nothing under OUT; the same
+// command again resumes from .OUT.partial, reruns only the unfinished runs
+// and ends with the summary of an uninterrupted one (less wall times and
+// memory); another output directory starts afresh.
+TEST(Cli, CompareAndSweepResumeAfterAnInterruption) {
   const fs::path dir = fs::temp_directory_path() /
                        ("auvslam_cli_resume_" + std::to_string(getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
-  const std::string args = "compare --dataset " +
-                           Src("datasets/samples/mini-survey") +
-                           " --backends dr,rbpf-occ --runs 4 --jobs 1 --out ";
-  const fs::path out = dir / "cmp", partial = dir / ".cmp.partial";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    setpgid(0, 0);
-    const std::string cmd = std::string(AUVSLAM_BINARY_DIR) + "/auvslam " +
-                            args + out.string() + " > /dev/null 2>&1";
-    execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), nullptr);
-    _exit(127);
+  const std::string sample = Src("datasets/samples/mini-survey");
+  std::ofstream(dir / "plan.yaml")
+      << "dataset: " << sample
+      << "\nbackends: [rbpf-occ]\nseeds: [1, 2]\n"
+         "parameters:\n  backends.rbpf-occ.particles: [10, 20]\n";
+  const std::string commands[] = {
+      "compare --dataset " + sample +
+          " --backends dr,rbpf-occ --runs 4 --jobs 1 --out ",
+      "sweep --plan " + (dir / "plan.yaml").string() + " --jobs 1 --out "};
+  for (const std::string& args : commands) {
+    const fs::path out = dir / "out", partial = dir / ".out.partial";
+    fs::remove_all(out);
+    ASSERT_TRUE(InterruptAfterRuns(args + out.string(), partial, 2)) << args;
+    EXPECT_FALSE(fs::exists(out)) << args;
+    ASSERT_TRUE(fs::exists(partial)) << args;
+    RunResult r = RunCli(args + out.string());
+    ASSERT_EQ(r.exit_code, 0) << r.out;
+    EXPECT_NE(r.out.find("runs already complete"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(partial));
+    fs::remove_all(dir / "whole");
+    r = RunCli(args + (dir / "whole").string());
+    ASSERT_EQ(r.exit_code, 0) << r.out;
+    EXPECT_EQ(r.out.find("resuming"), std::string::npos) << r.out;
+    EXPECT_EQ(SummaryWithoutTimes(out), SummaryWithoutTimes(dir / "whole"))
+        << args;
   }
-  ASSERT_GT(pid, 0);
-  const fs::path first = partial / "runs" / "rbpf-occ" / "seed-1";
-  for (int i = 0; i < 600 && !fs::exists(first / "metrics.json"); ++i)
-    usleep(100000);
-  ASSERT_TRUE(fs::exists(first / "metrics.json"));
-  kill(-pid, SIGTERM);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  EXPECT_FALSE(fs::exists(out));
-  ASSERT_TRUE(fs::exists(partial));
-  RunResult r = RunCli(args + out.string());
-  ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_NE(r.out.find("runs already complete"), std::string::npos) << r.out;
-  EXPECT_FALSE(fs::exists(partial));
-  r = RunCli(args + (dir / "whole").string());
-  ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_EQ(r.out.find("resuming"), std::string::npos) << r.out;
-  auto summary = [](const fs::path& d) {
-    std::ifstream in(d / "summary.json");
-    nlohmann::json j = nlohmann::json::parse(in);
-    nlohmann::json kept;
-    for (const auto& [backend, metrics] : j.items())
-      for (const auto& [k, v] : metrics.items())
-        if (!(k.size() > 3 && (k.compare(k.size() - 2, 2, "_s") == 0 ||
-                               k.compare(k.size() - 3, 3, "_mb") == 0)))
-          kept[backend][k] = v;
-    return kept.dump();
-  };
-  EXPECT_EQ(summary(out), summary(dir / "whole"));
   fs::remove_all(dir);
 }
 

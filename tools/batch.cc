@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <map>
 
+#include "tools/dataset_cache.h"
 #include "tools/progress.h"
 
 namespace auvslam {
@@ -73,6 +74,51 @@ std::vector<int> ExecuteRuns(const std::vector<PlannedRun>& runs, int jobs,
   }
   progress.Done();
   return codes;
+}
+
+namespace fs = std::filesystem;
+
+bool ResumeStaging(const fs::path& staging, const std::string& id) {
+  std::error_code ec;
+  std::string old;
+  const fs::path id_file = staging / "request.id";
+  if (!ReadFileBytes(id_file.string(), &old).ok() || old != id) {
+    for (const auto& e : fs::directory_iterator(staging, ec))
+      fs::remove_all(e.path(), ec);
+    WriteFileAtomically(id_file.string(), id);
+    return false;
+  }
+  std::vector<fs::path> stale;
+  for (auto it = fs::recursive_directory_iterator(staging, ec);
+       it != fs::recursive_directory_iterator(); it.increment(ec))
+    if (it->path().filename().string().find(".writing-") != std::string::npos)
+      stale.push_back(it->path()), it.disable_recursion_pending();
+  for (const fs::path& p : stale) fs::remove_all(p, ec);
+  return true;
+}
+
+std::vector<int> ExecuteUnfinishedRuns(const std::vector<PlannedRun>& runs,
+                                       int jobs, const std::string& label,
+                                       const std::string& resumed_out) {
+  std::vector<PlannedRun> todo;
+  std::vector<size_t> index;
+  std::error_code ec;
+  for (size_t k = 0; k < runs.size(); ++k)
+    if (!fs::exists(fs::path(runs[k].out_dir) / "metrics.json", ec))
+      todo.push_back(runs[k]), index.push_back(k);
+  if (!resumed_out.empty())
+    std::fprintf(stderr, "%s: resuming %s: %zu of %zu runs already complete\n",
+                 label.c_str(), resumed_out.c_str(), runs.size() - todo.size(),
+                 runs.size());
+  std::vector<int> codes(runs.size(), 0);
+  const std::vector<int> ran = ExecuteRuns(todo, jobs, label);
+  for (size_t k = 0; k < todo.size(); ++k) codes[index[k]] = ran[k];
+  return codes;
+}
+
+void FinishResumableStaging(const fs::path& staging) {
+  std::error_code ec;
+  fs::remove(staging / "request.id", ec);
 }
 
 }  // namespace auvslam

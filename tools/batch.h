@@ -4,6 +4,7 @@
 #ifndef AUVSLAM_TOOLS_BATCH_H_
 #define AUVSLAM_TOOLS_BATCH_H_
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,23 @@ std::vector<int> ExecuteRuns(const std::vector<PlannedRun>& runs, int jobs,
 
 // Runs one planned run in this process (what a child does); exit code.
 int ExecuteRun(const PlannedRun& run);
+
+// Resumable batches (compare, sweep): their staging directory survives a
+// failure or an interruption (StagedOutput::BeginResumable). With `id`
+// (the fingerprint of everything the runs depend on) equal to the one
+// recorded in `staging`, keeps its complete runs and removes the staging
+// of runs cut short, and returns true; otherwise empties it, records `id`
+// and returns false.
+bool ResumeStaging(const std::filesystem::path& staging, const std::string& id);
+// The runs of `runs` without metrics.json yet (a run directory appears only
+// complete), `jobs` at a time; exit codes in plan order, 0 for the runs
+// already complete. `resumed_out` non-empty: says on stderr how many runs
+// of that output were complete.
+std::vector<int> ExecuteUnfinishedRuns(const std::vector<PlannedRun>& runs,
+                                       int jobs, const std::string& label,
+                                       const std::string& resumed_out);
+// Removes the resume record before the staging directory is committed.
+void FinishResumableStaging(const std::filesystem::path& staging);
 
 }  // namespace auvslam
 

@@ -360,49 +360,7 @@ std::string RequestFingerprint(const CompareRequest& req,
   for (const std::string& f : files)
     if (!f.empty() && ReadFileBytes(f, &bytes).ok())
       FoldFingerprint(f + '\n' + bytes, &h);
-  char text[32];
-  std::snprintf(text, sizeof(text), "%016llx\n",
-                static_cast<unsigned long long>(h));
-  return text;
-}
-
-// A compare interrupted or failed before keeps its staging directory: a
-// rerun of the same request (request.id) keeps its complete runs (those
-// with metrics.json: a run directory appears only complete) and removes
-// the staging of runs that were cut short; any other request starts
-// afresh. Returns whether it resumes.
-bool PrepareResume(const fs::path& staging, const std::string& id) {
-  std::error_code ec;
-  std::string old;
-  const fs::path id_file = staging / "request.id";
-  if (!ReadFileBytes(id_file.string(), &old).ok() || old != id) {
-    for (const auto& e : fs::directory_iterator(staging, ec))
-      fs::remove_all(e.path(), ec);
-    WriteFileAtomically(id_file.string(), id);
-    return false;
-  }
-  std::vector<fs::path> stale;
-  for (auto it = fs::recursive_directory_iterator(staging / "runs", ec);
-       it != fs::recursive_directory_iterator(); it.increment(ec))
-    if (it->path().filename().string().find(".writing-") != std::string::npos)
-      stale.push_back(it->path()), it.disable_recursion_pending();
-  for (const fs::path& p : stale) fs::remove_all(p, ec);
-  return true;
-}
-
-// The runs of `plan` not complete yet, run `jobs` at a time; exit codes
-// in plan order (0 for the complete ones).
-std::vector<int> RunRemaining(const std::vector<PlannedRun>& plan, int jobs) {
-  std::vector<PlannedRun> todo;
-  std::vector<size_t> index;
-  std::error_code ec;
-  for (size_t k = 0; k < plan.size(); ++k)
-    if (!fs::exists(fs::path(plan[k].out_dir) / "metrics.json", ec))
-      todo.push_back(plan[k]), index.push_back(k);
-  std::vector<int> codes(plan.size(), 0);
-  const std::vector<int> ran = ExecuteRuns(todo, jobs, "compare");
-  for (size_t k = 0; k < todo.size(); ++k) codes[index[k]] = ran[k];
-  return codes;
+  return FingerprintHex(h) + "\n";
 }
 
 int RunCompare(const CompareRequest& req) {
@@ -429,7 +387,7 @@ int RunCompare(const CompareRequest& req) {
       !s.ok())
     return fail(s);
   const fs::path staging = output->staging();
-  const bool resuming = PrepareResume(staging, RequestFingerprint(req, cfg));
+  const bool resuming = ResumeStaging(staging, RequestFingerprint(req, cfg));
   std::error_code ec;
   fs::create_directories(staging / "runs", ec);
   fs::create_directories(staging / "logs", ec);
@@ -440,14 +398,9 @@ int RunCompare(const CompareRequest& req) {
     return fail(s);
   const std::vector<PlannedRun> plan =
       PlanRuns(req, backends, rc.seed, cfg.run, data, staging);
-  if (resuming) {
-    size_t complete = 0;
-    for (const PlannedRun& r : plan)
-      complete += fs::exists(fs::path(r.out_dir) / "metrics.json", ec);
-    std::cerr << "compare: resuming " << req.out << ": " << complete << " of "
-              << plan.size() << " runs already complete\n";
-  }
-  if (s = RunFailures(plan, RunRemaining(plan, Jobs(req))); !s.ok())
+  if (s = RunFailures(plan, ExecuteUnfinishedRuns(plan, Jobs(req), "compare",
+                                                  resuming ? req.out : ""));
+      !s.ok())
     return fail(s);
   const std::string title = req.scenario.empty()
                                 ? "auvslam compare: " + manifest.name
@@ -464,7 +417,7 @@ int RunCompare(const CompareRequest& req) {
           constraints_json, staging, &summary);
       !s.ok())
     return fail(s);
-  fs::remove(staging / "request.id", ec);
+  FinishResumableStaging(staging);
   if (s = output->Commit(); !s.ok()) return fail(s);
   PrintSummaryTable(summary);
   // Against dead reckoning, paired on the same realisations (or seeds).

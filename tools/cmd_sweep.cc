@@ -9,6 +9,7 @@
 
 #include "tools/batch.h"
 #include "tools/cli_common.h"
+#include "tools/dataset_cache.h"
 #include "tools/staged_output.h"
 #include "tools/sweep.h"
 
@@ -28,6 +29,22 @@ std::string SelfPath() {
   std::error_code ec;
   const fs::path p = fs::read_symlink("/proc/self/exe", ec);
   return ec ? std::string("auvslam") : p.string();
+}
+
+// Everything a sweep's runs depend on (not --jobs): the program, the plan
+// and the files it names.
+std::string PlanFingerprint(const SweepPlan& plan) {
+  uint64_t h = kFingerprintStart;
+  FoldProgramFingerprint(&h);
+  std::vector<std::string> files = plan.scenario_configs;
+  files.push_back(plan.plan_path);
+  files.push_back(plan.base_config);
+  std::string bytes;
+  for (const std::string& f : files)
+    if (!f.empty() && ReadFileBytes(f, &bytes).ok())
+      FoldFingerprint(f + '\n' + bytes, &h);
+  for (const auto& d : plan.datasets) FoldFingerprint(d.dir + '\n', &h);
+  return FingerprintHex(h) + "\n";
 }
 
 int RunSweep(const SweepRequest& req) {
@@ -74,23 +91,25 @@ int RunSweep(const SweepRequest& req) {
               << fs::absolute(req.slurm_dir).string() << "/submit.sh\n";
     return 0;
   }
-  // Local: a staging directory, moved into place when everything worked.
+  // Local: a staging directory, moved into place when everything worked;
+  // a failure or an interruption leaves it for the same sweep to resume.
   std::unique_ptr<StagedOutput> output;
-  if (s = StagedOutput::Begin(req.out, "summary.json", "a sweep output",
-                              &output);
+  if (s = StagedOutput::BeginResumable(req.out, "summary.json",
+                                       "a sweep output", &output);
       !s.ok())
     return ReportStatus("sweep", s);
   const fs::path staging = output->staging();
-  auto fail = [&](const Status& st) {
-    return ReportStatus("sweep", st);
-  };  // staging removed with `output`
+  auto fail = [&](const Status& st) { return ReportStatus("sweep", st); };
+  const bool resuming = ResumeStaging(staging, PlanFingerprint(plan));
   if (s = PrepareSweep(plan, staging.string(), &runs); !s.ok()) return fail(s);
-  const std::vector<int> codes = ExecuteRuns(runs, jobs, "sweep");
+  const std::vector<int> codes =
+      ExecuteUnfinishedRuns(runs, jobs, "sweep", resuming ? req.out : "");
   for (size_t k = 0; k < runs.size(); ++k)
     if (codes[k] != 0)
       return fail(Status::RunFailed("run " + runs[k].label + " failed (exit " +
                                     std::to_string(codes[k]) + ")"));
   if (s = MergeSweep(plan, staging.string()); !s.ok()) return fail(s);
+  FinishResumableStaging(staging);
   if (s = output->Commit(); !s.ok()) return fail(s);
   const fs::path target = output->target();
   std::cout << "summary: " << (target / "summary.csv").string()
@@ -134,7 +153,9 @@ RunFunction AddSweepCommand(CLI::App* sub) {
       "  parameters:\n"
       "    backends.rbpf-grid.particles: [10, 20, 40]\n"
       "Every combination of parameter values is a point; each point runs every "
-      "backend over every seed.");
+      "backend over every seed. A local sweep that fails or is interrupted "
+      "keeps its runs in .OUT.partial beside OUT: the same command again "
+      "resumes, rerunning only the runs that did not finish.");
   return [req]() { return RunSweep(*req); };
 }
 

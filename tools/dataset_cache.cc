@@ -46,6 +46,13 @@ void FoldFingerprint(const std::string& bytes, uint64_t* h) {
   }
 }
 
+std::string FingerprintHex(uint64_t h) {
+  char text[17];
+  std::snprintf(text, sizeof(text), "%016llx",
+                static_cast<unsigned long long>(h));
+  return text;
+}
+
 Status ReadFileBytes(const std::string& path, std::string* bytes) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::InvalidInput(path + ": cannot open");
@@ -113,8 +120,7 @@ Status RealisationDirs(const RealisationRequest& req,
                        std::vector<std::string>* dirs) {
   uint64_t h = 0;
   if (Status s = Fingerprint(req, &h); !s.ok()) return s;
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  const std::string hex = FingerprintHex(h);
   dirs->clear();
   for (int64_t seed : req.seeds)
     dirs->push_back(
