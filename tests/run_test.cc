@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -676,6 +677,38 @@ TEST(RunCommand, RbpfGridBeatsDeadReckoningOnTheBathySurvey) {
   EXPECT_EQ(pf1["ate_rmse_m"], pf2["ate_rmse_m"]);
 }
 
+// A run past its memory budget stops, writes what it has (a consistent
+// set of files, metrics.json "partial": true) to OUT.partial, never to
+// OUT, and exits 1 naming the budget; within budget nothing changes.
+TEST(RunCommand, MemoryBudgetStopsARunWithPartialOutputs) {
+  const std::string sample =
+      std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey";
+  const fs::path base =
+      fs::temp_directory_path() / ("auvslam_mem_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  const std::string run =
+      "run --dataset " + sample + " --backend rbpf-occ --out ";
+  Ran r = Sh(run + (base / "full").string() + " --max-memory-mb 100000");
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream fin(base / "full" / "metrics.json");
+  const nlohmann::json full = nlohmann::json::parse(fin);
+  EXPECT_FALSE(full.contains("partial"));
+  const double budget = 0.7 * full["peak_rss_run_mb"].get<double>();
+  const fs::path out = base / "small";
+  r = Sh(run + out.string() + " --max-memory-mb " + std::to_string(budget));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("memory budget"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("small.partial"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(out));
+  std::ifstream pin(base / "small.partial" / "metrics.json");
+  const nlohmann::json part = nlohmann::json::parse(pin);
+  EXPECT_TRUE(part["partial"].get<bool>());
+  EXPECT_GT(part["poses"].get<double>(), 0);
+  EXPECT_LT(part["poses"].get<double>(), full["poses"].get<double>());
+  EXPECT_TRUE(fs::exists(base / "small.partial" / "trajectory.tum"));
+  fs::remove_all(base);
+}
+
 // A 5-minute bathy-survey whose heading sensor reads 2 deg too much: with
 // per-particle heading errors (prior std 2 deg, tempered weights) every
 // particle-cloud snapshot contains the truth (squared Mahalanobis distance
@@ -738,6 +771,85 @@ TEST(RunCommand, RbpfGridCloudCoversAnInjectedHeadingBias) {
   EXPECT_NE(traj.out.find("heading_bias_std_deg"), std::string::npos)
       << traj.out;
   EXPECT_FALSE(fs::exists(base / "traj" / "metrics.json"));
+  fs::remove_all(base);
+}
+
+// Every backend `run --help` lists (the registry, so a new backend is
+// covered by construction) gives the same bytes with 1 and 2 threads and on
+// a second run: trajectory, maps, covariances, report data and metrics
+// (less wall times and memory). Each runs on every dataset it applies to
+// (the bundled sample, a short bathymetric survey with rbpf-grid's heading
+// errors and fixes on), at least one.
+TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
+  const fs::path base =
+      fs::temp_directory_path() / ("auvslam_det_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const Ran help = Sh("run --help");
+  const size_t open = help.out.find("--backend TEXT:{");
+  ASSERT_NE(open, std::string::npos) << help.out;
+  const size_t from = open + 16, close = help.out.find('}', from);
+  std::vector<std::string> backends;
+  std::stringstream list(help.out.substr(from, close - from));
+  for (std::string b; std::getline(list, b, ',');) backends.push_back(b);
+  ASSERT_GE(backends.size(), 9u);
+  std::ofstream(base / "short.yaml") << "mission: {duration_s: 150}\n";
+  ASSERT_EQ(
+      Sh("simulate --scenario bathy-survey --seed 3 --config " +
+         (base / "short.yaml").string() + " --out " + (base / "bathy").string())
+          .code,
+      0);
+  std::ofstream(base / "run.yaml")
+      << "backends: {rbpf-grid: {heading_bias_std_deg: 0.5, use_fixes: true, "
+         "likelihood_exponent: 0.1}}\n";
+  const std::vector<std::pair<std::string, std::string>> datasets = {
+      {std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey", ""},
+      {(base / "bathy").string(), " --config " + (base / "run.yaml").string()}};
+  auto outputs = [](const fs::path& dir) {
+    std::map<std::string, std::string> files;
+    for (const auto& f : fs::directory_iterator(dir)) {
+      std::ifstream in(f.path());
+      std::string text((std::istreambuf_iterator<char>(in)),
+                       std::istreambuf_iterator<char>());
+      if (f.path().filename() == "metrics.json") {
+        nlohmann::json m = nlohmann::json::parse(text), kept;
+        for (const auto& [k, v] : m.items()) {
+          const bool wall_or_memory =
+              k.size() > 2 && (k.compare(k.size() - 2, 2, "_s") == 0 ||
+                               k.compare(k.size() - 3, 3, "_mb") == 0);
+          if (!wall_or_memory) kept[k] = v;
+        }
+        text = kept.dump();
+      }
+      files[f.path().filename().string()] = text;
+    }
+    return files;
+  };
+  for (const std::string& b : backends) {
+    int ran = 0;
+    for (size_t d = 0; d < datasets.size(); ++d) {
+      std::map<std::string, std::string> first;
+      for (const int threads : {1, 2, 2}) {
+        const fs::path out =
+            base / (b + std::to_string(d) + "_" + std::to_string(threads));
+        fs::remove_all(out);
+        const Ran r = Sh("run --dataset " + datasets[d].first + " --backend " +
+                         b + datasets[d].second + " --threads " +
+                         std::to_string(threads) + " --out " + out.string());
+        if (r.code != 0) break;  // the backend does not apply here
+        const auto files = outputs(out);
+        EXPECT_TRUE(files.count("trajectory.tum")) << b;
+        if (first.empty()) {
+          first = files;
+          ++ran;
+        } else {
+          EXPECT_EQ(files, first) << b << " on " << datasets[d].first;
+        }
+        fs::remove_all(out);
+      }
+    }
+    EXPECT_GE(ran, 1) << b << " ran on no dataset";
+  }
   fs::remove_all(base);
 }
 

@@ -14,8 +14,7 @@ namespace auvslam {
 
 int ExecuteRun(const PlannedRun& run) {
   RunOutcome outcome;
-  Status s = RunBackend(run.request, &outcome);
-  if (s.ok()) s = WriteRunOutputs(run.out_dir, outcome);
+  const Status s = RunToDirectory(run.request, run.out_dir, &outcome);
   if (!s.ok()) {
     std::fprintf(stderr, "auvslam run %s: %s\n", run.label.c_str(),
                  s.message().c_str());

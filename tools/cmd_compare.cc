@@ -40,7 +40,8 @@ struct CompareRequest {
   std::vector<std::string> configs;
   std::string scenario, dataset_seeds, terrain, cache;
   int runs = 1;
-  int jobs = 0;  // 0: all cores
+  int jobs = 0;              // 0: all cores
+  double max_memory_mb = 0;  // per run; 0: none
 };
 
 // What compare runs on: one dataset, or one simulated realisation per
@@ -231,6 +232,7 @@ std::vector<PlannedRun> PlanRuns(const CompareRequest& req,
         p.request.seed = base_seed + k;
         p.request.constraints_path = r.constraints;
         p.request.threads = 1;
+        p.request.max_memory_mb = req.max_memory_mb;
         const std::string seed = std::to_string(p.request.seed);
         const std::string data_dir =
             r.label.empty() ? "" : "dataset-" + r.label;
@@ -477,6 +479,11 @@ RunFunction AddCompareCommand(CLI::App* sub) {
          "--jobs", req->jobs,
          "Runs in parallel (default: all cores); results do not depend on it")
       ->check(CLI::Range(1, 256));
+  sub->add_option("--max-memory-mb", req->max_memory_mb,
+                  "Memory budget of each run, MB of resident memory (as for "
+                  "run: a run past it fails, its partial outputs beside its "
+                  "run directory; default 0: none)")
+      ->check(CLI::NonNegativeNumber);
   sub->footer(
       "Every run is a separate process (its own peak memory); run files stay "
       "in OUT/runs/BACKEND/seed-K (OUT/runs/BACKEND/dataset-D/seed-K with "

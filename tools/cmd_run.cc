@@ -39,6 +39,11 @@ RunFunction AddRunCommand(CLI::App* sub) {
   sub->add_option("--threads", req->threads,
                   "Worker threads (results do not depend on it)")
       ->check(CLI::Range(1, 256));
+  sub->add_option("--max-memory-mb", req->max_memory_mb,
+                  "Memory budget, MB of resident memory: past it the run "
+                  "stops, writes what it has to OUT.partial (metrics.json "
+                  "\"partial\": true) and exits 1 (default 0: none)")
+      ->check(CLI::NonNegativeNumber);
   sub->footer("Backends:\n" + names +
               "\nmetrics.json errors are against the dataset's "
               "groundtruth.tum, unaligned (every backend\n"
@@ -58,10 +63,8 @@ RunFunction AddRunCommand(CLI::App* sub) {
     if (out->empty())
       return ReportStatus("run", Status::InvalidInput("--out DIR is required"));
     RunOutcome outcome;
-    Status s = RunBackend(*req, &outcome);
-    if (!s.ok()) return ReportStatus("run", s);
-    s = WriteRunOutputs(*out, outcome);
-    if (!s.ok()) return ReportStatus("run", s);
+    if (Status s = RunToDirectory(*req, *out, &outcome); !s.ok())
+      return ReportStatus("run", s);
     std::cout << outcome.metrics_json.dump(2) << "\n";
     return 0;
   };

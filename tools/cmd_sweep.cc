@@ -23,7 +23,13 @@ struct SweepRequest {
   int jobs = 0;
   int task = -1;
   bool merge = false;
+  double max_memory_mb = 0;  // per run; 0: none
 };
+
+// Every planned run gets the request's memory budget.
+void SetMemoryBudget(const SweepRequest& req, std::vector<PlannedRun>* runs) {
+  for (PlannedRun& r : *runs) r.request.max_memory_mb = req.max_memory_mb;
+}
 
 std::string SelfPath() {
   std::error_code ec;
@@ -61,6 +67,7 @@ int RunSweep(const SweepRequest& req) {
                                std::to_string(plan.tasks()) + " tasks"));
     if (s = PrepareSweep(plan, req.out, &runs); !s.ok())
       return ReportStatus("sweep", s);
+    SetMemoryBudget(req, &runs);
     std::cerr << "sweep task " << req.task << ": " << runs[req.task].label
               << "\n";
     return ExecuteRun(runs[req.task]);
@@ -102,6 +109,7 @@ int RunSweep(const SweepRequest& req) {
   auto fail = [&](const Status& st) { return ReportStatus("sweep", st); };
   const bool resuming = ResumeStaging(staging, PlanFingerprint(plan));
   if (s = PrepareSweep(plan, staging.string(), &runs); !s.ok()) return fail(s);
+  SetMemoryBudget(req, &runs);
   const std::vector<int> codes =
       ExecuteUnfinishedRuns(runs, jobs, "sweep", resuming ? req.out : "");
   for (size_t k = 0; k < runs.size(); ++k)
@@ -137,6 +145,10 @@ RunFunction AddSweepCommand(CLI::App* sub) {
   sub->add_option("--jobs", req->jobs,
                   "Local runs in parallel (default: all cores)")
       ->check(CLI::Range(1, 256));
+  sub->add_option("--max-memory-mb", req->max_memory_mb,
+                  "Memory budget of each run, MB of resident memory (as for "
+                  "run; default 0: none)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option(
          "--task", req->task,
          "Run only task K of the plan into --out (what an array task does)")

@@ -26,6 +26,9 @@ struct RunOutcome {
   nlohmann::json metrics_json;
   double runtime_s = 0;
   std::string world_frame = "ned";  // the dataset's (report axes)
+  // Non-empty: the run stopped before the end of the data (the memory
+  // budget), why; the result covers the data up to there.
+  std::string stopped;
 };
 
 }  // namespace auvslam

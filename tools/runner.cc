@@ -23,6 +23,13 @@
 namespace auvslam {
 namespace fs = std::filesystem;
 
+double CurrentRssMb() {
+  std::ifstream in("/proc/self/statm");
+  long pages_total = 0, pages_resident = 0;
+  if (!(in >> pages_total >> pages_resident)) return 0;
+  return pages_resident * (sysconf(_SC_PAGESIZE) / 1048576.0);
+}
+
 double PeakRssMb() {
   struct rusage u;
   getrusage(RUSAGE_SELF, &u);
@@ -162,8 +169,29 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   if (s = backend->Start(ctx); !s.ok()) return s;
   Frontend frontend(rc.frontend, ctx.start, constraints);
   FrontendSummary fsum;
+  // The memory budget, checked every 64 events (and before the first):
+  // past it the backend sees no more events and finishes on what it has.
+  long events = 0;
+  auto over_budget = [&] {
+    if (!(req.max_memory_mb > 0) || !out->stopped.empty()) return;
+    const double rss = CurrentRssMb();
+    if (rss > req.max_memory_mb) {
+      char text[160];
+      std::snprintf(text, sizeof(text),
+                    "memory budget: %.0f MB resident > %.0f MB after %ld "
+                    "frontend events",
+                    rss, req.max_memory_mb, events);
+      out->stopped = text;
+    }
+  };
+  over_budget();
   s = frontend.Run(
-      *dataset, [&](const FrontendEvent& e) { backend->Process(e); }, &fsum);
+      *dataset,
+      [&](const FrontendEvent& e) {
+        if (++events % 64 == 0) over_budget();
+        if (out->stopped.empty()) backend->Process(e);
+      },
+      &fsum);
   if (!s.ok()) return s;
   // A failed run (the backend's one failure channel) names the backend.
   if (s = backend->Finish(&out->result); !s.ok())
@@ -200,6 +228,10 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
       return s;
   }
   for (const auto& [k, v] : out->result.summary.counters) j[k] = v;
+  if (!out->stopped.empty()) {
+    j["partial"] = true;
+    j["stopped"] = out->stopped;
+  }
   j["runtime_s"] = out->runtime_s;
   j["peak_rss_run_mb"] = peak_run_mb;
   j["peak_rss_mb"] = PeakRssMb();
@@ -295,6 +327,18 @@ Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& out) {
                             CovarianceCsv(out.result.trajectory));
   if (!s.ok()) return s;  // the staging directory goes with `output`
   return output->Commit();
+}
+
+Status RunToDirectory(const RunRequest& req, const std::string& out_dir,
+                      RunOutcome* out) {
+  if (Status s = RunBackend(req, out); !s.ok()) return s;
+  if (out->stopped.empty()) return WriteRunOutputs(out_dir, *out);
+  std::string dir = out_dir;
+  while (!dir.empty() && dir.back() == '/') dir.pop_back();
+  dir += ".partial";
+  if (Status s = WriteRunOutputs(dir, *out); !s.ok()) return s;
+  return Status::RunFailed(req.backend + " stopped early (" + out->stopped +
+                           "); partial outputs in " + dir);
 }
 
 }  // namespace auvslam

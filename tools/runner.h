@@ -21,12 +21,20 @@ struct RunRequest {
   int64_t seed = 1;
   std::string constraints_path;
   int threads = 1;
+  // > 0: the run stops when the process's resident memory exceeds this
+  // (checked between frontend events) and its result is partial.
+  double max_memory_mb = 0;
 };
 
 // The effective run config for `req.backend` (defaults + --config) as
 // YAML: seed, frontend, registration and the backend's own section.
 Status DescribeRunConfig(const RunRequest& req, std::string* yaml);
 Status RunBackend(const RunRequest& request, RunOutcome* outcome);
+// RunBackend, then WriteRunOutputs into `out_dir`; a run stopped by the
+// memory budget writes its partial outputs (metrics.json "partial": true)
+// into OUT_DIR.partial instead and fails (exit 1) saying so.
+Status RunToDirectory(const RunRequest& request, const std::string& out_dir,
+                      RunOutcome* outcome);
 // Checks a run request without running it: the config (strict keys, the
 // backend's own section through its Start()) and the dataset's manifest.
 Status ValidateRunRequest(const RunRequest& request);
@@ -34,6 +42,8 @@ Status ValidateRunRequest(const RunRequest& request);
 // rename; an existing run directory is replaced, anything else refused).
 Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& outcome);
 double PeakRssMb();
+// The process's resident memory now, MB (0 if unknown).
+double CurrentRssMb();
 
 }  // namespace auvslam
 

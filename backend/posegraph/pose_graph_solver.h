@@ -113,7 +113,8 @@ class PoseGraphSolver {
     // residual's dimension, DCS phi = 1.
     double robust_scale = 0;
     int max_iterations = 200;  // Levenberg-Marquardt iterations
-    int threads = 2;           // results do not depend on it
+    int threads = 2;  // Ceres threads (the cost sum, split over them, may
+                      // differ in its last digits)
     // Ceres' stopping rules: relative cost change, max-norm of the
     // gradient, relative step size. The defaults meet the SE-Sync optima
     // to ~1e-7; Ceres' own defaults are 1e-6, 1e-10 and 1e-8.

@@ -391,7 +391,9 @@ class PoseGraphBackend : public Backend {
   PoseGraphSolver Solver() const {
     PoseGraphSolver::Options so;
     so.max_iterations = o_.max_iterations;
-    so.threads = threads_;
+    // One thread: Ceres sums the cost over its threads in an order that
+    // depends on their number, and a run's output must not.
+    so.threads = 1;
     so.function_tolerance = 1e-6;
     so.gradient_tolerance = 1e-10;
     so.parameter_tolerance = 1e-8;
