@@ -5,6 +5,7 @@ add_library(auvslam_backend STATIC
   backend.cc
   dr/dr_backend.cc
   ekf/delayed_state_backend.cc
+  ekf/delayed_state_model.cc
   ekf/ekf_slam_backend.cc
   ekf/landmark_ekf_backend.cc
   posegraph/costs.cc
@@ -25,6 +26,7 @@ add_library(auvslam_backend STATIC
 target_link_libraries(auvslam_backend PUBLIC auvslam_frontend Ceres::ceres)
 
 if(BUILD_TESTING)
+  add_subdirectory(ekf)
   add_subdirectory(posegraph)
   add_subdirectory(rbpf)
 endif()

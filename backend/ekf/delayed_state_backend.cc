@@ -6,16 +6,21 @@
 // (the same file every backend reads) updates the joint state with
 // h = relative pose of the current pose in the keyframe at t_from.
 // Optionally a yaw-rate (gyro) bias state in front of the poses, for a
-// gyro-integrated heading: the constraints then estimate it.
+// gyro-integrated heading, and the navigation-error states of the heading
+// sensor and the DVL (frontend/navigation_errors.h; the model in
+// backend/ekf/delayed_state_model.h): the constraints then estimate what
+// they observe of them.
 #include <cmath>
 
 #include "backend/backend.h"
+#include "backend/ekf/delayed_state_model.h"
 #include "backend/ekf/heading_options.h"
 #include "datasets/config_binder.h"
 #include "datasets/pose_layout.h"
 #include "filters/kalman.h"
 #include "frontend/backend_common.h"
 #include "frontend/nav_filter.h"
+#include "frontend/navigation_errors.h"
 
 namespace auvslam {
 namespace {
@@ -38,9 +43,21 @@ struct DelayedStateOptions {
   // it exact; the tolerance only matters for constraints without one).
   double constraint_time_tolerance_s = 2.5;
   double gate_prob = 0.999;  // chi-square gate (3 dof); 0: none
+  // The navigation errors as states (keys as in dr; all 0: none). The
+  // heading errors are those of the absolute heading sensor, so they need
+  // heading: absolute; the DVL scale factor applies with either heading.
+  NavigationErrorOptions errors;
   template <class B>
   void Bind(B& b) {
     BindHeadingAndGyroBias(b, &heading, &gyro_bias_std_degph, &gyro_bias_tau_s);
+    errors.Bind(b);
+    b.Check(heading == "absolute" || (!(errors.heading_bias_std_deg > 0) &&
+                                      !(errors.compass_deviation_std_deg > 0) &&
+                                      !(errors.heading_gm_std_deg > 0)),
+            "heading_bias_std_deg",
+            "heading-error states (heading_bias_std_deg, "
+            "compass_deviation_std_deg, heading_gm_std_deg) need heading: "
+            "absolute");
     b.Field("keyframe_interval_s", &keyframe_interval_s);
     b.Check(keyframe_interval_s > 0, "keyframe_interval_s", "must be > 0");
     b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
@@ -55,13 +72,21 @@ class DelayedStateBackend : public Backend {
   }
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
-    gyro_std_radps_ = o_.gyro_bias_std_degph * M_PI / 180 / 3600;
-    b0_ = gyro_std_radps_ > 0 ? 1 : 0;
-    x_ = Eigen::VectorXd::Zero(b0_ + 3);
+    layout_ =
+        DelayedStateLayout::Make(o_.gyro_bias_std_degph * M_PI / 180 / 3600,
+                                 o_.gyro_bias_tau_s, o_.errors);
+    const int n = layout_.poses + 3;
+    x_ = Eigen::VectorXd::Zero(n);
     x_.tail<3>() << c.start.position_m.x(), c.start.position_m.y(),
         c.start.rpy_rad(2);
-    P_ = Eigen::MatrixXd::Zero(b0_ + 3, b0_ + 3);
-    if (b0_) P_(0, 0) = gyro_std_radps_ * gyro_std_radps_;
+    P_ = Eigen::MatrixXd::Zero(n, n);
+    P_.topLeftCorner(layout_.poses, layout_.poses) =
+        layout_.PriorVariances().asDiagonal();
+    // The start heading is one reading of the heading sensor: with its
+    // error states, the start yaw is psi - b(psi), correlated with them.
+    if (layout_.has_heading_errors())
+      ObserveAbsoluteHeading(layout_, layout_.poses, c.start.rpy_rad(2), 0.0,
+                             &x_, &P_);
     z_ = c.start.position_m.z();
     rp_ = c.start.rpy_rad.head<2>();
     t_ = c.start.t;
@@ -87,74 +112,46 @@ class DelayedStateBackend : public Backend {
     result->summary.counters["loop_closures_unplaced"] = unplaced_;
     result->summary.counters["state_dimension"] =
         static_cast<double>(x_.size());
-    if (b0_)
+    if (layout_.gyro >= 0)
       result->summary.counters["gyro_bias_final_degph"] =
-          x_(0) * 180 / M_PI * 3600;
+          x_(layout_.gyro) * 180 / M_PI * 3600;
+    ReportNavigationErrors(&result->summary.counters);
     return Status::Ok();
   }
 
  private:
   int Cur() const { return static_cast<int>(x_.size()) - 3; }
 
+  // The estimated navigation errors and their stds (deg; the scale factor
+  // as a fraction), final values.
+  void ReportNavigationErrors(std::map<std::string, double>* counters) const {
+    auto report = [&](const char* name, int i, double unit) {
+      (*counters)[name] = x_(i) * unit;
+      (*counters)[std::string(name) + "_std"] = std::sqrt(P_(i, i)) * unit;
+    };
+    static const char* kHeadingNames[] = {
+        "heading_bias_deg",           "compass_deviation_sin_deg",
+        "compass_deviation_cos_deg",  "compass_deviation_sin2_deg",
+        "compass_deviation_cos2_deg", "heading_gm_final_deg"};
+    for (size_t k = 0; k < layout_.heading_terms.size(); ++k)
+      report(kHeadingNames[layout_.heading_terms[k]],
+             layout_.heading + static_cast<int>(k), 180 / M_PI);
+    if (layout_.scale >= 0) report("dvl_scale_error", layout_.scale, 1.0);
+  }
+
   void Handle(const OdometryIncrement& inc) {
     const PlanarIncrement& d = inc.increment;
-    // Predict the current pose block: pose (+) increment (planar part).
-    const int c = Cur();
-    Eigen::Vector4d pose(x_(c), x_(c + 1), z_, x_(c + 2)), out;
-    const double dt = (d.t_to - d.t_from).seconds();
-    const double bias = b0_ ? x_(0) : 0.0;
-    const Eigen::Vector4d u(d.delta.x(), d.delta.y(), d.dz_m,
-                            d.delta.yaw() - bias * dt);
-    Eigen::Matrix4d Jp, Ju;
-    ComposePlanarPose(pose, u, &out, &Jp, &Ju);
-    const auto& sel = kPlanarXyYaw;
-    Eigen::Matrix3d F, G;
-    Eigen::Vector3d
-        gb;  // d(current pose) / d(bias) = -dt times the yaw-increment column
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        F(i, j) = Jp(sel[i], sel[j]);
-        G(i, j) = Ju(sel[i], kIncrementDxDyDyaw[j]);
-      }
-      gb(i) = -dt * Ju(sel[i], IncrementLayout::kDyaw);
-    }
-    const Eigen::Matrix3d Q = d.Se2Covariance();
-    // P <- A P A^T + B Q B^T + Q_b. A is the identity but for the current
-    // block's rows, [gb (bias column), F (current block)], and the bias's
-    // Gauss-Markov factor phi: rows first (from the old bias row), then
-    // columns (from the old bias column).
-    const int n = static_cast<int>(x_.size());
-    const double phi = b0_ ? std::exp(-dt / o_.gyro_bias_tau_s) : 1.0;
-    if (b0_) {
-      P_.block(c, 0, 3, n) = F * P_.block(c, 0, 3, n) + gb * P_.row(0);
-      P_.row(0) *= phi;
-      P_.block(0, c, n, 3) =
-          P_.block(0, c, n, 3) * F.transpose() + P_.col(0) * gb.transpose();
-      P_.col(0) *= phi;
-      P_(0, 0) += gyro_std_radps_ * gyro_std_radps_ * (1 - phi * phi);
-      x_(0) *= phi;
-    } else {
-      P_.block(c, 0, 3, n) = F * P_.block(c, 0, 3, n);
-      P_.block(0, c, n, 3) = P_.block(0, c, n, 3) * F.transpose();
-    }
-    P_.block<3, 3>(c, c) += G * Q * G.transpose();
-    // Only the current block changed; the row and column updates are
-    // transposes of each other term by term, so only its own 3x3 needs it.
-    const Eigen::Matrix3d Pcc = P_.block<3, 3>(c, c);
-    P_.block<3, 3>(c, c) = 0.5 * (Pcc + Pcc.transpose());
-    x_(c) = out(0);
-    x_(c + 1) = out(1);
-    x_(c + 2) = out(3);
+    DelayedStateStep step;
+    step.increment = d;
     if (o_.heading == "absolute" && inc.yaw_std_rad > 0) {
       // The heading is observed directly: its row of the transition is zero.
-      x_(c + 2) = WrapAngle(inc.rpy_rad(2));
-      P_.row(c + 2).setZero();
-      P_.col(c + 2).setZero();
-      P_(c + 2, c + 2) = inc.yaw_std_rad * inc.yaw_std_rad;
+      step.yaw_obs_rad = inc.rpy_rad(2);
+      step.yaw_std_rad = inc.yaw_std_rad;
     }
+    PredictDelayedState(layout_, step, &x_, &P_);
     z_ = inc.depth_std_m > 0
              ? inc.depth_m
-             : out(2);  // the depth sensor's depth where there is one
+             : z_ + d.dz_m;  // the depth sensor's depth where there is one
     rp_ = inc.rpy_rad.head<2>();
     t_ = d.t_to;
     // Every keyframe_interval_s, and where a constraint will start (the
@@ -186,34 +183,16 @@ class DelayedStateBackend : public Backend {
       ++rejected_, ++unplaced_;
       return;
     }
-    const int kf = b0_ + 3 * best, c = Cur();
-    const Eigen::Vector4d a(x_(kf), x_(kf + 1), 0, x_(kf + 2)),
-        b(x_(c), x_(c + 1), 0, x_(c + 2));
-    Eigen::Vector4d rel;
-    Eigen::Matrix4d Ja, Jb;
-    RelativePlanarPose(a, b, &rel, &Ja, &Jb);  // rows dx, dy, dz, dyaw
-    const auto& sel = kPlanarXyYaw;
-    const auto& row = kIncrementDxDyDyaw;
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, x_.size());
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        H(i, kf + j) = Ja(row[i], sel[j]);
-        H(i, c + j) = Jb(row[i], sel[j]);
-      }
-    Eigen::VectorXd y(3);
-    y << lc.relative(0) - rel(0), lc.relative(1) - rel(1),
-        WrapAngle(lc.relative(5) - rel(IncrementLayout::kDyaw));
+    const Eigen::Vector3d z(lc.relative(0), lc.relative(1), lc.relative(5));
     Eigen::Matrix3d R;
     const auto& idx = kPose6XyYaw;
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) R(i, j) = lc.covariance(idx[i], idx[j]);
     const double gate =
         o_.gate_prob > 0 ? ChiSquareQuantile(3, o_.gate_prob) : 0.0;
-    const KalmanUpdateResult r =
-        KalmanUpdate(y, H, Eigen::MatrixXd(R), &x_, &P_, gate);
-    if (r.applied) P_ = 0.5 * (P_ + P_.transpose());
+    const KalmanUpdateResult r = UpdateWithRelativePose(
+        layout_, layout_.poses + 3 * best, z, R, gate, &x_, &P_);
     nis_.Add(r, t_);
-    for (int k = b0_ + 2; k < x_.size(); k += 3) x_(k) = WrapAngle(x_(k));
     (r.applied ? used_ : rejected_)++;
     if (r.applied) Record();
   }
@@ -225,17 +204,8 @@ class DelayedStateBackend : public Backend {
   void Handle(const FlsScan&) {}
   void Handle(const RangeScan2d&) {}
 
-  // Clones the current pose as a new keyframe (state augmentation): the
-  // state becomes [keyframes..., clone, current] with the clone and the
-  // current pose fully correlated, copied in O(n^2).
   void AddKeyframe() {
-    const int n = static_cast<int>(x_.size()), c = Cur();
-    x_.conservativeResize(n + 3);
-    x_.tail<3>() = x_.segment<3>(c);
-    P_.conservativeResize(n + 3, n + 3);
-    P_.block(n, 0, 3, n) = P_.block(c, 0, 3, n);
-    P_.block(0, n, n, 3) = P_.block(0, c, n, 3);
-    P_.block<3, 3>(n, n) = P_.block<3, 3>(c, c);
+    CloneCurrentPose(&x_, &P_);
     keyframe_t_.push_back(t_);
   }
 
@@ -248,10 +218,10 @@ class DelayedStateBackend : public Backend {
   }
 
   DelayedStateOptions o_;
-  Eigen::VectorXd x_;  // [gyro bias (optional), keyframe poses..., current
-                       // pose], each pose [x, y, yaw]
-  int b0_ = 0;         // 1 with the gyro bias state (index 0)
-  double gyro_std_radps_ = 0;
+  // [gyro bias, navigation errors (both optional), keyframe poses...,
+  // current pose], each pose [x, y, yaw].
+  Eigen::VectorXd x_;
+  DelayedStateLayout layout_;
   Eigen::MatrixXd P_;
   std::vector<Time> keyframe_t_;
   double z_ = 0;

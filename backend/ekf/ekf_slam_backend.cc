@@ -16,6 +16,7 @@
 #include "datasets/config_binder.h"
 #include "filters/kalman.h"
 #include "frontend/backend_common.h"
+#include "frontend/navigation_errors.h"
 #include "frontend/occupancy_grid.h"
 #include "frontend/pose_filter.h"
 #include "frontend/scan_matcher.h"
@@ -73,6 +74,11 @@ struct EkfSlamOptions {
   // waiting only leaves new ground unmatched (docs/BENCHMARKS.md, "EKF
   // family").
   double map_delay_s = -1;
+  // The navigation errors of the heading sensor and the DVL as filter
+  // states (PlanarPoseEkf::AddNavigationErrors; keys as in dr; all 0:
+  // none). With filter: ekf only (the unscented prediction has no model of
+  // them).
+  NavigationErrorOptions errors;
   template <class B>
   void Bind(B& b) {
     b.OneOf("matcher", &matcher, {"exhaustive", "ga", "pso-ga", "bnb"});
@@ -83,6 +89,9 @@ struct EkfSlamOptions {
         "exhaustive_max_evaluations",
         "must be 0 or >= 300 (its covariance alone takes 245)");
     b.OneOf("filter", &filter, {"ekf", "ukf"});
+    errors.Bind(b);
+    b.Check(filter == "ekf" || !errors.any(), "filter",
+            "the navigation-error states need filter: ekf");
     BindHeadingAndGyroBias(b, &heading, &gyro_bias_std_degph, &gyro_bias_tau_s);
     b.Field("map_size_m", &map_size_m);
     b.Field("resolution_m", &resolution_m);
@@ -135,6 +144,7 @@ class EkfSlamBackend : public Backend {
         Eigen::Matrix4d::Zero());
     filter_.AddYawRateBias(o_.gyro_bias_std_degph * M_PI / 180 / 3600,
                            o_.gyro_bias_tau_s);
+    o_.errors.AddTo(&filter_);  // after the gyro bias: its own indices
     // The -1 defaults per sensor; with the gyro bias state, FLS scans enter
     // the map sooner and are searched wider (see the options).
     const bool bias = o_.gyro_bias_std_degph > 0;
@@ -178,6 +188,12 @@ class EkfSlamBackend : public Backend {
     if (o_.gyro_bias_std_degph > 0)
       result->summary.counters["gyro_bias_final_degph"] =
           filter_.yaw_rate_bias() * 180 / M_PI * 3600;
+    if (o_.errors.any()) {
+      // The estimated errors: b(psi) at the final heading, deg, and s.
+      result->summary.counters["heading_error_final_deg"] =
+          filter_.heading_error(filter_.pose()(3)) * 180 / M_PI;
+      result->summary.counters["dvl_scale_error"] = filter_.dvl_scale_error();
+    }
     result->summary.counters["time_match_s"] =
         match_seconds_;  // wall time of scan matching
     if (matches_ > 0)

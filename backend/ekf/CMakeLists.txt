@@ -1,0 +1,2 @@
+auvslam_test(delayed_state_model_test auvslam_backend)
+auvslam_test(ekf_navigation_errors_test auvslam_backend)

@@ -1,0 +1,206 @@
+#include "backend/ekf/delayed_state_model.h"
+
+#include <cmath>
+
+#include "datasets/pose_layout.h"
+#include "datasets/se2.h"
+
+namespace auvslam {
+namespace {
+constexpr double kDeg = M_PI / 180;
+}
+
+DelayedStateLayout DelayedStateLayout::Make(
+    double gyro_std_radps, double gyro_tau_s,
+    const NavigationErrorOptions& errors) {
+  DelayedStateLayout l;
+  int n = 0;
+  if (gyro_std_radps > 0) {
+    l.gyro = n++;
+    l.gyro_std_radps = gyro_std_radps;
+    l.gyro_tau_s = gyro_tau_s;
+    l.prior_std_.push_back(gyro_std_radps);
+  }
+  auto add_heading = [&](int term, double std_rad) {
+    if (l.heading < 0) l.heading = n;
+    l.heading_terms.push_back(term);
+    l.prior_std_.push_back(std_rad);
+    return n++;
+  };
+  if (errors.heading_bias_std_deg > 0)
+    add_heading(0, errors.heading_bias_std_deg * kDeg);
+  if (errors.compass_deviation_std_deg > 0)
+    for (int k = 1; k <= 4; ++k)
+      add_heading(k, errors.compass_deviation_std_deg * kDeg);
+  if (errors.heading_gm_std_deg > 0) {
+    l.slow_std_rad = errors.heading_gm_std_deg * kDeg;
+    l.slow_tau_s = errors.heading_gm_tau_s;
+    l.slow = add_heading(5, l.slow_std_rad);
+  }
+  if (errors.dvl_scale_std > 0) {
+    l.scale = n++;
+    l.prior_std_.push_back(errors.dvl_scale_std);
+  }
+  l.poses = n;
+  return l;
+}
+
+Eigen::VectorXd DelayedStateLayout::PriorVariances() const {
+  Eigen::VectorXd v(poses);
+  for (int i = 0; i < poses; ++i) v(i) = prior_std_[i] * prior_std_[i];
+  return v;
+}
+
+Eigen::RowVectorXd DelayedStateLayout::HeadingBasis(double psi) const {
+  const std::array<double, 5> basis = NavigationErrorDraw::Basis(psi);
+  Eigen::RowVectorXd h(heading_terms.size());
+  for (size_t k = 0; k < heading_terms.size(); ++k)
+    h(k) = heading_terms[k] == 5 ? 1.0 : basis[heading_terms[k]];
+  return h;
+}
+
+double DelayedStateLayout::HeadingError(const Eigen::VectorXd& x,
+                                        double psi) const {
+  if (heading < 0) return 0;
+  const int nh = static_cast<int>(heading_terms.size());
+  return HeadingBasis(psi).dot(x.segment(heading, nh));
+}
+
+void PredictDelayedState(const DelayedStateLayout& L,
+                         const DelayedStateStep& step, Eigen::VectorXd* x_ptr,
+                         Eigen::MatrixXd* P_ptr) {
+  Eigen::VectorXd& x = *x_ptr;
+  Eigen::MatrixXd& P = *P_ptr;
+  const PlanarIncrement& d = step.increment;
+  const int n = static_cast<int>(x.size()), c = n - 3;
+  const double dt = (d.t_to - d.t_from).seconds();
+  const double bias = L.gyro >= 0 ? x(L.gyro) : 0.0;
+  // The displacement in the true vehicle frame: the measured one / (1 + s).
+  const double k = L.scale >= 0 ? 1 / (1 + x(L.scale)) : 1.0;
+  const Eigen::Vector4d pose(x(c), x(c + 1), 0, x(c + 2)),
+      u(k * d.delta.x(), k * d.delta.y(), d.dz_m, d.delta.yaw() - bias * dt);
+  Eigen::Vector4d out;
+  Eigen::Matrix4d Jp, Ju;
+  ComposePlanarPose(pose, u, &out, &Jp, &Ju);
+  const auto& sel = kPlanarXyYaw;
+  Eigen::Matrix3d F, G;
+  // d(current pose) / d(gyro bias) = -dt times the yaw-increment column;
+  // d / ds = -(the displacement columns) [dx, dy] / (1 + s)^2.
+  Eigen::Vector3d gb, fs;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      F(i, j) = Jp(sel[i], sel[j]);
+      G(i, j) = Ju(sel[i], kIncrementDxDyDyaw[j]) * (j < 2 ? k : 1.0);
+    }
+    gb(i) = -dt * Ju(sel[i], IncrementLayout::kDyaw);
+    fs(i) = -k * k *
+            (Ju(sel[i], IncrementLayout::kDx) * d.delta.x() +
+             Ju(sel[i], IncrementLayout::kDy) * d.delta.y());
+  }
+  // P <- A P A^T + noise, A the identity but for the current block's rows
+  // [gb (gyro column), fs (scale column), F (current block)] and the
+  // Gauss-Markov factors: rows first (from the old rows), then columns.
+  const double phi = L.gyro >= 0 ? std::exp(-dt / L.gyro_tau_s) : 1.0;
+  const double phi_g = L.slow >= 0 ? std::exp(-dt / L.slow_tau_s) : 1.0;
+  Eigen::MatrixXd rows = F * P.block(c, 0, 3, n);
+  if (L.gyro >= 0) rows += gb * P.row(L.gyro);
+  if (L.scale >= 0) rows += fs * P.row(L.scale);
+  P.block(c, 0, 3, n) = rows;
+  if (L.gyro >= 0) P.row(L.gyro) *= phi;
+  if (L.slow >= 0) P.row(L.slow) *= phi_g;
+  Eigen::MatrixXd cols = P.block(0, c, n, 3) * F.transpose();
+  if (L.gyro >= 0) cols += P.col(L.gyro) * gb.transpose();
+  if (L.scale >= 0) cols += P.col(L.scale) * fs.transpose();
+  P.block(0, c, n, 3) = cols;
+  if (L.gyro >= 0) {
+    P.col(L.gyro) *= phi;
+    P(L.gyro, L.gyro) += L.gyro_std_radps * L.gyro_std_radps * (1 - phi * phi);
+    x(L.gyro) *= phi;
+  }
+  if (L.slow >= 0) {  // g <- phi g + w (the exact discretisation)
+    P.col(L.slow) *= phi_g;
+    P(L.slow, L.slow) += L.slow_std_rad * L.slow_std_rad * (1 - phi_g * phi_g);
+    x(L.slow) *= phi_g;
+  }
+  P.block<3, 3>(c, c) += G * d.Se2Covariance() * G.transpose();
+  // Only the current block changed; the row and column updates are
+  // transposes of each other term by term, so only its own 3x3 needs it.
+  const Eigen::Matrix3d Pcc = P.block<3, 3>(c, c);
+  P.block<3, 3>(c, c) = 0.5 * (Pcc + Pcc.transpose());
+  x(c) = out(0);
+  x(c + 1) = out(1);
+  x(c + 2) = out(3);
+  if (step.yaw_std_rad > 0)
+    ObserveAbsoluteHeading(L, c, step.yaw_obs_rad, step.yaw_std_rad, x_ptr,
+                           P_ptr);
+}
+
+void ObserveAbsoluteHeading(const DelayedStateLayout& L, int pose, double psi,
+                            double std_rad, Eigen::VectorXd* x,
+                            Eigen::MatrixXd* P) {
+  const int yaw = pose + 2;
+  if (!L.has_heading_errors()) {
+    (*x)(yaw) = WrapAngle(psi);
+    P->row(yaw).setZero();
+    P->col(yaw).setZero();
+    (*P)(yaw, yaw) = std_rad * std_rad;
+    return;
+  }
+  // yaw = psi - h(psi) e + v: Cov(yaw, .) = -h P(e, .), Var = h P_ee h^T +
+  // std^2 (the other states' covariances with e are unchanged).
+  const int nh = static_cast<int>(L.heading_terms.size());
+  const Eigen::RowVectorXd h = L.HeadingBasis(psi);
+  const Eigen::RowVectorXd row = -h * P->middleRows(L.heading, nh);
+  const double var =
+      (h * P->block(L.heading, L.heading, nh, nh) * h.transpose())(0, 0) +
+      std_rad * std_rad;
+  (*x)(yaw) = WrapAngle(psi - h.dot(x->segment(L.heading, nh)));
+  P->row(yaw) = row;
+  P->col(yaw) = row.transpose();
+  (*P)(yaw, yaw) = var;
+}
+
+void CloneCurrentPose(Eigen::VectorXd* x_ptr, Eigen::MatrixXd* P_ptr) {
+  Eigen::VectorXd& x = *x_ptr;
+  Eigen::MatrixXd& P = *P_ptr;
+  const int n = static_cast<int>(x.size()), c = n - 3;
+  x.conservativeResize(n + 3);
+  x.tail<3>() = x.segment<3>(c);
+  P.conservativeResize(n + 3, n + 3);
+  P.block(n, 0, 3, n) = P.block(c, 0, 3, n);
+  P.block(0, n, n, 3) = P.block(0, c, n, 3);
+  P.block<3, 3>(n, n) = P.block<3, 3>(c, c);
+}
+
+KalmanUpdateResult UpdateWithRelativePose(const DelayedStateLayout& L, int kf,
+                                          const Eigen::Vector3d& z,
+                                          const Eigen::Matrix3d& R, double gate,
+                                          Eigen::VectorXd* x_ptr,
+                                          Eigen::MatrixXd* P_ptr) {
+  Eigen::VectorXd& x = *x_ptr;
+  Eigen::MatrixXd& P = *P_ptr;
+  const int c = static_cast<int>(x.size()) - 3;
+  const Eigen::Vector4d a(x(kf), x(kf + 1), 0, x(kf + 2)),
+      b(x(c), x(c + 1), 0, x(c + 2));
+  Eigen::Vector4d rel;
+  Eigen::Matrix4d Ja, Jb;
+  RelativePlanarPose(a, b, &rel, &Ja, &Jb);  // rows dx, dy, dz, dyaw
+  const auto& sel = kPlanarXyYaw;
+  const auto& row = kIncrementDxDyDyaw;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, x.size());
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      H(i, kf + j) = Ja(row[i], sel[j]);
+      H(i, c + j) = Jb(row[i], sel[j]);
+    }
+  Eigen::VectorXd y(3);
+  y << z(0) - rel(0), z(1) - rel(1),
+      WrapAngle(z(2) - rel(IncrementLayout::kDyaw));
+  const KalmanUpdateResult r =
+      KalmanUpdate(y, H, Eigen::MatrixXd(R), &x, &P, gate);
+  if (r.applied) P = 0.5 * (P + P.transpose());
+  for (int k = L.poses + 2; k < x.size(); k += 3) x(k) = WrapAngle(x(k));
+  return r;
+}
+
+}  // namespace auvslam

@@ -1,0 +1,272 @@
+#include "backend/ekf/delayed_state_model.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "datasets/random.h"
+#include "datasets/se2.h"
+
+namespace auvslam {
+namespace {
+
+constexpr double kDeg = M_PI / 180;
+
+NavigationErrorOptions AllErrors() {
+  NavigationErrorOptions o;
+  o.heading_bias_std_deg = 0.5;
+  o.compass_deviation_std_deg = 0.3;
+  o.dvl_scale_std = 0.01;
+  o.heading_gm_std_deg = 0.2;
+  o.heading_gm_tau_s = 300;
+  return o;
+}
+
+Eigen::MatrixXd RandomCovariance(Rng* rng, int n, double scale) {
+  Eigen::MatrixXd A(n, n);
+  for (int i = 0; i < n * n; ++i) A(i / n, i % n) = rng->Gaussian(0, scale);
+  return A * A.transpose() / n +
+         1e-3 * scale * scale * Eigen::MatrixXd::Identity(n, n);
+}
+
+// The state after one prediction (the mean map; P does not enter it).
+Eigen::VectorXd Predicted(const DelayedStateLayout& l,
+                          const DelayedStateStep& s, Eigen::VectorXd x) {
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(x.size(), x.size());
+  PredictDelayedState(l, s, &x, &P);
+  return x;
+}
+
+// The mean map's Jacobian by central differences (yaw differences wrapped).
+Eigen::MatrixXd NumericJacobian(const DelayedStateLayout& l,
+                                const DelayedStateStep& s,
+                                const Eigen::VectorXd& x) {
+  const int n = static_cast<int>(x.size());
+  Eigen::MatrixXd A(n, n);
+  const double eps = 1e-6;
+  for (int j = 0; j < n; ++j) {
+    Eigen::VectorXd xp = x, xm = x;
+    xp(j) += eps;
+    xm(j) -= eps;
+    Eigen::VectorXd d = Predicted(l, s, xp) - Predicted(l, s, xm);
+    for (int k = l.poses + 2; k < n; k += 3) d(k) = WrapAngle(d(k));
+    A.col(j) = d / (2 * eps);
+  }
+  return A;
+}
+
+// PredictDelayedState is affine in P: P' = A P A^T + Q with A the mean
+// map's Jacobian, for every error state (constant, Gauss-Markov, the
+// scale), the gyro bias and the poses, with and without a heading reading.
+TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
+  Rng rng(3);
+  NavigationErrorOptions scale_only;
+  scale_only.dvl_scale_std = 0.01;
+  struct Case {
+    double gyro_std_radps;
+    NavigationErrorOptions errors;
+    bool heading_reading;
+  };
+  const Case cases[] = {{0, AllErrors(), true},
+                        {1e-4, scale_only, false},
+                        {0, NavigationErrorOptions(), true},
+                        {1e-4, NavigationErrorOptions(), false}};
+  for (const Case& cs : cases) {
+    const DelayedStateLayout l =
+        DelayedStateLayout::Make(cs.gyro_std_radps, 600, cs.errors);
+    const int n = l.poses + 9;  // two keyframes and the current pose
+    for (int trial = 0; trial < 20; ++trial) {
+      Eigen::VectorXd x(n);
+      const Eigen::VectorXd prior = l.PriorVariances();
+      for (int i = 0; i < l.poses; ++i)
+        x(i) = rng.Gaussian(0, 3 * std::sqrt(prior(i)));
+      for (int i = l.poses; i < n; ++i)
+        x(i) = (i - l.poses) % 3 == 2 ? rng.Uniform(-2.5, 2.5)
+                                      : rng.Gaussian(0, 50);
+      DelayedStateStep s;
+      s.increment.t_from = Time::FromSeconds(10);
+      s.increment.t_to = Time::FromSeconds(10 + rng.Uniform(0.5, 3));
+      s.increment.delta =
+          SE2(rng.Gaussian(1, 0.5), rng.Gaussian(0, 0.3), rng.Gaussian(0, 0.1));
+      s.increment.covariance = RandomCovariance(&rng, 4, 0.05);
+      if (cs.heading_reading) {
+        s.yaw_obs_rad = rng.Uniform(-2.5, 2.5);
+        s.yaw_std_rad = 0.01;
+      }
+      const Eigen::MatrixXd A = NumericJacobian(l, s, x);
+      const Eigen::MatrixXd P = RandomCovariance(&rng, n, 0.1);
+      Eigen::VectorXd x0 = x, x1 = x;
+      Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(n, n), P1 = P;
+      PredictDelayedState(l, s, &x0, &Q);
+      PredictDelayedState(l, s, &x1, &P1);
+      const Eigen::MatrixXd expected = A * P * A.transpose() + Q;
+      EXPECT_LT((P1 - expected).norm(), 1e-6 * (1 + expected.norm()))
+          << "case with " << l.poses << " leading states, trial " << trial;
+      // Every error state moves the current pose: the heading errors its
+      // yaw through the reading, the scale its position.
+      const int c = n - 3;
+      for (int j = 0; j < l.poses; ++j) {
+        if (j == l.slow && !cs.heading_reading) continue;
+        EXPECT_GT(A.block(c, j, 3, 1).norm(), 1e-6) << "state " << j;
+      }
+    }
+  }
+}
+
+// A lawnmower (legs of 150 m east and west, 25 m apart, joined by
+// semicircles; 1 m/s, one increment a second) with known navigation
+// errors: the heading reads psi = yaw + b(psi), the DVL (1 + s) x the
+// displacement.
+struct Lawnmower {
+  std::vector<Eigen::Vector3d> truth;  // [x, y, yaw] at each step's end
+  std::vector<DelayedStateStep> steps;
+  double start_psi = 0;
+};
+
+double SensorHeading(const NavigationErrorDraw& e, double yaw) {
+  double psi = yaw;  // psi = yaw + b(psi), by fixed-point iteration
+  for (int it = 0; it < 5; ++it)
+    psi = yaw + e.HeadingError(NavigationErrorDraw::Basis(psi));
+  return psi;
+}
+
+Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng) {
+  std::vector<double> yaw_rates;
+  for (int leg = 0; leg < legs; ++leg) {
+    yaw_rates.insert(yaw_rates.end(), 150, 0.0);
+    if (leg + 1 < legs)
+      yaw_rates.insert(yaw_rates.end(), 39, (leg % 2 ? -M_PI : M_PI) / 39);
+  }
+  const double sd = 0.02, syaw = 0.001, sread = 0.02 * kDeg;
+  Lawnmower m;
+  Eigen::Vector3d p(0, 0, 0);
+  m.start_psi = SensorHeading(e, 0) + rng->Gaussian(0, sread);
+  double psi = SensorHeading(e, 0);
+  for (size_t k = 0; k < yaw_rates.size(); ++k) {
+    const double w = yaw_rates[k], speed = w == 0 ? 1.0 : 12.5 * std::abs(w);
+    Eigen::Vector3d q = p;
+    q.head<2>() +=
+        speed * Eigen::Vector2d(std::cos(p(2) + w / 2), std::sin(p(2) + w / 2));
+    q(2) = WrapAngle(p(2) + w);
+    DelayedStateStep s;
+    s.increment.t_from = Time::FromSeconds(static_cast<double>(k));
+    s.increment.t_to = Time::FromSeconds(static_cast<double>(k + 1));
+    const Eigen::Vector2d body =
+        Eigen::Rotation2Dd(-p(2)) * (q - p).head<2>() * (1 + e.scale);
+    const double psi_next = SensorHeading(e, q(2));
+    s.increment.delta =
+        SE2(body.x() + rng->Gaussian(0, sd), body.y() + rng->Gaussian(0, sd),
+            WrapAngle(psi_next - psi) + rng->Gaussian(0, syaw));
+    s.increment.covariance =
+        Eigen::Vector4d(sd * sd, sd * sd, 1e-6, syaw * syaw).asDiagonal();
+    s.yaw_obs_rad = psi_next + rng->Gaussian(0, sread);
+    s.yaw_std_rad = sread;
+    m.truth.push_back(q);
+    m.steps.push_back(s);
+    p = q;
+    psi = psi_next;
+  }
+  return m;
+}
+
+struct ToyRun {
+  Eigen::VectorXd x;
+  Eigen::MatrixXd P;
+  double position_rms_m = 0;
+  int closures_used = 0;
+};
+
+// The filter over the lawnmower: a keyframe every 5 s; every 10 s from
+// the second leg on, a loop closure (the true relative pose plus noise) to
+// the nearest keyframe at least 100 s older within 30 m.
+ToyRun RunToy(const Lawnmower& m, const NavigationErrorOptions& errors,
+              Rng* rng) {
+  const DelayedStateLayout l = DelayedStateLayout::Make(0, 3600, errors);
+  ToyRun r;
+  r.x = Eigen::VectorXd::Zero(l.poses + 3);
+  r.x(l.poses + 2) = m.start_psi;
+  r.P = Eigen::MatrixXd::Zero(l.poses + 3, l.poses + 3);
+  r.P.topLeftCorner(l.poses, l.poses) = l.PriorVariances().asDiagonal();
+  if (l.has_heading_errors())
+    ObserveAbsoluteHeading(l, l.poses, m.start_psi, 0.0, &r.x, &r.P);
+  std::vector<int> kf_step = {-1};  // the step each keyframe was cloned at
+  CloneCurrentPose(&r.x, &r.P);
+  const Eigen::Vector3d start(0, 0, 0);
+  const double sz = 0.05, syaw = 0.1 * kDeg;
+  const Eigen::Matrix3d R =
+      Eigen::Vector3d(sz * sz, sz * sz, syaw * syaw).asDiagonal();
+  double sum = 0;
+  for (size_t k = 0; k < m.steps.size(); ++k) {
+    PredictDelayedState(l, m.steps[k], &r.x, &r.P);
+    const Eigen::Vector3d& t = m.truth[k];
+    if (k % 10 == 9 && k > 200) {
+      int best = -1;
+      double bd = 30;
+      for (size_t j = 0; j < kf_step.size(); ++j) {
+        const Eigen::Vector3d& a = kf_step[j] < 0 ? start : m.truth[kf_step[j]];
+        const double d = (a - t).head<2>().norm();
+        if (static_cast<int>(k) - kf_step[j] >= 100 && d < bd) bd = d, best = j;
+      }
+      if (best >= 0) {
+        const Eigen::Vector3d& a =
+            kf_step[best] < 0 ? start : m.truth[kf_step[best]];
+        const SE2 rel = SE2(a(0), a(1), a(2)).inverse() * SE2(t(0), t(1), t(2));
+        const Eigen::Vector3d z(rel.x() + rng->Gaussian(0, sz),
+                                rel.y() + rng->Gaussian(0, sz),
+                                rel.yaw() + rng->Gaussian(0, syaw));
+        const KalmanUpdateResult u =
+            UpdateWithRelativePose(l, l.poses + 3 * best, z, R,
+                                   ChiSquareQuantile(3, 0.999), &r.x, &r.P);
+        r.closures_used += u.applied;
+      }
+    }
+    const int c = static_cast<int>(r.x.size()) - 3;
+    sum += (r.x.segment<2>(c) - t.head<2>()).squaredNorm();
+    if (k % 5 == 4) {
+      CloneCurrentPose(&r.x, &r.P);
+      kf_step.push_back(static_cast<int>(k));
+    }
+  }
+  r.position_rms_m = std::sqrt(sum / m.steps.size());
+  return r;
+}
+
+// Loop closures (true relative poses) observe the DVL scale factor and, on
+// east and west legs, the deviation term C (b = A + C + E heading east,
+// A - C + E west); the bias A shifts every heading reading alike, the
+// start's included, so relative poses cannot see it and it keeps its
+// prior. The estimates fall within 3 sigma, the covariance stays
+// symmetric positive semi-definite, and the position error is lower than
+// without the states.
+TEST(DelayedStateModel, LoopClosuresEstimateTheScaleAndDeviation) {
+  NavigationErrorDraw truth;
+  truth.heading = {0.6 * kDeg, 0, 0.4 * kDeg, 0, 0};
+  truth.scale = 0.012;
+  Rng rng(11);
+  const Lawnmower m = MakeLawnmower(truth, 6, &rng);
+  NavigationErrorOptions errors = AllErrors();
+  errors.heading_gm_std_deg = 0;
+  Rng r1(5), r2(5);
+  const ToyRun with = RunToy(m, errors, &r1);
+  const ToyRun without = RunToy(m, NavigationErrorOptions(), &r2);
+  const DelayedStateLayout l = DelayedStateLayout::Make(0, 3600, errors);
+  ASSERT_EQ(l.heading_terms.size(), 5u);
+  const int a = l.heading, cdev = l.heading + 2, s = l.scale;
+  auto sigma = [&](int i) { return std::sqrt(with.P(i, i)); };
+  EXPECT_LT(std::abs(with.x(s) - truth.scale), 3 * sigma(s));
+  EXPECT_LT(sigma(s), 0.3 * errors.dvl_scale_std);
+  EXPECT_LT(std::abs(with.x(cdev) - truth.heading[2]), 3 * sigma(cdev));
+  EXPECT_LT(sigma(cdev), 0.5 * errors.compass_deviation_std_deg * kDeg);
+  EXPECT_LT(std::abs(with.x(a) - truth.heading[0]), 3 * sigma(a));
+  EXPECT_GT(with.closures_used, 40);
+  EXPECT_LT(with.position_rms_m, 0.7 * without.position_rms_m)
+      << with.position_rms_m << " vs " << without.position_rms_m;
+  EXPECT_LT((with.P - with.P.transpose()).cwiseAbs().maxCoeff(), 1e-12);
+  const Eigen::VectorXd ev =
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(with.P).eigenvalues();
+  EXPECT_GT(ev.minCoeff(), -1e-9 * ev.maxCoeff());
+}
+
+}  // namespace
+}  // namespace auvslam
