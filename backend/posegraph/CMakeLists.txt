@@ -1,1 +1,2 @@
 auvslam_test(posegraph_test auvslam_backend)
+auvslam_test(navigation_errors_test auvslam_backend)

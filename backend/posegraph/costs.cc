@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
 
 #include "datasets/se2.h"
@@ -520,6 +521,162 @@ void DcsLoss::Evaluate(double s, double rho[3]) const {
   rho[0] = phi_ * (3 * s - phi_) / d;
   rho[1] = 4 * phi_ * phi_ / (d * d);
   rho[2] = -8 * phi_ * phi_ / (d * d * d);
+}
+
+// ------------------------------------------------------------ navigation
+// errors
+
+namespace {
+
+template <typename T>
+T WrapT(const T& a) {
+  using std::atan2, std::cos, std::sin;
+  return atan2(sin(a), cos(a));
+}
+
+// b(psi) - g = h(psi) [A..E] from the shared error block.
+template <typename T>
+T ConstantHeadingError(const std::array<double, 5>& h, const T* e) {
+  T b = T(0);
+  for (int k = 0; k < 5; ++k) b += h[k] * e[k];
+  return b;
+}
+
+// The odometry edge of the error model (see NewNavigationOdometry2dCost);
+// kSlow: with the per-node slow errors g_i, g_j as two more blocks.
+template <bool kSlow>
+struct NavigationOdometry2d {
+  Eigen::Vector3d delta;
+  Eigen::Matrix3d U;
+  std::array<double, 5> hi, hj;
+  template <typename T>
+  bool Residual(const T* pi, const T* pj, const T* e, const T& dg, T* r) const {
+    using std::cos, std::sin;
+    const T k = T(1) / (T(1) + e[5]);
+    const T mx = delta(0) * k, my = delta(1) * k;
+    const T mth = delta(2) - (ConstantHeadingError(hj, e) -
+                              ConstantHeadingError(hi, e) + dg);
+    // g2o's SE(2) error, as Geodesic2dError.
+    const T ci = cos(pi[2]), si = sin(pi[2]), cm = cos(mth), sm = sin(mth);
+    const T dx = pj[0] - pi[0], dy = pj[1] - pi[1];
+    const T lx = ci * dx + si * dy - mx, ly = -si * dx + ci * dy - my;
+    const T err[3] = {cm * lx + sm * ly, -sm * lx + cm * ly,
+                      WrapT(T(pj[2] - pi[2] - mth))};
+    for (int a = 0; a < 3; ++a) {
+      r[a] = T(0);
+      for (int b = a; b < 3; ++b) r[a] += U(a, b) * err[b];
+    }
+    return true;
+  }
+  template <typename T>
+  bool operator()(const T* pi, const T* pj, const T* e, T* r) const {
+    return Residual(pi, pj, e, T(0), r);
+  }
+  template <typename T>
+  bool operator()(const T* pi, const T* pj, const T* e, const T* gi,
+                  const T* gj, T* r) const {
+    return Residual(pi, pj, e, T(gj[0] - gi[0]), r);
+  }
+};
+
+// The heading reading of the error model (see NewNavigationHeading2dCost).
+struct NavigationHeading2d {
+  double psi, w;
+  std::array<double, 5> h;
+  template <typename T>
+  bool operator()(const T* p, const T* e, T* r) const {
+    r[0] = w * WrapT(T(p[2] + ConstantHeadingError(h, e) - psi));
+    return true;
+  }
+  template <typename T>
+  bool operator()(const T* p, const T* e, const T* g, T* r) const {
+    r[0] = w * WrapT(T(p[2] + ConstantHeadingError(h, e) + g[0] - psi));
+    return true;
+  }
+};
+
+class NavigationErrorPrior : public ceres::SizedCostFunction<6, 6> {
+ public:
+  explicit NavigationErrorPrior(const std::array<double, 6>& sigma) {
+    for (int i = 0; i < 6; ++i) w_[i] = sigma[i] > 0 ? 1 / sigma[i] : 0.0;
+  }
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    for (int i = 0; i < 6; ++i) r[i] = w_[i] * p[0][i];
+    if (J && J[0]) {
+      Eigen::Map<Eigen::Matrix<double, 6, 6, Eigen::RowMajor>> j(J[0]);
+      j.setZero();
+      for (int i = 0; i < 6; ++i) j(i, i) = w_[i];
+    }
+    return true;
+  }
+
+ private:
+  std::array<double, 6> w_;
+};
+
+class GaussMarkovCost : public ceres::SizedCostFunction<1, 1, 1> {
+ public:
+  GaussMarkovCost(double phi, double sigma)
+      : phi_(phi), w_(1 / (sigma * std::sqrt(1 - phi * phi))) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    r[0] = w_ * (p[1][0] - phi_ * p[0][0]);
+    if (J && J[0]) J[0][0] = -w_ * phi_;
+    if (J && J[1]) J[1][0] = w_;
+    return true;
+  }
+
+ private:
+  double phi_, w_;
+};
+
+class ScalarPrior : public ceres::SizedCostFunction<1, 1> {
+ public:
+  explicit ScalarPrior(double sigma) : w_(1 / sigma) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    r[0] = w_ * p[0][0];
+    if (J && J[0]) J[0][0] = w_;
+    return true;
+  }
+
+ private:
+  double w_;
+};
+
+}  // namespace
+
+ceres::CostFunction* NewNavigationOdometry2dCost(
+    const Eigen::Vector3d& delta, const Eigen::Matrix3d& information,
+    const std::array<double, 5>& basis_i, const std::array<double, 5>& basis_j,
+    bool slow) {
+  const Eigen::Matrix3d U = UpperCholesky(information);
+  if (slow)
+    return new ceres::AutoDiffCostFunction<NavigationOdometry2d<true>, 3, 3, 3,
+                                           6, 1, 1>(
+        new NavigationOdometry2d<true>{delta, U, basis_i, basis_j});
+  return new ceres::AutoDiffCostFunction<NavigationOdometry2d<false>, 3, 3, 3,
+                                         6>(
+      new NavigationOdometry2d<false>{delta, U, basis_i, basis_j});
+}
+
+ceres::CostFunction* NewNavigationHeading2dCost(
+    double psi, double sigma, const std::array<double, 5>& basis, bool slow) {
+  auto* f = new NavigationHeading2d{psi, 1 / sigma, basis};
+  if (slow)
+    return new ceres::AutoDiffCostFunction<NavigationHeading2d, 1, 3, 6, 1>(f);
+  return new ceres::AutoDiffCostFunction<NavigationHeading2d, 1, 3, 6>(f);
+}
+
+ceres::CostFunction* NewNavigationErrorPrior(
+    const std::array<double, 6>& sigma) {
+  return new NavigationErrorPrior(sigma);
+}
+
+ceres::CostFunction* NewGaussMarkovCost(double phi, double sigma) {
+  return new GaussMarkovCost(phi, sigma);
+}
+
+ceres::CostFunction* NewScalarPrior(double sigma) {
+  return new ScalarPrior(sigma);
 }
 
 // ------------------------------------------------------------ kernels

@@ -20,6 +20,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Core>
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -75,6 +76,39 @@ ceres::CostFunction* NewLandmark2dCost(const Eigen::Vector2d& z,
 // Absolute heading of a [x, y, yaw] pose (attitude sensors observe it).
 ceres::CostFunction* NewHeadingPrior2dCost(double yaw_rad, double sigma_rad);
 ceres::CostFunction* NewRangeModelPrior(double sigma_scale, double sigma_bias);
+
+// The navigation errors of frontend/navigation_errors.h in a graph whose
+// nodes carry the true heading: the shared block e = [A, B, C, D, E, s]
+// (heading bias, compass-deviation coefficients, rad; DVL scale factor)
+// and optionally one slow heading error g per node. A heading reading is
+// psi = yaw + b(psi), b(psi) = h(psi) [A..E] + g with h(psi) = [1, sin psi,
+// cos psi, sin 2psi, cos 2psi] (Bowditch 2002); a DVL increment measured
+// in the sensor-heading frame at the edge start is (1 + s) x the true
+// displacement in the vehicle frame.
+//
+// A DR increment delta = [dx, dy, dyaw] from node i (sensor heading psi_i,
+// basis h_i) to node j: the residual of NewGeodesic2dCost with the
+// measurement [dx / (1 + s), dy / (1 + s), dyaw - (b(psi_j) - b(psi_i))].
+// Parameters pose_i, pose_j, e, and with `slow` g_i, g_j.
+ceres::CostFunction* NewNavigationOdometry2dCost(
+    const Eigen::Vector3d& delta, const Eigen::Matrix3d& information,
+    const std::array<double, 5>& basis_i, const std::array<double, 5>& basis_j,
+    bool slow);
+// A heading reading psi of a [x, y, yaw] node: wrap(yaw + b(psi) - psi) /
+// sigma. Parameters pose, e, and with `slow` g.
+ceres::CostFunction* NewNavigationHeading2dCost(
+    double psi, double sigma, const std::array<double, 5>& basis, bool slow);
+// The Gaussian prior on e: e_i / sigma_i (sigma_i = 0: a zero residual;
+// hold that entry constant).
+ceres::CostFunction* NewNavigationErrorPrior(
+    const std::array<double, 6>& sigma);
+// A first-order Gauss-Markov process between consecutive values:
+// (g_{k+1} - phi g_k) / (sigma sqrt(1 - phi^2)), phi = exp(-dt / tau),
+// sigma the stationary std (the exact discretisation). Parameters g_k,
+// g_{k+1}.
+ceres::CostFunction* NewGaussMarkovCost(double phi, double sigma);
+// A zero-mean prior on one value: x / sigma.
+ceres::CostFunction* NewScalarPrior(double sigma);
 
 // g2o's SE(2) / SE(3) error of one edge (unwhitened), for chi^2 = e^T Omega e.
 Eigen::Vector3d Geodesic2dError(const Eigen::Vector3d& pi,

@@ -7,7 +7,12 @@
 // ids become 2D point nodes). Batch by default; `window_s` > 0 re-optimises
 // a sliding window as keyframes arrive and reports the online (causal)
 // estimate. Marginal covariances of the final poses come from
-// ceres::Covariance.
+// ceres::Covariance. Optionally the navigation errors of the heading sensor
+// and the DVL (frontend/navigation_errors.h): the constant ones as one
+// shared block with Gaussian priors, entering every odometry factor and
+// heading reading, and the slow heading error as one value per node with
+// Gauss-Markov factors between consecutive nodes (costs.h); the nodes then
+// carry the true heading, psi - b(psi).
 #include <ceres/ceres.h>
 
 #include <array>
@@ -22,6 +27,7 @@
 #include "datasets/pose_layout.h"
 #include "filters/kalman.h"
 #include "frontend/backend_common.h"
+#include "frontend/navigation_errors.h"
 
 namespace auvslam {
 namespace {
@@ -52,6 +58,10 @@ struct PoseGraphBackendOptions {
              // there)
   double window_s = 0;    // > 0: sliding-window (online) mode, window length
   int window_every = 10;  // re-optimise every this many keyframes
+  // The navigation errors as graph variables (keys as in dr; all 0: none).
+  // In window mode each window re-estimates the shared errors from its own
+  // factors and their prior.
+  NavigationErrorOptions errors;
   template <class B>
   void Bind(B& b) {
     b.Field("robust", &robust);
@@ -70,6 +80,7 @@ struct PoseGraphBackendOptions {
     b.Field("covariance_max_nodes", &covariance_max_nodes);
     b.Field("window_s", &window_s);
     b.Field("window_every", &window_every);
+    errors.Bind(b);
     CheckRobustKernel(b, robust, "robust");
     b.Check(odometry_cov_scale > 0, "odometry_cov_scale", "must be > 0");
     b.Check(max_iterations >= 1, "max_iterations", "must be >= 1");
@@ -93,6 +104,7 @@ class PoseGraphBackend : public Backend {
     n.x = {c.start.position_m.x(), c.start.position_m.y(), c.start.rpy_rad(2)};
     n.z = c.start.position_m.z();
     n.rp = c.start.rpy_rad.head<2>();
+    n.psi = c.start.rpy_rad(2);
     nodes_.push_back(n);
     online_.push_back(n.x);
     return Status::Ok();
@@ -133,6 +145,9 @@ class PoseGraphBackend : public Backend {
     double z = 0;
     Eigen::Vector2d rp = Eigen::Vector2d::Zero();
     double yaw_obs = 0, yaw_std = 0;  // absolute heading observed (std 0: not)
+    // The sensor heading (the reading, else chained from the increments)
+    // and the slow heading error g there (optimised, with heading_gm_*).
+    double psi = 0, g = 0;
   };
   struct Odo {
     int from, to;
@@ -165,6 +180,7 @@ class PoseGraphBackend : public Backend {
     n.rp = inc.rpy_rad.head<2>();
     n.yaw_obs = inc.rpy_rad(2);
     n.yaw_std = inc.yaw_std_rad;
+    n.psi = n.yaw_std > 0 ? n.yaw_obs : WrapAngle(prev.psi + d.delta.yaw());
     Odo od;
     od.from = static_cast<int>(nodes_.size()) - 1;
     od.to = od.from + 1;
@@ -233,6 +249,7 @@ class PoseGraphBackend : public Backend {
     stats_ = Stats();
     AddOdometry(lo, factors);
     if (o_.use_heading) AddHeadingPriors(lo, factors);
+    if (o_.errors.any()) AddNavigationErrorPriors(lo, factors);
     AddLoopClosures(lo, factors);
     AddFixes(lo, factors);
     AddRanges(lo, factors);
@@ -241,20 +258,77 @@ class PoseGraphBackend : public Backend {
   }
 
   void AddOdometry(int lo, FactorGraph* factors) {
+    const bool slow = o_.errors.heading_gm_std_deg > 0;
     for (const Odo& od : odometry_) {
       if (od.from < lo && od.to < lo) continue;
-      factors->Add(NewGeodesic2dCost(od.delta, od.cov.inverse()), nullptr,
-                   {nodes_[od.from].x.data(), nodes_[od.to].x.data()});
+      Node &a = nodes_[od.from], &b = nodes_[od.to];
+      if (!o_.errors.any()) {
+        factors->Add(NewGeodesic2dCost(od.delta, od.cov.inverse()), nullptr,
+                     {a.x.data(), b.x.data()});
+        continue;
+      }
+      std::vector<double*> blocks = {a.x.data(), b.x.data(), nav_.data()};
+      if (slow) blocks.insert(blocks.end(), {&a.g, &b.g});
+      factors->Add(
+          NewNavigationOdometry2dCost(od.delta, od.cov.inverse(),
+                                      NavigationErrorDraw::Basis(a.psi),
+                                      NavigationErrorDraw::Basis(b.psi), slow),
+          nullptr, blocks);
     }
+  }
+
+  // The priors of the navigation errors: N(0, std^2) on the shared block
+  // (entries of std 0 held at 0), and on the slow error g of the first
+  // node N(0, sigma^2), then g_{k+1} - phi g_k ~ N(0, sigma^2 (1 - phi^2)).
+  void AddNavigationErrorPriors(int lo, FactorGraph* factors) {
+    const NavigationErrorOptions& e = o_.errors;
+    const double deg = M_PI / 180;
+    const std::array<double, 6> sigma = {
+        e.heading_bias_std_deg * deg,      e.compass_deviation_std_deg * deg,
+        e.compass_deviation_std_deg * deg, e.compass_deviation_std_deg * deg,
+        e.compass_deviation_std_deg * deg, e.dvl_scale_std};
+    if (!factors->HasBlock(nav_.data())) return;
+    factors->Add(NewNavigationErrorPrior(sigma), nullptr, {nav_.data()});
+    std::vector<int> fixed;
+    for (int i = 0; i < 6; ++i)
+      if (!(sigma[i] > 0)) fixed.push_back(i);
+    if (fixed.size() == 6)
+      factors->SetConstant(nav_.data());
+    else if (!fixed.empty())
+      factors->SetManifold(
+          nav_.data(),
+          factors->Own(std::make_unique<ceres::SubsetManifold>(6, fixed)));
+    if (!(e.heading_gm_std_deg > 0)) return;
+    const double sg = e.heading_gm_std_deg * deg;
+    if (lo == 0) factors->Add(NewScalarPrior(sg), nullptr, {&nodes_[0].g});
+    for (size_t k = std::max(1, lo); k < nodes_.size(); ++k) {
+      const double dt = (nodes_[k].t - nodes_[k - 1].t).seconds();
+      factors->Add(NewGaussMarkovCost(std::exp(-dt / e.heading_gm_tau_s), sg),
+                   nullptr, {&nodes_[k - 1].g, &nodes_[k].g});
+    }
+    for (int k = 0; k < std::min<int>(lo, static_cast<int>(nodes_.size())); ++k)
+      if (factors->HasBlock(&nodes_[k].g)) factors->SetConstant(&nodes_[k].g);
   }
 
   void AddHeadingPriors(int lo, FactorGraph* factors) {
     const double floor = o_.heading_min_std_deg * M_PI / 180;
-    for (size_t k = std::max(1, lo); k < nodes_.size(); ++k)
-      if (nodes_[k].yaw_std > 0)
-        factors->Add(NewHeadingPrior2dCost(nodes_[k].yaw_obs,
-                                           std::max(nodes_[k].yaw_std, floor)),
-                     nullptr, {nodes_[k].x.data()});
+    const bool slow = o_.errors.heading_gm_std_deg > 0;
+    for (size_t k = std::max(1, lo); k < nodes_.size(); ++k) {
+      Node& n = nodes_[k];
+      if (!(n.yaw_std > 0)) continue;
+      const double sigma = std::max(n.yaw_std, floor);
+      if (!o_.errors.any()) {
+        factors->Add(NewHeadingPrior2dCost(n.yaw_obs, sigma), nullptr,
+                     {n.x.data()});
+        continue;
+      }
+      std::vector<double*> blocks = {n.x.data(), nav_.data()};
+      if (slow) blocks.push_back(&n.g);
+      factors->Add(
+          NewNavigationHeading2dCost(
+              n.yaw_obs, sigma, NavigationErrorDraw::Basis(n.yaw_obs), slow),
+          nullptr, blocks);
+    }
   }
 
   void AddLoopClosures(int lo, FactorGraph* factors) {
@@ -384,6 +458,24 @@ class PoseGraphBackend : public Backend {
       c["range_scale"] = range_model_[0];
       c["range_bias_m"] = range_model_[1];
     }
+    ReportNavigationErrors(summary);
+  }
+
+  // The estimated navigation errors (deg; the scale factor as a fraction).
+  void ReportNavigationErrors(BackendSummary* summary) const {
+    const NavigationErrorOptions& e = o_.errors;
+    auto& c = summary->counters;
+    const double deg = 180 / M_PI;
+    if (e.heading_bias_std_deg > 0) c["heading_bias_deg"] = nav_[0] * deg;
+    if (e.compass_deviation_std_deg > 0) {
+      c["compass_deviation_sin_deg"] = nav_[1] * deg;
+      c["compass_deviation_cos_deg"] = nav_[2] * deg;
+      c["compass_deviation_sin2_deg"] = nav_[3] * deg;
+      c["compass_deviation_cos2_deg"] = nav_[4] * deg;
+    }
+    if (e.dvl_scale_std > 0) c["dvl_scale_error"] = nav_[5];
+    if (e.heading_gm_std_deg > 0)
+      c["heading_gm_final_deg"] = nodes_.back().g * deg;
   }
 
   // The shared solver with Ceres' default stopping rules (looser than
@@ -448,6 +540,7 @@ class PoseGraphBackend : public Backend {
   std::map<int64_t, Landmark> landmarks_;
   std::vector<LandmarkObs> landmark_obs_;
   std::array<double, 2> range_model_ = {1.0, 0.0};  // s, c
+  std::array<double, 6> nav_ = {};                  // A, B, C, D, E (rad), s
   Stats stats_;
   long unassociated_ = 0;
   double window_solves_ = 0;
