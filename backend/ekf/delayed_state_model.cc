@@ -59,13 +59,6 @@ Eigen::RowVectorXd DelayedStateLayout::HeadingBasis(double psi) const {
   return h;
 }
 
-double DelayedStateLayout::HeadingError(const Eigen::VectorXd& x,
-                                        double psi) const {
-  if (heading < 0) return 0;
-  const int nh = static_cast<int>(heading_terms.size());
-  return HeadingBasis(psi).dot(x.segment(heading, nh));
-}
-
 void PredictDelayedState(const DelayedStateLayout& L,
                          const DelayedStateStep& step, Eigen::VectorXd* x_ptr,
                          Eigen::MatrixXd* P_ptr) {

@@ -1,5 +1,5 @@
 // The state layout and motion model of `ekf-delayed`, the pose-augmented
-// (delayed-state) EKF of Roman & Singh 2005 §3: [gyro bias (optional),
+// (delayed-state) EKF of Roman & Singh 2005: [gyro bias (optional),
 // navigation errors (optional), keyframe poses..., current pose], each pose
 // [x, y, yaw] with the vehicle's true heading. The navigation errors are
 // those of frontend/navigation_errors.h: the heading sensor reads
@@ -44,9 +44,8 @@ struct DelayedStateLayout {
   // The prior variances of the leading states (the error states' stds
   // squared), size `poses`.
   Eigen::VectorXd PriorVariances() const;
-  // d b(psi) / d(heading-error states), and b(psi) from the state x.
+  // h(psi) = d b(psi) / d(heading-error states).
   Eigen::RowVectorXd HeadingBasis(double psi) const;
-  double HeadingError(const Eigen::VectorXd& x, double psi) const;
 
  private:
   std::vector<double> prior_std_;  // of states 0 .. poses - 1
@@ -62,7 +61,7 @@ struct DelayedStateStep {
 // The prediction of the current pose (the last three states) over one
 // increment, x and P in place in O(n) (only the current block's rows and
 // columns and the Gauss-Markov states change): [x, y] += R(yaw) [dx, dy] /
-// (1 + s), yaw += dyaw - b_gyro dt (Roman & Singh 2005 eq. 5 in form), the
+// (1 + s), yaw += dyaw - b_gyro dt, the
 // Gauss-Markov states decay by exp(-dt / tau) and gain their driving noise,
 // then the heading reading if the step has one (ObserveAbsoluteHeading).
 void PredictDelayedState(const DelayedStateLayout& layout,
@@ -78,14 +77,14 @@ void ObserveAbsoluteHeading(const DelayedStateLayout& layout, int pose,
                             Eigen::MatrixXd* P);
 
 // Clones the current pose as a new keyframe (state augmentation, Roman &
-// Singh 2005 §3): the state becomes [..., keyframes..., clone, current]
+// Singh 2005): the state becomes [..., keyframes..., clone, current]
 // with the clone and the current pose fully correlated (and the clone
 // correlated with every other state as the current pose is), in O(n^2).
 void CloneCurrentPose(Eigen::VectorXd* x, Eigen::MatrixXd* P);
 
 // A loop-closure constraint z = [dx, dy, dyaw], covariance R: the current
 // pose seen from the keyframe pose at index `keyframe`, h = relative pose
-// (Roman & Singh 2005 eq. 8 in form), a Kalman update of the joint state
+// (Roman & Singh 2005), a Kalman update of the joint state
 // gated at NIS `gate` (0: none); the yaws are wrapped afterwards.
 KalmanUpdateResult UpdateWithRelativePose(const DelayedStateLayout& layout,
                                           int keyframe,

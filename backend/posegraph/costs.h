@@ -12,6 +12,9 @@
 //    E = Z^-1 X_i^-1 X_j as in g2o's EDGE_SE3:QUAT (automatic derivatives);
 //  - the DCS kernel (Agarwal et al. 2013) as a Ceres loss, and the one
 //    factory of robust kernels;
+//  - the navigation-error factors (odometry and heading readings through
+//    the shared error block, its prior, Gauss-Markov factors; automatic
+//    derivatives for the first two);
 //  - FactorGraph, the factor list PoseGraphSolver solves.
 // Engine-internal: outside backend/posegraph, use pose_graph_solver.h.
 #ifndef AUVSLAM_BACKEND_POSEGRAPH_COSTS_H_
