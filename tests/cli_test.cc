@@ -237,6 +237,16 @@ TEST(Cli, CompareOverDatasetSeeds) {
         "\"win_fraction\"", "\"median_difference\""})
     EXPECT_NE(summary.find(key), std::string::npos) << key;
   EXPECT_NE(r.out.find("3 realisations"), std::string::npos) << r.out;
+  // A single realisation is a scenario comparison too (with multibeam:
+  // its constraints go to constraints/dataset-3.csv).
+  std::ofstream(dir / "mb.yaml") << "mission: {duration_s: 60}\n";
+  r = RunCli("compare --scenario bathy-survey --dataset-seeds 3 --config " +
+             (dir / "mb.yaml").string() + " --config " + run +
+             " --dataset-cache " + (dir / "cache").string() +
+             " --backends dr --out " + (dir / "one").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(fs::exists(dir / "one" / "runs" / "dr" / "dataset-3" / "seed-5" /
+                         "metrics.json"));
   // Bad input: nothing written, exit 2, the option named.
   const fs::path bad = dir / "bad";
   for (const std::string& args :

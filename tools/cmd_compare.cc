@@ -167,7 +167,10 @@ Status PrepareAllConstraints(const CompareRequest& req, const RunConfig& rc,
                              std::vector<Realisation>* data,
                              nlohmann::json* json) {
   std::error_code ec;
-  if (data->size() > 1) fs::create_directories(staging / "constraints", ec);
+  // Realisations of a scenario (labelled, even a single one) write
+  // constraints/dataset-D.csv; a single dataset constraints.csv.
+  if (!data->empty() && !data->front().label.empty())
+    fs::create_directories(staging / "constraints", ec);
   std::vector<LoopClosureSummary> sums(data->size());
   std::vector<ConstraintScore> scores(data->size());
   std::vector<Status> status(data->size());
