@@ -90,7 +90,9 @@ bool ResumeStaging(const fs::path& staging, const std::string& id) {
   std::vector<fs::path> stale;
   for (auto it = fs::recursive_directory_iterator(staging, ec);
        it != fs::recursive_directory_iterator(); it.increment(ec))
-    if (it->path().filename().string().find(".writing-") != std::string::npos)
+    if (const std::string name = it->path().filename().string();
+        name.find(".writing-") != std::string::npos ||
+        (name.size() > 8 && name.compare(name.size() - 8, 8, ".partial") == 0))
       stale.push_back(it->path()), it.disable_recursion_pending();
   for (const fs::path& p : stale) fs::remove_all(p, ec);
   return true;

@@ -30,7 +30,8 @@ int ExecuteRun(const PlannedRun& run);
 // failure or an interruption (StagedOutput::BeginResumable). With `id`
 // (the fingerprint of everything the runs depend on) equal to the one
 // recorded in `staging`, keeps its complete runs and removes the staging
-// of runs cut short, and returns true; otherwise empties it, records `id`
+// of runs cut short and the partial outputs of runs stopped by the memory
+// budget (they run again), and returns true; otherwise empties it, records `id`
 // and returns false.
 bool ResumeStaging(const std::filesystem::path& staging, const std::string& id);
 // The runs of `runs` without metrics.json yet (a run directory appears only

@@ -260,10 +260,15 @@ json ReportData(const RunOutcome& out) {
 namespace {
 
 // "seed-K" directories hold runs; "dataset-D" directories hold the runs on
-// realisation D.
+// realisation D. A run stopped early ("seed-K.partial") does not count.
 bool IsRunDir(const fs::path& p) {
   std::error_code ec;
-  return fs::is_directory(p, ec) && fs::exists(p / "metrics.json", ec);
+  const std::string name = p.filename().string();
+  const std::string partial = ".partial";
+  return fs::is_directory(p, ec) && fs::exists(p / "metrics.json", ec) &&
+         !(name.size() > partial.size() &&
+           name.compare(name.size() - partial.size(), partial.size(),
+                        partial) == 0);
 }
 
 // Realisations in numeric order when both are numbers, else by text.

@@ -204,6 +204,9 @@ TEST(Summary, ReadRunsReadsBothLayouts) {
   fs::remove_all(root);
   WriteMetrics(root / "flat/dr/seed-1", {{"seed", 1}, {"ate_rmse_m", 1.0}});
   WriteMetrics(root / "flat/dr/seed-2", {{"seed", 2}, {"ate_rmse_m", 1.1}});
+  // A run stopped by its memory budget is not a run.
+  WriteMetrics(root / "flat/dr/seed-3.partial",
+               {{"seed", 3}, {"ate_rmse_m", 9.0}, {"partial", true}});
   std::vector<RunRecord> runs;
   ASSERT_TRUE(ReadRuns((root / "flat").string(), &runs).ok());
   ASSERT_EQ(runs.size(), 2u);
