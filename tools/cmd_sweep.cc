@@ -89,7 +89,9 @@ int RunSweep(const SweepRequest& req) {
   if (!req.slurm_dir.empty()) {
     if (s = PrepareSweep(plan, req.out, &runs); !s.ok())
       return ReportStatus("sweep", s);
-    if (s = EmitSlurm(plan, req.out, req.slurm_dir, SelfPath()); !s.ok())
+    if (s = EmitSlurm(plan, req.out, req.slurm_dir, SelfPath(),
+                      req.max_memory_mb);
+        !s.ok())
       return ReportStatus("sweep", s);
     std::cout << plan.tasks() << " array tasks (" << plan.points()
               << " points x " << plan.backends.size() << " backends x "

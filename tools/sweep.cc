@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "datasets/dataset.h"
+#include "datasets/number_format.h"
 #include "tools/dataset_cache.h"
 #include "tools/report.h"
 #include "tools/run_config.h"
@@ -525,7 +526,8 @@ Status MergeSweep(const SweepPlan& plan, const std::string& out_dir) {
 }
 
 Status EmitSlurm(const SweepPlan& plan, const std::string& out_dir,
-                 const std::string& slurm_dir, const std::string& binary) {
+                 const std::string& slurm_dir, const std::string& binary,
+                 double max_memory_mb) {
   std::error_code ec;
   fs::create_directories(slurm_dir, ec);
   if (ec)
@@ -543,7 +545,10 @@ Status EmitSlurm(const SweepPlan& plan, const std::string& out_dir,
       "/task-%a.log\n"
       "set -euo pipefail\nexec '" +
       binary + "' sweep --plan '" + plan.plan_path + "' --out '" + out +
-      "' --task \"$SLURM_ARRAY_TASK_ID\"\n";
+      "' --task \"$SLURM_ARRAY_TASK_ID\"" +
+      (max_memory_mb > 0 ? " --max-memory-mb " + FormatDouble(max_memory_mb)
+                         : std::string()) +
+      "\n";
   const std::string merge = head +
                             "#SBATCH --job-name=auvslam-merge\n#SBATCH "
                             "--ntasks=1\n#SBATCH --output=" +

@@ -78,11 +78,12 @@ Status PrepareSweep(const SweepPlan& plan, const std::string& out_dir,
 // OUT/summary.csv and OUT/report.html.
 Status MergeSweep(const SweepPlan& plan, const std::string& out_dir);
 
-// Writes DIR/array.sbatch (one array task per run), DIR/merge.sbatch and
-// DIR/submit.sh (submits both, the merge depending on the array).
+// Writes DIR/array.sbatch (one array task per run, each with the memory
+// budget `max_memory_mb` when > 0), DIR/merge.sbatch and DIR/submit.sh
+// (submits both, the merge depending on the array).
 Status EmitSlurm(const SweepPlan& plan, const std::string& out_dir,
                  const std::string& slurm_dir,
-                 const std::string& auvslam_binary);
+                 const std::string& auvslam_binary, double max_memory_mb = 0);
 
 }  // namespace auvslam
 

@@ -87,7 +87,8 @@ seeds: [1, 2]
 parameters:
   backends.rbpf-grid.particles: [5, 10]
 PLAN
-"$AUVSLAM" sweep --plan "$T/plan.yaml" --out "$T/slurm-out" --emit-slurm "$T/slurm"
+"$AUVSLAM" sweep --plan "$T/plan.yaml" --out "$T/slurm-out" --emit-slurm "$T/slurm" --max-memory-mb 4000
+grep -q -- '--max-memory-mb 4000' "$T/slurm/array.sbatch" || { echo "FAIL: the array task has no memory budget"; exit 1; }
 bash "$T/slurm/submit.sh" | tee "$T/submit.txt"
 for i in $(seq 1 300); do
   if [ -z "$(squeue -h 2>/dev/null)" ]; then break; fi
