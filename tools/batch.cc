@@ -9,6 +9,7 @@
 
 #include "tools/dataset_cache.h"
 #include "tools/progress.h"
+#include "tools/staged_output.h"
 
 namespace auvslam {
 
@@ -90,9 +91,8 @@ bool ResumeStaging(const fs::path& staging, const std::string& id) {
   std::vector<fs::path> stale;
   for (auto it = fs::recursive_directory_iterator(staging, ec);
        it != fs::recursive_directory_iterator(); it.increment(ec))
-    if (const std::string name = it->path().filename().string();
-        name.find(".writing-") != std::string::npos ||
-        (name.size() > 8 && name.compare(name.size() - 8, 8, ".partial") == 0))
+    if (IsStagingName(it->path().filename().string()) ||
+        IsPartialOutputDir(it->path()))
       stale.push_back(it->path()), it.disable_recursion_pending();
   for (const fs::path& p : stale) fs::remove_all(p, ec);
   return true;

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "filters/kalman.h"
+#include "tools/staged_output.h"
 #include "tools/stats.h"
 #include "tools/svg.h"
 
@@ -263,12 +264,8 @@ namespace {
 // realisation D. A run stopped early ("seed-K.partial") does not count.
 bool IsRunDir(const fs::path& p) {
   std::error_code ec;
-  const std::string name = p.filename().string();
-  const std::string partial = ".partial";
   return fs::is_directory(p, ec) && fs::exists(p / "metrics.json", ec) &&
-         !(name.size() > partial.size() &&
-           name.compare(name.size() - partial.size(), partial.size(),
-                        partial) == 0);
+         !IsPartialOutputDir(p);
 }
 
 // Realisations in numeric order when both are numbers, else by text.

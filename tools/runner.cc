@@ -333,9 +333,7 @@ Status RunToDirectory(const RunRequest& req, const std::string& out_dir,
                       RunOutcome* out) {
   if (Status s = RunBackend(req, out); !s.ok()) return s;
   if (out->stopped.empty()) return WriteRunOutputs(out_dir, *out);
-  std::string dir = out_dir;
-  while (!dir.empty() && dir.back() == '/') dir.pop_back();
-  dir += ".partial";
+  const std::string dir = PartialOutputDir(out_dir);
   if (Status s = WriteRunOutputs(dir, *out); !s.ok()) return s;
   return Status::RunFailed(req.backend + " stopped early (" + out->stopped +
                            "); partial outputs in " + dir);

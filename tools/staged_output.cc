@@ -4,6 +4,26 @@
 
 namespace auvslam {
 namespace fs = std::filesystem;
+namespace {
+constexpr char kPartial[] = ".partial";
+constexpr char kWriting[] = ".writing-";
+}  // namespace
+
+std::string PartialOutputDir(const std::string& out_dir) {
+  std::string dir = out_dir;
+  while (!dir.empty() && dir.back() == '/') dir.pop_back();
+  return dir + kPartial;
+}
+
+bool IsPartialOutputDir(const fs::path& dir) {
+  const std::string name = dir.filename().string();
+  const size_t n = sizeof(kPartial) - 1;
+  return name.size() > n && name.compare(name.size() - n, n, kPartial) == 0;
+}
+
+bool IsStagingName(const std::string& name) {
+  return name.find(kWriting) != std::string::npos;
+}
 
 Status StagedOutput::Begin(const std::string& out_dir,
                            const std::string& marker, const std::string& kind,
@@ -34,7 +54,7 @@ Status StagedOutput::Start(const std::string& out_dir,
   o->staging_ =
       target.parent_path() /
       ("." + target.filename().string() +
-       (resumable ? ".partial" : ".writing-" + std::to_string(::getpid())));
+       (resumable ? kPartial : kWriting + std::to_string(::getpid())));
   if (!resumable) fs::remove_all(o->staging_, ec);
   fs::create_directories(o->staging_, ec);
   if (ec)

@@ -47,6 +47,15 @@ class StagedOutput {
   bool committed_ = false, resumable_ = false;
 };
 
+// Where a run stopped early (its memory budget) writes its outputs
+// instead of `out_dir`: OUT_DIR.partial; and whether `dir` is such a
+// directory (it holds no complete run).
+std::string PartialOutputDir(const std::string& out_dir);
+bool IsPartialOutputDir(const std::filesystem::path& dir);
+// Whether `name` is the staging directory of a non-resumable StagedOutput
+// (left behind only by a process that was killed).
+bool IsStagingName(const std::string& name);
+
 }  // namespace auvslam
 
 #endif  // AUVSLAM_TOOLS_STAGED_OUTPUT_H_
