@@ -14,6 +14,29 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# AUVSLAM_SANITIZE: every target built and linked with AddressSanitizer and
+# UndefinedBehaviorSanitizer (scripts/sanitize.sh runs the test suite so).
+# UB findings abort, so a test that triggers one fails.
+option(AUVSLAM_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+# AUVSLAM_FUZZ: libFuzzer targets in tests/fuzz (clang only). Without it the
+# same targets are built with a replay driver that runs their corpora as
+# ordinary tests.
+option(AUVSLAM_FUZZ "Build the fuzz targets with libFuzzer (clang)" OFF)
+if(AUVSLAM_SANITIZE)
+  set(AUVSLAM_SANITIZER_FLAGS
+      -fsanitize=address,undefined -fno-sanitize-recover=all
+      -fno-omit-frame-pointer)
+  add_compile_options(${AUVSLAM_SANITIZER_FLAGS})
+  add_link_options(${AUVSLAM_SANITIZER_FLAGS})
+endif()
+if(AUVSLAM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "AUVSLAM_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++-14)")
+  endif()
+  # Coverage instrumentation for every library the fuzz targets link.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Ceres 2.1 REQUIRED COMPONENTS SuiteSparse)
 find_package(yaml-cpp REQUIRED)
@@ -38,4 +61,5 @@ add_subdirectory(backend)
 add_subdirectory(tools)
 if(BUILD_TESTING)
   add_subdirectory(tests)
+  add_subdirectory(tests/fuzz)
 endif()

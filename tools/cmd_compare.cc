@@ -297,7 +297,9 @@ Status WriteSummaries(const std::string& title, const std::string& source,
 // The table on stdout.
 void PrintSummaryTable(const nlohmann::json& summary) {
   std::cout << "backend            ATE[m]  registration[m]   runtime[s]\n";
-  for (const auto& [b, m] : summary.items()) {
+  for (const auto& item : summary.items()) {
+    const std::string& b = item.key();
+    const nlohmann::json& m = item.value();
     auto v = [&](const char* k, const char* fmt) {
       if (!m.contains(k)) return std::string("-");
       char buf[32];

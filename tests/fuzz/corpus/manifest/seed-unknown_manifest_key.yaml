@@ -1,0 +1,24 @@
+format: auvslam-dataset
+format_version: 1
+name: bad-unknown_manifest_key
+frames:
+  world: ned
+units:
+  length: m
+  angle: rad
+  time: s
+streams:
+  groundtruth:
+    file: groundtruth.tum
+  depth:
+    file: depth.csv
+  dvl:
+    file: dvl.csv
+    rate_hz: 5
+  lbl:
+    file: lbl.csv
+  multibeam:
+    file: multibeam.bin
+beacons:
+  - id: 1
+    position_m: [0, 0, 30]

@@ -1,0 +1,25 @@
+format: auvslam-dataset
+format_version: 1
+name: bad-unknown_stream
+frames:
+  world: ned
+units:
+  length: m
+  angle: rad
+  time: s
+streams:
+  groundtruth:
+    file: groundtruth.tum
+  depth:
+    file: depth.csv
+  dvl:
+    file: dvl.csv
+  lbl:
+    file: lbl.csv
+  multibeam:
+    file: multibeam.bin
+  sidescan:
+    file: sidescan.bin
+beacons:
+  - id: 1
+    position_m: [0, 0, 30]

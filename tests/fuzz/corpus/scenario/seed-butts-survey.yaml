@@ -1,0 +1,97 @@
+# Default parameters of the 'butts-survey' scenario of auvslam simulate: every key with
+# its default (units in the key names; meanings in datasets/sim/simulator.h;
+# the experiment it follows: Barkby et al. 2012 §4.1, the Butts Reef pockmarks).
+# Regenerate: build/auvslam simulate --scenario butts-survey --print-config
+seed: 1
+altitude_m: 20
+depth_smoothing_m: 15
+roll_amplitude_deg: 1
+roll_period_s: 12
+mission:
+  lines: 5
+  line_length_m: 200
+  line_spacing_m: 40
+  cross_lines: 5
+  turn_radius_m: 8
+  speed_mps: 0.5
+  duration_s: 0
+  passes: 1
+terrain:
+  source: "topobathy"
+  mean_depth_m: 80
+  relief_m: 4
+  cell_m: 1
+  margin_m: 60
+  fractal_amplitude_m: 0.3
+  fractal_wavelength_m: 16
+  fractal_octaves: 3
+  pockmarks: 6
+  pockmark_diameter_m: 30
+  pockmark_depth_m: 3
+sensors:
+  groundtruth_rate_hz: 10
+  dvl:
+    rate_hz: 5
+    std_fraction: 0.003
+    std_floor_mps: 0.002
+    bias_mps: [0, 0, 0]
+    gm_std_mps: 0
+    gm_tau_s: 300
+    max_range_m: 200
+    dropout_prob: 0
+    scale_factor: 0
+    scale_factor_std: 0
+    misalignment_rpy_deg: [0, 0, 0]
+    misalignment_std_deg: 0
+    time_offset_s: 0
+  attitude:
+    rate_std_degps: 0.02
+    rate_hz: 20
+    heading_std_deg: 0.05
+    roll_pitch_std_deg: 0.05
+    heading_bias_deg: 0
+    heading_gm_std_deg: 0
+    heading_gm_tau_s: 300
+    gyro_bias_std_degph: 0
+    heading_bias_std_deg: 0
+    deviation_a_deg: 0
+    deviation_b_deg: 0
+    deviation_c_deg: 0
+    deviation_d_deg: 0
+    deviation_e_deg: 0
+    deviation_std_deg: 0
+    time_offset_s: 0
+  depth:
+    rate_hz: 1
+    std_m: 0.05
+    bias_m: 0
+    bias_std_m: 0
+  multibeam:
+    enabled: true
+    rate_hz: 2
+    beams: 120
+    fan_deg: 120
+    range_std_fraction: 0.015
+    dropout_prob: 0.02
+    outlier_prob: 0.002
+    max_range_m: 200
+    trim_swath: false
+    swath_overlap_m: 11.5
+    sound_speed_error: 0
+    sound_speed_error_std: 0
+  fixes:
+    usbl: true
+    usbl_rate_hz: 0.1
+    usbl_std_fraction: 0.01
+    usbl_ship_at_centre: true
+    usbl_ship_m: [0, 0, 0]
+    lbl: false
+    lbl_rate_hz: 0.1
+    lbl_std_m: 0.5
+    lbl_beacons_m: []
+    gps_initial_fix: true
+    gps_std_m: 2
+    usbl_outlier_prob: 0.02
+    usbl_outlier_std_m: 5
+    lbl_multipath_prob: 0
+    lbl_multipath_max_m: 0

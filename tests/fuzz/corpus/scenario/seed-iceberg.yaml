@@ -1,0 +1,96 @@
+# Default parameters of the 'iceberg' scenario of auvslam simulate: every key with
+# its default (units in the key names; meanings in datasets/sim/simulator.h).
+# Regenerate: build/auvslam simulate --scenario iceberg --print-config
+seed: 1
+auv_depth_m: 70
+ice_initial_velocity: [0.12, -0.05, 2e-04]
+ice_time_constant_s: [1800, 1800, 1800]
+ice_noise_std: [2e-04, 2e-04, 2e-07]
+mission:
+  lines: 4
+  line_length_m: 160
+  line_spacing_m: 40
+  cross_lines: 1
+  turn_radius_m: 10
+  speed_mps: 1.5
+  duration_s: 0
+  passes: 1
+keel:
+  source: "volcano"
+  mean_depth_m: 35
+  relief_m: 30
+  cell_m: 1
+  margin_m: 30
+  fractal_amplitude_m: 0.3
+  fractal_wavelength_m: 16
+  fractal_octaves: 3
+  pockmarks: 0
+  pockmark_diameter_m: 30
+  pockmark_depth_m: 3
+sensors:
+  groundtruth_rate_hz: 10
+  dvl:
+    rate_hz: 5
+    std_fraction: 0.003
+    std_floor_mps: 0.002
+    bias_mps: [0, 0, 0]
+    gm_std_mps: 0
+    gm_tau_s: 300
+    max_range_m: 100
+    dropout_prob: 0
+    scale_factor: 0
+    scale_factor_std: 0
+    misalignment_rpy_deg: [0, 0, 0]
+    misalignment_std_deg: 0
+    time_offset_s: 0
+  attitude:
+    rate_std_degps: 0.02
+    rate_hz: 20
+    heading_std_deg: 0.05
+    roll_pitch_std_deg: 0.05
+    heading_bias_deg: 0
+    heading_gm_std_deg: 0
+    heading_gm_tau_s: 300
+    gyro_bias_std_degph: 0
+    heading_bias_std_deg: 0
+    deviation_a_deg: 0
+    deviation_b_deg: 0
+    deviation_c_deg: 0
+    deviation_d_deg: 0
+    deviation_e_deg: 0
+    deviation_std_deg: 0
+    time_offset_s: 0
+  depth:
+    rate_hz: 1
+    std_m: 0.05
+    bias_m: 0
+    bias_std_m: 0
+  multibeam:
+    enabled: true
+    rate_hz: 2
+    beams: 128
+    fan_deg: 120
+    range_std_fraction: 0.01
+    dropout_prob: 0.02
+    outlier_prob: 0.002
+    max_range_m: 200
+    trim_swath: false
+    swath_overlap_m: 11.5
+    sound_speed_error: 0
+    sound_speed_error_std: 0
+  fixes:
+    usbl: false
+    usbl_rate_hz: 0.2
+    usbl_std_fraction: 0.01
+    usbl_ship_at_centre: true
+    usbl_ship_m: [0, 0, 0]
+    lbl: false
+    lbl_rate_hz: 0.1
+    lbl_std_m: 0.5
+    lbl_beacons_m: []
+    gps_initial_fix: true
+    gps_std_m: 2
+    usbl_outlier_prob: 0
+    usbl_outlier_std_m: 0
+    lbl_multipath_prob: 0
+    lbl_multipath_max_m: 0

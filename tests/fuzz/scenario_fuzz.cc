@@ -1,0 +1,28 @@
+// Fuzz target: simulator scenario configs (`simulate --config`,
+// DescribeScenario). The first byte picks the scenario. An accepted
+// config's effective options, given back as a config, describe the same
+// options.
+#include "datasets/sim/simulator.h"
+#include "tests/fuzz/fuzz_input.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  using namespace auvslam;
+  const auto& names = ScenarioNames();
+  int pick = 0;
+  if (!fuzz::SplitSelector(&data, &size, static_cast<int>(names.size()), &pick))
+    return 0;
+  const std::string dir = fuzz::FreshDir("scenario");
+  const std::string path = fuzz::WriteInput(dir, "scenario.yaml", data, size);
+  std::string yaml;
+  const Status s = DescribeScenario(names[pick], path, &yaml);
+  fuzz::RequireNamesFile(s, path);
+  if (!s.ok()) return 0;
+  const std::string again = fuzz::WriteInput(
+      dir, "effective.yaml", reinterpret_cast<const uint8_t*>(yaml.data()),
+      yaml.size());
+  std::string yaml2;
+  const Status s2 = DescribeScenario(names[pick], again, &yaml2);
+  fuzz::Require(s2.ok(), "the effective options are refused: " + s2.message());
+  fuzz::Require(yaml2 == yaml, "the effective options are not a fixed point");
+  return 0;
+}
