@@ -420,9 +420,10 @@ void DpGridMap::Settle() {
            &j0);
     CellOf(pl.cloud_mean.x() + hi.x() + r, pl.cloud_mean.y() + hi.y() + r, &i1,
            &j1);
-    i0 = std::max(i0, ti0_ << kTileBits), j0 = std::max(j0, tj0_ << kTileBits);
-    i1 = std::min(i1, ((ti0_ + ntx_) << kTileBits) - 1),
-    j1 = std::min(j1, ((tj0_ + nty_) << kTileBits) - 1);
+    // Tile origins times kTile, not shifted: they can be negative.
+    i0 = std::max(i0, ti0_ * kTile), j0 = std::max(j0, tj0_ * kTile);
+    i1 = std::min(i1, (ti0_ + ntx_) * kTile - 1),
+    j1 = std::min(j1, (tj0_ + nty_) * kTile - 1);
     for (int j = j0; j <= j1; ++j)
       for (int i = i0; i <= i1; ++i) {
         Tile* t = tiles_[static_cast<size_t>((j >> kTileBits) - tj0_) * ntx_ +
@@ -507,8 +508,8 @@ GridMap DpGridMap::Render(const AncestryTree& tree,
       const Tile& t = *tiles_[static_cast<size_t>(tj) * ntx_ + ti];
       for (int k = 0; k < kTile * kTile; ++k) {
         if (t.cells[k].empty()) continue;
-        const int i = ((ti + ti0_) << kTileBits) + (k & (kTile - 1)),
-                  j = ((tj + tj0_) << kTileBits) + (k >> kTileBits);
+        const int i = (ti + ti0_) * kTile + (k & (kTile - 1)),
+                  j = (tj + tj0_) * kTile + (k >> kTileBits);
         i0 = std::min(i0, i), i1 = std::max(i1, i), j0 = std::min(j0, j),
         j1 = std::max(j1, j);
       }
