@@ -34,6 +34,7 @@ if(BUILD_TESTING)
   auvslam_test(esri_grid_test auvslam_datasets)
   auvslam_test(yaml_config_test auvslam_datasets)
   auvslam_test(parallel_test auvslam_datasets)
+  auvslam_test(planar_pose_test auvslam_datasets)
   add_subdirectory(sim)
 endif()
 

@@ -4,7 +4,8 @@
 // - A 6-DoF pose error or covariance (StampedPose::covariance, loop-closure
 //   constraints, CONTRACTS.md): [x y z roll pitch yaw].
 // - A planar filter state (PlanarPoseEkf, the EKF backends' poses, the
-//   composed dead reckoning): [x y z yaw].
+//   composed dead reckoning): [x y z yaw]; the same pose by name is
+//   PlanarPose (datasets/planar_pose.h).
 // - A dead-reckoning increment (PlanarIncrement::covariance, the u of
 //   ComposePlanarPose): [dx dy dz dyaw], the planar state's order.
 #ifndef AUVSLAM_DATASETS_POSE_LAYOUT_H_

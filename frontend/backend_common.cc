@@ -20,8 +20,8 @@ StampedPose PlanarTrajectoryPose(Time t, const Eigen::Vector3d& xyz,
 
 StampedPose PlanarTrajectoryPose(Time t, const PlanarPoseEkf& f,
                                  const Eigen::Vector2d& rp) {
-  const Eigen::Vector4d x = f.pose();
-  return PlanarTrajectoryPose(t, x.head<3>(), rp(0), rp(1), x(3),
+  const PlanarPose x = f.pose();
+  return PlanarTrajectoryPose(t, x.xyz_m(), rp(0), rp(1), x.yaw_rad,
                               f.covariance(), kPose6XyzYaw);
 }
 

@@ -69,8 +69,7 @@ OdometryIncrement NavigationDeadReckoner::Cut(Time t) {
 }
 
 void OdometryDeadReckoner::Start(const StartPose& start) {
-  pose_ = Eigen::Vector4d(start.position_m.x(), start.position_m.y(),
-                          start.position_m.z(), start.rpy_rad(2));
+  pose_ = start.Planar();
   from_ = last_ = start.t;
 }
 
@@ -115,8 +114,8 @@ void OdometryDeadReckoner::Compose(const SE2& motion, const Eigen::Matrix3d& Q3,
     for (int j = 0; j < 3; ++j) Q(se2[i], se2[j]) = Q3(i, j);
   Eigen::Vector4d pose_new, inc_new;
   Eigen::Matrix4d Jp, Ju;
-  ComposePlanarPose(pose_, u, &pose_new, &Jp, &Ju);
-  pose_ = pose_new;
+  ComposePlanarPose(pose_.ToVector(), u, &pose_new, &Jp, &Ju);
+  pose_ = PlanarPose::FromVector(pose_new);
   // Increment since the last cut: inc (+) u, inc taken as a pose in the
   // frame of the cut (the increment's order is the pose's).
   ComposePlanarPose(inc_, u, &inc_new, &Jp, &Ju);
@@ -136,8 +135,8 @@ OdometryIncrement OdometryDeadReckoner::EndIncrement() {
           inc_(IncrementLayout::kDyaw));
   out.increment.dz_m = inc_(IncrementLayout::kDz);
   out.increment.covariance = inc_cov_;
-  out.rpy_rad = Eigen::Vector3d(0, 0, pose_(3));
-  out.depth_m = pose_(2);
+  out.rpy_rad = Eigen::Vector3d(0, 0, pose_.yaw_rad);
+  out.depth_m = pose_.z_m;
   inc_.setZero();
   inc_cov_.setZero();
   from_ = last_;

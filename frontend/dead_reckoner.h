@@ -16,6 +16,7 @@
 #include <memory>
 
 #include "datasets/dataset.h"
+#include "datasets/planar_pose.h"
 #include "frontend/frontend.h"
 #include "frontend/nav_filter.h"
 
@@ -87,7 +88,7 @@ class OdometryDeadReckoner : public DeadReckoner {
   // The pending increment [from_, last_], then a new one from last_.
   OdometryIncrement EndIncrement();
 
-  Eigen::Vector4d pose_ = Eigen::Vector4d::Zero();  // [x, y, z, yaw]
+  PlanarPose pose_;
   // The increment since the last cut, [dx, dy, dz, dyaw], and its
   // covariance.
   Eigen::Vector4d inc_ = Eigen::Vector4d::Zero();

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "datasets/dataset.h"
+#include "datasets/planar_pose.h"
 #include "datasets/se3.h"
 #include "frontend/nav_filter.h"
 #include "frontend/pose_filter.h"
@@ -87,6 +88,10 @@ struct StartPose {
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();
   std::string source;  // "groundtruth" | "fix" | "origin"
+  // The start's x, y, z and yaw.
+  PlanarPose Planar() const {
+    return {position_m.x(), position_m.y(), position_m.z(), rpy_rad(2)};
+  }
 };
 Status FindStartPose(const Dataset& dataset, StartPose* start);
 

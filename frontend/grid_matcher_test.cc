@@ -372,22 +372,22 @@ TEST(Icp, RecoversAKnownSubmapOffset) {
   for (double x = 0; x < 40; x += 0.5)
     for (double y = 0; y < 30; y += 0.5)
       target.emplace_back(x, y, seabed(x, y) + rng.Gaussian(0, 0.02));
-  const Eigen::Vector4d truth(1.2, -0.8, 0.3, 0.05);  // maps source into target
-  const double c = std::cos(truth(3)), s = std::sin(truth(3));
+  const PlanarPose truth{1.2, -0.8, 0.3, 0.05};  // maps source into target
+  const double c = std::cos(truth.yaw_rad), s = std::sin(truth.yaw_rad);
   for (double x = 8; x < 32; x += 0.6)
     for (double y = 6; y < 24; y += 0.6) {
       const Eigen::Vector3d q(
           x, y, seabed(x, y) + rng.Gaussian(0, 0.02));  // in the target frame
       // p = T^-1 q
-      const double dx = q.x() - truth(0), dy = q.y() - truth(1);
-      source.emplace_back(c * dx + s * dy, -s * dx + c * dy, q.z() - truth(2));
+      const double dx = q.x() - truth.x_m, dy = q.y() - truth.y_m;
+      source.emplace_back(c * dx + s * dy, -s * dx + c * dy, q.z() - truth.z_m);
     }
   const IcpResult r =
-      PointToPlaneIcp(source, target, Eigen::Vector4d::Zero(), IcpOptions{});
+      PointToPlaneIcp(source, target, PlanarPose(), IcpOptions{});
   ASSERT_TRUE(r.converged);
-  EXPECT_LT((r.delta.head<3>() - truth.head<3>()).norm(), 0.05)
-      << r.delta.transpose();
-  EXPECT_NEAR(r.delta(3), truth(3), 0.005);
+  EXPECT_LT((r.delta.xyz_m() - truth.xyz_m()).norm(), 0.05)
+      << r.delta.ToVector().transpose();
+  EXPECT_NEAR(r.delta.yaw_rad, truth.yaw_rad, 0.005);
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(r.covariance)
                 .eigenvalues()
                 .minCoeff(),

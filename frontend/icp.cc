@@ -10,7 +10,7 @@ namespace auvslam {
 
 IcpResult PointToPlaneIcp(const std::vector<Eigen::Vector3d>& src,
                           const std::vector<Eigen::Vector3d>& tgt,
-                          const Eigen::Vector4d& initial, const IcpOptions& o) {
+                          const PlanarPose& initial, const IcpOptions& o) {
   IcpResult res;
   res.delta = initial;
   if (src.empty() || tgt.size() < static_cast<size_t>(o.normal_neighbours))
@@ -30,20 +30,23 @@ IcpResult PointToPlaneIcp(const std::vector<Eigen::Vector3d>& src,
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
     normals[k] = es.eigenvectors().col(0);  // smallest eigenvalue
   }
+  // T as [x, y, z, yaw] (PlanarState order), updated by Gauss-Newton steps.
+  Eigen::Vector4d x = initial.ToVector();
   Eigen::Matrix4d AtA = Eigen::Matrix4d::Identity();
   double sse = 0;
   int pairs = 0;
   for (res.iterations = 0; res.iterations < o.max_iterations;
        ++res.iterations) {
-    const double c = std::cos(res.delta(3)), s = std::sin(res.delta(3));
+    const double c = std::cos(x(PlanarState::kYaw)),
+                 s = std::sin(x(PlanarState::kYaw));
     AtA.setZero();
     Eigen::Vector4d Atb = Eigen::Vector4d::Zero();
     sse = 0;
     pairs = 0;
     for (const auto& p : src) {
-      const Eigen::Vector3d tp(c * p.x() - s * p.y() + res.delta(0),
-                               s * p.x() + c * p.y() + res.delta(1),
-                               p.z() + res.delta(2));
+      const Eigen::Vector3d tp(c * p.x() - s * p.y() + x(PlanarState::kX),
+                               s * p.x() + c * p.y() + x(PlanarState::kY),
+                               p.z() + x(PlanarState::kZ));
       tree.Knn(tp, 1, &idx, &d2);
       if (idx.empty() ||
           d2[0] > o.max_correspondence_m * o.max_correspondence_m)
@@ -62,16 +65,20 @@ IcpResult PointToPlaneIcp(const std::vector<Eigen::Vector3d>& src,
       sse += r * r;
       ++pairs;
     }
-    if (pairs < 4) return res;
+    if (pairs < 4) {
+      res.delta = PlanarPose::FromVector(x);
+      return res;
+    }
     const Eigen::Vector4d step = AtA.ldlt().solve(Atb);
-    res.delta += step;
+    x += step;
     if (step.head<3>().norm() < o.convergence_m &&
-        std::abs(step(3)) < o.convergence_m / 10) {
+        std::abs(step(PlanarState::kYaw)) < o.convergence_m / 10) {
       res.converged = true;
       ++res.iterations;
       break;
     }
   }
+  res.delta = PlanarPose::FromVector(x);
   res.overlap = static_cast<double>(pairs) / src.size();
   res.rmse_m = pairs ? std::sqrt(sse / pairs) : 0;
   const double sigma2 = pairs > 4 ? sse / (pairs - 4) : 1.0;

@@ -8,6 +8,8 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "datasets/planar_pose.h"
+
 namespace auvslam {
 
 struct IcpOptions {
@@ -21,8 +23,7 @@ struct IcpOptions {
 
 struct IcpResult {
   bool converged = false;
-  Eigen::Vector4d delta =
-      Eigen::Vector4d::Zero();  // x, y, z, yaw applied to the source
+  PlanarPose delta;  // T: x, y, z, yaw applied to the source
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Identity();
   double rmse_m = 0;   // point-to-plane residual
   double overlap = 0;  // fraction of source points paired
@@ -33,8 +34,7 @@ struct IcpResult {
 // `initial`; T maps source points into the target frame.
 IcpResult PointToPlaneIcp(const std::vector<Eigen::Vector3d>& source,
                           const std::vector<Eigen::Vector3d>& target,
-                          const Eigen::Vector4d& initial,
-                          const IcpOptions& options);
+                          const PlanarPose& initial, const IcpOptions& options);
 
 }  // namespace auvslam
 

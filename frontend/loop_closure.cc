@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 
+#include "datasets/planar_pose.h"
 #include "datasets/pose_layout.h"
 #include "datasets/se3.h"
 #include "filters/kalman.h"
@@ -20,8 +21,8 @@ namespace {
 
 struct ScanAt {
   Time t;
-  Eigen::Vector4d dr;  // x, y, z, yaw
-  Eigen::Matrix4d dr_cov;
+  PlanarPose dr;
+  Eigen::Matrix4d dr_cov;               // over [x, y, z, yaw]
   std::vector<Eigen::Vector2d> points;  // body frame
   double range_resolution_m;            // FLS range bin (0 for laser)
   size_t increments = 0;  // DR increments applied before this scan
@@ -29,8 +30,8 @@ struct ScanAt {
 
 struct Cloud {
   Time t_anchor;
-  Eigen::Vector4d anchor;  // x, y, z, yaw
-  Eigen::Matrix4d anchor_cov;
+  PlanarPose anchor;
+  Eigen::Matrix4d anchor_cov;  // over [x, y, z, yaw]
   std::vector<Eigen::Vector3d>
       points;  // in the anchor frame (rotated by -yaw, shifted)
 };
@@ -41,13 +42,6 @@ struct DeadReckonedSonar {
   std::vector<ScanAt> scans;  // FLS or 2-D range scans
   std::vector<Cloud> clouds;  // multibeam sounding submaps
 };
-
-SE2 Planar(const Eigen::Vector4d& p) { return SE2(p(0), p(1), p(3)); }
-
-Eigen::Vector4d StartState(const StartPose& start) {
-  return Eigen::Vector4d(start.position_m.x(), start.position_m.y(),
-                         start.position_m.z(), start.rpy_rad(2));
-}
 
 // The scan's points: FLS first returns, or 2D range returns, in the body
 // frame, and their range resolution (the FLS range bin; 0 for laser).
@@ -79,22 +73,23 @@ void ExtractPoints(const FrontendEvent& e, std::vector<Eigen::Vector2d>* pts,
 // Adds a ping's soundings, georeferenced on the DR pose x (attitude roll and
 // pitch rp, multibeam mount R_mount), to the cloud in the cloud's anchor
 // frame.
-void AddSoundings(const MultibeamPing& ping, const Eigen::Vector4d& x,
+void AddSoundings(const MultibeamPing& ping, const PlanarPose& x,
                   const Eigen::Vector2d& rp, const Eigen::Matrix3d& R_mount,
                   int beam_stride, Cloud* cl) {
   const Eigen::Matrix3d R =
-      QuaternionFromRollPitchYaw(rp(0), rp(1), x(3)).toRotationMatrix() *
+      QuaternionFromRollPitchYaw(rp(0), rp(1), x.yaw_rad).toRotationMatrix() *
       R_mount;
-  const double ca = std::cos(cl->anchor(3)), sa = std::sin(cl->anchor(3));
+  const PlanarPose& a = cl->anchor;
+  const double ca = std::cos(a.yaw_rad), sa = std::sin(a.yaw_rad);
   for (size_t b = 0; b < ping.beams.size(); b += std::max(1, beam_stride)) {
     const MultibeamBeam& beam = ping.beams[b];
     if (beam.quality <= 0 || beam.range_m <= 0) continue;
     const Eigen::Vector3d d = R * BeamDirection(beam);
     const Eigen::Vector3d w =
-        x.head<3>() + beam.range_m * d;  // sounding, world frame
-    const double dx = w.x() - cl->anchor(0), dy = w.y() - cl->anchor(1);
+        x.xyz_m() + beam.range_m * d;  // sounding, world frame
+    const double dx = w.x() - a.x_m, dy = w.y() - a.y_m;
     cl->points.emplace_back(ca * dx + sa * dy, -sa * dx + ca * dy,
-                            w.z() - cl->anchor(2));
+                            w.z() - a.z_m);
   }
 }
 
@@ -114,7 +109,7 @@ Status DeadReckonSonar(const Dataset& dataset, const FrontendOptions& fo,
                                    mb->mount.rpy_rad(2))
             .toRotationMatrix();
   PlanarPoseEkf dr;
-  dr.Initialize(start.t, StartState(start), Eigen::Matrix4d::Zero());
+  dr.Initialize(start.t, start.Planar(), Eigen::Matrix4d::Zero());
   if (chained)
     dr.AddYawRateBias(o.gyro_bias_std_degph * M_PI / 180 / 3600,
                       o.gyro_bias_tau_s);
@@ -160,8 +155,8 @@ Status DeadReckonSonar(const Dataset& dataset, const FrontendOptions& fo,
 // A submap's anchor: the DR pose of its first measurement.
 struct SubmapAnchor {
   Time t;
-  Eigen::Vector4d pose;  // x, y, z, yaw
-  Eigen::Matrix4d cov;
+  PlanarPose pose;
+  Eigen::Matrix4d cov;    // over [x, y, z, yaw]
   size_t increments = 0;  // DR increments applied before the anchor
   size_t points = 0;      // points in the submap
 };
@@ -175,11 +170,11 @@ struct PairPrior {
 };
 
 // A match of the current submap against an older one: the pose of the
-// current anchor in the older anchor's frame and its DR prior, [x, y, z,
-// yaw], the match's covariance over the same (zero where it does not
-// constrain), and its score.
+// current anchor in the older anchor's frame and its DR prior, the match's
+// covariance over [x, y, z, yaw] (zero where it does not constrain), and
+// its score.
 struct SubmapMatch {
-  Eigen::Vector4d relative, prior;
+  PlanarPose relative, prior;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();
   double score = 0;
 };
@@ -221,7 +216,7 @@ class CloudMatcher : public SubmapMatcher {
   bool Match(size_t i, size_t j, const PairPrior&,
              SubmapMatch* m) const override {
     const Cloud &cur = clouds_[i], &old = clouds_[j];
-    const Eigen::Vector4d prior = RelativeXyzYaw(old.anchor, cur.anchor);
+    const PlanarPose prior = RelativeXyzYaw(old.anchor, cur.anchor);
     const IcpResult r =
         PointToPlaneIcp(cur.points, old.points, prior, IcpOptions());
     if (!r.converged || r.rmse_m > o_.icp_max_rmse_m) return false;
@@ -239,12 +234,11 @@ class CloudMatcher : public SubmapMatcher {
   }
 
  private:
-  static Eigen::Vector4d RelativeXyzYaw(const Eigen::Vector4d& a,
-                                        const Eigen::Vector4d& b) {
-    const double c = std::cos(a(3)), s = std::sin(a(3)), dx = b(0) - a(0),
-                 dy = b(1) - a(1);
-    return Eigen::Vector4d(c * dx + s * dy, -s * dx + c * dy, b(2) - a(2),
-                           WrapAngle(b(3) - a(3)));
+  static PlanarPose RelativeXyzYaw(const PlanarPose& a, const PlanarPose& b) {
+    const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad),
+                 dx = b.x_m - a.x_m, dy = b.y_m - a.y_m;
+    return {c * dx + s * dy, -s * dx + c * dy, b.z_m - a.z_m,
+            WrapAngle(b.yaw_rad - a.yaw_rad)};
   }
 
   std::vector<Cloud> clouds_;
@@ -288,8 +282,8 @@ class ScanSubmapMatcher : public SubmapMatcher {
     req.seed = PairSeed(i, j);
     const ScanMatchResult m = matcher_->Match(map, req);
     if (!m.success || m.score < o_.min_score) return false;
-    out->relative << m.pose.x(), m.pose.y(), 0, m.pose.yaw();
-    out->prior << prior.x(), prior.y(), 0, prior.yaw();
+    out->relative = {m.pose.x(), m.pose.y(), 0, m.pose.yaw()};
+    out->prior = {prior.x(), prior.y(), 0, prior.yaw()};
     const auto& idx = kPlanarXyYaw;
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b)
@@ -313,10 +307,10 @@ class ScanSubmapMatcher : public SubmapMatcher {
   // The submap of scans k .. k + scans_per_submap - 1.
   void AddSubmap(const std::vector<ScanAt>& scans, size_t k) {
     Submap m;
-    m.anchor = Planar(scans[k].dr);
+    m.anchor = scans[k].dr.ToSe2();
     for (size_t q = k; q < std::min(scans.size(), k + o_.scans_per_submap);
          ++q) {
-      const SE2 rel = Between(m.anchor, Planar(scans[q].dr));
+      const SE2 rel = Between(m.anchor, scans[q].dr.ToSe2());
       for (const auto& p : scans[q].points) m.points.push_back(rel * p);
       m.scans.push_back({rel, scans[q].points, scans[q].range_resolution_m});
     }
@@ -375,7 +369,7 @@ class RelativeDeadReckoning {
   void Advance(const std::vector<SubmapAnchor>& anchors, size_t i) {
     if (i > 0) {
       rel_.emplace_back();
-      rel_.back().filter.Initialize(anchors[i - 1].t, Eigen::Vector4d::Zero(),
+      rel_.back().filter.Initialize(anchors[i - 1].t, PlanarPose(),
                                     Eigen::Matrix4d::Zero());
       rel_.back().filter.AddYawRateBias(gyro_std_radps_, gyro_tau_s_);
       rel_.back().next = anchors[i - 1].increments;
@@ -410,11 +404,13 @@ template <int N>
 bool PassesGate(const SubmapMatch& m, const std::array<int, N>& dims,
                 const PairPrior& p, const SubmapAnchor& cur,
                 const SubmapAnchor& old, bool integrated, double gate) {
+  const Eigen::Vector4d relative = m.relative.ToVector(),
+                        prior = m.prior.ToVector();
   Eigen::Matrix<double, N, 1> d;
   Eigen::Matrix<double, N, N> S;
   for (int a = 0; a < N; ++a) {
-    d(a) = m.relative(dims[a]) - m.prior(dims[a]);
-    if (dims[a] == 3) d(a) = WrapAngle(d(a));
+    d(a) = relative(dims[a]) - prior(dims[a]);
+    if (dims[a] == PlanarState::kYaw) d(a) = WrapAngle(d(a));
     for (int b = 0; b < N; ++b) S(a, b) = m.covariance(dims[a], dims[b]);
   }
   for (int a = 0; a < N; ++a) {
@@ -425,7 +421,8 @@ bool PassesGate(const SubmapMatch& m, const std::array<int, N>& dims,
       S(a, a) += p.sigma_m * p.sigma_m / 2 + 1e-6;
     } else {
       const int k = dims[a];
-      S(a, a) += cur.cov(k, k) + old.cov(k, k) + (k == 2 ? 1e-6 : 1e-8);
+      S(a, a) +=
+          cur.cov(k, k) + old.cov(k, k) + (k == PlanarState::kZ ? 1e-6 : 1e-8);
     }
   }
   return !(d.dot(S.ldlt().solve(d)) > gate);
@@ -446,8 +443,8 @@ LoopConstraint ToConstraint(const SubmapMatch& m, const SubmapAnchor& old,
   LoopConstraint c;
   c.t_from = old.t;
   c.t_to = cur.t;
-  c.relative << m.relative(0), m.relative(1), m.relative(2), 0, 0,
-      m.relative(3);
+  c.relative << m.relative.x_m, m.relative.y_m, m.relative.z_m, 0, 0,
+      m.relative.yaw_rad;
   c.covariance.setZero();
   // The matched components of the planar state, and their slots in 6-DoF.
   const std::array<int, 4> dims =
@@ -490,7 +487,7 @@ void MatchSubmapPairs(const SubmapMatcher& matcher, const LoopClosureOptions& o,
       p.cov = integrated ? integrated->Covariance(j)
                          : Eigen::Matrix4d(cur.cov - old.cov);
       p.sigma_m = std::sqrt(std::max(0.0, p.cov(0, 0) + p.cov(1, 1)));
-      const double dist = (cur.pose.head<2>() - old.pose.head<2>()).norm();
+      const double dist = (cur.pose.xy_m() - old.pose.xy_m()).norm();
       if (dist > matcher.candidate_distance_m() + 3 * p.sigma_m) continue;
       ++sum->candidates;
       SubmapMatch m;

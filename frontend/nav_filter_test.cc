@@ -175,7 +175,7 @@ TEST(NavigationEkf, ChainedIncrementsReproduceThePredictedPose) {
   ekf.UpdateAttitude(a);
   const NavigationEkf::Vec x0 = ekf.state();
   PlanarPoseEkf chain;
-  chain.Initialize(ekf.time(), Eigen::Vector4d(x0(0), x0(1), x0(2), x0(5)),
+  chain.Initialize(ekf.time(), PlanarPose{x0(0), x0(1), x0(2), x0(5)},
                    Eigen::Matrix4d::Zero());
   ekf.StartIncrement();
   double last_var = 0;
@@ -184,10 +184,11 @@ TEST(NavigationEkf, ChainedIncrementsReproduceThePredictedPose) {
     chain.Predict(ekf.Increment());
     ekf.StartIncrement();
     const NavigationEkf::Vec x = ekf.state();
-    EXPECT_NEAR(chain.pose()(0), x(NavigationEkf::kX), 1e-9);
-    EXPECT_NEAR(chain.pose()(1), x(NavigationEkf::kY), 1e-9);
-    EXPECT_NEAR(chain.pose()(2), x(NavigationEkf::kZ), 1e-9);
-    EXPECT_NEAR(WrapAngle(chain.pose()(3) - x(NavigationEkf::kYaw)), 0, 1e-9);
+    EXPECT_NEAR(chain.pose().x_m, x(NavigationEkf::kX), 1e-9);
+    EXPECT_NEAR(chain.pose().y_m, x(NavigationEkf::kY), 1e-9);
+    EXPECT_NEAR(chain.pose().z_m, x(NavigationEkf::kZ), 1e-9);
+    EXPECT_NEAR(WrapAngle(chain.pose().yaw_rad - x(NavigationEkf::kYaw)), 0,
+                1e-9);
     // Chained uncertainty grows monotonically.
     const double var = chain.covariance()(0, 0) + chain.covariance()(1, 1);
     EXPECT_GT(var, last_var);
@@ -204,7 +205,7 @@ TEST(NavigationEkf, ChainedIncrementsStayWithinTheFilterUncertainty) {
   ekf.Initialize(Time::FromSeconds(0), pose);
   ekf.StartIncrement();
   PlanarPoseEkf chain;
-  chain.Initialize(Time::FromSeconds(0), Eigen::Vector4d(3, -2, 5, 0.5),
+  chain.Initialize(Time::FromSeconds(0), PlanarPose{3, -2, 5, 0.5},
                    Eigen::Matrix4d::Zero());
   for (int k = 1; k <= 300; ++k) {
     const Time t = Time::FromSeconds(k * 0.2);
@@ -226,7 +227,7 @@ TEST(NavigationEkf, ChainedIncrementsStayWithinTheFilterUncertainty) {
       const NavigationEkf::Vec x = ekf.state();
       const double sigma =
           std::sqrt(ekf.covariance()(0, 0) + ekf.covariance()(1, 1));
-      EXPECT_LT(std::hypot(chain.pose()(0) - x(0), chain.pose()(1) - x(1)),
+      EXPECT_LT(std::hypot(chain.pose().x_m - x(0), chain.pose().y_m - x(1)),
                 3 * sigma + 1e-3);
     }
   }
@@ -234,7 +235,7 @@ TEST(NavigationEkf, ChainedIncrementsStayWithinTheFilterUncertainty) {
 
 TEST(PlanarPoseEkf, RangeUpdatesPullTowardsTheBeacons) {
   PlanarPoseEkf f;
-  f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(13, 5, 0, 0),
+  f.Initialize(Time::FromSeconds(0), PlanarPose{13, 5, 0, 0},
                Eigen::Matrix4d::Identity() * 25);
   const Eigen::Vector3d b1(0, 0, 0), b2(30, 0, 0), truth(10, 10, 0);
   for (int k = 0; k < 30; ++k) {
@@ -245,8 +246,8 @@ TEST(PlanarPoseEkf, RangeUpdatesPullTowardsTheBeacons) {
         LblRangeRecord{Time::FromSeconds(k), 2, (truth - b2).norm(), 0.1}, b2,
         true, 0);
   }
-  EXPECT_NEAR(f.pose()(0), 10, 0.1);
-  EXPECT_NEAR(f.pose()(1), 10, 0.1);
+  EXPECT_NEAR(f.pose().x_m, 10, 0.1);
+  EXPECT_NEAR(f.pose().y_m, 10, 0.1);
 }
 
 // With a Huber threshold k, a range's log-likelihood is Gaussian up to
@@ -258,7 +259,7 @@ TEST(PlanarPoseEkf,
   const double k = 3.84, sigma = 1.0;  // prior P = 0: S = sigma^2
   auto ll = [&](double residual, double huber) {
     PlanarPoseEkf f;
-    f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(100, 0, 0, 0),
+    f.Initialize(Time::FromSeconds(0), PlanarPose{100, 0, 0, 0},
                  Eigen::Matrix4d::Zero());
     return f
         .UpdateRange(
@@ -288,8 +289,8 @@ namespace {
 TEST(PlanarPoseEkf, UnscentedPredictionAgreesWithTheLinearisedOne) {
   PlanarPoseEkf ekf, ukf;
   Eigen::Matrix4d P0 = Eigen::Vector4d(0.01, 0.02, 0.001, 1e-4).asDiagonal();
-  ekf.Initialize(Time::FromSeconds(0), Eigen::Vector4d(1, 2, 10, 3.1), P0);
-  ukf.Initialize(Time::FromSeconds(0), Eigen::Vector4d(1, 2, 10, 3.1), P0);
+  ekf.Initialize(Time::FromSeconds(0), PlanarPose{1, 2, 10, 3.1}, P0);
+  ukf.Initialize(Time::FromSeconds(0), PlanarPose{1, 2, 10, 3.1}, P0);
   PlanarIncrement inc;
   inc.delta = SE2(0.5, 0.01, 0.02);
   inc.dz_m = 0.01;
@@ -300,13 +301,14 @@ TEST(PlanarPoseEkf, UnscentedPredictionAgreesWithTheLinearisedOne) {
     ekf.Predict(inc);
     ASSERT_TRUE(ukf.PredictUnscented(inc));
   }
-  Eigen::Vector4d d = ukf.pose() - ekf.pose();
+  Eigen::Vector4d d = ukf.pose().ToVector() - ekf.pose().ToVector();
   d(3) = WrapAngle(d(3));
   EXPECT_LT(d.norm(),
             2e-3);  // second-order effects of the 1e-2 rad yaw spread over 25 m
   EXPECT_LT((ukf.covariance() - ekf.covariance()).norm(),
             0.05 * ekf.covariance().norm());
-  EXPECT_LT(std::fabs(ukf.pose()(3)), M_PI + 1e-12);  // 3.1 + 50 * 0.02 wrapped
+  EXPECT_LT(std::fabs(ukf.pose().yaw_rad),
+            M_PI + 1e-12);  // 3.1 + 50 * 0.02 wrapped
   // Large uncertainty: still symmetric positive semidefinite.
   inc.covariance = Eigen::Vector4d(0.5, 0.5, 0.1, 0.3).asDiagonal();
   for (int k = 0; k < 20; ++k) ASSERT_TRUE(ukf.PredictUnscented(inc));
@@ -330,7 +332,7 @@ namespace {
 // position keeps its own uncertainty, and the heading wraps.
 TEST(PlanarPoseEkf, SetHeadingReplacesTheHeadingAndItsCorrelations) {
   PlanarPoseEkf f;
-  f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(0, 0, 5, 0.3),
+  f.Initialize(Time::FromSeconds(0), PlanarPose{0, 0, 5, 0.3},
                Eigen::Vector4d(0.1, 0.1, 0.01, 0.01).asDiagonal(), 0.02,
                1.0);  // with the range-model states
   PlanarIncrement inc;
@@ -343,7 +345,7 @@ TEST(PlanarPoseEkf, SetHeadingReplacesTheHeadingAndItsCorrelations) {
             1e-4);  // the prediction correlated y with the heading
   const Eigen::Matrix4d before = f.covariance();
   f.SetHeading(3 * M_PI / 2, 0.002);
-  EXPECT_NEAR(f.pose()(3), -M_PI / 2, 1e-12);
+  EXPECT_NEAR(f.pose().yaw_rad, -M_PI / 2, 1e-12);
   const Eigen::Matrix4d P = f.covariance();
   EXPECT_DOUBLE_EQ(P(3, 3), 0.002 * 0.002);
   for (int i = 0; i < 3; ++i) {
@@ -433,8 +435,10 @@ TEST(PlanarPoseEkf, YawRateBiasPredictionMatchesNumericDerivative) {
   const double sb = 50.0 * M_PI / 180 / 3600, tau = 600, dt = 0.5;
   PlanarPoseEkf ekf, ukf;
   const Eigen::Vector4d x0(3, -2, 5, 2.0);
-  ekf.Initialize(Time::FromSeconds(0), x0, Eigen::Matrix4d::Zero());
-  ukf.Initialize(Time::FromSeconds(0), x0, Eigen::Matrix4d::Zero());
+  ekf.Initialize(Time::FromSeconds(0), PlanarPose::FromVector(x0),
+                 Eigen::Matrix4d::Zero());
+  ukf.Initialize(Time::FromSeconds(0), PlanarPose::FromVector(x0),
+                 Eigen::Matrix4d::Zero());
   ekf.AddYawRateBias(sb, tau);
   ukf.AddYawRateBias(sb, tau);
   ASSERT_EQ(ekf.full_covariance().rows(), 5);
@@ -481,8 +485,7 @@ TEST(PlanarPoseEkf, YawRateBiasIsEstimatedFromHeadingUpdates) {
   Rng rng(3);
   PlanarPoseEkf with, without;
   for (PlanarPoseEkf* f : {&with, &without})
-    f->Initialize(Time::FromSeconds(0), Eigen::Vector4d(0, 0, 0, 0),
-                  Eigen::Matrix4d::Zero());
+    f->Initialize(Time::FromSeconds(0), PlanarPose(), Eigen::Matrix4d::Zero());
   with.AddYawRateBias(50.0 * M_PI / 180 / 3600, 3600);
   double yaw = 0, sum_with = 0, sum_without = 0;
   const double dt = 0.2, rate = 0.05;
@@ -497,10 +500,10 @@ TEST(PlanarPoseEkf, YawRateBiasIsEstimatedFromHeadingUpdates) {
       H(0, 3) = 1;
       const double z = yaw + rng.Gaussian(0, sh);
       for (PlanarPoseEkf* f : {&with, &without}) {
-        const double e = std::fabs(WrapAngle(f->pose()(3) - yaw));
+        const double e = std::fabs(WrapAngle(f->pose().yaw_rad - yaw));
         if (k > 3000) (f == &with ? sum_with : sum_without) += e;
         Eigen::VectorXd y(1);
-        y(0) = WrapAngle(z - f->pose()(3));
+        y(0) = WrapAngle(z - f->pose().yaw_rad);
         f->UpdatePose(y, H, Eigen::MatrixXd::Constant(1, 1, sh * sh), 0);
       }
     }
@@ -532,7 +535,7 @@ double MeanNisOnTheToy(double r_scale_told, double* mean_nees) {
   const Eigen::Matrix3d L = R.llt().matrixL();
   const double q_xy = 0.01, q_yaw = 1e-4;
   PlanarPoseEkf f;
-  f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(0, 0, 0, 0),
+  f.Initialize(Time::FromSeconds(0), PlanarPose(),
                Eigen::Vector4d(0.1, 0.1, 0.01, 0.001).asDiagonal());
   Eigen::Vector4d truth(std::sqrt(0.1) * rng.Gaussian(),
                         std::sqrt(0.1) * rng.Gaussian(), 0,
@@ -556,12 +559,13 @@ double MeanNisOnTheToy(double r_scale_told, double* mean_nees) {
         Eigen::Vector3d(truth(0), truth(1), truth(3)) +
         L * Eigen::Vector3d(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
     Eigen::VectorXd y(3);
-    y << z(0) - f.pose()(0), z(1) - f.pose()(1), WrapAngle(z(2) - f.pose()(3));
+    y << z(0) - f.pose().x_m, z(1) - f.pose().y_m,
+        WrapAngle(z(2) - f.pose().yaw_rad);
     const KalmanUpdateResult u = f.UpdatePose(y, H, R * r_scale_told, 0);
     EXPECT_TRUE(u.applied);
     nis += u.nis;
-    Eigen::Vector3d e(f.pose()(0) - truth(0), f.pose()(1) - truth(1),
-                      WrapAngle(f.pose()(3) - truth(3)));
+    Eigen::Vector3d e(f.pose().x_m - truth(0), f.pose().y_m - truth(1),
+                      WrapAngle(f.pose().yaw_rad - truth(3)));
     const Eigen::Matrix4d P = f.covariance();
     Eigen::Matrix3d P3;
     P3 << P(0, 0), P(0, 1), P(0, 3), P(1, 0), P(1, 1), P(1, 3), P(3, 0),
@@ -617,7 +621,8 @@ TEST(PlanarPoseEkf, NavigationErrorPredictionMatchesNumericDerivative) {
   const double sa = 0.5 * M_PI / 180, sd = 0.3 * M_PI / 180, ss = 0.004;
   PlanarPoseEkf f;
   const Eigen::Vector4d x0(3, -2, 5, 2.0);
-  f.Initialize(Time::FromSeconds(0), x0, Eigen::Matrix4d::Zero());
+  f.Initialize(Time::FromSeconds(0), PlanarPose::FromVector(x0),
+               Eigen::Matrix4d::Zero());
   f.AddNavigationErrors(sa, sd, ss);
   ASSERT_EQ(f.full_covariance().rows(), 4 + 5 + 1);
   PlanarIncrement inc;
@@ -628,9 +633,10 @@ TEST(PlanarPoseEkf, NavigationErrorPredictionMatchesNumericDerivative) {
   inc.covariance.setZero();
   f.Predict(inc);
   const Eigen::Vector4d u(2.0, 0.5, 0.2, 0.1);
-  EXPECT_LT(
-      (f.pose() - ComposeWithErrors(x0, u, Eigen::VectorXd::Zero(5), 0)).norm(),
-      1e-12);
+  EXPECT_LT((f.pose().ToVector() -
+             ComposeWithErrors(x0, u, Eigen::VectorXd::Zero(5), 0))
+                .norm(),
+            1e-12);
   const Eigen::MatrixXd& P = f.full_covariance();
   const double eps = 1e-6;
   for (int j = 0; j < 6; ++j) {
@@ -663,7 +669,8 @@ TEST(PlanarPoseEkf, SlowHeadingErrorIsAStationaryGaussMarkovState) {
   const double phi = std::exp(-dt / tau);
   PlanarPoseEkf f;
   const Eigen::Vector4d x0(1, 2, 3, 0.7);
-  f.Initialize(Time::FromSeconds(0), x0, Eigen::Matrix4d::Zero());
+  f.Initialize(Time::FromSeconds(0), PlanarPose::FromVector(x0),
+               Eigen::Matrix4d::Zero());
   f.AddNavigationErrors(0, 0, 0, sg, tau);
   ASSERT_EQ(f.full_covariance().rows(), 5);
   PlanarIncrement inc;
@@ -703,8 +710,7 @@ TEST(PlanarPoseEkf, HeadingBiasAndDvlScaleAreEstimatedFromFixes) {
   Rng rng(5);
   PlanarPoseEkf with, without, grow;
   for (PlanarPoseEkf* f : {&with, &without, &grow})
-    f->Initialize(Time::FromSeconds(0), Eigen::Vector4d::Zero(),
-                  Eigen::Matrix4d::Zero());
+    f->Initialize(Time::FromSeconds(0), PlanarPose(), Eigen::Matrix4d::Zero());
   with.AddNavigationErrors(sa, 0, ss);
   grow.AddNavigationErrors(sa, 0, ss);
   double x = 0, sum_with = 0, sum_without = 0;
@@ -727,7 +733,7 @@ TEST(PlanarPoseEkf, HeadingBiasAndDvlScaleAreEstimatedFromFixes) {
         Eigen::Vector3d(x + rng.Gaussian(0, sf), rng.Gaussian(0, sf), 0);
     fix.covariance_m2 = Eigen::Matrix3d::Identity() * sf * sf;
     for (PlanarPoseEkf* f : {&with, &without}) {
-      const double e = (f->pose().head<2>() - Eigen::Vector2d(x, 0)).norm();
+      const double e = (f->pose().xy_m() - Eigen::Vector2d(x, 0)).norm();
       if (k > 600) (f == &with ? sum_with : sum_without) += e;
       f->UpdateFix(fix, 0);
     }

@@ -8,7 +8,7 @@
 
 namespace auvslam {
 
-void PlanarPoseEkf::Initialize(Time t, const Eigen::Vector4d& pose,
+void PlanarPoseEkf::Initialize(Time t, const PlanarPose& pose,
                                const Eigen::Matrix4d& cov,
                                double range_scale_std, double range_bias_std) {
   t_ = t;
@@ -16,7 +16,7 @@ void PlanarPoseEkf::Initialize(Time t, const Eigen::Vector4d& pose,
   scale_index_ = range_scale_std > 0 ? n++ : -1;
   bias_index_ = range_bias_std > 0 ? n++ : -1;
   x_ = Eigen::VectorXd::Zero(n);
-  x_.head<4>() = pose;
+  x_.head<4>() = pose.ToVector();
   x_(3) = WrapAngle(x_(3));
   P_ = Eigen::MatrixXd::Zero(n, n);
   P_.topLeftCorner<4, 4>() = cov;

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "datasets/planar_pose.h"
 #include "datasets/sensors.h"
 #include "filters/kalman.h"
 #include "frontend/nav_filter.h"
@@ -18,11 +19,11 @@ namespace auvslam {
 
 class PlanarPoseEkf {
  public:
-  // pose = [x, y, z, yaw]. Optional range-model states: `range_scale_std`
-  // > 0 adds the acoustic range scale factor s (sound-speed error) and
-  // `range_bias_std` > 0 a range offset c (transponder delay), so that
-  // h = s |p - b| + c.
-  void Initialize(Time t, const Eigen::Vector4d& pose,
+  // Starts at `pose` with `covariance` over [x, y, z, yaw] (PlanarState
+  // order). Optional range-model states: `range_scale_std` > 0 adds the
+  // acoustic range scale factor s (sound-speed error) and `range_bias_std`
+  // > 0 a range offset c (transponder delay), so that h = s |p - b| + c.
+  void Initialize(Time t, const PlanarPose& pose,
                   const Eigen::Matrix4d& covariance,
                   double range_scale_std = 0.0, double range_bias_std = 0.0);
   double range_scale() const {
@@ -92,7 +93,7 @@ class PlanarPoseEkf {
   KalmanUpdateResult UpdatePose(const Eigen::VectorXd& y,
                                 const Eigen::MatrixXd& H4,
                                 const Eigen::MatrixXd& R, double gate);
-  Eigen::Vector4d pose() const { return x_.head<4>(); }
+  PlanarPose pose() const { return PlanarPose::FromVector(x_.head<4>()); }
   Eigen::Matrix4d covariance() const { return P_.topLeftCorner<4, 4>(); }
   Time time() const { return t_; }
 

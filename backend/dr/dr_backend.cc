@@ -133,10 +133,8 @@ struct FusedDrOptions {
 // The start of both: the start pose [x, y, z, yaw], known exactly.
 void StartDeadReckoning(const StartPose& start, double range_scale_std,
                         double range_bias_std, PlanarPoseEkf* filter) {
-  filter->Initialize(start.t,
-                     Eigen::Vector4d(start.position_m.x(), start.position_m.y(),
-                                     start.position_m.z(), start.rpy_rad(2)),
-                     Eigen::Matrix4d::Zero(), range_scale_std, range_bias_std);
+  filter->Initialize(start.t, start.Planar(), Eigen::Matrix4d::Zero(),
+                     range_scale_std, range_bias_std);
 }
 
 // The fix and range counters both report (zero for dr, which uses none),

@@ -14,7 +14,7 @@ namespace {
 
 PlanarPoseEkf Filter(bool gyro, const NavigationErrorOptions& errors) {
   PlanarPoseEkf f;
-  f.Initialize(Time::FromSeconds(0), Eigen::Vector4d(1, 2, 3, 0.4),
+  f.Initialize(Time::FromSeconds(0), PlanarPose{1, 2, 3, 0.4},
                Eigen::Matrix4d::Identity() * 0.01);
   if (gyro) f.AddYawRateBias(20 * M_PI / 180 / 3600, 600);  // as ekf does
   errors.AddTo(&f);
@@ -48,7 +48,7 @@ TEST(EkfNavigationErrors, GyroBiasAndErrorStatesKeepTheirIndices) {
   const Eigen::MatrixXd &Pb = both.full_covariance(),
                         &Pg = gyro.full_covariance(),
                         &Pn = nav.full_covariance();
-  EXPECT_LT((both.pose() - gyro.pose()).norm(), 1e-12);
+  EXPECT_LT((both.pose().ToVector() - gyro.pose().ToVector()).norm(), 1e-12);
   // The gyro bias at index 4 in both filters, the errors after it.
   EXPECT_LT((Pb.block(0, 4, 5, 1) - Pg.block(0, 4, 5, 1)).norm(),
             1e-12 * Pg.norm());

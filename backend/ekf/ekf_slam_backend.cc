@@ -14,6 +14,7 @@
 #include "backend/backend.h"
 #include "backend/ekf/heading_options.h"
 #include "datasets/config_binder.h"
+#include "datasets/planar_pose.h"
 #include "filters/kalman.h"
 #include "frontend/backend_common.h"
 #include "frontend/navigation_errors.h"
@@ -137,11 +138,7 @@ class EkfSlamBackend : public Backend {
     grid_ = std::make_unique<OccupancyGrid>(
         go, c.start.position_m.x() - o_.map_size_m / 2,
         c.start.position_m.y() - o_.map_size_m / 2, n, n);
-    filter_.Initialize(
-        c.start.t,
-        Eigen::Vector4d(c.start.position_m.x(), c.start.position_m.y(),
-                        c.start.position_m.z(), c.start.rpy_rad(2)),
-        Eigen::Matrix4d::Zero());
+    filter_.Initialize(c.start.t, c.start.Planar(), Eigen::Matrix4d::Zero());
     filter_.AddYawRateBias(o_.gyro_bias_std_degph * M_PI / 180 / 3600,
                            o_.gyro_bias_tau_s);
     o_.errors.AddTo(&filter_);  // after the gyro bias: its own indices
@@ -191,7 +188,7 @@ class EkfSlamBackend : public Backend {
     if (o_.errors.any()) {
       // The estimated errors: b(psi) at the final heading, deg, and s.
       result->summary.counters["heading_error_final_deg"] =
-          filter_.heading_error(filter_.pose()(3)) * 180 / M_PI;
+          filter_.heading_error(filter_.pose().yaw_rad) * 180 / M_PI;
       result->summary.counters["dvl_scale_error"] = filter_.dvl_scale_error();
     }
     result->summary.counters["time_match_s"] =
@@ -239,8 +236,8 @@ class EkfSlamBackend : public Backend {
                       double window_min_m) {
     ++scans_;
     if (pts.size() < 10) return;
-    const Eigen::Vector4d x = filter_.pose();
-    SE2 pose(x(0), x(1), x(3));
+    const PlanarPose x = filter_.pose();
+    SE2 pose = x.ToSe2();
     if (scans_ > o_.warmup_scans) {
       std::vector<Eigen::Vector2d> world;
       for (const auto& p : pts) world.push_back(pose * p);
@@ -264,8 +261,8 @@ class EkfSlamBackend : public Backend {
       if (m.success) {
         // eq. (14)-(15): z = [x, y, psi], H = I on those states.
         Eigen::VectorXd y(3);
-        y << m.pose.x() - x(0), m.pose.y() - x(1),
-            WrapAngle(m.pose.yaw() - x(3));
+        y << m.pose.x() - x.x_m, m.pose.y() - x.y_m,
+            WrapAngle(m.pose.yaw() - x.yaw_rad);
         Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, 4);
         H(0, 0) = H(1, 1) = H(2, 3) = 1;
         const Eigen::MatrixXd R = m.covariance * o_.measurement_cov_scale;
@@ -275,8 +272,7 @@ class EkfSlamBackend : public Backend {
         if (u.applied) {
           nis_sum_ += u.nis;
           ++nis_n_;
-          const Eigen::Vector4d xc = filter_.pose();
-          pose = SE2(xc(0), xc(1), xc(3));
+          pose = filter_.pose().ToSe2();
           Record(t);
         }
       } else {

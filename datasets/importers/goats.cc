@@ -1,9 +1,9 @@
 // GOATS 2002 (real AUV, real LBL) from PyFG text (factor_graph.pyfg):
 //   VERTEX_XY Lk x y                       known LBL beacon positions
 //   VERTEX_SE2 t Ai x y th                 reference pose at ping time t
-//   EDGE_SE2 t Ai Aj dx dy dth c_xx c_xy c_xt c_yy c_yt c_tt   DR odometry
-//   (covariance) EDGE_RANGE t Ai Lk range variance      acoustic range at pose
-//   Ai
+//   EDGE_SE2 t Ai Aj dx dy dth c_xx c_xy c_xt c_yy c_yt c_tt
+//                                          DR odometry (covariance)
+//   EDGE_RANGE t Ai Lk range variance      acoustic range at pose Ai
 // Edge times are 0 in the files: odometry and ranges take the time of the
 // pose they end at. The world is planar (2D ranges).
 #include <algorithm>
@@ -12,6 +12,7 @@
 #include "datasets/dataset.h"
 #include "datasets/importers/importers.h"
 #include "datasets/importers/text_lines.h"
+#include "datasets/planar_pose.h"
 #include "datasets/se3.h"
 
 namespace auvslam {
@@ -40,10 +41,17 @@ struct Range {
   long line;
 };
 
+// A VERTEX_SE2 line: the reference pose at time t_s (z_m = 0, the world is
+// planar).
+struct Vertex {
+  double t_s = 0;
+  PlanarPose pose;
+};
+
 // The parsed PyFG file.
 struct GoatsGraph {
   std::map<int, Eigen::Vector2d> beacons;
-  std::map<int, Eigen::Vector4d> poses;  // id -> t, x, y, th
+  std::map<int, Vertex> poses;  // by id
   std::vector<Edge> edges;
   std::vector<Range> ranges;
 };
@@ -76,7 +84,7 @@ Status ParseVertexSe2(const Fields& f, const TextLines& src, GoatsGraph* g) {
       !FieldDouble(f, 4, "y", src, &y, &s) ||
       !FieldDouble(f, 5, "th", src, &th, &s))
     return s;
-  g->poses[id] = Eigen::Vector4d(t, x, y, th);
+  g->poses[id] = {t, {x, y, 0.0, th}};
   return Status::Ok();
 }
 
@@ -162,9 +170,9 @@ Status WriteGroundTruth(const std::string& path, const GoatsGraph& g,
                         DatasetWriter* w) {
   for (const auto& [id, p] : g.poses) {
     GroundTruthPose gt;
-    gt.t = Time::FromSeconds(p(0));
-    gt.position_m = Eigen::Vector3d(p(1), p(2), 0.0);
-    gt.orientation = QuaternionFromRollPitchYaw(0, 0, p(3));
+    gt.t = Time::FromSeconds(p.t_s);
+    gt.position_m = p.pose.xyz_m();
+    gt.orientation = QuaternionFromRollPitchYaw(0, 0, p.pose.yaw_rad);
     if (Status s = w->Write(gt); !s.ok())
       return Status::InvalidInput(path + ": VERTEX_SE2 A" + std::to_string(id) +
                                   ": " + s.message());
@@ -180,7 +188,7 @@ Status WriteOdometry(const std::string& path, const GoatsGraph& g,
       return Status::InvalidInput(Where(path, e.line, "Aj") +
                                   "odometry must link consecutive known poses");
     Odometry2dRecord o;
-    o.t = Time::FromSeconds(g.poses.at(e.j)(0));
+    o.t = Time::FromSeconds(g.poses.at(e.j).t_s);
     o.delta = Eigen::Vector3d(e.v[0], e.v[1], e.v[2]);
     o.covariance << e.v[3], e.v[4], e.v[5], e.v[4], e.v[6], e.v[7], e.v[5],
         e.v[7], e.v[8];
@@ -201,7 +209,7 @@ Status WriteRanges(const std::string& path, GoatsGraph* g, DatasetWriter* w) {
       return Status::InvalidInput(Where(path, r.line, "Ai") + "unknown pose");
     if (!g->beacons.count(r.beacon))
       return Status::InvalidInput(Where(path, r.line, "Lk") + "unknown beacon");
-    LblRangeRecord l{Time::FromSeconds(g->poses.at(r.pose)(0)), r.beacon,
+    LblRangeRecord l{Time::FromSeconds(g->poses.at(r.pose).t_s), r.beacon,
                      r.range, std::sqrt(r.var)};
     if (Status s = w->Write(l); !s.ok())
       return Status::InvalidInput(Where(path, r.line) + s.message());
