@@ -315,8 +315,9 @@ GridMap DpOccupancyMap::Render(const AncestryTree& tree, Node leaf) const {
       if (!t) continue;
       for (int k = 0; k < kTile * kTile; ++k) {
         if (t->cells[k].e.empty()) continue;
-        const int i = ((ti + ti0_) << kTileBits) + (k & (kTile - 1)),
-                  j = ((tj + tj0_) << kTileBits) + (k >> kTileBits);
+        // Tile origins times kTile, not shifted: they can be negative.
+        const int i = (ti + ti0_) * kTile + (k & (kTile - 1)),
+                  j = (tj + tj0_) * kTile + (k >> kTileBits);
         i0 = std::min(i0, i), i1 = std::max(i1, i), j0 = std::min(j0, j),
         j1 = std::max(j1, j);
       }
