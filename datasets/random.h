@@ -3,9 +3,17 @@
 // numbers on every platform and standard library (std::normal_distribution
 // is implementation-defined). Every random draw in auvslam comes from an Rng
 // seeded from the config.
+//
+// Draw order is part of every seeded output, so a statement draws at most
+// once (tests/source_rules_test.cc checks it): in `Vector3d(rng.Gaussian(),
+// rng.Gaussian(), rng.Gaussian())` the order would be the compiler's (GCC
+// evaluates arguments right to left, clang left to right) and the same seed
+// would give other data. The vector helpers below draw one component per
+// statement, the last component first.
 #ifndef AUVSLAM_DATASETS_RANDOM_H_
 #define AUVSLAM_DATASETS_RANDOM_H_
 
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
 
@@ -73,6 +81,43 @@ class Rng {
   bool has_spare_ = false;
   double spare_ = 0.0;
 };
+
+// N standard normal draws, the last component first.
+template <int N>
+Eigen::Matrix<double, N, 1> GaussianVector(Rng& rng) {
+  Eigen::Matrix<double, N, 1> v;
+  for (int i = N - 1; i >= 0; --i) v(i) = rng.Gaussian();
+  return v;
+}
+// Component i drawn from N(0, stddev(i)^2), the last component first.
+template <int N>
+Eigen::Matrix<double, N, 1> GaussianVector(
+    Rng& rng, const Eigen::Matrix<double, N, 1>& stddev) {
+  Eigen::Matrix<double, N, 1> v;
+  for (int i = N - 1; i >= 0; --i) v(i) = rng.Gaussian(0, stddev(i));
+  return v;
+}
+// The same with one standard deviation for every component.
+template <int N>
+Eigen::Matrix<double, N, 1> GaussianVector(Rng& rng, double stddev) {
+  return GaussianVector<N>(rng, Eigen::Matrix<double, N, 1>::Constant(stddev));
+}
+// N uniform draws in [0, 1), the last component first.
+template <int N>
+Eigen::Matrix<double, N, 1> UniformVector(Rng& rng) {
+  Eigen::Matrix<double, N, 1> v;
+  for (int i = N - 1; i >= 0; --i) v(i) = rng.Uniform();
+  return v;
+}
+// Component i uniform in [lo(i), hi(i)), the last component first.
+template <int N>
+Eigen::Matrix<double, N, 1> UniformVector(
+    Rng& rng, const Eigen::Matrix<double, N, 1>& lo,
+    const Eigen::Matrix<double, N, 1>& hi) {
+  Eigen::Matrix<double, N, 1> v;
+  for (int i = N - 1; i >= 0; --i) v(i) = rng.Uniform(lo(i), hi(i));
+  return v;
+}
 
 }  // namespace auvslam
 

@@ -207,10 +207,7 @@ class GeneticSearch {
     x_.resize(n), v_.assign(n, Pose3::Zero()), pbest_.resize(n);
     f_.resize(n), pbest_f_.resize(n);
     for (int k = 0; k < n; ++k) {
-      x_[k] = k == 0 ? prior
-                     : prior + Pose3(rng.Uniform(-w(0), w(0)),
-                                     rng.Uniform(-w(1), w(1)),
-                                     rng.Uniform(-w(2), w(2)));
+      x_[k] = k == 0 ? prior : prior + UniformVector<3>(rng, -w, w);
       f_[k] = ev_->Disagreement(x_[k]);
       pbest_[k] = x_[k];
       pbest_f_[k] = f_[k];
@@ -239,8 +236,8 @@ class GeneticSearch {
       npbf[k] = pbest_f_[order[k]];
     }
     for (int k = half; k < n; ++k) {
-      const int a = static_cast<int>(rng.UniformInt(half)),
-                b = static_cast<int>(rng.UniformInt(half));
+      const int a = static_cast<int>(rng.UniformInt(half));
+      const int b = static_cast<int>(rng.UniformInt(half));
       const int cut = 1 + static_cast<int>(rng.UniformInt(
                               2));  // genes [0, cut) from a, the rest from b
       Pose3 child;
@@ -279,17 +276,15 @@ class GeneticSearch {
       if (k == g_best) continue;
       Pose3 cand;
       if (pso_) {
-        const Pose3 r1(rng.Uniform(), rng.Uniform(), rng.Uniform()),
-            r2(rng.Uniform(), rng.Uniform(), rng.Uniform());
+        const Pose3 r1 = UniformVector<3>(rng);
+        const Pose3 r2 = UniformVector<3>(rng);
         v_[k] = o_.pso_inertia * v_[k] +
                 o_.pso_c1 * r1.cwiseProduct(pbest_[k] - x_[k]) +
                 o_.pso_c2 * r2.cwiseProduct(gbest - x_[k]);
         cand = Clamp(x_[k] + v_[k]);
       } else {
-        cand = Clamp(x_[k] +
-                     o_.mutation_std_fraction * Pose3(rng.Gaussian() * w(0),
-                                                      rng.Gaussian() * w(1),
-                                                      rng.Gaussian() * w(2)));
+        cand = Clamp(x_[k] + o_.mutation_std_fraction *
+                                 GaussianVector<3>(rng).cwiseProduct(w));
       }
       const double fc = ev_->Disagreement(cand);
       all_x_.push_back(cand);

@@ -6,8 +6,10 @@
 // file and line.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -225,6 +227,68 @@ std::vector<Block> FunctionBodies(const std::string& code) {
     }
   }
   return out;
+}
+
+// Statements (text between `;`, `{` and `}`) that draw more than one random
+// number, as "LINE: DRAWS". Draws are Rng calls and the vector helpers of
+// datasets/random.h.
+std::vector<std::string> StatementsWithSeveralDraws(const std::string& code) {
+  static const std::regex kDraw(
+      R"((\.|->)\s*(Gaussian|Uniform|UniformInt|NextU64)\s*\(|\b(GaussianVector|UniformVector)\s*<)");
+  std::vector<std::string> out;
+  int line = 1, start_line = 1;
+  size_t start = 0;
+  for (size_t i = 0; i <= code.size(); ++i) {
+    if (i < code.size() && code[i] != ';' && code[i] != '{' && code[i] != '}') {
+      if (code[i] == '\n') ++line;
+      continue;
+    }
+    const std::string stmt = code.substr(start, i - start);
+    const auto n =
+        std::distance(std::sregex_iterator(stmt.begin(), stmt.end(), kDraw),
+                      std::sregex_iterator());
+    if (n > 1) {
+      const size_t lead = stmt.find_first_not_of(" \n\t");
+      const int first =
+          start_line +
+          static_cast<int>(std::count(
+              stmt.begin(),
+              stmt.begin() + (lead == std::string::npos ? 0 : lead), '\n'));
+      out.push_back(std::to_string(first) + ": " + std::to_string(n));
+    }
+    start = i + 1;
+    start_line = line;
+  }
+  return out;
+}
+
+TEST(SourceRules, SeveralDrawsFindsUnsequencedDrawsOnly) {
+  const std::string code =
+      "void F(Rng& rng, Rng* p) {\n"
+      "  const Eigen::Vector3d v(rng.Gaussian(), rng.Gaussian(),\n"
+      "                          p->Uniform(0, 1));\n"
+      "  const double a = rng.Uniform();\n"
+      "  const double b = rng.Gaussian(0, 2);\n"
+      "  x = GaussianVector<3>(rng) + UniformVector<3>(rng);\n"
+      "  y = GaussianVector<3>(rng).cwiseProduct(w);\n"
+      "}\n";
+  EXPECT_EQ(StatementsWithSeveralDraws(code),
+            (std::vector<std::string>{"2: 3", "6: 2"}));
+}
+
+// A statement draws at most once outside tests: the order of several draws
+// in one expression is the compiler's (GCC evaluates arguments right to
+// left, clang left to right), and a seed must give the same outputs
+// whichever compiler built the program (datasets/random.h).
+TEST(SourceRules, NoStatementDrawsTwiceOutsideTests) {
+  std::vector<std::string> bad;
+  for (const Source& s : ReadSources()) {
+    if (IsTest(s.path)) continue;
+    for (const std::string& where :
+         StatementsWithSeveralDraws(StripCommentsAndLiterals(s.text)))
+      bad.push_back(s.path + ":" + where + " draws");
+  }
+  EXPECT_TRUE(bad.empty()) << ::testing::PrintToString(bad);
 }
 
 TEST(SourceRules, FunctionBodiesFindsFunctionsNotControlBlocks) {

@@ -49,12 +49,15 @@ void AddFalseLoopClosures(double fraction, uint64_t seed, PoseGraph* g) {
     PoseGraphEdge e;
     e.i = std::min(i, j);
     e.j = std::max(i, j);
-    const Eigen::Vector3d t(rng.Uniform(-10, 10), rng.Uniform(-10, 10),
-                            g->dimension == 3 ? rng.Uniform(-10, 10) : 0.0);
+    // The last component first, one draw per statement (datasets/random.h).
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    if (g->dimension == 3) t.z() = rng.Uniform(-10, 10);
+    t.y() = rng.Uniform(-10, 10);
+    t.x() = rng.Uniform(-10, 10);
     if (g->dimension == 2) {
       e.measurement = FromSE2(t.x(), t.y(), rng.Uniform(-M_PI, M_PI));
     } else {
-      Eigen::Vector3d axis(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
+      Eigen::Vector3d axis = GaussianVector<3>(rng);
       axis.normalize();
       e.measurement = SE3(
           Eigen::Quaterniond(Eigen::AngleAxisd(rng.Uniform(0, M_PI), axis)), t);

@@ -8,6 +8,7 @@
 
 #include "datasets/esri_grid.h"
 #include "datasets/parallel.h"
+#include "datasets/random.h"
 #include "frontend/backend_common.h"
 #include "frontend/registration_error.h"
 #include "frontend/swath_raytrace.h"
@@ -173,7 +174,7 @@ void BathymetricRbpf::Handle(const OdometryIncrement& inc) {
   const Eigen::Vector2d mean = p.delta.translation();
   if (err_.empty()) {
     for (Eigen::Vector2d& x : xy_) {
-      const Eigen::Vector2d n(rng().Gaussian(), rng().Gaussian());
+      const Eigen::Vector2d n = GaussianVector<2>(rng());
       x += R * (mean + L * n);
     }
   } else {
@@ -181,7 +182,7 @@ void BathymetricRbpf::Handle(const OdometryIncrement& inc) {
     const std::array<double, 5> basis = NavigationErrorDraw::Basis(yaw);
     for (size_t i = 0; i < xy_.size(); ++i) {
       NavigationErrorDraw& e = err_[i];
-      const Eigen::Vector2d n(rng().Gaussian(), rng().Gaussian());
+      const Eigen::Vector2d n = GaussianVector<2>(rng());
       xy_[i] += Eigen::Rotation2Dd(yaw - e.HeadingError(basis)) *
                 (mean + L * n) / (1 + e.scale);
       errors_.Propagate(dt, rng(), &e);

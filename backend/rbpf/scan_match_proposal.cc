@@ -8,6 +8,7 @@
 
 #include "datasets/parallel.h"
 #include "datasets/pose_layout.h"
+#include "datasets/random.h"
 #include "frontend/nav_filter.h"
 
 namespace auvslam {
@@ -206,8 +207,7 @@ void ScanMatchProposal::DrawFromMotion(AncestryTree::Node leaf, const SE2& prev,
                                        CellCache* cache,
                                        ScanMatchDraw* out) const {
   const Eigen::LLT<Mat3> llt(motion_cov_);
-  const Vec3 n =
-      llt.matrixL() * Vec3(rng->Gaussian(), rng->Gaussian(), rng->Gaussian());
+  const Vec3 n = llt.matrixL() * GaussianVector<3>(*rng);
   out->pose =
       prev * SE2(prior.u(0) + n(0), prior.u(1) + n(1), prior.u(2) + n(2));
   out->log_weight =
@@ -285,8 +285,7 @@ void ScanMatchProposal::DrawAroundMode(const SE2& x, const Prior& prior,
   // A lattice cannot resolve less than its spacing: add its quantisation.
   S.diagonal() += Vec3(dxy * dxy, dxy * dxy, dth * dth) / 12.0;
   const Eigen::LLT<Mat3> llt(S);
-  const Vec3 n = mu + llt.matrixL() * Vec3(rng->Gaussian(), rng->Gaussian(),
-                                           rng->Gaussian());
+  const Vec3 n = mu + llt.matrixL() * GaussianVector<3>(*rng);
   out->pose = SE2(x.x() + n(0), x.y() + n(1), x.yaw() + n(2));
   out->log_weight = vmax + std::log(eta * dxy * dxy * dth);
   out->improved = true;

@@ -109,9 +109,10 @@ class OdometryModel {
     const double len = d.translation().norm(), rot = std::abs(d.yaw());
     const double st = 0.01 + 0.02 * len, sr = 0.2 * M_PI / 180 + 0.02 * rot;
     if (noisy_) {
-      d = SE2(scale_ * d.x() + rng_.Gaussian(0, st),
-              scale_ * d.y() + rng_.Gaussian(0, st),
-              d.yaw() + rng_.Gaussian(0, sr) + drift_ * len);
+      const Eigen::Vector3d n =
+          GaussianVector<3>(rng_, Eigen::Vector3d(st, st, sr));
+      d = SE2(scale_ * d.x() + n(0), scale_ * d.y() + n(1),
+              d.yaw() + n(2) + drift_ * len);
     }
     Odometry2dRecord o;
     o.t = t;

@@ -105,9 +105,8 @@ Status WriteNavigation(int k, Time tt, const State& x, Rng* rng,
     DvlRecord d;
     d.t = tt;
     d.velocity_std_mps = Eigen::Vector3d::Constant(0.005);
-    d.velocity_body_mps =
-        Eigen::Vector3d(kSpeed + rng->Gaussian(0, 0.005),
-                        rng->Gaussian(0, 0.005), rng->Gaussian(0, 0.005));
+    d.velocity_body_mps = GaussianVector<3>(*rng, 0.005);
+    d.velocity_body_mps.x() = kSpeed + d.velocity_body_mps.x();
     d.valid = (k / 20) % 37 != 36;  // an occasional lost bottom lock
     if (Status st = w->Write(d); !st.ok()) return st;
   }
@@ -133,8 +132,8 @@ Status WriteNavigation(int k, Time tt, const State& x, Rng* rng,
     PositionFixRecord f;
     f.t = tt;
     f.source = PositionFixRecord::Source::kGps;
-    f.position_m = Eigen::Vector3d(x.p.x() + rng->Gaussian(0, 1),
-                                   x.p.y() + rng->Gaussian(0, 1), 0);
+    const Eigen::Vector2d n = GaussianVector<2>(*rng, 1.0);
+    f.position_m = Eigen::Vector3d(x.p.x() + n.x(), x.p.y() + n.y(), 0);
     f.covariance_m2 = Eigen::Vector3d(1, 1, 0.25).asDiagonal();
     if (Status st = w->Write(f); !st.ok()) return st;
   }
@@ -143,8 +142,7 @@ Status WriteNavigation(int k, Time tt, const State& x, Rng* rng,
     f.t = tt;
     f.source = PositionFixRecord::Source::kUsbl;
     f.position_m =
-        x.p + Eigen::Vector3d(rng->Gaussian(0, 0.5), rng->Gaussian(0, 0.5),
-                              rng->Gaussian(0, 0.2));
+        x.p + GaussianVector<3>(*rng, Eigen::Vector3d(0.5, 0.5, 0.2));
     f.covariance_m2 = Eigen::Vector3d(0.25, 0.25, 0.04).asDiagonal();
     if (Status st = w->Write(f); !st.ok()) return st;
   }
@@ -172,8 +170,7 @@ Status WriteRangesAndLandmarks(int k, Time tt, const State& x,
       l.t = tt;
       l.landmark_id = id;
       l.position_body_m =
-          pose.inverse() * landmarks[id] +
-          Eigen::Vector2d(rng->Gaussian(0, 0.1), rng->Gaussian(0, 0.1));
+          pose.inverse() * landmarks[id] + GaussianVector<2>(*rng, 0.1);
       l.covariance_m2 = Eigen::Matrix2d::Identity() * 0.01;
       if (Status st = w->Write(l); !st.ok()) return st;
     }

@@ -368,8 +368,8 @@ void AddPockmarks(uint64_t seed, int count, double diameter_m, double depth_m,
   Rng rng(seed);
   const double radius = diameter_m / 2;
   for (int k = 0; k < count; ++k) {
-    const double cx = rng.Uniform(field->x0(), field->x1()),
-                 cy = rng.Uniform(field->y0(), field->y1());
+    const double cx = rng.Uniform(field->x0(), field->x1());
+    const double cy = rng.Uniform(field->y0(), field->y1());
     // The node index range [lo, hi] within `radius` of c along one axis.
     auto span = [&](double c, double origin, int n, int* lo, int* hi) {
       *lo = std::max(0, static_cast<int>(

@@ -351,10 +351,7 @@ Status WriteAttitude(const Truth& truth, const AttitudeOptions& o,
                   CompassDeviation(mission.deviation_rad, x.yaw) +
                   heading_gm.At(t) + gyro_bias_radps * t + rng.Gaussian(0, sh));
     const double sr = o.rate_std_degps * kDeg;
-    a.rate_body_radps =
-        BodyRates(truth, ts) + Eigen::Vector3d(rng.Gaussian(0, sr),
-                                               rng.Gaussian(0, sr),
-                                               rng.Gaussian(0, sr));
+    a.rate_body_radps = BodyRates(truth, ts) + GaussianVector<3>(rng, sr);
     a.rate_body_radps.z() += gyro_bias_radps;
     a.std_rad = Eigen::Vector3d(srp, srp, sh);
     a.rate_std_radps = sr;
@@ -400,8 +397,7 @@ Status WriteDvl(const Truth& truth, const DvlOptions& o, uint64_t seed,
     d.t = Time::FromSeconds(t);
     const double sigma = o.std_fraction * v.norm() + o.std_floor_mps;
     d.velocity_std_mps = Eigen::Vector3d::Constant(sigma);
-    const Eigen::Vector3d noise(rng.Gaussian(0, sigma), rng.Gaussian(0, sigma),
-                                rng.Gaussian(0, sigma));
+    const Eigen::Vector3d noise = GaussianVector<3>(rng, sigma);
     const bool dropped = rng.Uniform() < o.dropout_prob;
     d.valid = lock && !dropped;
     const Eigen::Vector3d slow(gm[0].At(t), gm[1].At(t), gm[2].At(t));
@@ -426,14 +422,10 @@ Status WriteUsbl(const Truth& truth, const FixOptions& o,
     PositionFixRecord f;
     f.t = Time::FromSeconds(t);
     f.source = PositionFixRecord::Source::kUsbl;
-    f.position_m =
-        p + Eigen::Vector3d(rng.Gaussian(0, sigma), rng.Gaussian(0, sigma),
-                            rng.Gaussian(0, sigma));
+    f.position_m = p + GaussianVector<3>(rng, sigma);
     const bool outlier = outlier_rng.Uniform() < o.usbl_outlier_prob;
     const double so = o.usbl_outlier_std_m;
-    const Eigen::Vector3d jump(outlier_rng.Gaussian(0, so),
-                               outlier_rng.Gaussian(0, so),
-                               outlier_rng.Gaussian(0, so));
+    const Eigen::Vector3d jump = GaussianVector<3>(outlier_rng, so);
     if (outlier) f.position_m += jump;
     f.covariance_m2 = Eigen::Matrix3d::Identity() * sigma * sigma;
     return w->Write(f);
@@ -472,8 +464,8 @@ Status WriteFixes(const Truth& truth, const FixOptions& o,
     const Pose3 x = truth.pose(0);
     PositionFixRecord f;
     f.source = PositionFixRecord::Source::kGps;
-    f.position_m = Eigen::Vector3d(x.p.x() + rng.Gaussian(0, o.gps_std_m),
-                                   x.p.y() + rng.Gaussian(0, o.gps_std_m), 0.0);
+    const Eigen::Vector2d n = GaussianVector<2>(rng, o.gps_std_m);
+    f.position_m = Eigen::Vector3d(x.p.x() + n.x(), x.p.y() + n.y(), 0.0);
     f.covariance_m2 = Eigen::Vector3d(o.gps_std_m * o.gps_std_m,
                                       o.gps_std_m * o.gps_std_m, 0.01)
                           .asDiagonal();
@@ -532,8 +524,9 @@ Status WriteMultibeam(const Truth& truth, const MultibeamOptions& o,
       double r = 0;
       const Eigen::Vector3d d_w = R_ws * d_s;
       const bool hit = cast(x.p, d_w, &r) && r <= o.max_range_m;
-      const double u_drop = rng.Uniform(), u_out = rng.Uniform(),
-                   g = rng.Gaussian();
+      const double u_drop = rng.Uniform();
+      const double u_out = rng.Uniform();
+      const double g = rng.Gaussian();
       const double u_scale = rng.Uniform(0.5, 1.5);
       // Horizontal across-track offset of the footprint (perpendicular to the
       // heading).
@@ -1183,7 +1176,7 @@ class IceMotion {
     eta_[0] = Eigen::Vector3d::Zero();
     nu_[0] = o.ice_initial_velocity;
     for (int k = 0; k + 1 < n; ++k) {
-      Eigen::Vector3d w(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
+      Eigen::Vector3d w = GaussianVector<3>(rng);
       w = w.cwiseProduct(o.ice_noise_std) * std::sqrt(dt_);
       nu_[k + 1] =
           nu_[k] - dt_ * nu_[k].cwiseQuotient(o.ice_time_constant_s) + w;
