@@ -105,6 +105,32 @@ class ConfigReader {
   Status status_;
 };
 
+// `text` escaped for a YAML double-quoted scalar, so that it reads back as
+// written: backslash, quote and control characters (a raw newline would be
+// folded into a space) become escapes; other bytes stay as they are.
+inline std::string EscapeDoubleQuoted(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (c == '\\' || c == '"') {
+      out += '\\';
+      out += c;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (u < 0x20 || u == 0x7f) {
+      static const char kHex[] = "0123456789abcdef";
+      out += "\\x";
+      out += kHex[u >> 4];
+      out += kHex[u & 15];
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 class ConfigWriter {
  public:
   // Checks apply to reading only.
@@ -122,7 +148,7 @@ class ConfigWriter {
     Line(key, *v ? "true" : "false");
   }
   void Field(const char* key, const std::string* v) {
-    Line(key, "\"" + *v + "\"");
+    Line(key, "\"" + EscapeDoubleQuoted(*v) + "\"");
   }
   void Field(const char* key, const Eigen::Vector3d* v) {
     Line(key, "[" + FormatDouble(v->x()) + ", " + FormatDouble(v->y()) + ", " +

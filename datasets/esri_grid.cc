@@ -47,8 +47,10 @@ Status ReadEsriGrid(const std::string& path, Dem* dem) {
     if (!ParseDouble(val, &v))
       return Status::InvalidInput(Where(path, ln, key) + "not a number: '" +
                                   val + "'");
-    if (k == "ncols") ncols = static_cast<int>(v);
-    if (k == "nrows") nrows = static_cast<int>(v);
+    if ((k == "ncols" && !DoubleToInt(v, &ncols)) ||
+        (k == "nrows" && !DoubleToInt(v, &nrows)))
+      return Status::InvalidInput(Where(path, ln, key) + "not an integer: '" +
+                                  val + "'");
     if (k == "xllcorner" || k == "xllcenter")
       xll = v, xcenter = k == "xllcenter", ++georef;
     if (k == "yllcorner" || k == "yllcenter")
@@ -69,7 +71,9 @@ Status ReadEsriGrid(const std::string& path, Dem* dem) {
   dem->x_ll = xcenter ? xll - cellsize / 2 : xll;
   dem->y_ll = ycenter ? yll - cellsize / 2 : yll;
   dem->z.clear();
-  dem->z.reserve(static_cast<size_t>(ncols) * nrows);
+  // The header's size is only a claim until the heights are read: reserve
+  // at most 2^22 of them (a header naming 10^10 cells must not allocate).
+  dem->z.reserve(std::min(static_cast<size_t>(ncols) * nrows, size_t{1} << 22));
   while (std::getline(in, line)) {
     ++ln;
     std::istringstream ss(line);
@@ -89,7 +93,8 @@ Status ReadEsriGrid(const std::string& path, Dem* dem) {
   }
   if (dem->z.size() != static_cast<size_t>(ncols) * nrows) {
     return Status::InvalidInput(
-        path + ": expected " + std::to_string(ncols * nrows) +
+        path + ": expected " +
+        std::to_string(static_cast<long long>(ncols) * nrows) +
         " values (ncols x nrows), got " + std::to_string(dem->z.size()));
   }
   return Status::Ok();

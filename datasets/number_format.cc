@@ -1,6 +1,7 @@
 #include "datasets/number_format.h"
 
 #include <charconv>
+#include <cmath>
 
 namespace auvslam {
 
@@ -14,6 +15,13 @@ std::string FormatDouble(double v) {
   std::string s;
   AppendDouble(v, &s);
   return s;
+}
+
+bool DoubleToInt(double v, int* out) {
+  if (!(v >= -2147483648.0 && v <= 2147483647.0) || v != std::floor(v))
+    return false;
+  *out = static_cast<int>(v);
+  return true;
 }
 
 bool ParseDouble(std::string_view t, double* v) {

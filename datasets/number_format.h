@@ -16,6 +16,9 @@ void AppendDouble(double v, std::string* out);
 // allowed). Returns false for empty or partly numeric text. NaN/inf parse;
 // callers reject them with their own message.
 bool ParseDouble(std::string_view text, double* v);
+// True, with *out = v, if `v` is an integer that an int holds; false for
+// any other value (casting it would be undefined behaviour), NaN included.
+bool DoubleToInt(double v, int* out);
 
 }  // namespace auvslam
 

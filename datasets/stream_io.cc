@@ -99,6 +99,18 @@ bool IsPsd(const Eigen::Matrix<double, N, N>& m) {
 
 bool IsInteger(double v) { return v == std::floor(v) && std::abs(v) < 9.0e15; }
 
+// The readers' rule for covariances, applied before writing, so that no
+// writer (an importer, the simulator) makes a file that does not read back.
+bool CovarianceIsPsd(const Record& r) {
+  if (const auto* f = std::get_if<PositionFixRecord>(&r))
+    return IsPsd<3>(f->covariance_m2);
+  if (const auto* l = std::get_if<LandmarkObservation>(&r))
+    return IsPsd<2>(l->covariance_m2);
+  if (const auto* o = std::get_if<Odometry2dRecord>(&r))
+    return IsPsd<3>(o->covariance);
+  return true;
+}
+
 // Decodes one CSV row (values in column order). On a semantic error sets
 // *bad_column and *message.
 bool DecodeCsv(StreamKind kind, const double* v, const Manifest& manifest,
@@ -161,8 +173,8 @@ bool DecodeCsv(StreamKind kind, const double* v, const Manifest& manifest,
     case StreamKind::kLbl: {
       LblRangeRecord r;
       r.t = t;
-      if (!IsInteger(v[1])) return fail(1, "expected an integer id");
-      r.beacon_id = static_cast<int>(v[1]);
+      if (!DoubleToInt(v[1], &r.beacon_id))
+        return fail(1, "expected an integer id");
       if (!manifest.FindBeacon(r.beacon_id)) {
         return fail(1, "beacon " + std::to_string(r.beacon_id) +
                            " is not in dataset.yaml");
@@ -748,6 +760,8 @@ class FileStreamWriter : public StreamWriter {
           std::string("record type does not match stream '") +
           StreamName(kind_) + "'");
     }
+    if (!CovarianceIsPsd(record))
+      return Status::InvalidInput("covariance is not positive semidefinite");
     Status s = CheckTime(RecordTime(record));
     if (!s.ok()) return s;
     out_.write(line_.data(), static_cast<std::streamsize>(line_.size()));

@@ -52,6 +52,12 @@ Status YamlMap::FromNode(const YAML::Node& node, const std::string& file,
   // Duplicate keys: yaml-cpp keeps both; reject them.
   std::set<std::string> seen;
   for (const auto& kv : node) {
+    // A key must be a scalar (`[a, b]: 1` or `? {a: 1}` has no name).
+    if (!kv.first.IsScalar())
+      return Status::InvalidInput(
+          auvslam::Where(file, NodeLine(kv.first)) +
+          (path.empty() ? std::string("top level") : "field '" + path + "'") +
+          ": a key must be a plain name, not a list or a mapping");
     const std::string k = kv.first.as<std::string>();
     if (!seen.insert(k).second) {
       return Status::InvalidInput(

@@ -153,14 +153,25 @@ class PoseGraphFileReader {
     return Status::Ok();
   }
 
+  // A g2o quaternion [qx qy qz qw] (normalised by SE3); one of (nearly)
+  // zero norm is no rotation and is refused.
+  Status Quaternion(const double* xyzw, Eigen::Quaterniond* q) {
+    *q = Eigen::Quaterniond(xyzw[3], xyzw[0], xyzw[1], xyzw[2]);
+    if (!(q->norm() > 1e-6))
+      return Status::InvalidInput(Where(path_, ln_, "qw") +
+                                  "quaternion of norm 0: not a rotation");
+    return Status::Ok();
+  }
+
   Status ParseVertex3d(const std::string& tag) {
     std::vector<double> v;
     int id;
     if (Status s = Fields(3, &v); !s.ok()) return s;
     if (Status s = VertexId(v[0], &id); !s.ok()) return s;
     if (tag == "VERTEX_SE3:QUAT") {
-      vertices_[id] = SE3(Eigen::Quaterniond(v[7], v[4], v[5], v[6]),
-                          Eigen::Vector3d(v[1], v[2], v[3]));
+      Eigen::Quaterniond q;
+      if (Status s = Quaternion(&v[4], &q); !s.ok()) return s;
+      vertices_[id] = SE3(q, Eigen::Vector3d(v[1], v[2], v[3]));
     } else {
       vertices_[id] = SE3::FromRollPitchYaw(Eigen::Vector3d(v[1], v[2], v[3]),
                                             v[4], v[5], v[6]);
@@ -172,8 +183,8 @@ class PoseGraphFileReader {
     std::vector<double> v;
     if (Status s = Fields(2, &v); !s.ok()) return s;
     PoseGraphEdge e;
-    e.i = static_cast<int>(v[0]);
-    e.j = static_cast<int>(v[1]);
+    if (!DoubleToInt(v[0], &e.i) || !DoubleToInt(v[1], &e.j))
+      return Status::InvalidInput(Where(path_, ln_, "j") + "bad vertex ids");
     e.measurement = FromSE2(v[2], v[3], v[4]);
     if (tag == "EDGE_SE2") {
       e.information = UpperToFull<3>(&v[5]);
@@ -191,11 +202,14 @@ class PoseGraphFileReader {
     std::vector<double> v;
     if (Status s = Fields(3, &v); !s.ok()) return s;
     PoseGraphEdge e;
-    e.i = static_cast<int>(v[0]);
-    e.j = static_cast<int>(v[1]);
+    if (!DoubleToInt(v[0], &e.i) || !DoubleToInt(v[1], &e.j))
+      return Status::InvalidInput(Where(path_, ln_, "j") + "bad vertex ids");
+    Eigen::Quaterniond q;
+    if (quat) {
+      if (Status s = Quaternion(&v[5], &q); !s.ok()) return s;
+    }
     e.measurement =
-        quat ? SE3(Eigen::Quaterniond(v[8], v[5], v[6], v[7]),
-                   Eigen::Vector3d(v[2], v[3], v[4]))
+        quat ? SE3(q, Eigen::Vector3d(v[2], v[3], v[4]))
              : SE3::FromRollPitchYaw(Eigen::Vector3d(v[2], v[3], v[4]), v[5],
                                      v[6], v[7]);
     e.information = UpperToFull<6>(&v[2 + nm]);

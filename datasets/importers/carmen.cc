@@ -71,8 +71,8 @@ Status ParseFlaser(const std::vector<std::string_view>& f, const TextLines& src,
   Status s;
   double nd;
   if (!FieldDouble(f, 1, "n", src, &nd, &s)) return s;
-  const int n = static_cast<int>(nd);
-  if (nd != n || n < 1 || n > 4096)
+  int n = 0;
+  if (!DoubleToInt(nd, &n) || n < 1 || n > 4096)
     return Status::InvalidInput(src.Where("n") + "bad beam count");
   if (f.size() < static_cast<size_t>(2 + n + 6 + 1))
     return Status::InvalidInput(src.Where("FLASER") + "line too short for " +

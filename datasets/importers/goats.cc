@@ -21,10 +21,7 @@ namespace {
 bool ParseId(std::string_view tok, char prefix, int* id) {
   if (tok.size() < 2 || tok[0] != prefix) return false;
   double v;
-  if (!ParseDouble(tok.substr(1), &v) || v < 0 || v != static_cast<int>(v))
-    return false;
-  *id = static_cast<int>(v);
-  return true;
+  return ParseDouble(tok.substr(1), &v) && DoubleToInt(v, id) && *id >= 0;
 }
 
 // An EDGE_SE2 line: poses i -> j, v = dx dy dth c_xx c_xy c_xt c_yy c_yt c_tt.

@@ -39,8 +39,8 @@ Status ImportPlaza(const ImportRequest& req, ImportSummary* sum) {
     m.streams.push_back(
         {k, std::string(StreamName(k)) + StreamExtension(k), {}, 0});
   for (int r = 0; r < tl.rows; ++r) {
-    const int id = static_cast<int>(tl.at(r, 0));
-    if (id != tl.at(r, 0) || m.FindBeacon(id))
+    int id = 0;
+    if (!DoubleToInt(tl.at(r, 0), &id) || m.FindBeacon(id))
       return Status::InvalidInput(prefix + "_.mat: TL row " +
                                   std::to_string(r + 1) +
                                   ": bad or duplicate beacon id");
@@ -105,13 +105,14 @@ Status ImportPlaza(const ImportRequest& req, ImportSummary* sum) {
         return s;
       if (f.size() != 4)
         return Status::InvalidInput(src.Where() + "expected 4 fields");
-      if (!m.FindBeacon(static_cast<int>(beacon)))
+      int beacon_id = 0;
+      if (!DoubleToInt(beacon, &beacon_id) || !m.FindBeacon(beacon_id))
         return Status::InvalidInput(src.Where("beacon_id") + "beacon " +
                                     FormatDouble(beacon) + " is not in TL");
       if (range < 0)
         return Status::InvalidInput(src.Where("range") + "negative range");
-      all.push_back({t, LblRangeRecord{Time::FromSeconds(t),
-                                       static_cast<int>(beacon), range, 0.25}});
+      all.push_back(
+          {t, LblRangeRecord{Time::FromSeconds(t), beacon_id, range, 0.25}});
     }
     std::stable_sort(all.begin(), all.end(), [](const auto& a, const auto& b) {
       return a.first < b.first;

@@ -6,6 +6,7 @@
 // ODOMETRY links the previous pose to the next pose id. There are no
 // timestamps and no ground truth: the k-th pose is given time k * 0.1 s
 // (metadata `time_per_pose_s`).
+#include <cmath>
 #include <map>
 
 #include "datasets/dataset.h"
@@ -49,11 +50,12 @@ Status ImportVictoria(const ImportRequest& req, ImportSummary* sum) {
                                     "expected 11 values");
       for (int k = 0; k < 11; ++k)
         if (!FieldDouble(f, 1 + k, kNames[k], src, &v[k], &s)) return s;
-      if (v[0] != last_pose || v[1] <= v[0])
+      int j = 0;
+      if (v[0] != last_pose || v[1] <= v[0] || !DoubleToInt(v[1], &j))
         return Status::InvalidInput(
             src.Where("i") + "odometry must start at the previous pose " +
             std::to_string(last_pose) + " and go to a later id");
-      last_pose = static_cast<long>(v[1]);
+      last_pose = j;
       const double t = static_cast<double>(pose_time.size()) * dt;
       pose_time[last_pose] = t;
       Odometry2dRecord o;
@@ -72,12 +74,16 @@ Status ImportVictoria(const ImportRequest& req, ImportSummary* sum) {
                                     "expected 7 values");
       for (int k = 0; k < 7; ++k)
         if (!FieldDouble(f, 1 + k, kNames[k], src, &v[k], &s)) return s;
-      auto it = pose_time.find(static_cast<long>(v[0]));
+      int pose_id = -1;
+      auto it = DoubleToInt(v[0], &pose_id) ? pose_time.find(pose_id)
+                                            : pose_time.end();
       if (it == pose_time.end())
         return Status::InvalidInput(src.Where("i") +
                                     "landmark seen from an unknown pose");
       LandmarkObservation l;
       l.t = Time::FromSeconds(it->second);
+      if (!(std::abs(v[1]) < 9.0e15) || v[1] != std::floor(v[1]))
+        return Status::InvalidInput(src.Where("k") + "not an integer id");
       l.landmark_id = static_cast<int64_t>(v[1]);
       l.position_body_m = Eigen::Vector2d(v[2], v[3]);
       l.covariance_m2 << v[4], v[5], v[5], v[6];

@@ -4,6 +4,27 @@
 # cut from the real excerpts, and every input a fuzzer once found), so the
 # regression cases run in every build.
 
+# Coverage feedback comes from the readers' own sources: only they are
+# built with -fsanitize=fuzzer-no-link, so that the numerical code the rest
+# of the test suite runs in the same build is not slowed by it.
+if(AUVSLAM_FUZZ)
+  set(reader_sources
+    datasets/dataset.cc datasets/esri_grid.cc datasets/manifest.cc
+    datasets/number_format.cc datasets/stream_io.cc datasets/tum.cc
+    datasets/yaml_config.cc datasets/sim/simulator.cc
+    datasets/importers/carmen.cc datasets/importers/goats.cc
+    datasets/importers/importers.cc datasets/importers/mat5.cc
+    datasets/importers/plaza.cc datasets/importers/stpere.cc
+    datasets/importers/victoria.cc
+    frontend/constraints_io.cc backend/posegraph/pose_graph.cc
+    tools/run_config.cc tools/sweep.cc)
+  list(TRANSFORM reader_sources PREPEND ${PROJECT_SOURCE_DIR}/)
+  set_source_files_properties(${reader_sources}
+    TARGET_DIRECTORY auvslam_datasets auvslam_frontend auvslam_backend
+                     auvslam_tools
+    PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+endif()
+
 # auvslam_fuzz(NAME SOURCE LIBS...): target fuzz_NAME and its replay test.
 function(auvslam_fuzz name source)
   add_executable(fuzz_${name} ${source})

@@ -14,9 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fuzz::RequireNamesFile(s, path);
   if (!s.ok()) return 0;
   const std::string text = ConstraintsToCsv(c);
-  const std::string again = fuzz::WriteInput(
-      dir, "again.csv", reinterpret_cast<const uint8_t*>(text.data()),
-      text.size());
+  const std::string again = fuzz::WriteText(dir, "again.csv", text);
   std::vector<LoopConstraint> c2;
   const Status s2 = ReadConstraints(again, &c2);
   fuzz::Require(s2.ok(),

@@ -16,9 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                     dem.z.size() == static_cast<size_t>(dem.nx) * dem.ny,
                 "the grid's size does not match its heights");
   const std::string text = FormatEsriGrid(dem);
-  const std::string again = fuzz::WriteInput(
-      dir, "again.asc", reinterpret_cast<const uint8_t*>(text.data()),
-      text.size());
+  const std::string again = fuzz::WriteText(dir, "again.asc", text);
   Dem dem2;
   const Status s2 = ReadEsriGrid(again, &dem2);
   fuzz::Require(s2.ok(), "the written grid is refused: " + s2.message());

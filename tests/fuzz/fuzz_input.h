@@ -46,6 +46,13 @@ inline std::string WriteInput(const std::string& dir, const std::string& name,
   return path;
 }
 
+// `dir`/`name` holding `text` (a writer's output, to be read again).
+inline std::string WriteText(const std::string& dir, const std::string& name,
+                             const std::string& text) {
+  return WriteInput(dir, name, reinterpret_cast<const uint8_t*>(text.data()),
+                    text.size());
+}
+
 // A fresh, empty sub-directory `name` of the scratch directory.
 inline std::string FreshDir(const std::string& name) {
   const std::string dir = ScratchDir() + "/" + name;

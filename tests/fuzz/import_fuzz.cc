@@ -60,9 +60,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string& f = layout.files[k];
     if (layout.files.size() > 1 && static_cast<int>(k) != choice) {
       if (!real.count(f)) real[f] = fuzz::ReadWhole(layout.excerpt_dir + f);
-      fuzz::WriteInput(in_dir, f,
-                       reinterpret_cast<const uint8_t*>(real[f].data()),
-                       real[f].size());
+      fuzz::WriteText(in_dir, f, real[f]);
     } else {
       fuzz::WriteInput(in_dir, f, data, size);
     }

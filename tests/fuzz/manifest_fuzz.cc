@@ -14,8 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!s.ok()) return 0;
   const std::string yaml = ManifestToYaml(m);
   const std::string again = fuzz::FreshDir("manifest-again");
-  fuzz::WriteInput(again, "dataset.yaml",
-                   reinterpret_cast<const uint8_t*>(yaml.data()), yaml.size());
+  fuzz::WriteText(again, "dataset.yaml", yaml);
   Manifest m2;
   const Status s2 = ReadManifest(again, &m2);
   fuzz::Require(s2.ok(), "the written manifest is refused: " + s2.message());

@@ -60,9 +60,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         e.i >= 0 && e.j >= 0 && e.i < g.num_poses() && e.j < g.num_poses(),
         "an edge names a vertex the graph does not have");
   const std::string text = PoseGraphToG2o(g);
-  const std::string again = fuzz::WriteInput(
-      dir, "again.g2o", reinterpret_cast<const uint8_t*>(text.data()),
-      text.size());
+  const std::string again = fuzz::WriteText(dir, "again.g2o", text);
   PoseGraph g2;
   const Status s2 = ReadPoseGraph(again, &g2);
   fuzz::Require(s2.ok(), "the written graph is refused: " + s2.message());

@@ -17,9 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const Status s = DescribeScenario(names[pick], path, &yaml);
   fuzz::RequireNamesFile(s, path);
   if (!s.ok()) return 0;
-  const std::string again = fuzz::WriteInput(
-      dir, "effective.yaml", reinterpret_cast<const uint8_t*>(yaml.data()),
-      yaml.size());
+  const std::string again = fuzz::WriteText(dir, "effective.yaml", yaml);
   std::string yaml2;
   const Status s2 = DescribeScenario(names[pick], again, &yaml2);
   fuzz::Require(s2.ok(), "the effective options are refused: " + s2.message());

@@ -68,8 +68,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   const std::string once = WriteAll(fuzz::FreshDir("stream-w1"), m, records);
   const std::string dir2 = fuzz::FreshDir("stream-w2");
-  fuzz::WriteInput(dir2, m.streams[0].file,
-                   reinterpret_cast<const uint8_t*>(once.data()), once.size());
+  fuzz::WriteText(dir2, m.streams[0].file, once);
   std::vector<Record> again;
   fuzz::Require(ReadAll(dir2, m, &again, &s),
                 "the written stream is refused: " + s.message());

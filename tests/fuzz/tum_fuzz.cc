@@ -1,5 +1,8 @@
 // Fuzz target: TUM trajectories (ReadTum). An accepted file, written by
-// WriteTum and read again, gives the same poses.
+// WriteTum and read again, gives the same times and positions and the same
+// rotations to 1e-12.
+#include <cmath>
+#include <string>
 #include <vector>
 
 #include "datasets/tum.h"
@@ -20,9 +23,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   w = ReadTum(out, &again);
   fuzz::Require(w.ok(), "the written trajectory is refused: " + w.message());
   fuzz::Require(again.size() == poses.size(), "pose count changes");
-  const std::string text = fuzz::ReadWhole(out);
-  fuzz::Require(WriteTum(dir + "/third.tum", again).ok() &&
-                    fuzz::ReadWhole(dir + "/third.tum") == text,
-                "the trajectory changes when written and read again");
+  for (size_t k = 0; k < poses.size(); ++k) {
+    const SE3 &a = poses[k].pose, &b = again[k].pose;
+    // The text may differ in a last digit: normalising a quaternion twice
+    // is not exact.
+    fuzz::Require(
+        again[k].t == poses[k].t && a.translation() == b.translation() &&
+            std::abs(std::abs(a.quaternion().dot(b.quaternion())) - 1) < 1e-12,
+        "pose " + std::to_string(k) + " changes when written and read again");
+  }
   return 0;
 }
