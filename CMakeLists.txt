@@ -15,12 +15,13 @@ set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 # AUVSLAM_SANITIZE: every target built and linked with AddressSanitizer and
-# UndefinedBehaviorSanitizer (scripts/sanitize.sh runs the test suite so).
+# UndefinedBehaviorSanitizer (the README test command runs the suite so).
 # UB findings abort, so a test that triggers one fails.
 option(AUVSLAM_SANITIZE "Build with -fsanitize=address,undefined" OFF)
-# AUVSLAM_FUZZ: libFuzzer targets in tests/fuzz (clang only). Without it the
-# same targets are built with a replay driver that runs their corpora as
-# ordinary tests.
+# AUVSLAM_FUZZ: libFuzzer targets in tests/fuzz (clang only), with the
+# readers' sources instrumented for coverage (tests/fuzz/CMakeLists.txt).
+# Without it the same targets are built with a replay driver that runs their
+# corpora as ordinary tests.
 option(AUVSLAM_FUZZ "Build the fuzz targets with libFuzzer (clang)" OFF)
 if(AUVSLAM_SANITIZE)
   set(AUVSLAM_SANITIZER_FLAGS
@@ -29,12 +30,8 @@ if(AUVSLAM_SANITIZE)
   add_compile_options(${AUVSLAM_SANITIZER_FLAGS})
   add_link_options(${AUVSLAM_SANITIZER_FLAGS})
 endif()
-if(AUVSLAM_FUZZ)
-  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    message(FATAL_ERROR "AUVSLAM_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++-14)")
-  endif()
-  # Coverage instrumentation for every library the fuzz targets link.
-  add_compile_options(-fsanitize=fuzzer-no-link)
+if(AUVSLAM_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "AUVSLAM_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++-14)")
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -436,6 +436,9 @@ TEST(Repository, CiRunsExactlyTheReadmeTestCommand) {
   }
   ASSERT_EQ(commands.size(), 2u) << "the Quick start has exactly two commands";
   EXPECT_NE(commands[1].find("ctest"), std::string::npos);
+  // The suite runs under the sanitizers, then the fuzz targets.
+  EXPECT_NE(commands[1].find("-DAUVSLAM_SANITIZE=ON"), std::string::npos);
+  EXPECT_NE(commands[1].find("scripts/fuzz.sh"), std::string::npos);
   // The main job is the demo comparison over realisations of a reference
   // scenario.
   EXPECT_NE(commands[0].find("auvslam compare --scenario butts-survey"),

@@ -334,8 +334,11 @@ void WriteRangeAidedLog(const std::string& dir, double odo_std_m,
     x.z() += dyaw;
     Odometry2dRecord o;
     o.t = Time::FromSeconds((k + 1) * dt);
-    o.delta =
-        delta + Eigen::Vector3d(odo_std_m * n01(rng), odo_std_m * n01(rng), 0);
+    // One draw per statement, y first (the order of the data the thresholds
+    // below were chosen on), so that every compiler writes the same log.
+    const double noise_y = odo_std_m * n01(rng);
+    const double noise_x = odo_std_m * n01(rng);
+    o.delta = delta + Eigen::Vector3d(noise_x, noise_y, 0);
     o.covariance = Eigen::Vector3d(odo_stated_std_m * odo_stated_std_m,
                                    odo_stated_std_m * odo_stated_std_m, 1e-8)
                        .asDiagonal();
@@ -854,15 +857,15 @@ TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
 }
 
 // rbpf-traj on the bathy-survey with realistic errors: it fits GPs,
-// raytraces, resamples, stays within reach of dead reckoning (on this short
-// survey it does not beat it: docs/BENCHMARKS.md), and its result does not
-// depend on the thread count.
-TEST(RunCommand, RbpfTrajFitsRaytracesResamplesAndIsThreadIndependent) {
+// raytraces, resamples and stays within reach of dead reckoning (on this
+// short survey it does not beat it: docs/BENCHMARKS.md). Its independence of
+// the thread count is Determinism.EveryBackendSameBytesWithOneAndTwoThreads'
+// (a second 10-minute run here would double the suite's longest test).
+TEST(RunCommand, RbpfTrajFitsRaytracesAndResamples) {
   const SimRuns runs("auvslam_traj");
   ASSERT_TRUE(runs.ok());
   const nlohmann::json dr = runs.Metrics("dr", 1),
                        pf1 = runs.Metrics("rbpf-traj", 1);
-  runs.Metrics("rbpf-traj", 2);
   // Seed 1: registration 1.0x, SE(2)-aligned ATE 1.35x, ATE 1.49x DR's.
   EXPECT_LT(pf1["registration_error_m"].get<double>(),
             1.05 * dr["registration_error_m"].get<double>());
@@ -871,9 +874,7 @@ TEST(RunCommand, RbpfTrajFitsRaytracesResamplesAndIsThreadIndependent) {
   EXPECT_GT(pf1["resamplings"].get<double>(), 0);
   EXPECT_GT(pf1["gp_fits"].get<double>(), 0);
   EXPECT_GT(pf1["raytraced_fraction"].get<double>(), 0.9);
-  const std::string ta = runs.Trajectory("rbpf-traj", 1);
-  EXPECT_FALSE(ta.empty());
-  EXPECT_EQ(ta, runs.Trajectory("rbpf-traj", 2));
+  EXPECT_FALSE(runs.Trajectory("rbpf-traj", 1).empty());
 }
 
 // rbpf-occ on harbor-fls with realistic errors: as close to the truth as
