@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
+#include "datasets/number_format.h"
 #include "datasets/random.h"
 
 namespace auvslam {
@@ -525,6 +527,24 @@ TEST(StreamReader, TruncatedBinaryRecordNamesTheRecord) {
       std::string::npos)
       << s.message();
   fs::remove_all(dir);
+}
+
+// Readers turn ids and counts into ints only through DoubleToInt: anything
+// an int does not hold (a cast would be undefined) is refused.
+TEST(NumberFormat, DoubleToIntTakesOnlyIntegersAnIntHolds) {
+  int v = 7;
+  EXPECT_TRUE(DoubleToInt(-2147483648.0, &v));
+  EXPECT_EQ(v, -2147483647 - 1);
+  EXPECT_TRUE(DoubleToInt(2147483647.0, &v));
+  EXPECT_EQ(v, 2147483647);
+  EXPECT_TRUE(DoubleToInt(-0.0, &v));
+  EXPECT_EQ(v, 0);
+  v = 7;
+  for (double bad : {2147483648.0, -2147483649.0, 9.7e17, 5.6e30, 0.5, -1.25,
+                     std::nan(""), HUGE_VAL, -HUGE_VAL}) {
+    EXPECT_FALSE(DoubleToInt(bad, &v)) << bad;
+    EXPECT_EQ(v, 7) << "left unchanged";
+  }
 }
 
 }  // namespace
