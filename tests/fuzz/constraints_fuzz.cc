@@ -7,12 +7,12 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace auvslam;
-  const std::string dir = fuzz::FreshDir("constraints");
-  const std::string path = fuzz::WriteInput(dir, "constraints.csv", data, size);
   std::vector<LoopConstraint> c;
-  const Status s = ReadConstraints(path, &c);
-  fuzz::RequireNamesFile(s, path);
-  if (!s.ok()) return 0;
+  std::string dir;
+  if (!fuzz::ReadInput(
+          "constraints", "constraints.csv", data, size,
+          [&](const std::string& p) { return ReadConstraints(p, &c); }, &dir))
+    return 0;
   const std::string text = ConstraintsToCsv(c);
   const std::string again = fuzz::WriteText(dir, "again.csv", text);
   std::vector<LoopConstraint> c2;

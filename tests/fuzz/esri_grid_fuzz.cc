@@ -6,12 +6,12 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace auvslam;
-  const std::string dir = fuzz::FreshDir("esri");
-  const std::string path = fuzz::WriteInput(dir, "map.asc", data, size);
   Dem dem;
-  const Status s = ReadEsriGrid(path, &dem);
-  fuzz::RequireNamesFile(s, path);
-  if (!s.ok()) return 0;
+  std::string dir;
+  if (!fuzz::ReadInput(
+          "esri", "map.asc", data, size,
+          [&](const std::string& p) { return ReadEsriGrid(p, &dem); }, &dir))
+    return 0;
   fuzz::Require(dem.nx > 0 && dem.ny > 0 &&
                     dem.z.size() == static_cast<size_t>(dem.nx) * dem.ny,
                 "the grid's size does not match its heights");

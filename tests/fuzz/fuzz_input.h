@@ -78,6 +78,19 @@ inline void RequireNamesFile(const Status& s, const std::string& path) {
           "the error does not name " + path + ": " + s.message());
 }
 
+// The input written as `file` in a fresh scratch directory `name`, and
+// read there by `read(path)` (returning a Status); a refusal must name the
+// file. True when the reader accepted the input; *dir is the directory.
+template <class Read>
+bool ReadInput(const std::string& name, const std::string& file,
+               const uint8_t* data, size_t size, Read read, std::string* dir) {
+  *dir = FreshDir(name);
+  const std::string path = WriteInput(*dir, file, data, size);
+  const Status s = read(path);
+  RequireNamesFile(s, path);
+  return s.ok();
+}
+
 // The first byte picks one of `n` variants (a stream kind, a scenario, the
 // file of a multi-file log); the rest is the file. Returns false for an
 // empty input.

@@ -7,12 +7,12 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace auvslam;
-  const std::string dir = fuzz::FreshDir("mat5");
-  const std::string path = fuzz::WriteInput(dir, "input.mat", data, size);
   std::map<std::string, MatMatrix> m;
-  const Status s = ReadMat5(path, &m);
-  fuzz::RequireNamesFile(s, path);
-  if (!s.ok()) return 0;
+  std::string dir;
+  if (!fuzz::ReadInput(
+          "mat5", "input.mat", data, size,
+          [&](const std::string& p) { return ReadMat5(p, &m); }, &dir))
+    return 0;
   for (const auto& [name, mat] : m)
     fuzz::Require(
         mat.rows >= 0 && mat.cols >= 0 &&

@@ -48,12 +48,15 @@ bool SameGraph(const PoseGraph& a, const PoseGraph& b) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   int allow_gaps = 0;
   if (!fuzz::SplitSelector(&data, &size, 2, &allow_gaps)) return 0;
-  const std::string dir = fuzz::FreshDir("posegraph");
-  const std::string path = fuzz::WriteInput(dir, "graph.g2o", data, size);
   PoseGraph g;
-  const Status s = ReadPoseGraph(path, &g, allow_gaps != 0);
-  fuzz::RequireNamesFile(s, path);
-  if (!s.ok()) return 0;
+  std::string dir;
+  if (!fuzz::ReadInput(
+          "posegraph", "graph.g2o", data, size,
+          [&](const std::string& p) {
+            return ReadPoseGraph(p, &g, allow_gaps != 0);
+          },
+          &dir))
+    return 0;
   fuzz::Require(g.dimension == 2 || g.dimension == 3, "bad dimension");
   for (const PoseGraphEdge& e : g.edges)
     fuzz::Require(

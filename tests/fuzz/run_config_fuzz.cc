@@ -6,9 +6,10 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace auvslam;
-  const std::string dir = fuzz::FreshDir("run-config");
-  const std::string path = fuzz::WriteInput(dir, "run.yaml", data, size);
   RunConfig config;
-  fuzz::RequireNamesFile(LoadRunConfig(path, &config), path);
+  std::string dir;
+  fuzz::ReadInput(
+      "run-config", "run.yaml", data, size,
+      [&](const std::string& p) { return LoadRunConfig(p, &config); }, &dir);
   return 0;
 }

@@ -11,12 +11,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   int pick = 0;
   if (!fuzz::SplitSelector(&data, &size, static_cast<int>(names.size()), &pick))
     return 0;
-  const std::string dir = fuzz::FreshDir("scenario");
-  const std::string path = fuzz::WriteInput(dir, "scenario.yaml", data, size);
   std::string yaml;
-  const Status s = DescribeScenario(names[pick], path, &yaml);
-  fuzz::RequireNamesFile(s, path);
-  if (!s.ok()) return 0;
+  std::string dir;
+  if (!fuzz::ReadInput(
+          "scenario", "scenario.yaml", data, size,
+          [&](const std::string& p) {
+            return DescribeScenario(names[pick], p, &yaml);
+          },
+          &dir))
+    return 0;
   const std::string again = fuzz::WriteText(dir, "effective.yaml", yaml);
   std::string yaml2;
   const Status s2 = DescribeScenario(names[pick], again, &yaml2);

@@ -12,12 +12,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       text.find("/proc") != std::string::npos ||
       text.find("/sys") != std::string::npos)
     return 0;
-  const std::string dir = fuzz::FreshDir("sweep");
-  const std::string path = fuzz::WriteInput(dir, "sweep.yaml", data, size);
   SweepPlan plan;
-  const Status s = LoadSweepPlan(path, &plan);
-  fuzz::RequireNamesFile(s, path);
-  if (!s.ok()) return 0;
+  std::string dir;
+  if (!fuzz::ReadInput(
+          "sweep", "sweep.yaml", data, size,
+          [&](const std::string& p) { return LoadSweepPlan(p, &plan); }, &dir))
+    return 0;
   fuzz::Require(plan.points() >= 1 && !plan.backends.empty(),
                 "an accepted plan has no runs");
   std::string yaml;

@@ -10,12 +10,12 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace auvslam;
-  const std::string dir = fuzz::FreshDir("tum");
-  const std::string path = fuzz::WriteInput(dir, "trajectory.tum", data, size);
   std::vector<StampedPose> poses;
-  const Status s = ReadTum(path, &poses);
-  fuzz::RequireNamesFile(s, path);
-  if (!s.ok()) return 0;
+  std::string dir;
+  if (!fuzz::ReadInput(
+          "tum", "trajectory.tum", data, size,
+          [&](const std::string& p) { return ReadTum(p, &poses); }, &dir))
+    return 0;
   const std::string out = dir + "/again.tum";
   Status w = WriteTum(out, poses);
   fuzz::Require(w.ok(), "WriteTum: " + w.message());
