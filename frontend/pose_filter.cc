@@ -98,6 +98,13 @@ double PlanarPoseEkf::HeadingBasis(int state, double psi,
   }
 }
 
+int PlanarPoseEkf::navigation_error_index(int term) const {
+  if (term == 6) return dvl_scale_index_;
+  for (size_t k = 0; k < heading_terms_.size(); ++k)
+    if (heading_terms_[k] == term) return heading_index_ + static_cast<int>(k);
+  return -1;
+}
+
 double PlanarPoseEkf::heading_error(double psi) const {
   double b = 0, d;
   for (size_t k = 0; k < heading_terms_.size(); ++k)

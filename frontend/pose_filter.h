@@ -60,6 +60,10 @@ class PlanarPoseEkf {
   // The heading error b(psi) at `psi` (rad) and the DVL scale factor, as
   // estimated (0 without the states).
   double heading_error(double psi) const;
+  // The state index of a navigation error: `term` 0..4 the heading terms
+  // A..E, 5 the slow heading error g, 6 the DVL scale factor; -1 when it is
+  // not a state.
+  int navigation_error_index(int term) const;
   double dvl_scale_error() const {
     return dvl_scale_index_ >= 0 ? x_(dvl_scale_index_) : 0.0;
   }

@@ -777,6 +777,61 @@ TEST(RunCommand, RbpfGridCloudCoversAnInjectedHeadingBias) {
   fs::remove_all(base);
 }
 
+// rbpf-grid with `fix_update: kernel` (each particle a Gaussian kernel with
+// the shared covariance of a filter whose states are the navigation
+// errors): on a USBL-aided survey whose heading reads 1 deg too much, the
+// fixes move the kernels' error means to the bias (within 3 sigma of the
+// kernel's own std, which the fixes shrink well below the 1.5 deg prior),
+// the reported covariance covers the error (NEES of a consistent estimate:
+// 2), and the trajectory is far better than dead reckoning's. Without
+// navigation errors there is no kernel: refused with the key, nothing
+// written.
+TEST(RunCommand, RbpfGridKernelsEstimateAHeadingBiasFromFixes) {
+  const fs::path base = fs::temp_directory_path() /
+                        ("auvslam_kernel_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string data = (base / "data").string();
+  std::ofstream(base / "bias.yaml")
+      << "mission: {duration_s: 900}\n"
+         "sensors: {attitude: {heading_bias_deg: 1}}\n";
+  ASSERT_EQ(Sh("simulate --scenario butts-survey --seed 1 --config " +
+               (base / "bias.yaml").string() + " --out " + data)
+                .code,
+            0);
+  auto metrics = [&](const std::string& backend, const std::string& opts) {
+    const fs::path cfg = base / (backend + ".yaml");
+    std::ofstream(cfg) << "backends: {" << backend << ": {" << opts << "}}\n";
+    const std::string out = (base / backend).string();
+    const Ran r = Sh("run --dataset " + data + " --backend " + backend +
+                     " --config " + cfg.string() + " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json dr = metrics("dr", "");
+  const nlohmann::json k =
+      metrics("rbpf-grid",
+              "particles: 30, heading_bias_std_deg: 1.5, use_fixes: true, "
+              "fix_update: kernel, likelihood_exponent: 0.02");
+  const double bias = k["estimated_heading_bias_deg"].get<double>(),
+               std = k["estimated_heading_bias_std_deg"].get<double>();
+  EXPECT_LT(std, 0.3);
+  EXPECT_NEAR(bias, 1.0, 3 * std);
+  EXPECT_LT(k["nees_mean"].get<double>(), 6.0);
+  EXPECT_LT(k["ate_rmse_m"].get<double>(),
+            0.3 * dr["ate_rmse_m"].get<double>());
+  std::ofstream(base / "bad.yaml")
+      << "backends: {rbpf-grid: {use_fixes: true, fix_update: kernel}}\n";
+  const Ran bad =
+      Sh("run --dataset " + data + " --backend rbpf-grid --config " +
+         (base / "bad.yaml").string() + " --out " + (base / "bad").string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("fix_update"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(base / "bad"));
+  fs::remove_all(base);
+}
+
 // Every backend `run --help` lists (the registry, so a new backend is
 // covered by construction) gives the same bytes with 1 and 2 threads and on
 // a second run: trajectory, maps, covariances, report data and metrics

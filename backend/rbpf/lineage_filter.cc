@@ -47,6 +47,7 @@ void LineageParticleFilter::RecordStep(Time t,
     C += d * d.transpose();
   }
   C /= std::max(1, n - 1);
+  C.topLeftCorner<2, 2>() += kernel_cov_;
   const Step st{t, nav_.depth_m, nav_.rpy_rad.cast<float>(), C.cast<float>()};
   if (!steps_.empty() && steps_.back().t == t) {
     steps_.back() = st;  // same instant again: replace

@@ -102,6 +102,9 @@ class LineageParticleFilter : public Backend, private AncestryTree::Listener {
                   const std::vector<double>& yaw = {});
   // The same for particles with headings.
   void RecordStep(Time t, const std::vector<SE2>& poses);
+  // Each particle is a Gaussian kernel of this covariance over [x, y]
+  // (m^2; zero: point particles): recorded steps add it to the cloud's.
+  void SetKernelCovariance(const Eigen::Matrix2d& c) { kernel_cov_ = c; }
   // The steps recorded so far are not part of the trajectory (a prior
   // map's log entries).
   void ExcludeStepsFromTrajectory() { prior_steps_ = steps_.size(); }
@@ -189,6 +192,7 @@ class LineageParticleFilter : public Backend, private AncestryTree::Listener {
   NavigationState nav_;
   std::vector<Step> steps_;
   size_t prior_steps_ = 0;
+  Eigen::Matrix2d kernel_cov_ = Eigen::Matrix2d::Zero();
   std::vector<CloudSnapshot> clouds_;
   std::vector<std::array<double, 3>> ess_;  // BackendResult::ess_over_time
   std::vector<uint32_t> stamp_;             // FindOwners: node seen at serial_

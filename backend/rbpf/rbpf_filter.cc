@@ -10,6 +10,7 @@
 #include "datasets/parallel.h"
 #include "datasets/random.h"
 #include "frontend/backend_common.h"
+#include "frontend/frontend.h"
 #include "frontend/registration_error.h"
 #include "frontend/swath_raytrace.h"
 
@@ -63,8 +64,17 @@ Status BathymetricRbpf::StartFilter(const std::string& name,
   xy_.assign(n, c.start.position_m.head<2>());
   errors_ = NavigationErrorModel(o_.errors);
   err_.clear();
-  if (errors_.enabled())
+  if (kernel()) {
+    // The errors' prior is the kernel's covariance; every mean starts at 0.
+    kernel_filter_.Initialize(c.start.t, c.start.Planar(),
+                              Eigen::Matrix4d::Zero());
+    o_.errors.AddTo(&kernel_filter_);
+    for (int k = 0; k < 7; ++k)
+      kernel_index_[k] = kernel_filter_.navigation_error_index(k);
+    err_.assign(n, NavigationErrorDraw{});
+  } else if (errors_.enabled()) {
     for (int i = 0; i < n; ++i) err_.push_back(errors_.Draw(rng()));
+  }
   // The prior map's entries (world offsets) are recorded at heading 0.
   yaw_.assign(heading_errors_ ? n : 0, 0.0);
   dr_xy_ = c.start.position_m.head<2>();
@@ -156,6 +166,17 @@ void BathymetricRbpf::AddCounters(
       history().inserted()
           ? static_cast<double>(owners_inserted_) / history().inserted()
           : 0.0;
+  if (!err_.empty() && selected_ >= 0) {
+    // The selected particle's constant errors (kernels: their means).
+    const NavigationErrorDraw& e = err_[selected_];
+    c["estimated_heading_bias_deg"] = e.heading[0] * 180 / M_PI;
+    c["estimated_dvl_scale"] = e.scale;
+    if (kernel() && kernel_index_[0] >= 0)
+      c["estimated_heading_bias_std_deg"] =
+          std::sqrt(kernel_filter_.full_covariance()(kernel_index_[0],
+                                                     kernel_index_[0])) *
+          180 / M_PI;
+  }
   AddMapCounters(&c);
 }
 
@@ -185,10 +206,23 @@ void BathymetricRbpf::Handle(const OdometryIncrement& inc) {
       const Eigen::Vector2d n = GaussianVector<2>(rng());
       xy_[i] += Eigen::Rotation2Dd(yaw - e.HeadingError(basis)) *
                 (mean + L * n) / (1 + e.scale);
-      errors_.Propagate(dt, rng(), &e);
+      // A kernel's g decays to 0 (its spread is the kernel's); a point
+      // particle draws its own.
+      if (kernel())
+        e.slow *= std::exp(-dt / o_.errors.heading_gm_tau_s);
+      else
+        errors_.Propagate(dt, rng(), &e);
     }
   }
   dr_xy_ += R * mean;
+  if (kernel()) {
+    // The kernel grows with the navigation errors and the increment noise:
+    // the particles sample that noise too, but each resampling takes the
+    // spread it made from the cloud (copies are identical).
+    kernel_filter_.Predict(p);
+    ApplyObservedStates(inc, /*heading=*/true, &kernel_filter_);
+    SetKernelCovariance(kernel_filter_.covariance().topLeftCorner<2, 2>());
+  }
   FollowNavigation(inc);
   UpdateHeadings();
   RecordStep(p.t_to, xy_, yaw_);
@@ -231,8 +265,9 @@ void BathymetricRbpf::Handle(const MultibeamPing& ping) {
 }
 
 // A fix's robust likelihood: (1 - eps) N(r; 0, S) + eps / W^dof.
-template <class F>
-void BathymetricRbpf::WeightByFix(const F& gaussian_loglik, int dof) {
+template <class F, class M>
+void BathymetricRbpf::WeightByFix(const F& gaussian_loglik, int dof,
+                                  const M& move) {
   const double log_eps = o_.fix_outlier_prob > 0
                              ? std::log(o_.fix_outlier_prob) -
                                    dof * std::log(o_.fix_outlier_window_m)
@@ -241,27 +276,59 @@ void BathymetricRbpf::WeightByFix(const F& gaussian_loglik, int dof) {
   std::vector<double>& logw = log_weights();
   for (size_t i = 0; i < xy_.size(); ++i) {
     const double a = log_in + gaussian_loglik(i), m = std::max(a, log_eps);
-    logw[i] += m + std::log(std::exp(a - m) + std::exp(log_eps - m));
+    const double total = m + std::log(std::exp(a - m) + std::exp(log_eps - m));
+    logw[i] += total;
+    move(i, std::exp(a - total));
   }
   SubtractMaxLogWeight();
   Resample();
 }
 
+void BathymetricRbpf::MoveKernel(size_t i, const Eigen::VectorXd& delta) {
+  xy_[i] += delta.head<2>();
+  NavigationErrorDraw& e = err_[i];
+  for (int k = 0; k < 5; ++k)
+    if (kernel_index_[k] >= 0) e.heading[k] += delta(kernel_index_[k]);
+  if (kernel_index_[5] >= 0) e.slow += delta(kernel_index_[5]);
+  if (kernel_index_[6] >= 0) e.scale += delta(kernel_index_[6]);
+}
+
+// Point particles: the fix's density at each particle. Kernels: the
+// predictive density N(z; x_i, P_xy + R), and each kernel moves by its
+// Kalman gain; the shared covariance then takes the update (linearised at
+// the shared filter's mean), unless most particles call the fix an outlier.
 void BathymetricRbpf::Handle(const PositionFixRecord& f) {
   if (!o_.use_fixes) return;
-  const Eigen::Matrix2d S = f.covariance_m2.topLeftCorner<2, 2>();
+  const Eigen::Matrix2d R = f.covariance_m2.topLeftCorner<2, 2>();
+  const Eigen::MatrixXd& P = kernel_filter_.full_covariance();
+  const Eigen::Matrix2d S = kernel() ? R + P.topLeftCorner<2, 2>() : R;
   Eigen::LLT<Eigen::Matrix2d> llt(S);
   if (llt.info() != Eigen::Success) return;
   const double log_norm =
       -std::log(2 * M_PI) -
       std::log(llt.matrixL().toDenseMatrix().diagonal().prod());
   const Eigen::Vector2d z = f.position_m.head<2>();
+  Eigen::MatrixXd K;  // kernel gain, state x 2
+  if (kernel()) K = P.leftCols<2>() * llt.solve(Eigen::Matrix2d::Identity());
+  double inlier = 0;
   WeightByFix(
       [&](size_t i) {
         const Eigen::Vector2d w = llt.matrixL().solve(z - xy_[i]);
         return log_norm - 0.5 * w.squaredNorm();
       },
-      2);
+      2,
+      [&](size_t i, double rho) {
+        if (!kernel()) return;
+        inlier += rho;
+        MoveKernel(i, rho * (K * (z - xy_[i])));
+      });
+  if (kernel() && inlier >= 0.5 * xy_.size()) {
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(2, 4);
+    H(0, 0) = H(1, 1) = 1;
+    kernel_filter_.UpdatePose(z - kernel_filter_.pose().ToVector().head<2>(), H,
+                              R, 0.0);
+  }
+  if (kernel()) UpdateHeadings();
   ++fixes_used_;
 }
 
@@ -269,15 +336,46 @@ void BathymetricRbpf::Handle(const LblRangeRecord& r) {
   if (!o_.use_fixes || !(r.std_m > 0)) return;
   const Beacon* b = manifest_->FindBeacon(r.beacon_id);
   if (!b) return;
-  const double depth = nav().depth_m,
-               log_norm = -0.5 * std::log(2 * M_PI) - std::log(r.std_m);
+  const double depth = nav().depth_m, var = r.std_m * r.std_m;
+  const Eigen::MatrixXd& P = kernel_filter_.full_covariance();
+  // Per particle: the range's horizontal gradient h, its predictive
+  // variance h P_xy h' + sigma^2 (kernels) and innovation.
+  struct Linearised {
+    Eigen::Vector2d h;
+    double var, innovation;
+  };
+  std::vector<Linearised> lin(xy_.size());
+  for (size_t i = 0; i < xy_.size(); ++i) {
+    const Eigen::Vector3d d =
+        Eigen::Vector3d(xy_[i].x(), xy_[i].y(), depth) - b->position_m;
+    const double range = std::max(d.norm(), 1e-6);
+    lin[i].h = d.head<2>() / range;
+    lin[i].var =
+        var + (kernel() ? lin[i].h.dot(P.topLeftCorner<2, 2>() * lin[i].h) : 0);
+    lin[i].innovation = r.range_m - range;
+  }
+  const double log_norm = -0.5 * std::log(2 * M_PI) - std::log(r.std_m);
+  double inlier = 0;
   WeightByFix(
       [&](size_t i) {
-        const Eigen::Vector3d p(xy_[i].x(), xy_[i].y(), depth);
-        const double e = (r.range_m - (p - b->position_m).norm()) / r.std_m;
-        return log_norm - 0.5 * e * e;
+        const Linearised& l = lin[i];
+        if (!kernel()) {
+          const double e = l.innovation / r.std_m;
+          return log_norm - 0.5 * e * e;
+        }
+        return -0.5 * std::log(2 * M_PI * l.var) -
+               0.5 * l.innovation * l.innovation / l.var;
       },
-      1);
+      1,
+      [&](size_t i, double rho) {
+        if (!kernel()) return;
+        inlier += rho;
+        const Linearised& l = lin[i];
+        MoveKernel(i, (rho * l.innovation / l.var) * (P.leftCols<2>() * l.h));
+      });
+  if (kernel() && inlier >= 0.5 * xy_.size())
+    kernel_filter_.UpdateRange(r, b->position_m, /*planar=*/false, 0.0);
+  if (kernel()) UpdateHeadings();
   ++ranges_used_;
 }
 
@@ -437,6 +535,11 @@ void BathymetricRbpf::InsertPing(int p) {
 }
 
 int BathymetricRbpf::SelectParticle() {
+  selected_ = ChooseParticle();
+  return selected_;
+}
+
+int BathymetricRbpf::ChooseParticle() {
   const int n = static_cast<int>(xy_.size());
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);

@@ -7,7 +7,9 @@
 // and velocity come from the shared navigation filter (§3.1), and each particle
 // samples its motion from the filter's increment distribution, optionally
 // along its own heading and speed corrected by its draw of the navigation
-// errors (frontend/navigation_errors.h). A multibeam
+// errors (frontend/navigation_errors.h), or, as Gaussian kernels
+// (fix_update: kernel), by its kernel's means of the errors, which fixes
+// and ranges correct through one shared error-state filter. A multibeam
 // ping weights every particle by the joint likelihood of its soundings that
 // its map can predict (Algorithm 3, minimum overlap B_min = N_beams *
 // gamma_overlap, joint likelihood over the L_min soundings common to all
@@ -20,6 +22,7 @@
 #ifndef AUVSLAM_BACKEND_RBPF_RBPF_FILTER_H_
 #define AUVSLAM_BACKEND_RBPF_RBPF_FILTER_H_
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -28,6 +31,7 @@
 #include "backend/rbpf/lineage_filter.h"
 #include "backend/rbpf/particle_map.h"
 #include "frontend/navigation_errors.h"
+#include "frontend/pose_filter.h"
 
 namespace auvslam {
 
@@ -59,6 +63,16 @@ struct BathymetricRbpfOptions {
   // the particles (robust: a mixture with a uniform outlier density).
   // false: as Barkby et al. 2012 §4, the fixes only place the start.
   bool use_fixes = false;
+  // How fixes and ranges enter: "weight", each point particle is weighted
+  // by the fix's robust likelihood; "kernel", each particle is a Gaussian
+  // kernel whose covariance is that of one shared filter with the
+  // navigation errors above as states (their means per particle, starting
+  // at 0 instead of drawn): a fix moves every particle and its error means
+  // by the Kalman gain (times its inlier probability) and weights it by
+  // the predictive density (a Gaussian sum with a shared covariance,
+  // Alspach & Sorenson 1972; the bathymetric weights score the kernel
+  // means). The reported covariance is the cloud's plus the kernel's.
+  std::string fix_update = "weight";
   double fix_outlier_prob = 0.05;     // prior probability of an outlier
   double fix_outlier_window_m = 100;  // width of the uniform outlier density
   std::string final_selection = "offline";  // offline | online | weight
@@ -81,6 +95,13 @@ struct BathymetricRbpfOptions {
       b.Field("motion_noise_scale", &motion_noise_scale);
       errors.Bind(b);
       b.Field("use_fixes", &use_fixes);
+      b.Field("fix_update", &fix_update);
+      b.Check(fix_update == "weight" || fix_update == "kernel", "fix_update",
+              "must be weight or kernel");
+      b.Check(fix_update != "kernel" || errors.any(), "fix_update",
+              "kernel needs the navigation errors (heading_bias_std_deg, "
+              "compass_deviation_std_deg, dvl_scale_std or heading_gm_std_deg "
+              "> 0): they make the kernel's covariance");
       b.Field("fix_outlier_prob", &fix_outlier_prob);
       b.Field("fix_outlier_window_m", &fix_outlier_window_m);
       b.Check(fix_outlier_prob >= 0 && fix_outlier_prob < 1, "fix_outlier_prob",
@@ -152,14 +173,21 @@ class BathymetricRbpf : public LineageParticleFilter {
   // log weight and resamples when degenerate; `gaussian_loglik(i)` is the
   // Gaussian log density of particle i's residual, `dof` the measurement's
   // dimension.
-  template <class F>
-  void WeightByFix(const F& gaussian_loglik, int dof);
+  // `move(i, rho)` then moves particle i for its inlier probability rho
+  // (the kernel update; a no-op when fixes only weight).
+  template <class F, class M>
+  void WeightByFix(const F& gaussian_loglik, int dof, const M& move);
+  // Kernel mode: particle i's state moves by rho * K * innovation (K over
+  // the shared filter's state, the rows of x, y and the error terms used).
+  void MoveKernel(size_t i, const Eigen::VectorXd& delta);
+  bool kernel() const { return o_.use_fixes && o_.fix_update == "kernel"; }
   void UpdateHeadings();
   void Resample();
   void InsertPing(int p);
   Status AddPriorMap(const BackendContext& c);
   void BeforeSelection() override;
-  int SelectParticle() override;
+  int SelectParticle() override;  // ChooseParticle, remembered
+  int ChooseParticle();
   void AddCounters(std::map<std::string, double>* counters) const override;
 
   BathymetricRbpfOptions o_;
@@ -168,6 +196,8 @@ class BathymetricRbpf : public LineageParticleFilter {
   ParticleMap* map_ = nullptr;  // owned by the lineage filter
   std::vector<Eigen::Vector2d> xy_;
   NavigationErrorModel errors_{NavigationErrorOptions{}};
+  PlanarPoseEkf kernel_filter_;           // kernel mode: the shared covariance
+  std::array<int, 7> kernel_index_{};     // state of each error term, or -1
   std::vector<NavigationErrorDraw> err_;  // per particle, when modelled
   // With heading errors modelled: each particle's corrected heading, rad
   // (recorded with its positions; its soundings rotate with it).
@@ -183,6 +213,7 @@ class BathymetricRbpf : public LineageParticleFilter {
   long weightings_ = 0, pings_ = 0, declined_ = 0, owners_inserted_ = 0;
   long fixes_used_ = 0, ranges_used_ = 0;
   double selection_error_m_ = -1;
+  int selected_ = -1;
   double score_s_ = 0, weight_s_ = 0;
 };
 

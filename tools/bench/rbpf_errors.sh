@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# rbpf-grid with the navigation-error particles, the fix weights and
-# tempered bathymetric likelihoods, on the datasets that
+# rbpf-grid with the navigation-error particles (drawn, or Gaussian kernels
+# with the errors as shared states), the fix weights and tempered
+# bathymetric likelihoods, on the datasets that
 # tools/bench/reference_scenarios.sh made in WORKDIR (run it first): one
 # scenario and grade over its dataset seeds, each variant paired with dr and
 # fused-dr on the same data (their runs in WORKDIR). Prints, per variant,
@@ -37,6 +38,7 @@ variants=(
   "errors+fixes|$errors, use_fixes: true"
   "fixes+tempered|use_fixes: true, likelihood_exponent: 0.02"
   "errors+fixes+tempered|$errors, use_fixes: true, likelihood_exponent: 0.02"
+  "kernels+fixes+tempered|$errors, use_fixes: true, fix_update: kernel, likelihood_exponent: 0.02"
 )
 export out w sc grade
 one() {  # variant seed

@@ -1,4 +1,4 @@
-# Run config: dr, fused-dr, ekf-delayed and posegraph with the
+# Run config: dr, fused-dr, ekf-delayed, posegraph and rbpf-grid with the
 # navigation-error states of the compass grade
 # (datasets/sim/configs/nav-compass.yaml): the constant heading error
 # (the sensor bias and the DVL yaw misalignment together: their RSS), the
@@ -12,7 +12,9 @@
 # value of the slow error per node (the fixes estimate the bias as well),
 # with marginal covariances on graphs of up to 20 000 nodes (for its NEES;
 # about 40 s on butts-survey). The same runs without the states:
-# errors-none.yaml.
+# errors-none.yaml. rbpf-grid carries them as the shared covariance of
+# its Gaussian kernels (fix_update: kernel, the slowly varying error too),
+# with the fixes and ranges and tempered bathymetric weights.
 backends:
   dr: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004}
   fused-dr: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004}
@@ -21,3 +23,6 @@ backends:
   posegraph: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004,
               heading_gm_std_deg: 0.3, heading_gm_tau_s: 600,
               covariance_max_nodes: 20000}
+  rbpf-grid: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004,
+              heading_gm_std_deg: 0.3, heading_gm_tau_s: 600,
+              use_fixes: true, fix_update: kernel, likelihood_exponent: 0.02}
