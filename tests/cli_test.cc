@@ -121,6 +121,46 @@ TEST(Cli, SimulateWritesAValidDatasetAndRejectsBadInput) {
   fs::remove(cfg);
 }
 
+// Progress on stderr: without a terminal only the final line, with --quiet
+// none; stdout (the run's metrics JSON, the import summary) unchanged.
+TEST(Cli, ProgressIsOneFinalLineWithoutATerminalAndNoneWithQuiet) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("auvslam_quiet_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string run = "run --dataset " +
+                          Src("datasets/samples/mini-survey") +
+                          " --backend dr --out " + (dir / "dr").string();
+  RunResult r = RunCli(run);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("run dr: 100% done ("), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("streaming"), std::string::npos) << r.out;
+  r = RunCli(run + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(r.out.find("run dr:"), std::string::npos) << r.out;
+  EXPECT_NO_THROW(nlohmann::json::parse(r.out)) << r.out;
+  const std::string log = (dir / "same-time.log").string();
+  {
+    std::ofstream out(log);
+    for (int k = 0; k < 20; ++k)
+      out << "FLASER 2 1.0 2.0 " << k << " 0 0 " << k << " 0 0 7 host 7\n";
+  }
+  const std::string import = "import --format carmen --in " + log +
+                             " --time-base index:5 --out " +
+                             (dir / "imported").string();
+  r = RunCli(import);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("import carmen: 100% FLASER scans ("), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("synthetic clock (--time-base index:5)"),
+            std::string::npos)
+      << r.out;
+  r = RunCli(import + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(r.out.find("import carmen:"), std::string::npos) << r.out;
+  fs::remove_all(dir);
+}
+
 TEST(Cli, ValidateMissingDirectory) {
   const RunResult r = RunCli("validate /nonexistent/dataset");
   EXPECT_EQ(r.exit_code, 2);

@@ -177,6 +177,62 @@ TEST(ImportCarmen, MalformedFlaserLine) {
       << s.message();
 }
 
+// A CARMEN log whose 30 FLASER timestamps were all printed as 1.5 (too few
+// digits): refused, naming the way forward; with time_base index:10 record
+// k is at k / 10 s, every record kept, and the manifest and the notes say
+// so. A time base that is not index:HZ with HZ > 0 is refused.
+TEST(ImportCarmen, RepeatedTimestampsImportOnASyntheticClock) {
+  const std::string log = Tmp("crep") + ".log";
+  {
+    std::ofstream out(log);
+    out << "PARAM robot_front_laser_max 80\n";
+    for (int k = 0; k < 30; ++k)
+      out << "FLASER 4 1.0 2.0 3.0 4.0 " << 0.1 * k << " 0 0 " << 0.1 * k
+          << " 0 0 1.5 host 1.5\n";
+  }
+  ImportRequest r;
+  r.format = "carmen";
+  r.in_path = log;
+  r.out_dir = Tmp("crep_out");
+  ImportSummary sum;
+  Status s = Import(r, &sum);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find(log + ":3: field 'ipc_timestamp': 29 of 30"),
+            std::string::npos)
+      << s.message();
+  EXPECT_NE(s.message().find("--time-base index:HZ"), std::string::npos);
+  EXPECT_FALSE(fs::exists(r.out_dir));
+  r.time_base = "index:10";
+  s = Import(r, &sum);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(sum.records["scan2d"], 30);
+  EXPECT_EQ(sum.records["dropped_out_of_order_scans"], 0);
+  ASSERT_EQ(sum.notes.size(), 1u);
+  EXPECT_NE(sum.notes[0].find("synthetic clock"), std::string::npos);
+  Manifest m;
+  ASSERT_TRUE(ReadManifest(r.out_dir, &m).ok());
+  EXPECT_EQ(m.metadata["time_base"], "index:10");
+  const auto scans = All<RangeScan2d>(r.out_dir, StreamKind::kScan2d);
+  ASSERT_EQ(scans.size(), 30u);
+  EXPECT_DOUBLE_EQ(scans[0].t.seconds(), 0.0);
+  EXPECT_DOUBLE_EQ(scans[29].t.seconds(), 2.9);
+  const auto odo = All<Odometry2dRecord>(r.out_dir, StreamKind::kOdometry2d);
+  ASSERT_EQ(odo.size(), 29u);
+  EXPECT_NEAR(odo[4].delta.x(), 0.1, 1e-12);
+  std::vector<StreamSummary> v;
+  EXPECT_TRUE(ValidateDataset(r.out_dir, &v).ok());
+  for (const char* bad : {"index:0", "index:", "clock:10", "index:-5"}) {
+    r.time_base = bad;
+    r.out_dir = Tmp("crep_bad");
+    s = Import(r, &sum);
+    EXPECT_FALSE(s.ok()) << bad;
+    EXPECT_NE(s.message().find("--time-base must be 'index:HZ'"),
+              std::string::npos)
+        << s.message();
+    EXPECT_FALSE(fs::exists(r.out_dir));
+  }
+}
+
 TEST(ImportPlaza, ExcerptWithCompressedMatFile) {
   const std::string out = Tmp("plaza");
   ImportSummary sum;

@@ -5,9 +5,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "datasets/testing/temp_paths.h"
 
@@ -166,6 +169,122 @@ TEST(PosegraphCli, GroundTruthLayoutsAreReadOrRefusedNeverGuessed) {
     EXPECT_NE(msg.find(what), std::string::npos) << msg;
     EXPECT_FALSE(fs::exists(out)) << truth;
   }
+}
+
+// `auvslam posegraph ARGS` with stdout and stderr apart: the summary JSON
+// (null if stdout is not one), stderr in *err, the exit code in *code.
+nlohmann::json PosegraphApart(const std::string& args, std::string* err,
+                              int* code) {
+  const std::string err_path = Tmp("stderr");
+  const std::string out =
+      PosegraphText(args + " 2> " + err_path + " ; exit $?", code);
+  std::ifstream in(err_path);
+  err->assign(std::istreambuf_iterator<char>(in), {});
+  return nlohmann::json::parse(out, nullptr, /*allow_exceptions=*/false);
+}
+
+// Pose 1 of a solved graph (x, y, theta) from the g2o output.
+std::array<double, 3> Pose1(const std::string& g2o) {
+  std::ifstream in(g2o);
+  std::string tag;
+  int id;
+  std::array<double, 3> p{NAN, NAN, NAN};
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream ss(line);
+    if (ss >> tag >> id && tag == "VERTEX_SE2" && id == 1)
+      ss >> p[0] >> p[1] >> p[2];
+  }
+  return p;
+}
+
+// Two edges 0 -> 1 measure y = 1 and y = 2 (x, theta 0). The first edge's
+// information [[1 0 2] [0 1 0] [2 0 1]] is indefinite (eigenvalues 3, 1,
+// -1) but SE-Sync's tau = 2 / tr(I_t^-1) = 1, kappa = 1; the second's is
+// diag(3, 3, 1) (tau = 3). Chordal: y = (1 * 1 + 3 * 2) / 4 = 1.75. The
+// geodesic cost refuses the file naming line 2 and, with
+// --repair-information (the x-theta block's -1 raised to 3e-6; I_yy kept),
+// reaches the same y: x and theta are consistent, y is decoupled.
+TEST(PosegraphCli, IndefiniteInformationChordalWeightsOrRepair) {
+  const std::string in = Tmp("indef"), out = Tmp("indef_out");
+  std::ofstream(in) << "# edges only\nEDGE_SE2 0 1 0 1 0 1 0 2 1 0 1\n"
+                       "EDGE_SE2 0 1 0 2 0 3 0 0 3 0 1\n";
+  const std::string args = "--input " + in + " --output " + out;
+  std::string err;
+  int code = -1;
+  nlohmann::json j = PosegraphApart(args + " --cost chordal", &err, &code);
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_EQ(j["termination"], "CONVERGENCE");
+  std::array<double, 3> p = Pose1(out);
+  EXPECT_NEAR(p[0], 0, 1e-6);
+  EXPECT_NEAR(p[1], 1.75, 1e-6);
+  EXPECT_NEAR(p[2], 0, 1e-6);
+  fs::remove(out);
+  j = PosegraphApart(args, &err, &code);
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(err.find(in + ":2: field 'information': not positive definite"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("--repair-information"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(out));
+  j = PosegraphApart(args + " --repair-information", &err, &code);
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_NE(err.find("1 edge(s) with information not positive definite (the "
+                     "first on line 2)"),
+            std::string::npos)
+      << err;
+  p = Pose1(out);
+  EXPECT_NEAR(p[1], 1.75, 1e-6);
+  EXPECT_NEAR(p[0], 0, 1e-6);
+}
+
+// EDGE2 information in the g2o order (I11 I12 I13 I22 I23 I33): edges 0 -> 1
+// measure y = 1 with "1 0 0 1 0 1" (diag(1, 1, 1)) and y = 2 with
+// "1 0 0 3 0 1" (I_yy = 3), so y = (1 + 3 * 2) / 4 = 1.75. Read in the toro
+// order (I11 I12 I22 I33 I13 I23) both have I22 = 0: refused, with the way
+// forward; --edge2-info-order g2o and auto (which says so) solve it.
+TEST(PosegraphCli, Edge2InformationOrderG2oReadAndDetected) {
+  const std::string in = Tmp("e2g2o"), out = Tmp("e2g2o_out");
+  std::ofstream(in) << "# edges only\nEDGE2 0 1 0 1 0 1 0 0 1 0 1\n"
+                       "EDGE2 0 1 0 2 0 1 0 0 3 0 1\n";
+  const std::string args = "--input " + in + " --output " + out;
+  std::string err;
+  int code = -1;
+  PosegraphApart(args, &err, &code);
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(err.find(in + ":2: field 'information': not positive definite"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("--edge2-info-order g2o"), std::string::npos) << err;
+  for (const char* order : {"g2o", "auto"}) {
+    fs::remove(out);
+    const nlohmann::json j = PosegraphApart(
+        args + " --edge2-info-order " + std::string(order), &err, &code);
+    ASSERT_EQ(code, 0) << order << ": " << err;
+    EXPECT_EQ(j["termination"], "CONVERGENCE");
+    const std::array<double, 3> p = Pose1(out);
+    EXPECT_NEAR(p[0], 0, 1e-6) << order;
+    EXPECT_NEAR(p[1], 1.75, 1e-6) << order;
+    EXPECT_EQ(err.find("the only order positive definite") != std::string::npos,
+              std::string(order) == "auto")
+        << err;
+  }
+  EXPECT_NE(err.find("read in the g2o order"), std::string::npos) << err;
+  // Both orders positive definite: auto keeps toro and says so; neither:
+  // refused naming the first bad line of each.
+  std::ofstream(in) << "EDGE2 0 1 1 0 0 1 0 0.5 1 0 0.5\n";
+  PosegraphApart(args + " --edge2-info-order auto", &err, &code);
+  EXPECT_EQ(code, 0) << err;
+  EXPECT_NE(err.find("read in the toro order"), std::string::npos) << err;
+  EXPECT_NE(err.find("both orders"), std::string::npos) << err;
+  std::ofstream(in) << "EDGE2 0 1 1 0 0 1 0 0.5 1 0 0.5\n"
+                       "EDGE2 1 2 1 0 0 1 0 0 1 0 1\n"
+                       "EDGE2 2 3 1 0 0 1 0 1 0 0 1\n";
+  PosegraphApart(args + " --edge2-info-order auto", &err, &code);
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(err.find(in + ":2: field 'information'"), std::string::npos) << err;
+  EXPECT_NE(err.find("g2o order (I11 I12 I13 I22 I23 I33) on line 3"),
+            std::string::npos)
+      << err;
 }
 
 }  // namespace

@@ -563,7 +563,7 @@ TEST(RunCommand, ConstraintBackendsCorrectAGyroHeading) {
                     lc = (base / "lc.csv").string();
   std::ofstream(lc_cfg) << "loop_closure: {heading: increments, "
                            "gyro_bias_std_degph: 100, population: 40}\n";
-  const Ran r = Sh("constraints --dataset " + data + " --out " + lc +
+  const Ran r = Sh("constraints --quiet --dataset " + data + " --out " + lc +
                    " --config " + lc_cfg);
   ASSERT_EQ(r.code, 0) << r.out;
   const nlohmann::json lcs = nlohmann::json::parse(r.out);

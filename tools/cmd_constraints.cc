@@ -1,4 +1,4 @@
-// auvslam constraints --dataset DIR --out FILE [--config FILE]
+// auvslam constraints --dataset DIR --out FILE [--config FILE] [--quiet]
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -7,8 +7,9 @@
 #include "frontend/constraints_io.h"
 #include "frontend/loop_closure.h"
 #include "tools/cli_common.h"
-#include "tools/run_config.h"
 #include "tools/constraint_scoring.h"
+#include "tools/progress.h"
+#include "tools/run_config.h"
 
 namespace auvslam {
 
@@ -32,12 +33,16 @@ RunFunction AddConstraintsCommand(CLI::App* sub) {
       "drifts, heading: increments and gyro_bias_std_degph: the gyro's bias "
       "spec, deg/h,\n"
       "as in tools/configs/gyro-heading.yaml)");
+  auto quiet = std::make_shared<bool>(false);
+  sub->add_flag("--quiet", *quiet,
+                "No progress on stderr (without a terminal only a final line "
+                "is printed)");
   sub->footer(
       "Prints a JSON summary; with ground truth it includes precision and "
       "recall of the\n"
       "emitted constraints (correct: within 0.5 m and 2 deg of the true "
       "relative pose).");
-  return [dir, out, cfg]() {
+  return [dir, out, cfg, quiet]() {
     RunConfig rc;
     if (Status s = LoadRunConfig(*cfg, &rc); !s.ok())
       return ReportStatus("constraints", s);
@@ -46,13 +51,18 @@ RunFunction AddConstraintsCommand(CLI::App* sub) {
     Status s;
     const std::unique_ptr<Dataset> dataset = Dataset::Open(*dir, &s);
     if (!dataset) return ReportStatus("constraints", s);
-    s = GenerateLoopClosures(*dataset, rc.frontend, rc.loop_closure, &cs,
-                             &sum);
-    if (!s.ok()) return ReportStatus("constraints", s);
+    // Progress by phase: the matching reports no fraction of its own.
+    Progress progress("constraints", *quiet);
+    progress.Update(0, "matching");
+    s = GenerateLoopClosures(*dataset, rc.frontend, rc.loop_closure, &cs, &sum);
     ConstraintScore score;
-    s = ScoreConstraints(*dataset, sum, cs, &score);
-    if (!s.ok()) return ReportStatus("constraints", s);
-    s = WriteFileAtomically(*out, ConstraintsToCsv(cs));
+    if (s.ok()) {
+      progress.Update(1, "scoring");
+      s = ScoreConstraints(*dataset, sum, cs, &score);
+    }
+    if (s.ok()) s = WriteFileAtomically(*out, ConstraintsToCsv(cs));
+    if (s.ok()) progress.Update(1, "done");
+    progress.Done();
     if (!s.ok()) return ReportStatus("constraints", s);
     const nlohmann::json j = ConstraintSummaryJson(sum, score);
     std::cout << j.dump() << "\n";

@@ -1,9 +1,12 @@
-// auvslam import --format FMT --in PATH --out DIR
+// auvslam import --format FMT --in PATH --out DIR [--time-base index:HZ]
+//                [--quiet]
+#include <cstdio>
 #include <iostream>
 #include <memory>
 
 #include "datasets/importers/importers.h"
 #include "tools/cli_common.h"
+#include "tools/progress.h"
 
 namespace auvslam {
 
@@ -32,10 +35,27 @@ RunFunction AddImportCommand(CLI::App* sub) {
   sub->add_option("--heading", req->heading,
                   "stpere: heading source, dvl (default, compass) or mti")
       ->check(CLI::IsMember({"dvl", "mti"}));
-  return [req]() {
+  sub->add_option("--time-base", req->time_base,
+                  "carmen: index:HZ puts FLASER record k at k / HZ s, for "
+                  "logs whose timestamps do not\n"
+                  "increase (printed with too few digits); the manifest "
+                  "metadata says time_base: index:HZ");
+  auto quiet = std::make_shared<bool>(false);
+  sub->add_flag("--quiet", *quiet,
+                "No progress on stderr (without a terminal only a final line "
+                "is printed)");
+  return [req, quiet]() {
+    Progress progress("import " + req->format, *quiet);
+    req->progress = [&](double f, const std::string& what) {
+      progress.Update(f, what);
+    };
     ImportSummary sum;
     const Status s = Import(*req, &sum);
+    progress.Done();
+    req->progress = nullptr;
     if (!s.ok()) return ReportStatus("import", s);
+    for (const std::string& n : sum.notes)
+      std::fprintf(stderr, "import: %s\n", n.c_str());
     std::cout << "imported " << req->format << " -> " << req->out_dir << "\n";
     for (const auto& [k, v] : sum.records)
       std::cout << "  " << k << ": " << v << "\n";

@@ -1,8 +1,10 @@
 // auvslam posegraph --input FILE --output FILE [--init odometry|chordal|input]
 //                   [--cost geodesic|chordal] [--robust none|huber|cauchy|dcs]
+//                   [--edge2-info-order toro|g2o|auto] [--repair-information]
 // Uses only the pose-graph engine's public API (pose_graph_solver.h).
 #include <Eigen/SVD>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -136,7 +138,11 @@ struct PoseGraphArgs {
   double outliers = 0;  // fraction of the loop closures added as false ones
   int64_t outlier_seed = 1;
   std::string ground_truth;  // vertigo 'x y theta' per pose (2D)
-  bool allow_gaps = false;   // chain vertices missing from the file
+  PoseGraphReadOptions read;
+  // Replace information that is not positive definite by the nearest
+  // positive-definite matrix (otherwise: chordal keeps it, geodesic
+  // refuses).
+  bool repair_information = false;
 };
 
 void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
@@ -173,9 +179,25 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
       ->check(CLI::Range(0.0, 10.0));
   sub->add_option("--outlier-seed", a->outlier_seed,
                   "Seed of --add-outliers (default 1)");
-  sub->add_flag("--allow-gaps", a->allow_gaps,
+  sub->add_flag("--allow-gaps", a->read.allow_gaps,
                 "Accept a gap in the VERTEX ids (the missing vertices start "
                 "from the odometry chain); refused by default");
+  sub->add_option("--edge2-info-order", a->read.edge2_info_order,
+                  "Order of the 6 information values of TORO EDGE2 lines: "
+                  "toro (I11 I12 I22 I33 I13 I23,\n"
+                  "default), g2o (I11 I12 I13 I22 I23 I33, as GTSAM's example "
+                  "files) or auto (the order\n"
+                  "positive definite on every edge, toro if both; the choice "
+                  "is reported on stderr)")
+      ->check(CLI::IsMember({"toro", "g2o", "auto"}));
+  sub->add_flag("--repair-information", a->repair_information,
+                "Replace an edge information that is not positive definite "
+                "by the nearest positive-\n"
+                "definite matrix (eigenvalues raised to at least 1e-6 x the "
+                "largest; reported on stderr).\n"
+                "Without it the chordal cost uses SE-Sync's isotropic weights "
+                "of the matrix as read and\n"
+                "the geodesic cost refuses the file naming the edge's line");
   sub->add_option("--ground-truth", a->ground_truth,
                   "2D ground truth, one pose per line: 'x y theta' in vertex "
                   "order (vertigo format) or 'id x y theta' (matched by id); "
@@ -237,9 +259,17 @@ nlohmann::json SummaryJson(const PoseGraphSolver::Summary& sum) {
 }
 
 // Reads the graph and, if given, its ground truth (one 2D pose per vertex).
+// The reader's decisions (EDGE2 order, repaired edges) go to stderr.
 Status ReadInputs(const PoseGraphArgs& a, PoseGraph* g,
                   std::vector<Eigen::Vector3d>* truth) {
-  if (Status s = ReadPoseGraph(a.input, g, a.allow_gaps); !s.ok()) return s;
+  PoseGraphReadOptions read = a.read;
+  read.indefinite = a.repair_information         ? "repair"
+                    : a.solver.cost == "chordal" ? "weights"
+                                                 : "refuse";
+  std::vector<std::string> notes;
+  if (Status s = ReadPoseGraph(a.input, read, g, &notes); !s.ok()) return s;
+  for (const std::string& n : notes)
+    std::fprintf(stderr, "posegraph: %s\n", n.c_str());
   if (a.ground_truth.empty()) return Status::Ok();
   if (Status s = ReadGroundTruth2d(a.ground_truth, truth); !s.ok()) return s;
   if (static_cast<int>(truth->size()) != g->num_poses() || g->dimension != 2)

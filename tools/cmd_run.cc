@@ -1,10 +1,11 @@
 // auvslam run --dataset DIR --backend NAME --out DIR [--config FILE] [--seed N]
 // [--constraints FILE]
-//             [--threads N] [--print-config]
+//             [--threads N] [--print-config] [--quiet]
 #include <iostream>
 #include <memory>
 
 #include "tools/cli_common.h"
+#include "tools/progress.h"
 #include "tools/runner.h"
 
 namespace auvslam {
@@ -44,12 +45,16 @@ RunFunction AddRunCommand(CLI::App* sub) {
                   "stops, writes what it has to OUT.partial (metrics.json "
                   "\"partial\": true) and exits 1 (default 0: none)")
       ->check(CLI::NonNegativeNumber);
+  auto quiet = std::make_shared<bool>(false);
+  sub->add_flag("--quiet", *quiet,
+                "No progress on stderr (without a terminal only a final line "
+                "is printed)");
   sub->footer("Backends:\n" + names +
               "\nmetrics.json errors are against the dataset's "
               "groundtruth.tum, unaligned (every backend\n"
               "starts from the same pose), with ate_rmse_se2_m after SE(2) "
               "alignment; see docs/METRICS.md.");
-  return [req, out, print_config]() {
+  return [req, out, print_config, quiet]() {
     if (*print_config) {
       std::string yaml;
       const Status s = DescribeRunConfig(*req, &yaml);
@@ -62,9 +67,16 @@ RunFunction AddRunCommand(CLI::App* sub) {
                           Status::InvalidInput("--dataset DIR is required"));
     if (out->empty())
       return ReportStatus("run", Status::InvalidInput("--out DIR is required"));
+    Progress progress("run " + req->backend, *quiet);
+    req->progress = [&](double f, const std::string& what) {
+      progress.Update(f, what);
+    };
     RunOutcome outcome;
-    if (Status s = RunToDirectory(*req, *out, &outcome); !s.ok())
-      return ReportStatus("run", s);
+    const Status s = RunToDirectory(*req, *out, &outcome);
+    if (s.ok()) progress.Update(1, "done");
+    progress.Done();
+    req->progress = nullptr;
+    if (!s.ok()) return ReportStatus("run", s);
     std::cout << outcome.metrics_json.dump(2) << "\n";
     return 0;
   };

@@ -6,37 +6,45 @@
 
 namespace auvslam {
 
-Progress::Progress(std::string label)
+Progress::Progress(std::string label, bool quiet)
     : label_(std::move(label)),
+      quiet_(quiet),
       tty_(isatty(STDERR_FILENO) != 0),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_) {}
 
 void Progress::Update(double f, const std::string& what) {
+  if (quiet_) return;
+  updated_ = true;
+  fraction_ = f;
+  what_ = what;
+  if (!tty_) return;  // the final line only
   const auto now = std::chrono::steady_clock::now();
+  if (std::chrono::duration<double>(now - last_draw_).count() < 0.1 && f < 1)
+    return;
+  last_draw_ = now;
+  drawn_ = true;
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   const double eta = f > 0.01 ? elapsed * (1 - f) / f : 0;
-  if (tty_) {
-    if (std::chrono::duration<double>(now - last_draw_).count() < 0.1 && f < 1)
-      return;
-    last_draw_ = now;
-    const int width = 30, filled = static_cast<int>(f * width + 0.5);
-    std::string bar(filled, '#');
-    bar.resize(width, '.');
-    std::fprintf(stderr, "\r%s [%s] %3.0f%% %-12s %5.0fs left ", label_.c_str(),
-                 bar.c_str(), 100 * f, what.c_str(), eta);
-    std::fflush(stderr);
-  } else {
-    const int decile = static_cast<int>(f * 10);
-    if (decile == last_decile_) return;
-    last_decile_ = decile;
-    std::fprintf(stderr, "%s: %3.0f%% %s (%.1f s elapsed, ~%.0f s left)\n",
-                 label_.c_str(), 100 * f, what.c_str(), elapsed, eta);
-  }
+  const int width = 30, filled = static_cast<int>(f * width + 0.5);
+  std::string bar(filled, '#');
+  bar.resize(width, '.');
+  std::fprintf(stderr, "\r%s [%s] %3.0f%% %-12s %5.0fs left ", label_.c_str(),
+               bar.c_str(), 100 * f, what.c_str(), eta);
+  std::fflush(stderr);
 }
 
 void Progress::Done() {
-  if (tty_) std::fprintf(stderr, "\n");
+  if (quiet_ || !updated_) return;
+  if (tty_) {
+    if (drawn_) std::fprintf(stderr, "\n");
+    return;
+  }
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_)
+          .count();
+  std::fprintf(stderr, "%s: %3.0f%% %s (%.1f s)\n", label_.c_str(),
+               100 * fraction_, what_.c_str(), elapsed);
 }
 
 }  // namespace auvslam

@@ -3,6 +3,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -139,6 +140,27 @@ Status ScoreRegistration(const Dataset& dataset,
   return Status::Ok();
 }
 
+// The time of the mission's last record, for progress: the last record of
+// the ground truth or else of the first navigation stream present, read
+// through (one record held at a time); false if none can tell.
+bool MissionEnd(const Dataset& dataset, Time* end) {
+  for (StreamKind k :
+       {StreamKind::kGroundTruth, StreamKind::kOdometry2d, StreamKind::kDepth,
+        StreamKind::kDvl, StreamKind::kAttitude}) {
+    if (!dataset.manifest().Has(k)) continue;
+    Status s;
+    const std::unique_ptr<DatasetReader> r = dataset.Read(&s, {k});
+    Event e;
+    bool any = false;
+    while (r && r->Next(&e)) {
+      *end = e.t();
+      any = true;
+    }
+    return any;
+  }
+  return false;
+}
+
 }  // namespace
 
 Status RunBackend(const RunRequest& req, RunOutcome* out) {
@@ -165,6 +187,19 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   ctx.config = rc.BackendSection(req.backend);
   if (s = FindStartPose(*dataset, &ctx.start); !s.ok()) return s;
 
+  // Progress: the fraction of the mission time streamed, from the first
+  // event's time to the mission's end.
+  Time t_end;
+  const bool progress = req.progress && MissionEnd(*dataset, &t_end);
+  double t_first = 0;
+  auto report = [&](long event, Time t) {
+    if (!progress) return;
+    if (event == 1) t_first = t.seconds();
+    const double span = t_end.seconds() - t_first;
+    req.progress(
+        span > 0 ? std::clamp((t.seconds() - t_first) / span, 0.0, 1.0) : 0,
+        "streaming");
+  };
   const auto t0 = std::chrono::steady_clock::now();
   if (s = backend->Start(ctx); !s.ok()) return s;
   Frontend frontend(rc.frontend, ctx.start, constraints);
@@ -189,10 +224,12 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
       *dataset,
       [&](const FrontendEvent& e) {
         if (++events % 64 == 0) over_budget();
+        if (events % 64 == 1) report(events, FrontendEventTime(e));
         if (out->stopped.empty()) backend->Process(e);
       },
       &fsum);
   if (!s.ok()) return s;
+  if (req.progress) req.progress(1, "finishing");
   // A failed run (the backend's one failure channel) names the backend.
   if (s = backend->Finish(&out->result); !s.ok())
     return s.code() == Status::Code::kRunFailed
@@ -220,6 +257,7 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   j["poses"] = out->result.trajectory.size();
   j["start_pose_from"] = ctx.start.source;
   j["frontend_mode"] = fsum.mode;
+  if (req.progress) req.progress(1, "scoring");
   if (manifest.Has(StreamKind::kGroundTruth)) {
     if (s = ScoreAgainstGroundTruth(*dataset, out, &j); !s.ok()) return s;
   }

@@ -6,6 +6,7 @@
 #ifndef AUVSLAM_TOOLS_RUNNER_H_
 #define AUVSLAM_TOOLS_RUNNER_H_
 
+#include <functional>
 #include <string>
 
 #include "datasets/status.h"
@@ -24,6 +25,9 @@ struct RunRequest {
   // > 0: the run stops when the process's resident memory exceeds this
   // (checked between frontend events) and its result is partial.
   double max_memory_mb = 0;
+  // Called with the fraction of the mission time streamed (0..1) and the
+  // phase; empty: no progress (compare and sweep runs).
+  std::function<void(double fraction, const std::string& what)> progress;
 };
 
 // The effective run config for `req.backend` (defaults + --config) as

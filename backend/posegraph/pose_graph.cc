@@ -1,5 +1,8 @@
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -40,6 +43,46 @@ Eigen::MatrixXd UpperToFull(const double* u) {
   return m;
 }
 
+// A number for a message: 4 significant digits.
+std::string Short(double v) {
+  char b[32];
+  std::snprintf(b, sizeof(b), "%.4g", v);
+  return b;
+}
+
+bool IsPositiveDefinite(const Eigen::MatrixXd& m) {
+  return Eigen::LLT<Eigen::MatrixXd>(m).info() == Eigen::Success;
+}
+
+// The 3x3 information of an EDGE2 line from its six values u in `order`:
+// toro (the TORO/HOG-Man format: inf_ff inf_fs inf_ss inf_rr inf_fr
+// inf_sr) = I11 I12 I22 I33 I13 I23; g2o (the upper triangle by rows, as
+// EDGE_SE2; some published EDGE2 files use it) = I11 I12 I13 I22 I23 I33.
+// Indices 1, 2, 3 = x, y, theta.
+Eigen::MatrixXd Edge2Information(const std::array<double, 6>& u,
+                                 const std::string& order) {
+  if (order == "g2o") return UpperToFull<3>(u.data());
+  Eigen::MatrixXd I(3, 3);
+  I << u[0], u[1], u[4], u[1], u[2], u[5], u[4], u[5], u[3];
+  return I;
+}
+
+// Replaces a symmetric matrix by the nearest positive-definite one in the
+// Frobenius norm, up to a floor (Higham 1988, docs/REFERENCES.md): the
+// symmetric eigendecomposition V diag(l) V^T with every eigenvalue raised
+// to at least 1e-6 x the largest. False (unchanged) when no eigenvalue is
+// positive.
+bool RepairInformation(Eigen::MatrixXd* m) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(*m);
+  const Eigen::VectorXd l = es.eigenvalues();  // ascending
+  if (!(l(l.size() - 1) > 0)) return false;
+  const Eigen::VectorXd clamped = l.cwiseMax(1e-6 * l(l.size() - 1));
+  const Eigen::MatrixXd r =
+      es.eigenvectors() * clamped.asDiagonal() * es.eigenvectors().transpose();
+  *m = (r + r.transpose()) / 2;
+  return true;
+}
+
 // The numbers after each element's tag, named for error messages.
 const std::vector<std::string>& FieldNames(const std::string& tag) {
   using Names = std::vector<std::string>;
@@ -68,8 +111,9 @@ const std::vector<std::string>& FieldNames(const std::string& tag) {
 // Reads a g2o / TORO file line by line into vertices (by id) and edges.
 class PoseGraphFileReader {
  public:
-  PoseGraphFileReader(const std::string& path, PoseGraph* g, bool allow_gaps)
-      : path_(path), g_(g), allow_gaps_(allow_gaps) {}
+  PoseGraphFileReader(const std::string& path,
+                      const PoseGraphReadOptions& options, PoseGraph* g)
+      : path_(path), options_(options), g_(g) {}
 
   Status Read() {
     std::ifstream in(path_);
@@ -88,8 +132,13 @@ class PoseGraphFileReader {
     if (dim_ == 0)
       return Status::InvalidInput(path_ + ": no vertices or edges");
     g_->dimension = dim_;
+    if (Status s = ResolveEdge2Order(); !s.ok()) return s;
+    if (Status s = CheckInformation(); !s.ok()) return s;
     return AssemblePoses();
   }
+
+  // What the reader decided (auto EDGE2 order, repaired edges).
+  const std::vector<std::string>& notes() const { return notes_; }
 
  private:
   Status ParseElement(const std::string& tag) {
@@ -188,10 +237,9 @@ class PoseGraphFileReader {
     e.measurement = FromSE2(v[2], v[3], v[4]);
     if (tag == "EDGE_SE2") {
       e.information = UpperToFull<3>(&v[5]);
-    } else {  // TORO: inf_ff inf_fs inf_ss inf_rr inf_fr inf_sr
-      Eigen::MatrixXd I(3, 3);
-      I << v[5], v[6], v[9], v[6], v[7], v[10], v[9], v[10], v[8];
-      e.information = I;
+    } else {  // the order is decided once every EDGE2 is read
+      edge2_.push_back(
+          {g_->edges.size(), {v[5], v[6], v[7], v[8], v[9], v[10]}});
     }
     return AddEdge(e);
   }
@@ -225,13 +273,114 @@ class PoseGraphFileReader {
   }
 
   Status AddEdge(const PoseGraphEdge& e) {
-    g_->edges.push_back(e);
     if (e.i < 0 || e.j < 0 || e.i == e.j)
       return Status::InvalidInput(Where(path_, ln_, "j") + "bad vertex ids");
-    Eigen::LLT<Eigen::MatrixXd> llt(e.information);
-    if (llt.info() != Eigen::Success)
-      return Status::InvalidInput(Where(path_, ln_, "information") +
-                                  "not positive definite");
+    g_->edges.push_back(e);
+    edge_lines_.push_back(ln_);
+    return Status::Ok();
+  }
+
+  // The EDGE2 information matrices in the order of the options (auto: the
+  // one order that makes every EDGE2 positive definite, TORO's when both
+  // do).
+  Status ResolveEdge2Order() {
+    if (edge2_.empty()) return Status::Ok();
+    std::string order = options_.edge2_info_order;
+    const long toro_bad = FirstIndefiniteEdge2("toro");
+    const long g2o_bad = FirstIndefiniteEdge2("g2o");
+    const std::string n = std::to_string(edge2_.size()) + " EDGE2 lines";
+    if (order == "auto") {
+      if (toro_bad == 0) {
+        order = "toro";
+        notes_.push_back(
+            path_ +
+            ": EDGE2 information read in the toro order "
+            "(I11 I12 I22 I33 I13 I23): " +
+            (g2o_bad == 0 ? "both orders are positive definite on all " + n +
+                                ", toro is the format's own"
+                          : "the only order positive definite on all " + n));
+      } else if (g2o_bad == 0) {
+        order = "g2o";
+        notes_.push_back(path_ +
+                         ": EDGE2 information read in the g2o order (I11 I12 "
+                         "I13 I22 I23 I33): the only order positive definite "
+                         "on all " +
+                         n);
+      } else {
+        return Status::InvalidInput(
+            Where(path_, toro_bad, "information") +
+            "not positive definite in the toro order (I11 I12 I22 I33 I13 "
+            "I23), nor in the g2o order (I11 I12 I13 I22 I23 I33) on line " +
+            std::to_string(g2o_bad) +
+            ": --edge2-info-order auto finds no order for every EDGE2");
+      }
+    }
+    for (const Edge2Info& r : edge2_)
+      g_->edges[r.edge].information = Edge2Information(r.values, order);
+    if (order == "toro" && toro_bad != 0 && g2o_bad == 0)
+      edge2_hint_ =
+          " (every EDGE2 is positive definite in the g2o order I11 I12 I13 "
+          "I22 I23 I33: --edge2-info-order g2o or auto)";
+    return Status::Ok();
+  }
+
+  // The line of the first EDGE2 whose information is not positive definite
+  // when read in `order`; 0 if none.
+  long FirstIndefiniteEdge2(const std::string& order) const {
+    for (const Edge2Info& r : edge2_)
+      if (!IsPositiveDefinite(Edge2Information(r.values, order)))
+        return edge_lines_[r.edge];
+    return 0;
+  }
+
+  // Every edge's information checked (and kept or repaired) as the options
+  // say, with notes on what was repaired.
+  Status CheckInformation() {
+    long repaired = 0, first_repaired = 0;
+    for (size_t k = 0; k < g_->edges.size(); ++k) {
+      PoseGraphEdge& e = g_->edges[k];
+      if (IsPositiveDefinite(e.information)) continue;
+      const std::string where = Where(path_, edge_lines_[k], "information");
+      const Eigen::VectorXd eig =
+          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(e.information)
+              .eigenvalues();
+      std::string eigs;
+      for (int i = 0; i < eig.size(); ++i)
+        eigs += (i ? " " : "") + Short(eig(i));
+      const std::string what =
+          "not positive definite (eigenvalues " + eigs + ")";
+      if (options_.indefinite == "repair") {
+        if (!RepairInformation(&e.information))
+          return Status::InvalidInput(
+              where + what + ": no positive eigenvalue to repair from");
+        if (repaired++ == 0) first_repaired = edge_lines_[k];
+        continue;
+      }
+      if (options_.indefinite == "weights") {
+        double kappa, tau;
+        EdgeWeights(e, dim_, &kappa, &tau);
+        if (std::isfinite(kappa) && std::isfinite(tau) && kappa > 0 && tau > 0)
+          continue;
+        return Status::InvalidInput(
+            where + what + ": SE-Sync's weights kappa = " + Short(kappa) +
+            ", tau = " + Short(tau) + " are not both > 0" + edge2_hint_ +
+            "; --repair-information replaces it by the nearest positive-"
+            "definite matrix");
+      }
+      return Status::InvalidInput(
+          where + what + edge2_hint_ +
+          "; --repair-information replaces it by the nearest positive-"
+          "definite matrix, --cost chordal uses only SE-Sync's isotropic "
+          "weights");
+    }
+    if (repaired > 0)
+      notes_.push_back(
+          path_ + ": " + std::to_string(repaired) +
+          " edge(s) with information not positive definite (the first on "
+          "line " +
+          std::to_string(first_repaired) +
+          ") replaced by the nearest positive-definite matrix (eigenvalues "
+          "raised to at least 1e-6 x the largest)");
     return Status::Ok();
   }
 
@@ -249,7 +398,7 @@ class PoseGraphFileReader {
     if (vertices_.size() == static_cast<size_t>(n)) return Status::Ok();
     // A file with VERTEX lines must give them all (an edges-only file
     // chains every pose from the odometry).
-    if (!vertices_.empty() && !allow_gaps_)
+    if (!vertices_.empty() && !options_.allow_gaps)
       for (int k = 0; k < n; ++k)
         if (!g_->has_vertex[k])
           return Status::InvalidInput(
@@ -271,10 +420,20 @@ class PoseGraphFileReader {
     return Status::Ok();
   }
 
+  // The six information values of an EDGE2 line (order not yet known).
+  struct Edge2Info {
+    size_t edge;  // index into g_->edges
+    std::array<double, 6> values;
+  };
+
   const std::string& path_;
+  const PoseGraphReadOptions& options_;
   PoseGraph* g_;
-  bool allow_gaps_;
   long ln_ = 0;
+  std::vector<long> edge_lines_;  // the line of each edge of g_->edges
+  std::vector<Edge2Info> edge2_;
+  std::string edge2_hint_;  // the way forward when only g2o order works
+  std::vector<std::string> notes_;
   std::map<int, long> vertex_line_;  // id -> line of its VERTEX
   int dim_ = 0;
   std::vector<std::string> tok_;
@@ -283,8 +442,26 @@ class PoseGraphFileReader {
 
 }  // namespace
 
+Status ReadPoseGraph(const std::string& path,
+                     const PoseGraphReadOptions& options, PoseGraph* g,
+                     std::vector<std::string>* notes) {
+  const std::string& order = options.edge2_info_order;
+  if (order != "toro" && order != "g2o" && order != "auto")
+    return Status::InvalidInput("edge2_info_order: expected toro, g2o or auto");
+  const std::string& bad = options.indefinite;
+  if (bad != "refuse" && bad != "weights" && bad != "repair")
+    return Status::InvalidInput(
+        "indefinite: expected refuse, weights or repair");
+  PoseGraphFileReader reader(path, options, g);
+  const Status s = reader.Read();
+  if (s.ok() && notes) *notes = reader.notes();
+  return s;
+}
+
 Status ReadPoseGraph(const std::string& path, PoseGraph* g, bool allow_gaps) {
-  return PoseGraphFileReader(path, g, allow_gaps).Read();
+  PoseGraphReadOptions o;
+  o.allow_gaps = allow_gaps;
+  return ReadPoseGraph(path, o, g, nullptr);
 }
 
 std::string PoseGraphToG2o(const PoseGraph& g) {

@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Cholesky>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -200,6 +201,31 @@ void DescribeGraph(const PoseGraph& g, const PoseGraphSolver::Options& o,
   sum->cost_type = o.cost;
 }
 
+// The edges' information as the cost needs it: positive definite for the
+// geodesic cost (its square root whitens the residual), SE-Sync's kappa and
+// tau > 0 for the chordal one (all it uses).
+Status CheckInformation(const PoseGraph& g, bool chordal) {
+  for (size_t k = 0; k < g.edges.size(); ++k) {
+    const PoseGraphEdge& e = g.edges[k];
+    bool ok;
+    if (chordal) {
+      double kappa, tau;
+      EdgeWeights(e, g.dimension, &kappa, &tau);
+      ok = std::isfinite(kappa) && std::isfinite(tau) && kappa > 0 && tau > 0;
+    } else {
+      ok = Eigen::LLT<Eigen::MatrixXd>(e.information).info() == Eigen::Success;
+    }
+    if (!ok)
+      return Status::InvalidInput(
+          "edge " + std::to_string(k) + " (" + std::to_string(e.i) + " -> " +
+          std::to_string(e.j) + "): " +
+          (chordal ? "SE-Sync's weights kappa and tau are not both > 0"
+                   : "information not positive definite (the geodesic cost "
+                     "needs it)"));
+  }
+  return Status::Ok();
+}
+
 const char* TerminationName(ceres::TerminationType t) {
   return t == ceres::CONVERGENCE      ? "CONVERGENCE"
          : t == ceres::NO_CONVERGENCE ? "NO_CONVERGENCE"
@@ -217,6 +243,7 @@ Status PoseGraphSolver::Solve(PoseGraph* g, Summary* sum) const {
   if (!checks.status().ok()) return checks.status();
   const int d = g->dimension;
   const bool chordal = o.cost == "chordal";
+  if (Status s = CheckInformation(*g, chordal); !s.ok()) return s;
   *sum = Summary();
   DescribeGraph(*g, o, sum);
   const auto t0 = std::chrono::steady_clock::now();

@@ -36,7 +36,10 @@ namespace auvslam {
 struct PoseGraphEdge {
   int i = 0, j = 0;  // measurement: pose of j in the frame of i
   SE3 measurement;
-  Eigen::MatrixXd information;  // 3x3 (2D) or 6x6 (3D), symmetric PD
+  // 3x3 (2D) or 6x6 (3D), symmetric; positive definite unless read with
+  // PoseGraphReadOptions::indefinite = "weights" (then SE-Sync's kappa and
+  // tau are > 0, EdgeWeights).
+  Eigen::MatrixXd information;
   bool is_odometry() const { return j == i + 1; }
 };
 
@@ -54,12 +57,38 @@ SE3 FromSE2(double x, double y, double yaw);
 
 // ------------------------------------------------------------ files
 
+// How ReadPoseGraph treats what real files do.
+struct PoseGraphReadOptions {
+  // A file with VERTEX lines and a gap in their ids: refused (false) or the
+  // missing vertices chained from the odometry (true).
+  bool allow_gaps = false;
+  // Order of the six information values of an EDGE2 line: "toro" (the
+  // TORO format's own: I11 I12 I22 I33 I13 I23), "g2o" (the upper triangle
+  // by rows, I11 I12 I13 I22 I23 I33, as some published EDGE2 files have
+  // it) or "auto" (the
+  // order that makes every EDGE2 positive definite; toro when both do;
+  // refused, naming the first bad line of each, when neither does). Indices
+  // 1, 2, 3 = x, y, theta. EDGE_SE2 lines are always g2o.
+  std::string edge2_info_order = "toro";
+  // An edge whose information matrix is not positive definite: "refuse"
+  // (file:line, the geodesic cost needs a positive-definite matrix),
+  // "weights" (kept as read when SE-Sync's isotropic weights kappa and tau
+  // are > 0: all the chordal cost and initialisation use, as SE-Sync reads
+  // such files) or "repair" (replaced by the nearest positive-definite
+  // matrix: eigenvalues raised to at least 1e-6 x the largest).
+  std::string indefinite = "refuse";
+};
+
 // Reads g2o or TORO text (detected from the tags). Vertex ids are 0..n-1,
 // each defined once. In an edges-only file every vertex gets the
-// odometry-chained guess (edges k-1 -> k composed from pose 0 = identity); a
-// file with VERTEX lines and a gap in their ids is refused unless
-// `allow_gaps` (then the missing ones are chained). Non-finite numbers are
-// refused. Errors name the file, the line and the field.
+// odometry-chained guess (edges k-1 -> k composed from pose 0 = identity).
+// Non-finite numbers are refused. Errors name the file, the line and the
+// field. `notes` (may be null) gets one line per decision the caller should
+// report: the EDGE2 order auto chose, the edges repaired.
+Status ReadPoseGraph(const std::string& path,
+                     const PoseGraphReadOptions& options, PoseGraph* graph,
+                     std::vector<std::string>* notes);
+// The same with the default options but `allow_gaps`.
 Status ReadPoseGraph(const std::string& path, PoseGraph* graph,
                      bool allow_gaps = false);
 // g2o text: one VERTEX_SE2 / VERTEX_SE3:QUAT line per pose and the edges.

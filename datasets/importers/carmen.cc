@@ -11,7 +11,10 @@
 //   dth += N(0, (0.2 deg + 0.02 |a|)^2) + b d.
 // The odometry covariance written is that same per-step noise model.
 // FLASER lines whose timestamp does not increase are dropped and counted
-// (`dropped_out_of_order_scans` in the summary).
+// (`dropped_out_of_order_scans` in the summary); a log where more than 5 %
+// do is refused, unless `time_base = index:HZ` puts FLASER record k (from
+// 0) at k / HZ seconds (every record kept, the ipc_timestamp ignored; the
+// manifest's metadata says `time_base: index:HZ`).
 #include <algorithm>
 #include <cmath>
 #include <utility>
@@ -25,6 +28,21 @@
 
 namespace auvslam {
 namespace {
+
+// The synthetic clock of `time_base` ("index:HZ"): *hz > 0 scans per
+// second, or 0 when time_base is empty (the log's own timestamps).
+Status ParseTimeBase(const std::string& time_base, double* hz) {
+  *hz = 0;
+  if (time_base.empty()) return Status::Ok();
+  const std::string prefix = "index:";
+  if (time_base.rfind(prefix, 0) != 0 ||
+      !ParseDouble(time_base.substr(prefix.size()), hz) ||
+      !std::isfinite(*hz) || !(*hz > 0))
+    return Status::InvalidInput(
+        "--time-base must be 'index:HZ' with HZ > 0 scans per second, got '" +
+        time_base + "'");
+  return Status::Ok();
+}
 
 Status CheckRequest(const ImportRequest& req) {
   if (!req.reference.empty() && req.reference != "flaser")
@@ -55,6 +73,7 @@ Manifest CarmenManifest(const ImportRequest& req, bool with_ref) {
   m.metadata["source"] = req.in_path;
   if (req.odometry_noise_seed >= 0)
     m.metadata["odometry_noise_seed"] = std::to_string(req.odometry_noise_seed);
+  if (!req.time_base.empty()) m.metadata["time_base"] = req.time_base;
   return m;
 }
 
@@ -184,7 +203,9 @@ Status CheckTimeBase(const std::string& path, const ScanState& st) {
         Where(path, st.first_dropped_line, "ipc_timestamp") +
         std::to_string(st.dropped) + " of " +
         std::to_string(st.scans + st.dropped) +
-        " FLASER timestamps do not increase; the log has no usable time base");
+        " FLASER timestamps do not increase; the log has no usable time base "
+        "(--time-base index:HZ imports it on a synthetic clock, record k at "
+        "k / HZ s)");
   }
   return Status::Ok();
 }
@@ -194,6 +215,8 @@ Status CheckTimeBase(const std::string& path, const ScanState& st) {
 Status ImportCarmen(const ImportRequest& req, ImportSummary* sum) {
   Status s = CheckRequest(req);
   if (!s.ok()) return s;
+  double hz;
+  if (s = ParseTimeBase(req.time_base, &hz); !s.ok()) return s;
   const bool with_ref = req.reference == "flaser";
   TextLines src;
   if (s = src.Open(req.in_path); !s.ok()) return s;
@@ -203,11 +226,17 @@ Status ImportCarmen(const ImportRequest& req, ImportSummary* sum) {
   OdometryModel odometry(req.odometry_noise_seed);
   ScanState st;
   std::string line;
+  long records = 0;  // FLASER lines read
   while (src.Next(&line)) {
+    if (req.progress && src.line_no() % 256 == 0)
+      req.progress(src.FractionRead(), "FLASER scans");
     const auto f = SplitWhitespace(line);
     if (f.empty() || f[0] != "FLASER") continue;
     Flaser fl;
     if (s = ParseFlaser(f, src, &fl); !s.ok()) return s;
+    // The synthetic clock replaces the log's timestamp.
+    if (hz > 0) fl.v[6] = static_cast<double>(records) / hz;
+    ++records;
     const double t = fl.v[6];
     if (t <= st.prev_t) {
       // Real logs have a few out-of-order scans (intel: 4): dropped,
@@ -222,6 +251,13 @@ Status ImportCarmen(const ImportRequest& req, ImportSummary* sum) {
       return s;
   }
   if (s = CheckTimeBase(req.in_path, st); !s.ok()) return s;
+  if (req.progress) req.progress(1, "FLASER scans");
+  if (hz > 0)
+    sum->notes.push_back(
+        req.in_path + ": synthetic clock (--time-base " + req.time_base +
+        "): FLASER record k at k / " + FormatDouble(hz) +
+        " s, the log's timestamps ignored; the manifest says time_base: " +
+        req.time_base);
   sum->records["dropped_out_of_order_scans"] = st.dropped;
   sum->records["scan2d"] = st.scans;
   sum->records["odometry2d"] = st.scans - 1;

@@ -12,6 +12,7 @@
 #define AUVSLAM_DATASETS_IMPORTERS_IMPORTERS_H_
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -31,10 +32,18 @@ struct ImportRequest {
   int64_t odometry_noise_seed = -1;
   // stpere: heading source, "dvl" (default, the compass) or "mti".
   std::string heading = "dvl";
+  // carmen: empty (the FLASER ipc_timestamp) or "index:HZ": FLASER record k
+  // (from 0) at k / HZ seconds, for logs whose timestamps do not increase.
+  std::string time_base;
+  // Called with the fraction of the input read and what is being read;
+  // empty: no progress (importers of large logs call it).
+  std::function<void(double fraction, const std::string& what)> progress;
 };
 
 struct ImportSummary {
   std::map<std::string, long> records;
+  // What the importer decided that the user should hear (one line each).
+  std::vector<std::string> notes;
 };
 
 const std::vector<std::string>& ImportFormats();

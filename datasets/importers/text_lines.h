@@ -3,8 +3,10 @@
 #ifndef AUVSLAM_DATASETS_IMPORTERS_TEXT_LINES_H_
 #define AUVSLAM_DATASETS_IMPORTERS_TEXT_LINES_H_
 
+#include <sys/stat.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -25,7 +27,16 @@ class TextLines {
     f_ = gzopen(path.c_str(), "rb");
     if (!f_) return Status::InvalidInput(path + ": cannot open file");
     gzbuffer(f_, 1 << 17);
+    struct stat st;
+    size_bytes_ = stat(path.c_str(), &st) == 0 ? st.st_size : 0;
     return Status::Ok();
+  }
+  // The fraction of the file (compressed bytes for gzip) read so far, for
+  // progress; 0 when the size is unknown.
+  double FractionRead() const {
+    if (size_bytes_ <= 0) return 0;
+    return std::min(1.0, static_cast<double>(gzoffset(f_)) /
+                             static_cast<double>(size_bytes_));
   }
   bool Next(std::string* line) {
     line->clear();
@@ -53,6 +64,7 @@ class TextLines {
   gzFile f_ = nullptr;
   std::string path_;
   long line_no_ = 0;
+  long long size_bytes_ = 0;
 };
 
 // The blank-separated fields of `s` (datasets/line_source.h's SplitBlanks).
