@@ -182,13 +182,14 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
   sub->add_flag("--allow-gaps", a->read.allow_gaps,
                 "Accept a gap in the VERTEX ids (the missing vertices start "
                 "from the odometry chain); refused by default");
-  sub->add_option("--edge2-info-order", a->read.edge2_info_order,
-                  "Order of the 6 information values of TORO EDGE2 lines: "
-                  "toro (I11 I12 I22 I33 I13 I23,\n"
-                  "default), g2o (I11 I12 I13 I22 I23 I33, as GTSAM's example "
-                  "files) or auto (the order\n"
-                  "positive definite on every edge, toro if both; the choice "
-                  "is reported on stderr)")
+  sub->add_option(
+         "--edge2-info-order", a->read.edge2_info_order,
+         "Order of the 6 information values of TORO EDGE2 lines: "
+         "toro (I11 I12 I22 I33 I13 I23,\n"
+         "default), g2o (I11 I12 I13 I22 I23 I33, the upper triangle, as "
+         "some published files) or auto (the order\n"
+         "positive definite on every edge, toro if both; the choice "
+         "is reported on stderr)")
       ->check(CLI::IsMember({"toro", "g2o", "auto"}));
   sub->add_flag("--repair-information", a->repair_information,
                 "Replace an edge information that is not positive definite "

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <Eigen/Eigenvalues>
 #include <filesystem>
 #include <fstream>
 
@@ -317,6 +318,44 @@ TEST(PoseGraphIo, GapsDuplicatesAndNonFiniteValuesAreRefused) {
     ASSERT_FALSE(s.ok()) << text;
     EXPECT_NE(s.message().find(what), std::string::npos) << s.message();
   }
+  std::filesystem::remove(path);
+}
+
+// An information matrix that is not positive definite: refused by default
+// (file:line), kept as read for SE-Sync's weights, or repaired to the
+// nearest positive-definite matrix: the eigenvectors kept, the negative
+// eigenvalue raised to 1e-6 x the largest, a positive-definite edge
+// untouched.
+TEST(PoseGraphIo, IndefiniteInformationRefusedKeptOrRepaired) {
+  const std::string path =
+      std::filesystem::temp_directory_path() /
+      ("auvslam_pgi_" + std::to_string(::getpid()) + ".g2o");
+  std::ofstream(path) << "EDGE_SE2 0 1 1 0 0 1 0 2 1 0 1\n"
+                         "EDGE_SE2 1 2 1 0 0 2 0 0 2 0 2\n";
+  PoseGraph g;
+  PoseGraphReadOptions o;
+  Status s = ReadPoseGraph(path, o, &g, nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find(":1: field 'information': not positive definite"),
+            std::string::npos)
+      << s.message();
+  o.indefinite = "weights";
+  ASSERT_TRUE(ReadPoseGraph(path, o, &g, nullptr).ok());
+  EXPECT_DOUBLE_EQ(g.edges[0].information(0, 2), 2.0);
+  o.indefinite = "repair";
+  std::vector<std::string> notes;
+  ASSERT_TRUE(ReadPoseGraph(path, o, &g, &notes).ok());
+  ASSERT_EQ(notes.size(), 1u);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(
+      g.edges[0].information);
+  EXPECT_NEAR(es.eigenvalues()(0), 3e-6, 1e-12);  // was -1
+  EXPECT_NEAR(es.eigenvalues()(1), 1, 1e-12);
+  EXPECT_NEAR(es.eigenvalues()(2), 3, 1e-12);
+  // The -1 eigenvector (1, 0, -1) / sqrt(2) now carries 3e-6.
+  const Eigen::Vector3d v(1 / std::sqrt(2.0), 0, -1 / std::sqrt(2.0));
+  EXPECT_NEAR(v.dot(g.edges[0].information * v), 3e-6, 1e-12);
+  EXPECT_EQ(g.edges[1].information,
+            Eigen::MatrixXd(Eigen::Vector3d(2, 2, 2).asDiagonal()));
   std::filesystem::remove(path);
 }
 
