@@ -1,5 +1,6 @@
 // Progress of a long command on stderr. On a terminal: a bar rewritten in
-// place (at most every 0.1 s). Otherwise (a log, a pipe): nothing while it
+// place (on the first call, then at most every 0.1 s) with the time left
+// (or elapsed, below 1 %). Otherwise (a log, a pipe): nothing while it
 // runs, then one final line at Done() with the last fraction, step and the
 // elapsed time. Quiet: nothing at all (the commands' --quiet).
 #ifndef AUVSLAM_TOOLS_PROGRESS_H_
