@@ -14,6 +14,8 @@
 
 #include "datasets/dataset.h"
 #include "datasets/se3.h"
+#include "datasets/tum.h"
+#include "frontend/constraints_io.h"
 #include "tools/metrics.h"
 #include "tools/run_config.h"
 
@@ -829,6 +831,73 @@ TEST(RunCommand, RbpfGridKernelsEstimateAHeadingBiasFromFixes) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.out.find("fix_update"), std::string::npos) << bad.out;
   EXPECT_FALSE(fs::exists(base / "bad"));
+  fs::remove_all(base);
+}
+
+// Loop-closure constraints weight rbpf-grid's particles by their own
+// displacement between the constraint's times: on a survey whose DVL reads
+// 2 % long, exact constraints (60 s apart, from the ground truth, in the
+// frame of the heading at t_from) select the particles whose scale-factor
+// draw is right, so the estimated scale comes to the truth and the
+// trajectory improves several-fold over the run without them;
+// `use_constraints: false` ignores them.
+TEST(RunCommand, RbpfGridWeighsParticlesByLoopClosureConstraints) {
+  const fs::path base = fs::temp_directory_path() /
+                        ("auvslam_rbpfc_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string data = (base / "data").string();
+  std::ofstream(base / "scale.yaml")
+      << "mission: {duration_s: 300}\n"
+         "sensors: {dvl: {scale_factor: 0.02}}\n";
+  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --config " +
+               (base / "scale.yaml").string() + " --out " + data)
+                .code,
+            0);
+  std::vector<StampedPose> truth;
+  ASSERT_TRUE(ReadTum(data + "/groundtruth.tum", &truth).ok());
+  std::vector<LoopConstraint> cs;
+  auto at = [&](double t) {
+    return *std::lower_bound(
+        truth.begin(), truth.end(), t,
+        [](const StampedPose& p, double x) { return p.t.seconds() < x; });
+  };
+  for (double t = 10; t + 60 < truth.back().t.seconds(); t += 20) {
+    const StampedPose a = at(t), b = at(t + 60);
+    const double yaw0 =
+        RollPitchYawFromQuaternion(Eigen::Quaterniond(a.pose.rotation()))(2);
+    LoopConstraint c;
+    c.t_from = a.t;
+    c.t_to = b.t;
+    c.relative.head<2>() =
+        Eigen::Rotation2Dd(-yaw0) *
+        (b.pose.translation() - a.pose.translation()).head<2>();
+    c.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-4;
+    c.covariance.topLeftCorner<3, 3>() *= 25;  // 5 cm
+    cs.push_back(c);
+  }
+  const std::string csv = (base / "truth.csv").string();
+  std::ofstream(csv) << ConstraintsToCsv(cs);
+  auto run = [&](const std::string& name, const std::string& opts) {
+    const fs::path cfg = base / (name + ".yaml");
+    std::ofstream(cfg) << "backends: {rbpf-grid: {particles: 50, "
+                          "dvl_scale_std: 0.03, likelihood_exponent: 0.02"
+                       << opts << "}}\n";
+    const std::string out = (base / name).string();
+    const Ran r =
+        Sh("run --dataset " + data + " --backend rbpf-grid --constraints " +
+           csv + " --config " + cfg.string() + " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/metrics.json");
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json with = run("with", ""),
+                       without = run("without", ", use_constraints: false");
+  EXPECT_GE(with["loop_closures_used"].get<double>(), cs.size() - 2.0);
+  EXPECT_FALSE(without.contains("loop_closures_used"));
+  EXPECT_NEAR(with["estimated_dvl_scale"].get<double>(), 0.02, 0.002);
+  EXPECT_LT(with["ate_rmse_m"].get<double>(),
+            0.3 * without["ate_rmse_m"].get<double>());
   fs::remove_all(base);
 }
 

@@ -118,6 +118,20 @@ void LineageParticleFilter::FindOwners(uint32_t step) {
             [](const Owner& a, const Owner& b) { return a.node < b.node; });
 }
 
+int LineageParticleFilter::StepNear(Time t, double tolerance_s) const {
+  const auto it = std::lower_bound(
+      steps_.begin() + prior_steps_, steps_.end(), t,
+      [](const Step& s, Time x) { return s.t.seconds() < x.seconds(); });
+  int best = -1;
+  double bd = tolerance_s + 1e-9;
+  for (auto c : {it, it == steps_.begin() ? it : it - 1}) {
+    if (c == steps_.end()) continue;
+    const double d = std::fabs((c->t - t).seconds());
+    if (d <= bd) bd = d, best = static_cast<int>(c - steps_.begin());
+  }
+  return best;
+}
+
 void LineageParticleFilter::SampleMapMemory() {
   peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
 }

@@ -136,6 +136,13 @@ class LineageParticleFilter : public Backend, private AncestryTree::Listener {
     insert(owners_);
     insert_s_ += Since(t0);
   }
+  // The recorded step nearest to `t` within `tolerance_s` (-1: none), and a
+  // step's navigation heading (rad).
+  int StepNear(Time t, double tolerance_s) const;
+  double StepYaw(uint32_t step) const { return steps_[step].rpy.z(); }
+  uint32_t last_step() const {
+    return static_cast<uint32_t>(steps_.size() - 1);
+  }
   // Samples the map's memory for the peak counter.
   void SampleMapMemory();
   void FollowNavigation(const OdometryIncrement& inc);

@@ -75,7 +75,16 @@ struct BathymetricRbpfOptions {
   std::string fix_update = "weight";
   double fix_outlier_prob = 0.05;     // prior probability of an outlier
   double fix_outlier_window_m = 100;  // width of the uniform outlier density
-  std::string final_selection = "offline";  // offline | online | weight
+  // Loop-closure constraints (a constraints file given to the run): each
+  // weights every particle by the robust likelihood of its own horizontal
+  // displacement between t_from and t_to (through its lineage), in the
+  // frame of its heading at t_from, against the constraint's (dx, dy)
+  // and covariance: (1 - eps) N + eps / W^2, eps = constraint_outlier_prob
+  // over W = fix_outlier_window_m. false: constraints are ignored.
+  bool use_constraints = true;
+  double constraint_outlier_prob = 0.1;
+  double constraint_time_tolerance_s = 0.5;  // placing t_from on a step, s
+  std::string final_selection = "offline";   // offline | online | weight
   int offline_candidates = 8;  // best-weighted particles scored by Algorithm 5
   // Prior map (Barkby et al. 2012 §3.3): an ESRI ASCII grid of seabed depth (m,
   // down; the map.asc a run writes) in the dataset's world frame, entered as
@@ -107,6 +116,13 @@ struct BathymetricRbpfOptions {
       b.Check(fix_outlier_prob >= 0 && fix_outlier_prob < 1, "fix_outlier_prob",
               "must be in [0, 1)");
       b.Check(fix_outlier_window_m > 0, "fix_outlier_window_m", "must be > 0");
+      b.Field("use_constraints", &use_constraints);
+      b.Field("constraint_outlier_prob", &constraint_outlier_prob);
+      b.Check(constraint_outlier_prob >= 0 && constraint_outlier_prob < 1,
+              "constraint_outlier_prob", "must be in [0, 1)");
+      b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
+      b.Check(constraint_time_tolerance_s >= 0, "constraint_time_tolerance_s",
+              "must be >= 0");
       b.Field("final_selection", &final_selection);
       b.Field("offline_candidates", &offline_candidates);
       b.Check(overlap_fraction > 0 && overlap_fraction <= 1, "overlap_fraction",
@@ -160,14 +176,15 @@ class BathymetricRbpf : public LineageParticleFilter {
  private:
   void Handle(const OdometryIncrement& inc);
   void Handle(const MultibeamPing& ping);
-  // Fixes and ranges weight the particles with use_fixes; landmarks,
-  // sonar and laser scans and constraints are ignored explicitly.
+  // Fixes and ranges weight the particles with use_fixes, constraints
+  // with use_constraints; landmarks, sonar and laser scans are ignored
+  // explicitly.
   void Handle(const PositionFixRecord& f);
   void Handle(const LblRangeRecord& r);
   void Handle(const LandmarkObservation&) {}
   void Handle(const FlsScan&) {}
   void Handle(const RangeScan2d&) {}
-  void Handle(const LoopConstraint&) {}
+  void Handle(const LoopConstraint& lc);
   void Weight(const PingGeometry& g);
   // Adds the robust log-likelihood of each particle's residual to its
   // log weight and resamples when degenerate; `gaussian_loglik(i)` is the
@@ -176,7 +193,8 @@ class BathymetricRbpf : public LineageParticleFilter {
   // `move(i, rho)` then moves particle i for its inlier probability rho
   // (the kernel update; a no-op when fixes only weight).
   template <class F, class M>
-  void WeightByFix(const F& gaussian_loglik, int dof, const M& move);
+  void WeightByFix(const F& gaussian_loglik, int dof, const M& move,
+                   double outlier_prob);
   // Kernel mode: particle i's state moves by rho * K * innovation (K over
   // the shared filter's state, the rows of x, y and the error terms used).
   void MoveKernel(size_t i, const Eigen::VectorXd& delta);
@@ -212,6 +230,8 @@ class BathymetricRbpf : public LineageParticleFilter {
   const Manifest* manifest_ = nullptr;
   long weightings_ = 0, pings_ = 0, declined_ = 0, owners_inserted_ = 0;
   long fixes_used_ = 0, ranges_used_ = 0;
+  long constraints_used_ = 0, constraints_rejected_ = 0,
+       constraints_unplaced_ = 0;
   double selection_error_m_ = -1;
   int selected_ = -1;
   double score_s_ = 0, weight_s_ = 0;
