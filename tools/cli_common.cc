@@ -5,6 +5,14 @@
 
 namespace auvslam {
 
+std::shared_ptr<bool> AddQuietFlag(CLI::App* sub) {
+  auto quiet = std::make_shared<bool>(false);
+  sub->add_flag("--quiet", *quiet,
+                "No progress on stderr (without a terminal only a final line "
+                "is printed)");
+  return quiet;
+}
+
 int ReportStatus(const std::string& command, const Status& status) {
   if (!status.ok())
     std::cerr << "auvslam " << command << ": " << status.message() << "\n";

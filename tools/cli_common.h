@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include "datasets/status.h"
@@ -28,6 +29,10 @@ RunFunction AddEvalCommand(CLI::App* sub);
 
 // Prints "auvslam <command>: <message>" to stderr and returns the exit code.
 int ReportStatus(const std::string& command, const Status& status);
+
+// Adds `--quiet` (no progress on stderr) to `sub`; the flag's value is
+// read when the command runs.
+std::shared_ptr<bool> AddQuietFlag(CLI::App* sub);
 
 // Runs the program (used by main and by tests). Returns the exit code.
 int RunAuvslam(int argc, const char* const* argv);

@@ -33,10 +33,7 @@ RunFunction AddConstraintsCommand(CLI::App* sub) {
       "drifts, heading: increments and gyro_bias_std_degph: the gyro's bias "
       "spec, deg/h,\n"
       "as in tools/configs/gyro-heading.yaml)");
-  auto quiet = std::make_shared<bool>(false);
-  sub->add_flag("--quiet", *quiet,
-                "No progress on stderr (without a terminal only a final line "
-                "is printed)");
+  const std::shared_ptr<bool> quiet = AddQuietFlag(sub);
   sub->footer(
       "Prints a JSON summary; with ground truth it includes precision and "
       "recall of the\n"

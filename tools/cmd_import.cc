@@ -40,10 +40,7 @@ RunFunction AddImportCommand(CLI::App* sub) {
                   "logs whose timestamps do not\n"
                   "increase (printed with too few digits); the manifest "
                   "metadata says time_base: index:HZ");
-  auto quiet = std::make_shared<bool>(false);
-  sub->add_flag("--quiet", *quiet,
-                "No progress on stderr (without a terminal only a final line "
-                "is printed)");
+  const std::shared_ptr<bool> quiet = AddQuietFlag(sub);
   return [req, quiet]() {
     Progress progress("import " + req->format, *quiet);
     req->progress = [&](double f, const std::string& what) {

@@ -45,10 +45,7 @@ RunFunction AddRunCommand(CLI::App* sub) {
                   "stops, writes what it has to OUT.partial (metrics.json "
                   "\"partial\": true) and exits 1 (default 0: none)")
       ->check(CLI::NonNegativeNumber);
-  auto quiet = std::make_shared<bool>(false);
-  sub->add_flag("--quiet", *quiet,
-                "No progress on stderr (without a terminal only a final line "
-                "is printed)");
+  const std::shared_ptr<bool> quiet = AddQuietFlag(sub);
   sub->footer("Backends:\n" + names +
               "\nmetrics.json errors are against the dataset's "
               "groundtruth.tum, unaligned (every backend\n"
