@@ -272,8 +272,8 @@ void BathymetricRbpf::Handle(const MultibeamPing& ping) {
 
 // A fix's robust likelihood: (1 - eps) N(r; 0, S) + eps / W^dof.
 template <class F, class M>
-void BathymetricRbpf::WeightByFix(const F& gaussian_loglik, int dof,
-                                  const M& move, double outlier_prob) {
+void BathymetricRbpf::WeightRobustly(const F& gaussian_loglik, int dof,
+                                     const M& move, double outlier_prob) {
   const double log_eps =
       outlier_prob > 0
           ? std::log(outlier_prob) - dof * std::log(o_.fix_outlier_window_m)
@@ -317,7 +317,7 @@ void BathymetricRbpf::Handle(const PositionFixRecord& f) {
   Eigen::MatrixXd K;  // kernel gain, state x 2
   if (kernel()) K = P.leftCols<2>() * llt.solve(Eigen::Matrix2d::Identity());
   double inlier = 0;
-  WeightByFix(
+  WeightRobustly(
       [&](size_t i) {
         const Eigen::Vector2d w = llt.matrixL().solve(z - xy_[i]);
         return log_norm - 0.5 * w.squaredNorm();
@@ -363,7 +363,7 @@ void BathymetricRbpf::Handle(const LblRangeRecord& r) {
   }
   const double log_norm = -0.5 * std::log(2 * M_PI) - std::log(r.std_m);
   double inlier = 0;
-  WeightByFix(
+  WeightRobustly(
       [&](size_t i) {
         const Linearised& l = lin[i];
         if (!kernel()) {
@@ -423,7 +423,7 @@ void BathymetricRbpf::Handle(const LoopConstraint& lc) {
              (xy_[i] - history().PositionAt(owner, from).cast<double>());
   }
   double inlier = 0;
-  WeightByFix(
+  WeightRobustly(
       [&](size_t i) {
         const Eigen::Vector2d w = llt.matrixL().solve(z - rel[i]);
         return log_norm - 0.5 * w.squaredNorm();

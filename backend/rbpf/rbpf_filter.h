@@ -186,15 +186,16 @@ class BathymetricRbpf : public LineageParticleFilter {
   void Handle(const RangeScan2d&) {}
   void Handle(const LoopConstraint& lc);
   void Weight(const PingGeometry& g);
-  // Adds the robust log-likelihood of each particle's residual to its
-  // log weight and resamples when degenerate; `gaussian_loglik(i)` is the
-  // Gaussian log density of particle i's residual, `dof` the measurement's
-  // dimension.
-  // `move(i, rho)` then moves particle i for its inlier probability rho
-  // (the kernel update; a no-op when fixes only weight).
+  // Adds the robust log-likelihood of each particle's residual (a fix, a
+  // range or a constraint) to its log weight and resamples when
+  // degenerate: (1 - eps) N + eps / W^dof with eps = `outlier_prob` and W =
+  // fix_outlier_window_m; `gaussian_loglik(i)` is the Gaussian log density
+  // of particle i's residual, `dof` the measurement's dimension.
+  // `move(i, rho)` is called with particle i's inlier probability rho
+  // (kernels move by it).
   template <class F, class M>
-  void WeightByFix(const F& gaussian_loglik, int dof, const M& move,
-                   double outlier_prob);
+  void WeightRobustly(const F& gaussian_loglik, int dof, const M& move,
+                      double outlier_prob);
   // Kernel mode: particle i's state moves by rho * K * innovation (K over
   // the shared filter's state, the rows of x, y and the error terms used).
   void MoveKernel(size_t i, const Eigen::VectorXd& delta);
