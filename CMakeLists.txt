@@ -23,6 +23,14 @@ option(AUVSLAM_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 # Without it the same targets are built with a replay driver that runs their
 # corpora as ordinary tests.
 option(AUVSLAM_FUZZ "Build the fuzz targets with libFuzzer (clang)" OFF)
+# AUVSLAM_UNITY_BUILD: the libraries compile as unity translation units of
+# AUVSLAM_UNITY_BATCH sources (cmake/AuvslamHelpers.cmake, auvslam_unity).
+# The same code in fewer translation units: the outputs are the same bytes
+# (ISO C++, no fast-math, no FMA target, so inlining cannot change a double;
+# tools/check_identical.sh). OFF rebuilds only the edited file.
+option(AUVSLAM_UNITY_BUILD "Compile each library as unity translation units" ON)
+set(AUVSLAM_UNITY_BATCH 8 CACHE STRING
+    "Sources per unity translation unit (0: one per library)")
 if(AUVSLAM_SANITIZE)
   set(AUVSLAM_SANITIZER_FLAGS
       -fsanitize=address,undefined -fno-sanitize-recover=all

@@ -24,6 +24,7 @@ add_library(auvslam_backend STATIC
   rbpf/scan_match_proposal.cc
   rbpf/trajectory_map.cc)
 target_link_libraries(auvslam_backend PUBLIC auvslam_frontend Ceres::ceres)
+auvslam_unity(auvslam_backend)
 
 if(BUILD_TESTING)
   add_subdirectory(ekf)

@@ -15,3 +15,17 @@ function(auvslam_test name)
     DISCOVERY_TIMEOUT 60
     PROPERTIES TIMEOUT 600)
 endfunction()
+
+# auvslam_unity(TARGET): with AUVSLAM_UNITY_BUILD, TARGET compiles as unity
+# translation units of up to AUVSLAM_UNITY_BATCH sources each (CMake
+# UNITY_BUILD): what a library's files share (Eigen's kernels, the standard
+# containers, Ceres) is parsed, instantiated and optimised once per batch
+# rather than once per file. A source that cannot share a translation unit
+# (a name of its anonymous namespace clashes with another file's) is marked
+# SKIP_UNITY_BUILD_INCLUSION beside its library.
+function(auvslam_unity target)
+  if(AUVSLAM_UNITY_BUILD)
+    set_target_properties(${target} PROPERTIES
+      UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${AUVSLAM_UNITY_BATCH})
+  endif()
+endfunction()

@@ -26,6 +26,10 @@ find_package(ZLIB REQUIRED)
 target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp ZLIB::ZLIB)
 target_compile_definitions(auvslam_datasets PRIVATE
   AUVSLAM_TERRAIN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/terrains")
+auvslam_unity(auvslam_datasets)
+# EndsWith (manifest.cc) and kDeg (sim/simulator.cc) are defined again here.
+set_source_files_properties(sim/heightfield.cc importers/stpere.cc
+  PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 if(BUILD_TESTING)
   auvslam_test(lie_test auvslam_datasets)

@@ -3,6 +3,7 @@
 add_library(auvslam_filters ancestry_tree.cc data_association.cc gp.cc kalman.cc particles.cc unscented.cc)
 target_link_libraries(auvslam_filters PUBLIC auvslam_datasets ${CHOLMOD_LIBRARY})
 target_include_directories(auvslam_filters PUBLIC ${CHOLMOD_INCLUDE_DIR})
+auvslam_unity(auvslam_filters)
 
 if(BUILD_TESTING)
   auvslam_test(kalman_test auvslam_filters)

@@ -17,6 +17,7 @@ add_library(auvslam_frontend
   scan_refine.cc)
 target_link_libraries(auvslam_frontend PUBLIC auvslam_filters Ceres::ceres)
 target_include_directories(auvslam_frontend PUBLIC ${NANOFLANN_INCLUDE_DIR})
+auvslam_unity(auvslam_frontend)
 
 if(BUILD_TESTING)
   auvslam_test(nav_filter_test auvslam_frontend)

@@ -27,6 +27,7 @@ add_library(auvslam_tools
 target_link_libraries(auvslam_tools PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,auvslam_backend>"
                       CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(auvslam_tools PUBLIC AUVSLAM_VERSION="${PROJECT_VERSION}")
+auvslam_unity(auvslam_tools)
 
 add_executable(auvslam main.cc)
 target_link_libraries(auvslam PRIVATE auvslam_tools)

@@ -4,9 +4,35 @@
 # cut from the real excerpts, and every input a fuzzer once found), so the
 # regression cases run in every build.
 
+# _auvslam_reader_batch(TARGET N SOURCES...): SOURCES compiled as one
+# instrumented translation unit of TARGET (TARGET_readers_N.cc here).
+function(_auvslam_reader_batch target n)
+  if(ARGC EQUAL 3)
+    set_source_files_properties(${ARGN} TARGET_DIRECTORY ${target}
+      PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+    return()
+  endif()
+  set(unit ${CMAKE_CURRENT_BINARY_DIR}/${target}_readers_${n}.cc)
+  set(content "")
+  foreach(source IN LISTS ARGN)
+    string(APPEND content "#include \"${source}\"\n")
+  endforeach()
+  file(CONFIGURE OUTPUT ${unit} CONTENT "${content}")
+  set_source_files_properties(${ARGN} TARGET_DIRECTORY ${target}
+    PROPERTIES HEADER_FILE_ONLY ON)
+  target_sources(${target} PRIVATE ${unit})
+  set_source_files_properties(${unit} TARGET_DIRECTORY ${target}
+    PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link
+               SKIP_UNITY_BUILD_INCLUSION ON)
+endfunction()
+
 # Coverage feedback comes from the readers' own sources: only they are
 # built with -fsanitize=fuzzer-no-link, so that the numerical code the rest
-# of the test suite runs in the same build is not slowed by it.
+# of the test suite runs in the same build is not slowed by it. CMake leaves
+# a source with its own compile options out of the unity build, so with
+# AUVSLAM_UNITY_BUILD a library's readers are compiled in batches of their
+# own (up to AUVSLAM_UNITY_BATCH in each;
+# a source marked SKIP_UNITY_BUILD_INCLUSION is compiled alone).
 if(AUVSLAM_FUZZ)
   set(reader_sources
     datasets/dataset.cc datasets/esri_grid.cc datasets/manifest.cc
@@ -19,10 +45,36 @@ if(AUVSLAM_FUZZ)
     frontend/constraints_io.cc backend/posegraph/pose_graph.cc
     tools/run_config.cc tools/sweep.cc)
   list(TRANSFORM reader_sources PREPEND ${PROJECT_SOURCE_DIR}/)
-  set_source_files_properties(${reader_sources}
-    TARGET_DIRECTORY auvslam_datasets auvslam_frontend auvslam_backend
-                     auvslam_tools
-    PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+  foreach(target auvslam_datasets auvslam_frontend auvslam_backend
+                 auvslam_tools)
+    get_target_property(sources ${target} SOURCES)
+    get_target_property(dir ${target} SOURCE_DIR)
+    set(batch "")
+    set(batches 0)
+    foreach(source IN LISTS sources)
+      cmake_path(ABSOLUTE_PATH source BASE_DIRECTORY ${dir})
+      if(NOT source IN_LIST reader_sources)
+        continue()
+      endif()
+      get_source_file_property(alone ${source} TARGET_DIRECTORY ${target}
+                               SKIP_UNITY_BUILD_INCLUSION)
+      if(NOT AUVSLAM_UNITY_BUILD OR alone)
+        set_source_files_properties(${source} TARGET_DIRECTORY ${target}
+          PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+        continue()
+      endif()
+      list(APPEND batch ${source})
+      list(LENGTH batch n)
+      if(n EQUAL AUVSLAM_UNITY_BATCH)
+        _auvslam_reader_batch(${target} ${batches} ${batch})
+        math(EXPR batches "${batches} + 1")
+        set(batch "")
+      endif()
+    endforeach()
+    if(batch)
+      _auvslam_reader_batch(${target} ${batches} ${batch})
+    endif()
+  endforeach()
 endif()
 
 # auvslam_fuzz(NAME SOURCE LIBS...): target fuzz_NAME and its replay test.
