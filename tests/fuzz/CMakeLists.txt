@@ -31,8 +31,8 @@ endfunction()
 # of the test suite runs in the same build is not slowed by it. CMake leaves
 # a source with its own compile options out of the unity build, so with
 # AUVSLAM_UNITY_BUILD a library's readers are compiled in batches of their
-# own (up to AUVSLAM_UNITY_BATCH in each;
-# a source marked SKIP_UNITY_BUILD_INCLUSION is compiled alone).
+# own (up to AUVSLAM_UNITY_BATCH in each; a source marked
+# SKIP_UNITY_BUILD_INCLUSION is compiled alone).
 if(AUVSLAM_FUZZ)
   set(reader_sources
     datasets/dataset.cc datasets/esri_grid.cc datasets/manifest.cc
