@@ -714,6 +714,48 @@ TEST(RunCommand, MemoryBudgetStopsARunWithPartialOutputs) {
   fs::remove_all(base);
 }
 
+// Seed 1 of `scenario` with the overlay `overlay_yaml`, simulated into a
+// fresh directory (removed at the end); Run writes a config with
+// `backends: {BACKEND: {OPTS}}`, runs the backend on it and returns its
+// metrics.json.
+class OverlaySurvey {
+ public:
+  OverlaySurvey(const std::string& name, const std::string& scenario,
+                const std::string& overlay_yaml)
+      : base_(fs::temp_directory_path() /
+              (name + "_" + std::to_string(::getpid()))) {
+    fs::remove_all(base_);
+    fs::create_directories(base_);
+    std::ofstream(base_ / "overlay.yaml") << overlay_yaml;
+    ok_ = Sh("simulate --scenario " + scenario + " --seed 1 --config " +
+             (base_ / "overlay.yaml").string() + " --out " + data())
+              .code == 0;
+  }
+  ~OverlaySurvey() { fs::remove_all(base_); }
+  bool ok() const { return ok_; }
+  const fs::path& dir() const { return base_; }
+  std::string data() const { return (base_ / "data").string(); }
+  std::string Out(const std::string& name) const {
+    return (base_ / name).string();
+  }
+  nlohmann::json Run(const std::string& name, const std::string& backend,
+                     const std::string& opts,
+                     const std::string& extra_args = "") const {
+    const fs::path cfg = base_ / (name + ".yaml");
+    std::ofstream(cfg) << "backends: {" << backend << ": {" << opts << "}}\n";
+    const Ran r =
+        Sh("run --dataset " + data() + " --backend " + backend + " --config " +
+           cfg.string() + extra_args + " --out " + Out(name));
+    EXPECT_EQ(r.code, 0) << r.out;
+    std::ifstream in(Out(name) + "/metrics.json");
+    return nlohmann::json::parse(in);
+  }
+
+ private:
+  fs::path base_;
+  bool ok_ = false;
+};
+
 // A 5-minute bathy-survey whose heading sensor reads 2 deg too much: with
 // per-particle heading errors (prior std 2 deg, tempered weights) every
 // particle-cloud snapshot contains the truth (squared Mahalanobis distance
@@ -721,27 +763,13 @@ TEST(RunCommand, MemoryBudgetStopsARunWithPartialOutputs) {
 // while the cloud without them sits far from it. rbpf-traj refuses the
 // heading errors (its GP training cannot rotate logged soundings).
 TEST(RunCommand, RbpfGridCloudCoversAnInjectedHeadingBias) {
-  const fs::path base = fs::temp_directory_path() /
-                        ("auvslam_bias_" + std::to_string(::getpid()));
-  fs::remove_all(base);
-  fs::create_directories(base);
-  const std::string data = (base / "data").string();
-  std::ofstream(base / "bias.yaml")
-      << "mission: {duration_s: 300}\n"
-         "sensors: {attitude: {heading_bias_deg: 2}}\n";
-  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --config " +
-               (base / "bias.yaml").string() + " --out " + data)
-                .code,
-            0);
+  const OverlaySurvey survey("auvslam_bias", "bathy-survey",
+                             "mission: {duration_s: 300}\n"
+                             "sensors: {attitude: {heading_bias_deg: 2}}\n");
+  ASSERT_TRUE(survey.ok());
   auto worst_d2 = [&](const std::string& name, const std::string& opts) {
-    const fs::path cfg = base / (name + ".yaml");
-    std::ofstream(cfg) << "backends: {rbpf-grid: {" << opts << "}}\n";
-    const std::string out = (base / name).string();
-    const Ran r =
-        Sh("run --dataset " + data + " --backend rbpf-grid --config " +
-           cfg.string() + " --out " + out);
-    EXPECT_EQ(r.code, 0) << r.out;
-    std::ifstream in(out + "/report_data.json");
+    survey.Run(name, "rbpf-grid", opts);
+    std::ifstream in(survey.Out(name) + "/report_data.json");
     const nlohmann::json d = nlohmann::json::parse(in);
     double worst = 0;
     int snapshots = 0;
@@ -767,16 +795,15 @@ TEST(RunCommand, RbpfGridCloudCoversAnInjectedHeadingBias) {
                      "likelihood_exponent: 0.02"),
             13.8);
   EXPECT_GT(worst_d2("none", "likelihood_exponent: 0.02"), 100);
-  std::ofstream(base / "traj.yaml")
+  std::ofstream(survey.dir() / "traj.yaml")
       << "backends: {rbpf-traj: {heading_bias_std_deg: 1}}\n";
-  const Ran traj =
-      Sh("run --dataset " + data + " --backend rbpf-traj --config " +
-         (base / "traj.yaml").string() + " --out " + (base / "traj").string());
+  const Ran traj = Sh(
+      "run --dataset " + survey.data() + " --backend rbpf-traj --config " +
+      (survey.dir() / "traj.yaml").string() + " --out " + survey.Out("traj"));
   EXPECT_EQ(traj.code, 2);
   EXPECT_NE(traj.out.find("heading_bias_std_deg"), std::string::npos)
       << traj.out;
-  EXPECT_FALSE(fs::exists(base / "traj" / "metrics.json"));
-  fs::remove_all(base);
+  EXPECT_FALSE(fs::exists(survey.Out("traj") + "/metrics.json"));
 }
 
 // rbpf-grid with `fix_update: kernel` (each particle a Gaussian kernel with
@@ -789,33 +816,15 @@ TEST(RunCommand, RbpfGridCloudCoversAnInjectedHeadingBias) {
 // navigation errors there is no kernel: refused with the key, nothing
 // written.
 TEST(RunCommand, RbpfGridKernelsEstimateAHeadingBiasFromFixes) {
-  const fs::path base = fs::temp_directory_path() /
-                        ("auvslam_kernel_" + std::to_string(::getpid()));
-  fs::remove_all(base);
-  fs::create_directories(base);
-  const std::string data = (base / "data").string();
-  std::ofstream(base / "bias.yaml")
-      << "mission: {duration_s: 900}\n"
-         "sensors: {attitude: {heading_bias_deg: 1}}\n";
-  ASSERT_EQ(Sh("simulate --scenario butts-survey --seed 1 --config " +
-               (base / "bias.yaml").string() + " --out " + data)
-                .code,
-            0);
-  auto metrics = [&](const std::string& backend, const std::string& opts) {
-    const fs::path cfg = base / (backend + ".yaml");
-    std::ofstream(cfg) << "backends: {" << backend << ": {" << opts << "}}\n";
-    const std::string out = (base / backend).string();
-    const Ran r = Sh("run --dataset " + data + " --backend " + backend +
-                     " --config " + cfg.string() + " --out " + out);
-    EXPECT_EQ(r.code, 0) << r.out;
-    std::ifstream in(out + "/metrics.json");
-    return nlohmann::json::parse(in);
-  };
-  const nlohmann::json dr = metrics("dr", "");
+  const OverlaySurvey survey("auvslam_kernel", "butts-survey",
+                             "mission: {duration_s: 900}\n"
+                             "sensors: {attitude: {heading_bias_deg: 1}}\n");
+  ASSERT_TRUE(survey.ok());
+  const nlohmann::json dr = survey.Run("dr", "dr", "");
   const nlohmann::json k =
-      metrics("rbpf-grid",
-              "particles: 30, heading_bias_std_deg: 1.5, use_fixes: true, "
-              "fix_update: kernel, likelihood_exponent: 0.02");
+      survey.Run("kernel", "rbpf-grid",
+                 "particles: 30, heading_bias_std_deg: 1.5, use_fixes: true, "
+                 "fix_update: kernel, likelihood_exponent: 0.02");
   const double bias = k["estimated_heading_bias_deg"].get<double>(),
                std = k["estimated_heading_bias_std_deg"].get<double>();
   EXPECT_LT(std, 0.3);
@@ -823,15 +832,14 @@ TEST(RunCommand, RbpfGridKernelsEstimateAHeadingBiasFromFixes) {
   EXPECT_LT(k["nees_mean"].get<double>(), 6.0);
   EXPECT_LT(k["ate_rmse_m"].get<double>(),
             0.3 * dr["ate_rmse_m"].get<double>());
-  std::ofstream(base / "bad.yaml")
+  std::ofstream(survey.dir() / "bad.yaml")
       << "backends: {rbpf-grid: {use_fixes: true, fix_update: kernel}}\n";
   const Ran bad =
-      Sh("run --dataset " + data + " --backend rbpf-grid --config " +
-         (base / "bad.yaml").string() + " --out " + (base / "bad").string());
+      Sh("run --dataset " + survey.data() + " --backend rbpf-grid --config " +
+         (survey.dir() / "bad.yaml").string() + " --out " + survey.Out("bad"));
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.out.find("fix_update"), std::string::npos) << bad.out;
-  EXPECT_FALSE(fs::exists(base / "bad"));
-  fs::remove_all(base);
+  EXPECT_FALSE(fs::exists(survey.Out("bad")));
 }
 
 // Loop-closure constraints weight rbpf-grid's particles by their own
@@ -842,20 +850,12 @@ TEST(RunCommand, RbpfGridKernelsEstimateAHeadingBiasFromFixes) {
 // trajectory improves several-fold over the run without them;
 // `use_constraints: false` ignores them.
 TEST(RunCommand, RbpfGridWeighsParticlesByLoopClosureConstraints) {
-  const fs::path base = fs::temp_directory_path() /
-                        ("auvslam_rbpfc_" + std::to_string(::getpid()));
-  fs::remove_all(base);
-  fs::create_directories(base);
-  const std::string data = (base / "data").string();
-  std::ofstream(base / "scale.yaml")
-      << "mission: {duration_s: 300}\n"
-         "sensors: {dvl: {scale_factor: 0.02}}\n";
-  ASSERT_EQ(Sh("simulate --scenario bathy-survey --seed 1 --config " +
-               (base / "scale.yaml").string() + " --out " + data)
-                .code,
-            0);
+  const OverlaySurvey survey("auvslam_rbpfc", "bathy-survey",
+                             "mission: {duration_s: 300}\n"
+                             "sensors: {dvl: {scale_factor: 0.02}}\n");
+  ASSERT_TRUE(survey.ok());
   std::vector<StampedPose> truth;
-  ASSERT_TRUE(ReadTum(data + "/groundtruth.tum", &truth).ok());
+  ASSERT_TRUE(ReadTum(survey.data() + "/groundtruth.tum", &truth).ok());
   std::vector<LoopConstraint> cs;
   auto at = [&](double t) {
     return *std::lower_bound(
@@ -876,29 +876,20 @@ TEST(RunCommand, RbpfGridWeighsParticlesByLoopClosureConstraints) {
     c.covariance.topLeftCorner<3, 3>() *= 25;  // 5 cm
     cs.push_back(c);
   }
-  const std::string csv = (base / "truth.csv").string();
+  const std::string csv = (survey.dir() / "truth.csv").string();
   std::ofstream(csv) << ConstraintsToCsv(cs);
-  auto run = [&](const std::string& name, const std::string& opts) {
-    const fs::path cfg = base / (name + ".yaml");
-    std::ofstream(cfg) << "backends: {rbpf-grid: {particles: 50, "
-                          "dvl_scale_std: 0.03, likelihood_exponent: 0.02"
-                       << opts << "}}\n";
-    const std::string out = (base / name).string();
-    const Ran r =
-        Sh("run --dataset " + data + " --backend rbpf-grid --constraints " +
-           csv + " --config " + cfg.string() + " --out " + out);
-    EXPECT_EQ(r.code, 0) << r.out;
-    std::ifstream in(out + "/metrics.json");
-    return nlohmann::json::parse(in);
-  };
-  const nlohmann::json with = run("with", ""),
-                       without = run("without", ", use_constraints: false");
+  const std::string opts =
+      "particles: 50, dvl_scale_std: 0.03, likelihood_exponent: 0.02";
+  const nlohmann::json with = survey.Run("with", "rbpf-grid", opts,
+                                         " --constraints " + csv),
+                       without = survey.Run("without", "rbpf-grid",
+                                            opts + ", use_constraints: false",
+                                            " --constraints " + csv);
   EXPECT_GE(with["loop_closures_used"].get<double>(), cs.size() - 2.0);
   EXPECT_FALSE(without.contains("loop_closures_used"));
   EXPECT_NEAR(with["estimated_dvl_scale"].get<double>(), 0.02, 0.002);
   EXPECT_LT(with["ate_rmse_m"].get<double>(),
             0.3 * without["ate_rmse_m"].get<double>());
-  fs::remove_all(base);
 }
 
 // Every backend `run --help` lists (the registry, so a new backend is
