@@ -376,9 +376,11 @@ TEST(Cli, CompareAndSweepResumeAfterAnInterruption) {
   std::ofstream(dir / "plan.yaml")
       << "dataset: " << sample
       << "\nbackends: [rbpf-occ]\nseeds: [1, 2]\n"
-         "parameters:\n  backends.rbpf-occ.particles: [10, 20]\n";
+         "parameters:\n  backends.rbpf-occ.particles: [5, 10]\n";
+  std::ofstream(dir / "few.yaml") << "backends: {rbpf-occ: {particles: 10}}\n";
   const std::string commands[] = {
-      "compare --dataset " + sample +
+      "compare --dataset " + sample + " --config " +
+          (dir / "few.yaml").string() +
           " --backends dr,rbpf-occ --runs 4 --jobs 1 --out ",
       "sweep --plan " + (dir / "plan.yaml").string() + " --jobs 1 --out "};
   for (const std::string& args : commands) {

@@ -617,27 +617,42 @@ TEST(RunCommand, ConstraintBackendsCorrectAGyroHeading) {
 // Seed 1 of a scenario with the slowly varying sensor errors of
 // datasets/sim/configs/realistic-errors.yaml: with white noise alone, dead
 // reckoning with the absolute heading stays within centimetres, and no
-// backend can (or should) beat it.
+// backend can (or should) beat it. A further scenario overlay and each run's
+// config are optional YAML texts.
 class SimRuns {
  public:
   explicit SimRuns(const std::string& name,
-                   const std::string& scenario = "bathy-survey")
+                   const std::string& scenario = "bathy-survey",
+                   const std::string& overlay = "")
       : base_(fs::temp_directory_path() /
               (name + "_" + std::to_string(::getpid()))) {
     fs::remove_all(base_);
+    fs::create_directories(base_);
+    std::string extra;
+    if (!overlay.empty()) {
+      std::ofstream(base_ / "overlay.yaml") << overlay;
+      extra = " --config " + (base_ / "overlay.yaml").string();
+    }
     ok_ = Sh("simulate --scenario " + scenario + " --seed 1 --config " +
              std::string(AUVSLAM_SOURCE_DIR) +
-             "/datasets/sim/configs/realistic-errors.yaml --out " +
+             "/datasets/sim/configs/realistic-errors.yaml" + extra + " --out " +
              (base_ / "bathy").string())
               .code == 0;
   }
   ~SimRuns() { fs::remove_all(base_); }
   bool ok() const { return ok_; }
-  nlohmann::json Metrics(const std::string& backend, int threads) const {
+  nlohmann::json Metrics(const std::string& backend, int threads,
+                         const std::string& config = "") const {
     const std::string out = Out(backend, threads);
-    const Ran r =
-        Sh("run --dataset " + (base_ / "bathy").string() + " --backend " +
-           backend + " --threads " + std::to_string(threads) + " --out " + out);
+    std::string extra;
+    if (!config.empty()) {
+      const fs::path file = base_ / (backend + "_run.yaml");
+      std::ofstream(file) << config;
+      extra = " --config " + file.string();
+    }
+    const Ran r = Sh("run --dataset " + (base_ / "bathy").string() +
+                     " --backend " + backend + extra + " --threads " +
+                     std::to_string(threads) + " --out " + out);
     EXPECT_EQ(r.code, 0) << r.out;
     std::ifstream in(out + "/metrics.json");
     return nlohmann::json::parse(in);
@@ -897,7 +912,8 @@ TEST(RunCommand, RbpfGridWeighsParticlesByLoopClosureConstraints) {
 // a second run: trajectory, maps, covariances, report data and metrics
 // (less wall times and memory). Each runs on every dataset it applies to
 // (the bundled sample, a short bathymetric survey with rbpf-grid's heading
-// errors and fixes on), at least one.
+// errors and fixes on), at least one. The particle filters run with a few
+// dozen particles: enough for two threads to split them.
 TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
   const fs::path base =
       fs::temp_directory_path() / ("auvslam_det_" + std::to_string(::getpid()));
@@ -917,11 +933,17 @@ TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
          (base / "short.yaml").string() + " --out " + (base / "bathy").string())
           .code,
       0);
+  const std::string few =
+      "rbpf-traj: {particles: 40}, rbpf-occ: {particles: 10}";
+  std::ofstream(base / "sample.yaml")
+      << "backends: {rbpf-grid: {particles: 40}, " << few << "}\n";
   std::ofstream(base / "run.yaml")
-      << "backends: {rbpf-grid: {heading_bias_std_deg: 0.5, use_fixes: true, "
-         "likelihood_exponent: 0.1}}\n";
+      << "backends: {rbpf-grid: {particles: 40, heading_bias_std_deg: 0.5, "
+         "use_fixes: true, likelihood_exponent: 0.1}, "
+      << few << "}\n";
   const std::vector<std::pair<std::string, std::string>> datasets = {
-      {std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey", ""},
+      {std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey",
+       " --config " + (base / "sample.yaml").string()},
       {(base / "bathy").string(), " --config " + (base / "run.yaml").string()}};
   auto outputs = [](const fs::path& dir) {
     std::map<std::string, std::string> files;
@@ -971,17 +993,20 @@ TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
   fs::remove_all(base);
 }
 
-// rbpf-traj on the bathy-survey with realistic errors: it fits GPs,
-// raytraces, resamples and stays within reach of dead reckoning (on this
-// short survey it does not beat it: docs/BENCHMARKS.md). Its independence of
-// the thread count is Determinism.EveryBackendSameBytesWithOneAndTwoThreads'
-// (a second 10-minute run here would double the suite's longest test).
+// rbpf-traj with 100 particles on the first 300 s of the bathy-survey with
+// realistic errors: it fits GPs, raytraces, resamples and stays within reach of
+// dead reckoning (on this short survey it does not beat it:
+// docs/BENCHMARKS.md). Its independence of the thread count is
+// Determinism.EveryBackendSameBytesWithOneAndTwoThreads'.
 TEST(RunCommand, RbpfTrajFitsRaytracesAndResamples) {
-  const SimRuns runs("auvslam_traj");
+  const SimRuns runs("auvslam_traj", "bathy-survey",
+                     "mission: {duration_s: 300}\n");
   ASSERT_TRUE(runs.ok());
   const nlohmann::json dr = runs.Metrics("dr", 1),
-                       pf1 = runs.Metrics("rbpf-traj", 1);
-  // Seed 1: registration 1.0x, SE(2)-aligned ATE 1.35x, ATE 1.49x DR's.
+                       pf1 = runs.Metrics("rbpf-traj", 1,
+                                          "backends: {rbpf-traj: {particles: "
+                                          "100}}\n");
+  // Seed 1: registration 1.01x, ATE 1.30x DR's.
   EXPECT_LT(pf1["registration_error_m"].get<double>(),
             1.05 * dr["registration_error_m"].get<double>());
   EXPECT_LT(pf1["ate_rmse_m"].get<double>(),

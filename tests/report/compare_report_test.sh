@@ -1,5 +1,6 @@
 #!/bin/bash
-# End-to-end: `compare` on the default bathy-survey covers at least 4
+# End-to-end: `compare` on the default bathy-survey (its first 300 s, which
+# draw every plot at a third of the full survey's cost) covers at least 4
 # backends and writes summary.csv/summary.json and a report with at least 5
 # plots; headless Chromium renders report.html and every plot is in the DOM
 # with its SVG. Usage: compare_report_test.sh AUVSLAM_BINARY
@@ -9,7 +10,8 @@ T=$(mktemp -d /tmp/auvslam-report.XXXXXX)
 trap 'rm -rf "$T"' EXIT
 command -v chromium >/dev/null || { echo "FAIL: chromium not installed (scripts/install-deps.sh installs it)"; exit 1; }
 
-"$AUVSLAM" simulate --scenario bathy-survey --out "$T/bathy" 2>/dev/null >/dev/null
+printf 'mission: {duration_s: 300}\n' > "$T/short.yaml"
+"$AUVSLAM" simulate --scenario bathy-survey --config "$T/short.yaml" --out "$T/bathy" 2>/dev/null >/dev/null
 "$AUVSLAM" compare --dataset "$T/bathy" --out "$T/cmp" --jobs 2 2>"$T/compare.log" | tee "$T/compare.out"
 for f in summary.csv summary.json report.html constraints.csv constraints.json; do
   [ -s "$T/cmp/$f" ] || { echo "FAIL: $f missing"; exit 1; }
