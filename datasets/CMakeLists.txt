@@ -14,13 +14,18 @@ add_library(auvslam_datasets
   sim/path.cc
   sim/simulator.cc
   sim/world2d.cc
+  importers/binary_record.cc
   importers/carmen.cc
   importers/goats.cc
+  importers/gsf.cc
   importers/importers.cc
   importers/mat5.cc
   importers/plaza.cc
   importers/stpere.cc
-  importers/victoria.cc)
+  importers/survey.cc
+  importers/utm.cc
+  importers/victoria.cc
+  importers/xtf.cc)
 target_include_directories(auvslam_datasets PUBLIC ${PROJECT_SOURCE_DIR})
 find_package(ZLIB REQUIRED)
 target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp ZLIB::ZLIB)

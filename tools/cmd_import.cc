@@ -1,5 +1,5 @@
 // auvslam import --format FMT --in PATH --out DIR [--time-base index:HZ]
-//                [--quiet]
+//                [--config FILE] [--quiet]
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -13,14 +13,15 @@ namespace auvslam {
 RunFunction AddImportCommand(CLI::App* sub) {
   auto req = std::make_shared<ImportRequest>();
   sub->add_option("--format", req->format,
-                  "stpere | goats | plaza | victoria | carmen")
+                  "stpere | goats | plaza | victoria | carmen | xtf | gsf")
       ->required()
       ->check(CLI::IsMember(ImportFormats()));
   sub->add_option("--in", req->in_path,
                   "Input: stpere: log folder or one of its .log files; goats: "
                   "factor_graph.pyfg;\n"
                   "plaza: path prefix (…/Plaza1); victoria: victoria_park.txt; "
-                  "carmen: .log or .log.gz")
+                  "carmen: .log or .log.gz;\n"
+                  "xtf: an .xtf file; gsf: a .gsf file")
       ->required();
   sub->add_option("--out", req->out_dir,
                   "Output dataset directory (written atomically)")
@@ -40,6 +41,9 @@ RunFunction AddImportCommand(CLI::App* sub) {
                   "logs whose timestamps do not\n"
                   "increase (printed with too few digits); the manifest "
                   "metadata says time_base: index:HZ");
+  sub->add_option("--config", req->config,
+                  "xtf, gsf: sonar mounting and navigation options (YAML; "
+                  "datasets/importers/README.md)");
   const std::shared_ptr<bool> quiet = AddQuietFlag(sub);
   return [req, quiet]() {
     Progress progress("import " + req->format, *quiet);

@@ -3,8 +3,8 @@
 namespace auvslam {
 
 const std::vector<std::string>& ImportFormats() {
-  static const std::vector<std::string> kFormats = {"stpere", "goats", "plaza",
-                                                    "victoria", "carmen"};
+  static const std::vector<std::string> kFormats = {
+      "stpere", "goats", "plaza", "victoria", "carmen", "xtf", "gsf"};
   return kFormats;
 }
 
@@ -14,9 +14,11 @@ Status Import(const ImportRequest& r, ImportSummary* s) {
   if (r.format == "carmen") return ImportCarmen(r, s);
   if (r.format == "plaza") return ImportPlaza(r, s);
   if (r.format == "stpere") return ImportStPere(r, s);
+  if (r.format == "xtf") return ImportXtf(r, s);
+  if (r.format == "gsf") return ImportGsf(r, s);
   return Status::InvalidInput(
       "unknown import format '" + r.format +
-      "' (expected stpere, goats, plaza, victoria, carmen)");
+      "' (expected stpere, goats, plaza, victoria, carmen, xtf, gsf)");
 }
 
 }  // namespace auvslam

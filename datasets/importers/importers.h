@@ -8,6 +8,9 @@
 //   and beacons from the .mat victoria  Victoria Park (iSAM text): odometry and
 //   landmark observations carmen    CARMEN laser logs (plain or gzip): FLASER
 //   scans, odometry, FLASER poses
+//   xtf       XTF sonar files: positions, attitude, R2Sonic multibeam pings,
+//             sidescan pings' navigation (xtf.cc)
+//   gsf       GSF swath bathymetry: pings, attitude, navigation (gsf.cc)
 #ifndef AUVSLAM_DATASETS_IMPORTERS_IMPORTERS_H_
 #define AUVSLAM_DATASETS_IMPORTERS_IMPORTERS_H_
 
@@ -35,6 +38,9 @@ struct ImportRequest {
   // carmen: empty (the FLASER ipc_timestamp) or "index:HZ": FLASER record k
   // (from 0) at k / HZ seconds, for logs whose timestamps do not increase.
   std::string time_base;
+  // xtf, gsf: the sonar mounting config (SurveyImportOptions in
+  // datasets/importers/survey.h); empty: the defaults.
+  std::string config;
   // Called with the fraction of the input read and what is being read;
   // empty: no progress (importers of large logs call it).
   std::function<void(double fraction, const std::string& what)> progress;
@@ -55,6 +61,8 @@ Status ImportVictoria(const ImportRequest& r, ImportSummary* s);
 Status ImportCarmen(const ImportRequest& r, ImportSummary* s);
 Status ImportPlaza(const ImportRequest& r, ImportSummary* s);
 Status ImportStPere(const ImportRequest& r, ImportSummary* s);
+Status ImportXtf(const ImportRequest& r, ImportSummary* s);
+Status ImportGsf(const ImportRequest& r, ImportSummary* s);
 
 }  // namespace auvslam
 

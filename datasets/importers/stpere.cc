@@ -25,6 +25,7 @@
 #include "datasets/dataset.h"
 #include "datasets/importers/importers.h"
 #include "datasets/importers/text_lines.h"
+#include "datasets/importers/utm.h"
 #include "datasets/se2.h"
 #include "datasets/se3.h"
 
@@ -32,32 +33,6 @@ namespace auvslam {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
-
-// Transverse Mercator (UTM, WGS84), Krueger series to n^3: easting,
-// northing in metres.
-void LatLonToUtm(double lat_deg, double lon_deg, int zone, double* easting,
-                 double* northing) {
-  const double a = 6378137.0, f = 1 / 298.257223563, k0 = 0.9996;
-  const double n = f / (2 - f),
-               A = a / (1 + n) * (1 + n * n / 4 + n * n * n * n / 64);
-  const double alpha[3] = {n / 2 - 2 * n * n / 3 + 5 * n * n * n / 16,
-                           13 * n * n / 48 - 3 * n * n * n / 5,
-                           61 * n * n * n / 240};
-  const double lat = lat_deg * kDeg, lon = lon_deg * kDeg,
-               lon0 = (zone * 6 - 183) * kDeg;
-  const double e2n = 2 * std::sqrt(n) / (1 + n);
-  const double t = std::sinh(std::atanh(std::sin(lat)) -
-                             e2n * std::atanh(e2n * std::sin(lat)));
-  const double xi = std::atan2(t, std::cos(lon - lon0)),
-               eta = std::atanh(std::sin(lon - lon0) / std::sqrt(1 + t * t));
-  double E = eta, N = xi;
-  for (int j = 1; j <= 3; ++j) {
-    E += alpha[j - 1] * std::cos(2 * j * xi) * std::sinh(2 * j * eta);
-    N += alpha[j - 1] * std::sin(2 * j * xi) * std::cosh(2 * j * eta);
-  }
-  *easting = 500000 + k0 * A * E;
-  *northing = (lat_deg < 0 ? 10000000.0 : 0.0) + k0 * A * N;
-}
 
 // Column names from the '%' header line that follows "% Data columns:" or
 // starts with "% time".
@@ -228,7 +203,7 @@ struct UtmOrigin {
 UtmOrigin FirstFixOrigin(const Log& gps, const StPereColumns& c) {
   UtmOrigin o;
   const double lon0 = Nmea(gps.rows[0][c.g_lon]);
-  o.zone = static_cast<int>(std::floor((lon0 + 180) / 6)) + 1;
+  o.zone = UtmZone(lon0);
   LatLonToUtm(Nmea(gps.rows[0][c.g_lat]), lon0, o.zone, &o.easting_m,
               &o.northing_m);
   return o;

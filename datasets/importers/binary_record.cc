@@ -1,0 +1,28 @@
+#include "datasets/importers/binary_record.h"
+
+#include <fstream>
+#include <sstream>
+
+namespace auvslam {
+
+Status ReadWholeFile(const std::string& path, std::string* bytes) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::InvalidInput(path + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return Status::InvalidInput(path + ": read error");
+  *bytes = ss.str();
+  return Status::Ok();
+}
+
+std::string BinaryRecord::Where() const {
+  if (record_ == 0) return path_ + ": file header: ";
+  return path_ + ": record " + std::to_string(record_) + " (byte " +
+         std::to_string(file_offset_) + "): ";
+}
+
+std::string BinaryRecord::Where(const std::string& field) const {
+  return Where() + "field '" + field + "': ";
+}
+
+}  // namespace auvslam
