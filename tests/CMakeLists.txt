@@ -2,6 +2,8 @@
 auvslam_test(cli_test auvslam_tools)
 add_dependencies(cli_test auvslam)
 auvslam_test(importers_test auvslam_datasets)
+auvslam_test(sonar_import_test auvslam_datasets)
+add_dependencies(sonar_import_test auvslam)
 auvslam_test(run_test auvslam_tools)
 add_dependencies(run_test auvslam)
 auvslam_test(pipeline_test auvslam_tools)
