@@ -48,8 +48,8 @@ int RunAuvslam(int argc, const char* const* argv) {
       "truth.",
       &AddSimulateCommand);
   add("import",
-      "Convert a real log (stpere, goats, plaza, victoria, carmen) to a "
-      "dataset.",
+      "Convert a real log (stpere, goats, plaza, victoria, carmen, xtf, gsf) "
+      "to a dataset.",
       &AddImportCommand);
   add("constraints",
       "Loop-closure constraints from map matching (FLS / 2D scans), as CSV.",
