@@ -38,10 +38,13 @@ if(AUVSLAM_FUZZ)
     datasets/dataset.cc datasets/esri_grid.cc datasets/manifest.cc
     datasets/number_format.cc datasets/stream_io.cc datasets/tum.cc
     datasets/yaml_config.cc datasets/sim/simulator.cc
+    datasets/importers/binary_record.cc
     datasets/importers/carmen.cc datasets/importers/goats.cc
+    datasets/importers/gsf.cc
     datasets/importers/importers.cc datasets/importers/mat5.cc
     datasets/importers/plaza.cc datasets/importers/stpere.cc
-    datasets/importers/victoria.cc
+    datasets/importers/survey.cc datasets/importers/utm.cc
+    datasets/importers/victoria.cc datasets/importers/xtf.cc
     frontend/constraints_io.cc backend/posegraph/pose_graph.cc
     tools/run_config.cc tools/sweep.cc)
   list(TRANSFORM reader_sources PREPEND ${PROJECT_SOURCE_DIR}/)
@@ -108,7 +111,7 @@ auvslam_fuzz(constraints constraints_fuzz.cc auvslam_frontend)
 auvslam_fuzz(posegraph posegraph_fuzz.cc auvslam_backend)
 auvslam_fuzz(run_config run_config_fuzz.cc auvslam_tools)
 auvslam_fuzz(sweep sweep_fuzz.cc auvslam_tools)
-foreach(format goats victoria carmen carmen-gzip plaza stpere)
+foreach(format goats victoria carmen carmen-gzip plaza stpere xtf gsf)
   string(REPLACE "-" "_" name "import_${format}")
   auvslam_fuzz(${name} import_fuzz.cc auvslam_datasets)
   target_compile_definitions(fuzz_${name} PRIVATE

@@ -1,8 +1,8 @@
 // Fuzz target of one importer (`auvslam import --format F`), F given by
 // AUVSLAM_FUZZ_FORMAT at build time. Single-file logs (goats, victoria,
-// carmen plain or gzip) are the fuzzer's bytes; for the multi-file logs the
-// first byte picks the file that is fuzzed (plaza: _.mat, _DR.txt, _TD.txt;
-// stpere: _DVL.log, _MTI.log, _DGPS.log) and the others are the real
+// carmen plain or gzip, xtf, gsf) are the fuzzer's bytes; for the multi-file
+// logs the first byte picks the file that is fuzzed (plaza: _.mat, _DR.txt,
+// _TD.txt; stpere: _DVL.log, _MTI.log, _DGPS.log) and the others are the real
 // excerpts of tests/data/import. carmen's first byte picks the options:
 // none, --reference flaser, or that with --odometry-noise 7. Oracle: a refused
 // log's message names its input; an accepted one has been written as a dataset

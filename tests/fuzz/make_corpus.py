@@ -7,7 +7,9 @@ Regression inputs (corpus/NAME/regression-*) are not touched.
     python3 tests/fuzz/make_corpus.py [AUVSLAM_BINARY]
 
 The binary (default build/auvslam) makes the loop-closure constraints seed
-(harbor-fls, seed 1).
+(harbor-fls, seed 1). The xtf and gsf seeds are cut from the sample files of
+$AUVSLAM_DATASETS (default ../shared/datasets)/multibeam-sidescan-formats;
+without them the committed seeds of those targets are kept.
 Selector bytes follow the targets: stream = the StreamKind index, scenario =
 the index in ScenarioNames(), plaza/stpere = the fuzzed file, carmen = the
 option set, posegraph = --allow-gaps.
@@ -118,14 +120,52 @@ def importer_seeds(binary):
         put("constraints", "harbor-fls.csv", head_lines(read(os.path.join(tmp, "c.csv")), 4))
 
 
+SONAR = os.path.join(os.environ.get("AUVSLAM_DATASETS",
+                                    os.path.join(ROOT, "..", "shared", "datasets")),
+                     "multibeam-sidescan-formats")
+SONAR_TARGETS = ["import_xtf", "import_gsf"]
+
+
+def xtf_packets(data, n):
+    """The 1024-byte file header and the first n packets of an XTF file."""
+    pos = 1024
+    for _ in range(n):
+        pos += struct.unpack_from("<I", data, pos + 10)[0]
+    return data[:pos]
+
+
+def gsf_records(data, n):
+    """The first n records of a GSF file."""
+    pos = 0
+    for _ in range(n):
+        size, word = struct.unpack_from(">II", data, pos)
+        pos += (12 if word & 0x80000000 else 8) + size
+    return data[:pos]
+
+
+def sonar_seeds():
+    """A position, an attitude and an R2Sonic packet; three sidescan pings; the
+    GSF header to the first ping and attitude record."""
+    put("import_xtf", "r2sonic.xtf",
+        xtf_packets(read(os.path.join(SONAR, "r2sonic2026_sfbay_150708_0001.xtf")), 3))
+    put("import_xtf", "sidescan.xtf",
+        xtf_packets(read(os.path.join(SONAR, "iver2_seascan_sidescan_scotsman.xtf")), 3))
+    put("import_gsf", "em302.gsf",
+        gsf_records(read(os.path.join(SONAR, "em302_ex1604_gsf3_08.gsf")), 8))
+
+
 def main():
     binary = sys.argv[1] if len(sys.argv) > 1 else os.path.join(ROOT, "build", "auvslam")
+    have_sonar = os.path.isdir(SONAR)
     for f in glob.glob(os.path.join(OUT, "*", "seed-*")):
-        os.remove(f)
+        if have_sonar or os.path.basename(os.path.dirname(f)) not in SONAR_TARGETS:
+            os.remove(f)
     dataset_seeds()
     config_seeds()
     graph_seeds()
     importer_seeds(binary)
+    if have_sonar:
+        sonar_seeds()
 
 
 if __name__ == "__main__":
