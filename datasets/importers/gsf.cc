@@ -43,11 +43,11 @@ namespace {
 
 constexpr size_t kPingFixedBytes = 56;
 enum : int {
-  kDepth = 1,
-  kAcross = 2,
-  kAlong = 3,
-  kBeamFlags = 16,
-  kScaleFactors = 100
+  kGsfDepth = 1,
+  kGsfAcross = 2,
+  kGsfAlong = 3,
+  kGsfBeamFlags = 16,
+  kGsfScaleFactors = 100
 };
 
 struct ScaleFactor {
@@ -94,13 +94,14 @@ Status ReadScaleFactors(const BinaryRecord& r, size_t at, GsfContent* c) {
 Status ReadArray(const BinaryRecord& r, size_t at, uint32_t size, int id,
                  bool is_signed, int n, const GsfContent& c,
                  std::vector<double>* out) {
-  static const std::map<int, const char*> kNames = {{kDepth, "DEPTH"},
-                                                    {kAcross, "ACROSS_TRACK"},
-                                                    {kAlong, "ALONG_TRACK"},
-                                                    {kBeamFlags, "BEAM_FLAGS"}};
+  static const std::map<int, const char*> kNames = {
+      {kGsfDepth, "DEPTH"},
+      {kGsfAcross, "ACROSS_TRACK"},
+      {kGsfAlong, "ALONG_TRACK"},
+      {kGsfBeamFlags, "BEAM_FLAGS"}};
   const char* name = kNames.at(id);
   const ScaleFactor& sf = c.scale[id];
-  const bool flags = id == kBeamFlags;
+  const bool flags = id == kGsfBeamFlags;
   if (!flags && sf.multiplier <= 0)
     return r.Error(name, "no scale factor before the array");
   const int width = n > 0 ? static_cast<int>(size / n) : 0;
@@ -139,20 +140,20 @@ MultibeamPing PingBeams(double t_s, double roll, double pitch,
                         const std::map<int, std::vector<double>>& a) {
   const Eigen::Matrix3d R_level_body =
       QuaternionFromRollPitchYaw(roll, pitch, 0).toRotationMatrix();
-  const std::vector<double>& depth = a.at(kDepth);
+  const std::vector<double>& depth = a.at(kGsfDepth);
   MultibeamPing ping;
   ping.t = Time::FromSeconds(t_s);
   ping.beams.resize(depth.size());
   for (size_t i = 0; i < depth.size(); ++i) {
     const Eigen::Vector3d v =
         R_level_body.transpose() *
-        Eigen::Vector3d(a.at(kAlong)[i], a.at(kAcross)[i], depth[i]);
+        Eigen::Vector3d(a.at(kGsfAlong)[i], a.at(kGsfAcross)[i], depth[i]);
     MultibeamBeam& b = ping.beams[i];
     b.range_m = static_cast<float>(v.norm());
     b.across_rad = static_cast<float>(std::atan2(v.y(), v.z()));
     b.along_rad = static_cast<float>(std::atan2(v.x(), v.z()));
-    const bool ignored =
-        a.count(kBeamFlags) && (static_cast<int>(a.at(kBeamFlags)[i]) & 1);
+    const bool ignored = a.count(kGsfBeamFlags) &&
+                         (static_cast<int>(a.at(kGsfBeamFlags)[i]) & 1);
     b.quality = (ignored || depth[i] <= 0 || v.z() <= 0) ? 0.0f : 1.0f;
   }
   return ping;
@@ -172,22 +173,22 @@ Status ReadPingArrays(const BinaryRecord& r, int n, GsfContent* c,
       return r.Error("subrecord", "subrecord " + std::to_string(id) + " of " +
                                       std::to_string(size) +
                                       " bytes runs past the record");
-    if (id == kScaleFactors) {
+    if (id == kGsfScaleFactors) {
       if (s = ReadScaleFactors(r, at + 4, c); !s.ok()) return s;
-    } else if (id == kDepth || id == kAcross || id == kAlong ||
-               id == kBeamFlags) {
-      const bool is_signed = id == kAcross || id == kAlong;
+    } else if (id == kGsfDepth || id == kGsfAcross || id == kGsfAlong ||
+               id == kGsfBeamFlags) {
+      const bool is_signed = id == kGsfAcross || id == kGsfAlong;
       if (s = ReadArray(r, at + 4, size, id, is_signed, n, *c, &(*arrays)[id]);
           !s.ok())
         return s;
     }
     at += 4 + size;
   }
-  for (int id : {kDepth, kAcross, kAlong})
+  for (int id : {kGsfDepth, kGsfAcross, kGsfAlong})
     if (!arrays->count(id))
-      return r.Error(id == kDepth    ? "DEPTH"
-                     : id == kAcross ? "ACROSS_TRACK"
-                                     : "ALONG_TRACK",
+      return r.Error(id == kGsfDepth    ? "DEPTH"
+                     : id == kGsfAcross ? "ACROSS_TRACK"
+                                        : "ALONG_TRACK",
                      "the ping has no such array");
   return Status::Ok();
 }

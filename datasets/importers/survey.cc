@@ -11,7 +11,7 @@ namespace {
 
 // Index of the sample of `v` (increasing t_s) nearest to t.
 template <typename T>
-size_t Nearest(const std::vector<T>& v, double t) {
+size_t NearestSample(const std::vector<T>& v, double t) {
   auto it = std::lower_bound(v.begin(), v.end(), t,
                              [](const T& s, double x) { return s.t_s < x; });
   if (it == v.end()) return v.size() - 1;
@@ -117,7 +117,7 @@ Status WriteSurveyNavigation(const SurveyNavigation& nav,
   long n_dvl = 0;
   for (size_t k = 0; k < nav.fixes.size(); ++k) {
     const SurveyFix& f = nav.fixes[k];
-    const SurveyAttitude& a = nav.attitude[Nearest(nav.attitude, f.t_s)];
+    const SurveyAttitude& a = nav.attitude[NearestSample(nav.attitude, f.t_s)];
     const Eigen::Quaterniond q =
         QuaternionFromRollPitchYaw(a.roll_rad, a.pitch_rad, a.yaw_rad);
     GroundTruthPose g{Time::FromSeconds(f.t_s), p[k], q};
