@@ -15,6 +15,22 @@ Status ReadWholeFile(const std::string& path, std::string* bytes) {
   return Status::Ok();
 }
 
+std::string Printable(std::string_view bytes) {
+  static const char kHex[] = "0123456789abcdef";
+  std::string out;
+  for (const char c : bytes) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u < 0x7f) {
+      out += c;
+    } else {
+      out += "\\x";
+      out += kHex[u >> 4];
+      out += kHex[u & 15];
+    }
+  }
+  return out;
+}
+
 std::string BinaryRecord::Where() const {
   if (record_ == 0) return path_ + ": file header: ";
   return path_ + ": record " + std::to_string(record_) + " (byte " +

@@ -16,6 +16,9 @@
 
 namespace auvslam {
 
+// `bytes` for a message: printable ASCII as it is, other bytes as \xHH.
+std::string Printable(std::string_view bytes);
+
 // Reads a whole file into `bytes`; an error names the file.
 Status ReadWholeFile(const std::string& path, std::string* bytes);
 

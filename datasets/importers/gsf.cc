@@ -266,7 +266,8 @@ Status ReadHeader(const BinaryRecord& r, GsfContent* c) {
   c->version = std::string(text.substr(0, text.find('\0')));
   if (c->version.rfind("GSF-v02.", 0) != 0 &&
       c->version.rfind("GSF-v03.", 0) != 0)
-    return r.Error("version", "'" + c->version + "' (v02.x or v03.x expected)");
+    return r.Error("version",
+                   "'" + Printable(c->version) + "' (v02.x or v03.x expected)");
   return Status::Ok();
 }
 

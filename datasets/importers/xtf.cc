@@ -14,10 +14,11 @@
 //   3   XTF_HEADER_ATTITUDE (XTFATTITUDEDATA): pitch, roll, heave, yaw f32
 //       at 30..42, heading f32 at 50, time at 54..62 (ms u16 at 61).
 //   65  XTF_HEADER_QUINSY_R2SONIC_BATHY: a 256-byte ping header, then the
-//       R2Sonic BTH0 packet (big-endian inside the little-endian file, R2Sonic "Data Formats" of the
-//       2020/2024/2026 sonars): sections H0 (ping time, sound speed,
-//       number of points), R0 (two-way travel times, scaled u16), A0/A2
-//       (beam angles, equal or arbitrary steps), Q0 (4-bit flags per beam).
+//       R2Sonic BTH0 packet (big-endian inside the little-endian file, R2Sonic
+//       "Data Formats" of the 2020/2024/2026 sonars): sections H0 (ping time,
+//       sound speed, number of points), R0 (two-way travel times, scaled u16),
+//       A0/A2 (beam angles, equal or arbitrary steps), Q0 (4-bit flags per
+//       beam).
 //   107 XTF_HEADER_POSITION (XTFPOSRAWNAVIGATION): time at 14..22 (u16 at
 //       21 in units of 100 us), RawY (latitude) and RawX (longitude) f64 at
 //       23/31.
@@ -238,7 +239,7 @@ Status FindBth0Sections(const BinaryRecord& r, size_t start, Bth0Sections* x) {
       !r.Get(start + 4, "PacketSize", &size, &s))
     return s;
   if (name != "BTH0")
-    return r.Error("PacketName", "'" + std::string(name) + "' is not 'BTH0'");
+    return r.Error("PacketName", "'" + Printable(name) + "' is not 'BTH0'");
   if (size < 12 || start + size > r.size())
     return r.Error("PacketSize",
                    std::to_string(size) + " bytes do not fit the XTF packet");
@@ -249,7 +250,7 @@ Status FindBth0Sections(const BinaryRecord& r, size_t start, Bth0Sections* x) {
         !r.Get(at + 2, "SectionSize", &sec_size, &s))
       return s;
     if (sec_size < 4 || at + sec_size > start + size)
-      return r.Error("SectionSize", "section '" + std::string(sec) +
+      return r.Error("SectionSize", "section '" + Printable(sec) +
                                         "': " + std::to_string(sec_size) +
                                         " bytes do not fit the packet");
     if (sec == "H0") x->h0 = at;
