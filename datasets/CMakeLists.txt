@@ -26,7 +26,8 @@ add_library(auvslam_datasets
   importers/utm.cc
   importers/victoria.cc
   importers/xtf.cc)
-target_include_directories(auvslam_datasets PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(auvslam_datasets PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
 find_package(ZLIB REQUIRED)
 target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp ZLIB::ZLIB)
 target_compile_definitions(auvslam_datasets PRIVATE

@@ -10,6 +10,10 @@ auvslam_test(pipeline_test auvslam_tools)
 auvslam_test(posegraph_cli_test auvslam_tools)
 add_dependencies(posegraph_cli_test auvslam)
 
+# The installed package: examples/out_of_tree_backend built against it.
+add_test(NAME install_out_of_tree COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/out_of_tree_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(install_out_of_tree PROPERTIES TIMEOUT 600)
+
 # End-to-end shell tests: the comparison report rendered by headless
 # Chromium, and a sweep through a real single-node Slurm cluster.
 add_test(NAME compare_report COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report/compare_report_test.sh $<TARGET_FILE:auvslam>)

@@ -24,7 +24,10 @@ add_library(auvslam_tools
   stats.cc
   svg.cc)
 # Backends register themselves at static-init time: link their library whole.
-target_link_libraries(auvslam_tools PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,auvslam_backend>"
+# (The installed package names it auvslam::backend.)
+target_link_libraries(auvslam_tools PUBLIC
+                      "$<BUILD_INTERFACE:$<LINK_LIBRARY:WHOLE_ARCHIVE,auvslam_backend>>"
+                      "$<INSTALL_INTERFACE:$<LINK_LIBRARY:WHOLE_ARCHIVE,auvslam::backend>>"
                       CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(auvslam_tools PUBLIC AUVSLAM_VERSION="${PROJECT_VERSION}")
 auvslam_unity(auvslam_tools)
