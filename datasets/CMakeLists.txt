@@ -14,14 +14,20 @@ add_library(auvslam_datasets
   sim/path.cc
   sim/simulator.cc
   sim/world2d.cc
+  importers/binary_record.cc
   importers/carmen.cc
   importers/goats.cc
+  importers/gsf.cc
   importers/importers.cc
   importers/mat5.cc
   importers/plaza.cc
   importers/stpere.cc
-  importers/victoria.cc)
-target_include_directories(auvslam_datasets PUBLIC ${PROJECT_SOURCE_DIR})
+  importers/survey.cc
+  importers/utm.cc
+  importers/victoria.cc
+  importers/xtf.cc)
+target_include_directories(auvslam_datasets PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
 find_package(ZLIB REQUIRED)
 target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp ZLIB::ZLIB)
 target_compile_definitions(auvslam_datasets PRIVATE

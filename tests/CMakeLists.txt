@@ -2,11 +2,17 @@
 auvslam_test(cli_test auvslam_tools)
 add_dependencies(cli_test auvslam)
 auvslam_test(importers_test auvslam_datasets)
+auvslam_test(sonar_import_test auvslam_datasets)
+add_dependencies(sonar_import_test auvslam)
 auvslam_test(run_test auvslam_tools)
 add_dependencies(run_test auvslam)
 auvslam_test(pipeline_test auvslam_tools)
 auvslam_test(posegraph_cli_test auvslam_tools)
 add_dependencies(posegraph_cli_test auvslam)
+
+# The installed package: examples/out_of_tree_backend built against it.
+add_test(NAME install_out_of_tree COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/out_of_tree_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(install_out_of_tree PROPERTIES TIMEOUT 600)
 
 # End-to-end shell tests: the comparison report rendered by headless
 # Chromium, and a sweep through a real single-node Slurm cluster.
