@@ -15,6 +15,8 @@ add_library(auvslam_backend STATIC
   posegraph/pose_graph_solver.cc
   rbpf/dp_grid_map.cc
   rbpf/dp_occupancy_map.cc
+  rbpf/ice_motion.cc
+  rbpf/iceberg_backend.cc
   rbpf/lineage_filter.cc
   rbpf/particle_history.cc
   rbpf/rbpf_filter.cc

@@ -67,8 +67,27 @@ struct CloudSnapshot {
   std::vector<Eigen::Vector2f> xy;  // particle positions, world frame, m
 };
 
+// The motion of a moving map frame (the `iceberg` backend: the ice) as the
+// backend estimated it, at one instant: the frame's planar pose in the world,
+// its velocity in its own axes, and the spread of each over the particles.
+struct IceEstimateSample {
+  Time t;
+  Eigen::Vector3d pose = Eigen::Vector3d::Zero();      // x_m, y_m, yaw_rad
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // u_mps, v_mps, r_radps
+  Eigen::Vector3d velocity_std = Eigen::Vector3d::Zero();  // same units
+};
+
+// What a backend mapping in a moving frame adds to its result: the vehicle's
+// trajectory in that frame (the map's frame) and the frame's motion.
+struct IceEstimate {
+  std::vector<StampedPose> trajectory_ice;
+  std::vector<IceEstimateSample> samples;
+};
+
 struct BackendResult {
-  std::vector<StampedPose> trajectory;
+  std::vector<StampedPose> trajectory;  // world frame
+  // Only from a backend that maps in a moving frame (then `map` is in it).
+  std::optional<IceEstimate> ice;
   std::optional<GridMap> map;
   std::vector<CloudSnapshot> clouds;  // empty unless the backend has particles
   // (t s, NIS / dof) of every applied measurement update, for filters that

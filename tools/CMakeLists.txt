@@ -10,6 +10,7 @@ add_library(auvslam_tools
   cmd_import.cc
   cmd_posegraph.cc
   cmd_run.cc
+  ice_metrics.cc
   metrics.cc
   run_config.cc
   runner.cc

@@ -17,6 +17,7 @@
 #include "datasets/number_format.h"
 #include "frontend/constraints_io.h"
 #include "frontend/registration_error.h"
+#include "tools/ice_metrics.h"
 #include "tools/report.h"
 #include "tools/run_config.h"
 #include "tools/staged_output.h"
@@ -265,6 +266,14 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
     if (s = ScoreRegistration(*dataset, rc.registration, out, &j); !s.ok())
       return s;
   }
+  if (out->result.ice) {
+    const RegistrationErrorResult* earth =
+        out->registration ? &*out->registration : nullptr;
+    if (s = ScoreIceEstimate(*dataset, *out->result.ice, earth, rc.registration,
+                             &j);
+        !s.ok())
+      return s;
+  }
   for (const auto& [k, v] : out->result.summary.counters) j[k] = v;
   if (!out->stopped.empty()) {
     j["partial"] = true;
@@ -359,6 +368,12 @@ Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& out) {
     s = WriteFileAtomically((staging / "report_data.json").string(),
                             ReportData(out).dump() + "\n");
   if (s.ok() && out.result.map) s = WriteMap(staging, *out.result.map);
+  if (s.ok() && out.result.ice)  // iceberg runs (CONTRACTS.md)
+    s = WriteTum((staging / "trajectory_ice.tum").string(),
+                 out.result.ice->trajectory_ice);
+  if (s.ok() && out.result.ice)
+    s = WriteFileAtomically((staging / "ice_estimate.csv").string(),
+                            IceEstimateCsv(*out.result.ice));
   if (s.ok() && !out.result.trajectory.empty() &&
       out.result.trajectory.front().covariance)
     s = WriteFileAtomically((staging / "covariance.csv").string(),
