@@ -5,6 +5,8 @@ auvslam_test(importers_test auvslam_datasets)
 auvslam_test(run_test auvslam_tools)
 add_dependencies(run_test auvslam)
 auvslam_test(pipeline_test auvslam_tools)
+auvslam_test(iceberg_test)
+add_dependencies(iceberg_test auvslam)
 auvslam_test(posegraph_cli_test auvslam_tools)
 add_dependencies(posegraph_cli_test auvslam)
 

@@ -46,9 +46,12 @@ struct IcebergBackendOptions {
   double min_particles_fraction = 0.5;
   int beam_stride = 1;               // use every k-th beam
   double range_std_fraction = 0.01;  // sounding range std / range
-  double likelihood_exponent = 1.0;  // on each ping's joint likelihood
-  double map_delay_s = 5.0;          // a ping enters the map this long after, s
-  double motion_noise_scale = 1.0;   // multiplies the increment covariance
+  // Exponent on each ping's joint likelihood (soundings share attitude and
+  // map errors): below 1 the pings resample less often, so the cloud keeps
+  // its spread of yaw rates until revisits can tell them apart.
+  double likelihood_exponent = 0.1;
+  double map_delay_s = 5.0;         // a ping enters the map this long after, s
+  double motion_noise_scale = 1.0;  // multiplies the increment covariance
   // Ice model (NTNU SAMCoT 2016, slide "Propagate"): time constants T (s)
   // and white-noise stds sigma of the velocity (m/s per sqrt(s), both
   // axes) and of the yaw rate (deg/h per sqrt(s)); the priors at the start
@@ -59,6 +62,9 @@ struct IcebergBackendOptions {
   double ice_yaw_rate_time_constant_s = 1800;
   double ice_yaw_rate_noise_std_degph = 0.005;
   double ice_yaw_rate_prior_std_degph = 5;
+  // Kernel smoothing of the yaw rate at each resampling (Liu & West 2001):
+  // the discount delta in (0, 1]; 1: none.
+  double yaw_rate_kernel_discount = 0.98;
   // Earth-frame fixes (GPS, USBL) weight the particles and update their ice
   // filters: a mixture with a uniform outlier density of this prior
   // probability over a square of this width (m).
@@ -109,6 +115,9 @@ struct IcebergBackendOptions {
             "must be >= 0");
     b.Check(ice_yaw_rate_prior_std_degph >= 0, "ice_yaw_rate_prior_std_degph",
             "must be >= 0");
+    b.Field("yaw_rate_kernel_discount", &yaw_rate_kernel_discount);
+    b.Check(yaw_rate_kernel_discount > 1.0 / 3 && yaw_rate_kernel_discount <= 1,
+            "yaw_rate_kernel_discount", "must be in (1/3, 1]");
     b.Field("use_fixes", &use_fixes);
     b.Field("fix_outlier_prob", &fix_outlier_prob);
     b.Field("fix_outlier_window_m", &fix_outlier_window_m);
@@ -424,6 +433,22 @@ void IcebergFilter::Resample() {
   CopyParents(parents, &yaw_);
   CopyParents(parents, &ice_yaw_);
   CopyParents(parents, &ice_xy_);
+  if (o_.yaw_rate_kernel_discount >= 1) return;
+  // Liu & West 2001 (kernel shrinkage): the copies' yaw rates shrink towards
+  // the mean and take a kernel draw, so the cloud keeps its spread of a state
+  // the fixes do not observe (a = (3 delta - 1) / (2 delta), h^2 = 1 - a^2).
+  const double delta = o_.yaw_rate_kernel_discount;
+  const double a = (3 * delta - 1) / (2 * delta), h = std::sqrt(1 - a * a);
+  double m = 0, v = 0;
+  for (const IceYawState& y : ice_yaw_) m += y.rate_radps;
+  m /= static_cast<double>(ice_yaw_.size());
+  for (const IceYawState& y : ice_yaw_)
+    v += (y.rate_radps - m) * (y.rate_radps - m);
+  const double sd = std::sqrt(v / static_cast<double>(ice_yaw_.size()));
+  for (IceYawState& y : ice_yaw_) {
+    const double n = rng().Gaussian();
+    y.rate_radps = a * y.rate_radps + (1 - a) * m + h * sd * n;
+  }
 }
 
 // An earth-frame fix z of the AUV = ice origin + R(psi) * ice-frame
