@@ -104,8 +104,10 @@ TEST_F(IcebergRun, RecoversAConstantDriftAndRotation) {
       nlohmann::json::parse(ReadText(out / "metrics.json"));
   const double speed = std::hypot(0.2, -0.1),
                rate_degph = 5e-5 * 180 / M_PI * 3600;
-  EXPECT_NEAR(m["ice_drift_speed_mean_mps"].get<double>(), speed, 1e-6);
-  EXPECT_NEAR(m["ice_yaw_rate_mean_abs_degph"].get<double>(), rate_degph, 1e-6);
+  // The truth decays by dt / T per step (T = 1e9 s): constant to 1e-4.
+  EXPECT_NEAR(m["ice_drift_speed_mean_mps"].get<double>(), speed, 1e-4 * speed);
+  EXPECT_NEAR(m["ice_yaw_rate_mean_abs_degph"].get<double>(), rate_degph,
+              1e-4 * rate_degph);
   EXPECT_LT(m["ice_velocity_rmse_mps"].get<double>(), 0.1 * speed);
   // The rotation is seen only through the keel map (docs/BENCHMARKS.md,
   // "Iceberg"): within half of the rate.

@@ -106,11 +106,11 @@ void ScoreAgainstIceTruth(const IceTruthSeries& truth, const IceEstimate& ice,
 
 }  // namespace
 
-Status ScoreIceEstimate(const Dataset& dataset, const IceEstimate& ice,
-                        const RegistrationErrorResult* earth,
+Status ScoreIceEstimate(const Dataset& dataset,
                         const RegistrationErrorOptions& registration,
-                        nlohmann::json* metrics) {
+                        RunOutcome* out, nlohmann::json* metrics) {
   nlohmann::json& j = *metrics;
+  const IceEstimate& ice = *out->result.ice;
   if (dataset.manifest().Has(StreamKind::kMultibeam)) {
     RegistrationErrorResult keel;
     if (Status s = TrajectoryRegistrationError(dataset, ice.trajectory_ice,
@@ -119,8 +119,9 @@ Status ScoreIceEstimate(const Dataset& dataset, const IceEstimate& ice,
       return s;
     if (keel.cells_with_overlap > 0)
       j["keel_registration_error_m"] = keel.mean_m;
-    if (earth && earth->cells_with_overlap > 0)
-      j["keel_registration_error_earth_m"] = earth->mean_m;
+    if (out->registration && out->registration->cells_with_overlap > 0)
+      j["keel_registration_error_earth_m"] = out->registration->mean_m;
+    out->keel_registration = std::move(keel);
   }
   if (!dataset.manifest().Has(StreamKind::kIceTruth) || ice.samples.empty())
     return Status::Ok();
@@ -130,6 +131,9 @@ Status ScoreIceEstimate(const Dataset& dataset, const IceEstimate& ice,
   double from = truth.FirstRevisit(kRevisitRadiusM, registration.revisit_min_s);
   if (std::isnan(from)) from = ice.samples.front().t.seconds();
   ScoreAgainstIceTruth(truth, ice, from, &j);
+  out->ice_truth_at_samples.clear();
+  for (const IceEstimateSample& s : ice.samples)
+    out->ice_truth_at_samples.push_back(truth.At(s.t));
   return Status::Ok();
 }
 

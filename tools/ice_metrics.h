@@ -15,6 +15,7 @@
 #include "datasets/dataset.h"
 #include "datasets/status.h"
 #include "frontend/registration_error.h"
+#include "tools/run_outcome.h"
 
 namespace auvslam {
 
@@ -29,16 +30,17 @@ struct IceTruthSeries {
 };
 Status ReadIceTruth(const Dataset& dataset, IceTruthSeries* truth);
 
-// Adds to `metrics` the ice keys (CONTRACTS.md "Iceberg runs"; with ice
-// truth: ice_velocity_rmse_mps, ice_drift_speed_mean_mps,
-// ice_yaw_rate_rmse_degph, ice_yaw_rate_mean_abs_degph, ice_scored_from_s,
+// Adds to `metrics` the ice keys of `out->result.ice` (CONTRACTS.md
+// "Iceberg runs"; with ice truth: ice_velocity_rmse_mps,
+// ice_drift_speed_mean_mps, ice_yaw_rate_rmse_degph,
+// ice_yaw_rate_mean_abs_degph, ice_scored_from_s,
 // ice_velocity_zero_covered_fraction, ice_frame_ate_rmse_m; with
 // multibeam: keel_registration_error_m from the ice-frame trajectory and
-// keel_registration_error_earth_m from the world one, `earth`).
-Status ScoreIceEstimate(const Dataset& dataset, const IceEstimate& ice,
-                        const RegistrationErrorResult* earth,
+// keel_registration_error_earth_m from the world one, out->registration),
+// and fills out->keel_registration and out->ice_truth_at_samples.
+Status ScoreIceEstimate(const Dataset& dataset,
                         const RegistrationErrorOptions& registration,
-                        nlohmann::json* metrics);
+                        RunOutcome* out, nlohmann::json* metrics);
 
 // ice_estimate.csv: t_s, the ice pose (x_m, y_m, yaw_rad, world), its
 // velocity (u_mps, v_mps, r_radps, ice frame) and their spreads (std).

@@ -150,6 +150,43 @@ json BinnedSeries(const std::vector<std::array<double, N>>& series) {
 
 }  // namespace
 
+// Iceberg runs: the ice's velocity and yaw rate over time, rows [t, u, v,
+// r, su, sv, sr] (m/s, deg/h; s: the cloud's spread) followed by the
+// truth's [u, v, r] when the dataset has ice truth, and the keel in the
+// ice frame (the soundings placed by the ice-frame trajectory).
+json IceReportData(const RunOutcome& out, bool ned) {
+  const IceEstimate& ice = *out.result.ice;
+  constexpr double kDegPerHour = 180 / M_PI * 3600;
+  const size_t n = ice.samples.size();
+  const bool truth = out.ice_truth_at_samples.size() == n;
+  const size_t step = std::max<size_t>(1, (n + kMaxPoints - 1) / kMaxPoints);
+  json d, rows = json::array();
+  for (size_t k = 0; k < n; k += step) {
+    const IceEstimateSample& s = ice.samples[k];
+    json row = {s.t.seconds(),
+                s.velocity(0),
+                s.velocity(1),
+                s.velocity(2) * kDegPerHour,
+                s.velocity_std(0),
+                s.velocity_std(1),
+                s.velocity_std(2) * kDegPerHour};
+    if (truth) {
+      const Eigen::Vector3d& v = out.ice_truth_at_samples[k].ice_velocity;
+      row.push_back(v(0));
+      row.push_back(v(1));
+      row.push_back(v(2) * kDegPerHour);
+    }
+    rows.push_back(row);
+  }
+  d["over_time"] = rows;
+  if (out.keel_registration) {
+    const RegistrationErrorResult& r = *out.keel_registration;
+    d["keel_map"] = Grid(r.depth_m, r.nx, r.ny, r.x0_m, r.y0_m, r.cell_m, ned);
+    d["keel_error_m"] = r.mean_m;
+  }
+  return d;
+}
+
 json ReportData(const RunOutcome& out) {
   const bool ned = out.world_frame != "planar";
   json d;
@@ -222,6 +259,7 @@ json ReportData(const RunOutcome& out) {
     g["kind"] = m.kind;
     d["map"] = g;
   }
+  if (out.result.ice) d["ice"] = IceReportData(out, ned);
   if (!out.result.clouds.empty()) {
     json clouds = json::array();
     const size_t n = out.result.clouds.size();
@@ -962,6 +1000,86 @@ std::string MapFigures(const ReportView& v) {
   return figs;
 }
 
+// One quantity of the ice's motion over time: the estimate (column `est`
+// of the rows, solid), its 95 % band (column `est` + 3, thin) and the
+// truth (column `est` + 6, dashed) when present.
+void AddIceSeries(const json& rows, int est, const std::string& name,
+                  const std::string& colour, SvgPlot* p) {
+  std::vector<Eigen::Vector2d> e, lo, hi, t;
+  for (const json& r : rows) {
+    const double x = r[0].get<double>(), m = r[est].get<double>(),
+                 s = r[est + 3].get<double>();
+    e.emplace_back(x, m);
+    lo.emplace_back(x, m - 1.96 * s);
+    hi.emplace_back(x, m + 1.96 * s);
+    if (r.size() > 7) t.emplace_back(x, r[est + 6].get<double>());
+  }
+  p->AddLine(e, colour, 1.4, name + " estimate");
+  p->AddLine(lo, colour, 0.5, name + " 95 % spread");
+  p->AddLine(hi, colour, 0.5);
+  if (!t.empty()) p->AddLine(t, "#000000", 1.2, name + " truth", true);
+}
+
+// Iceberg runs: the ice's velocity and yaw rate against truth over time
+// with the cloud's spread, and the keel in the ice frame beside the same
+// soundings placed in the earth frame.
+std::string IceFigures(const ReportView& v) {
+  std::string figs;
+  for (const auto& [b, r] : v.first) {
+    if (!r->plots.contains("ice")) continue;
+    const json& ice = r->plots["ice"];
+    const json& rows = ice["over_time"];
+    if (rows.size() >= 2) {
+      const double t0 = rows.front()[0].get<double>(),
+                   t1 = rows.back()[0].get<double>();
+      double v0 = 0, v1 = 0, r0 = 0, r1 = 0;
+      for (const json& x : rows) {
+        for (int c : {1, 2})
+          v0 = std::min(v0, x[c].get<double>() - 1.96 * x[c + 3].get<double>()),
+          v1 = std::max(v1, x[c].get<double>() + 1.96 * x[c + 3].get<double>());
+        r0 = std::min(r0, x[3].get<double>() - 1.96 * x[6].get<double>());
+        r1 = std::max(r1, x[3].get<double>() + 1.96 * x[6].get<double>());
+      }
+      SvgPlot pv(720, 360, "Ice velocity (ice axes): " + b);
+      pv.SetRange(t0, t1, v0 - 0.01, v1 + 0.01);
+      pv.SetLabels("time [s]", "velocity [m/s]");
+      AddIceSeries(rows, 1, "u", SvgPlot::Palette(0), &pv);
+      AddIceSeries(rows, 2, "v", SvgPlot::Palette(1), &pv);
+      figs += Figure("ice-velocity-" + b,
+                     "The ice's velocity estimated by " + b +
+                         " (weighted mean of the cloud, thin: mean ± 1.96 "
+                         "spread) against the truth (dashed).",
+                     pv.ToString());
+      SvgPlot pr(720, 360, "Ice yaw rate: " + b);
+      pr.SetRange(t0, t1, r0 - 0.5, r1 + 0.5);
+      pr.SetLabels("time [s]", "yaw rate [deg/h]");
+      AddIceSeries(rows, 3, "r", SvgPlot::Palette(2), &pr);
+      figs += Figure("ice-yaw-rate-" + b,
+                     "The ice's yaw rate estimated by " + b +
+                         " against the truth (dashed).",
+                     pr.ToString());
+    }
+    if (ice.contains("keel_map") && !ice["keel_map"].is_null())
+      figs += HeatmapFigure(
+          "keel-ice-" + b, "Keel, ice frame: " + b, ice["keel_map"], "m depth",
+          "Soundings placed by the " + b +
+              " ice-frame trajectory, mean draft per cell (registration "
+              "error " +
+              FormatNumber(ice["keel_error_m"].get<double>()) + " m).");
+    if (r->plots.contains("registration") &&
+        !r->plots["registration"]["depth_map"].is_null())
+      figs += HeatmapFigure(
+          "keel-earth-" + b, "Keel, earth frame: " + b,
+          r->plots["registration"]["depth_map"], "m depth",
+          "The same soundings placed by the " + b +
+              " earth-frame trajectory: the ice's drift and turn warp them "
+              "(registration error " +
+              FormatNumber(r->plots["registration"]["mean_m"].get<double>()) +
+              " m).");
+  }
+  return figs;
+}
+
 // 6. Particle clouds of one backend: offsets of the particles from the
 // truth (or from the cloud mean).
 std::string CloudsFigure(const std::string& b, const json& clouds) {
@@ -1111,7 +1229,7 @@ std::string ReportHtml(const std::string& title, const std::string& dataset_dir,
                      NeesOverTimeFigure(v, runs) + NisOverTimeFigure(v) +
                      EssOverTimeFigure(v) + MetricPlots(v) +
                      RegistrationHistogramFigure(v) + ErrorHistogramFigure(v) +
-                     MapFigures(v);
+                     MapFigures(v) + IceFigures(v);
   for (const auto& [b, r] : v.first)
     if (r->plots.contains("clouds"))
       figs += CloudsFigure(b, r->plots["clouds"]);

@@ -23,6 +23,10 @@ struct RunOutcome {
   std::vector<StampedPose> reference;
   // Map registration error of the trajectory (datasets with multibeam).
   std::optional<RegistrationErrorResult> registration;
+  // Iceberg runs (result.ice): the keel's registration with the ice-frame
+  // trajectory, and the ice truth at the estimate's samples (for plots).
+  std::optional<RegistrationErrorResult> keel_registration;
+  std::vector<IceTruthRecord> ice_truth_at_samples;
   nlohmann::json metrics_json;
   double runtime_s = 0;
   std::string world_frame = "ned";  // the dataset's (report axes)

@@ -267,11 +267,7 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
       return s;
   }
   if (out->result.ice) {
-    const RegistrationErrorResult* earth =
-        out->registration ? &*out->registration : nullptr;
-    if (s = ScoreIceEstimate(*dataset, *out->result.ice, earth, rc.registration,
-                             &j);
-        !s.ok())
+    if (s = ScoreIceEstimate(*dataset, rc.registration, out, &j); !s.ok())
       return s;
   }
   for (const auto& [k, v] : out->result.summary.counters) j[k] = v;

@@ -55,11 +55,13 @@ struct IcebergBackendOptions {
   // Ice model (NTNU SAMCoT 2016, slide "Propagate"): time constants T (s)
   // and white-noise stds sigma of the velocity (m/s per sqrt(s), both
   // axes) and of the yaw rate (deg/h per sqrt(s)); the priors at the start
-  // are zero-mean with these stds.
-  double ice_velocity_time_constant_s = 1800;
+  // are zero-mean with these stds. The time constants default to 10^4 s, a
+  // drift that persists over a mission: a T shorter than the berg's pulls
+  // the estimate towards zero between fixes, a longer one only lags.
+  double ice_velocity_time_constant_s = 1e4;
   double ice_velocity_noise_std = 2e-4;
   double ice_velocity_prior_std_mps = 0.3;
-  double ice_yaw_rate_time_constant_s = 1800;
+  double ice_yaw_rate_time_constant_s = 1e4;
   double ice_yaw_rate_noise_std_degph = 0.005;
   double ice_yaw_rate_prior_std_degph = 5;
   // Kernel smoothing of the yaw rate at each resampling (Liu & West 2001):
