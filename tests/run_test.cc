@@ -917,12 +917,18 @@ TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
          (base / "short.yaml").string() + " --out " + (base / "bathy").string())
           .code,
       0);
+  ASSERT_EQ(
+      Sh("simulate --scenario iceberg --seed 3 --config " +
+         (base / "short.yaml").string() + " --out " + (base / "ice").string())
+          .code,
+      0);
   std::ofstream(base / "run.yaml")
       << "backends: {rbpf-grid: {heading_bias_std_deg: 0.5, use_fixes: true, "
          "likelihood_exponent: 0.1}}\n";
   const std::vector<std::pair<std::string, std::string>> datasets = {
       {std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey", ""},
-      {(base / "bathy").string(), " --config " + (base / "run.yaml").string()}};
+      {(base / "bathy").string(), " --config " + (base / "run.yaml").string()},
+      {(base / "ice").string(), ""}};
   auto outputs = [](const fs::path& dir) {
     std::map<std::string, std::string> files;
     for (const auto& f : fs::directory_iterator(dir)) {
@@ -946,6 +952,8 @@ TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
   for (const std::string& b : backends) {
     int ran = 0;
     for (size_t d = 0; d < datasets.size(); ++d) {
+      // The iceberg dataset is for the backend that maps in the ice frame.
+      if ((b == "iceberg") != (d == 2)) continue;
       std::map<std::string, std::string> first;
       for (const int threads : {1, 2, 2}) {
         const fs::path out =

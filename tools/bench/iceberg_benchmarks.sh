@@ -1,10 +1,11 @@
 #!/bin/bash
 # Iceberg benchmarks (docs/BENCHMARKS.md, "Iceberg"): the three iceberg
 # overlays (datasets/sim/configs/iceberg-*.yaml), each simulated with seeds
-# 1-10, run with `iceberg` (keel in the ice frame) and `rbpf-grid` with the
-# same USBL fixes (use_fixes: true; the earth-fixed map of the same
-# soundings, which warps as the ice moves); per overlay and metric the
-# median, the 10-90 % range and the worst realisation.
+# 1-10, run with `iceberg` (keel in the ice frame), `fused-dr` (dead
+# reckoning fused with the same USBL fixes: an earth-frame trajectory, whose
+# map of the same soundings warps as the ice moves) and `rbpf-grid` with
+# those fixes (use_fixes: true); per overlay and metric the median, the
+# 10-90 % range and the worst realisation.
 # Usage: tools/bench/iceberg_benchmarks.sh [WORKDIR] [SEEDS]
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
@@ -18,7 +19,7 @@ for overlay in stationary drift drift-rotate; do
     d="$W/$overlay/s$seed"
     [ -d "$d/data" ] || "$A" simulate --scenario iceberg --seed "$seed" \
       --config "$ROOT/datasets/sim/configs/iceberg-$overlay.yaml" --out "$d/data" > /dev/null
-    for b in iceberg rbpf-grid; do
+    for b in iceberg fused-dr rbpf-grid; do
       [ -f "$d/$b/metrics.json" ] || "$A" run --dataset "$d/data" --backend "$b" \
         --seed "$seed" --config "$W/run.yaml" --out "$d/$b" > /dev/null 2>&1
     done

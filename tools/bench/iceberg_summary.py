@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Summary of tools/bench/iceberg_benchmarks.sh: per overlay, the median,
 10-90 % range and worst value of each iceberg metric over the seeds, the
-issue-26 ratios (ice-velocity RMSE / drift speed, yaw-rate RMSE / true
-rate, keel registration error / rbpf-grid's earth-fixed map's), and how
+ratios of the done-when targets (ice-velocity RMSE / drift speed,
+yaw-rate RMSE / true rate, keel registration error / the earth-fixed map's
+of fused-dr, and / rbpf-grid's), and how
 often the stationary berg's 95 % spread covers zero drift.
 Usage: iceberg_summary.py WORKDIR"""
 import json
@@ -33,12 +34,14 @@ def main():
         base = os.path.join(w, overlay)
         if not os.path.isdir(base):
             continue
-        runs = []
+        runs, fused = [], []
         for s in sorted(os.listdir(base)):
             ice = os.path.join(base, s, "iceberg", "metrics.json")
             grid = os.path.join(base, s, "rbpf-grid", "metrics.json")
-            if os.path.exists(ice) and os.path.exists(grid):
+            fdr = os.path.join(base, s, "fused-dr", "metrics.json")
+            if all(os.path.exists(f) for f in (ice, grid, fdr)):
                 runs.append((json.load(open(ice)), json.load(open(grid))))
+                fused.append(json.load(open(fdr)))
         print("%s (%d realisations)" % (overlay, len(runs)))
         get = lambda k: [m[k] for m, _ in runs if k in m]
         for k in ("ice_velocity_rmse_mps", "ice_drift_speed_mean_mps",
@@ -47,6 +50,13 @@ def main():
                   "keel_registration_error_earth_m", "ice_frame_ate_rmse_m",
                   "ate_rmse_m", "runtime_s"):
             row(k, get(k))
+        row("fused-dr registration_error_m (earth-fixed map)",
+            [f["registration_error_m"] for f in fused])
+        row("fused-dr ate_rmse_m", [f["ate_rmse_m"] for f in fused])
+        row("keel / fused-dr registration error",
+            [m["keel_registration_error_m"] / f["registration_error_m"]
+             for (m, _), f in zip(runs, fused)])
+        row("rbpf-grid ate_rmse_m", [g["ate_rmse_m"] for _, g in runs])
         row("rbpf-grid registration_error_m",
             [g["registration_error_m"] for _, g in runs
              if "registration_error_m" in g])
