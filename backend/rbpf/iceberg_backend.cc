@@ -195,8 +195,8 @@ class IcebergFilter : public LineageParticleFilter {
   void Handle(const OdometryIncrement& inc);
   void Handle(const MultibeamPing& ping);
   void Handle(const PositionFixRecord& f);
-  // LBL ranges, landmarks, sonar and laser scans and loop-closure
-  // constraints (vehicle frame, not ice frame) are ignored explicitly.
+  // LBL ranges (earth-fixed beacons, not modelled), landmarks, sonar and
+  // laser scans and loop-closure constraints are ignored explicitly.
   void Handle(const LblRangeRecord&) {}
   void Handle(const LandmarkObservation&) {}
   void Handle(const FlsScan&) {}
@@ -213,7 +213,6 @@ class IcebergFilter : public LineageParticleFilter {
   void Record(Time t);
 
   IcebergBackendOptions o_;
-  std::unique_ptr<DpGridMap> owned_map_;
   DpGridMap* map_ = nullptr;  // owned by the lineage filter
   Eigen::Matrix3d R_mount_ = Eigen::Matrix3d::Identity();
   SensorMount mount_;
