@@ -912,8 +912,9 @@ TEST(RunCommand, RbpfGridWeighsParticlesByLoopClosureConstraints) {
 // a second run: trajectory, maps, covariances, report data and metrics
 // (less wall times and memory). Each runs on every dataset it applies to
 // (the bundled sample, a short bathymetric survey with rbpf-grid's heading
-// errors and fixes on), at least one. The particle filters run with a few
-// dozen particles: enough for two threads to split them.
+// errors and fixes on, a short iceberg survey), at least one. The particle
+// filters run with a few dozen particles: enough for two threads to split
+// them.
 TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
   const fs::path base =
       fs::temp_directory_path() / ("auvslam_det_" + std::to_string(::getpid()));
@@ -933,6 +934,11 @@ TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
          (base / "short.yaml").string() + " --out " + (base / "bathy").string())
           .code,
       0);
+  ASSERT_EQ(
+      Sh("simulate --scenario iceberg --seed 3 --config " +
+         (base / "short.yaml").string() + " --out " + (base / "ice").string())
+          .code,
+      0);
   const std::string few =
       "rbpf-traj: {particles: 40}, rbpf-occ: {particles: 10}";
   std::ofstream(base / "sample.yaml")
@@ -941,10 +947,14 @@ TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
       << "backends: {rbpf-grid: {particles: 40, heading_bias_std_deg: 0.5, "
          "use_fixes: true, likelihood_exponent: 0.1}, "
       << few << "}\n";
+  std::ofstream(base / "ice.yaml")
+      << "backends: {rbpf-grid: {particles: 40}, iceberg: {particles: 40}, "
+      << few << "}\n";
   const std::vector<std::pair<std::string, std::string>> datasets = {
       {std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey",
        " --config " + (base / "sample.yaml").string()},
-      {(base / "bathy").string(), " --config " + (base / "run.yaml").string()}};
+      {(base / "bathy").string(), " --config " + (base / "run.yaml").string()},
+      {(base / "ice").string(), " --config " + (base / "ice.yaml").string()}};
   auto outputs = [](const fs::path& dir) {
     std::map<std::string, std::string> files;
     for (const auto& f : fs::directory_iterator(dir)) {
@@ -968,6 +978,8 @@ TEST(Determinism, EveryBackendSameBytesWithOneAndTwoThreads) {
   for (const std::string& b : backends) {
     int ran = 0;
     for (size_t d = 0; d < datasets.size(); ++d) {
+      // The iceberg dataset is for the backend that maps in the ice frame.
+      if ((b == "iceberg") != (d == 2)) continue;
       std::map<std::string, std::string> first;
       for (const int threads : {1, 2, 2}) {
         const fs::path out =
