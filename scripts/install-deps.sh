@@ -6,7 +6,7 @@ set -euo pipefail
 PACKAGES=(
   g++ cmake make pkg-config
   libeigen3-dev libceres-dev libsuitesparse-dev libnanoflann-dev
-  libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+  libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libgeographiclib-dev
   libgtest-dev libbenchmark-dev zlib1g-dev
   clang-14 libfuzzer-14-dev libclang-rt-14-dev
   chromium

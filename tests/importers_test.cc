@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "datasets/dataset.h"
+#include "datasets/importers/utm.h"
 #include "datasets/se2.h"
 #include "datasets/testing/temp_paths.h"
 
@@ -61,6 +62,37 @@ std::vector<T> All(const std::string& dir, StreamKind k) {
   Event e;
   while (r && r->Next(&e)) v.push_back(std::get<T>(e.record));
   return v;
+}
+
+// Grid coordinates through GeographicLib: the worked example of its UTMUPS
+// documentation (33.3 N 44.4 E: zone 38N, 444140.54 E, 3684706.36 N; the
+// Krueger series to n^3 agrees to 0.1 mm), a southern point, the standard
+// zone's exceptions (Norway's 32V, UPS beyond 84 N), a frame across the
+// equator (one false northing: 0.002 deg of latitude is 221 m), and points
+// that no grid can take.
+TEST(Utm, GridCoordinatesZonesAndTheLocalFrame) {
+  double e, n;
+  ASSERT_TRUE(LatLonToUtm(33.3, 44.4, 38, true, &e, &n));
+  EXPECT_NEAR(e, 444140.5449, 1e-3);
+  EXPECT_NEAR(n, 3684706.3555, 1e-3);
+  ASSERT_TRUE(LatLonToUtm(-33.9, 18.4, 34, false, &e, &n));
+  EXPECT_NEAR(e, 259583.2217, 1e-3);
+  EXPECT_NEAR(n, 6245888.0455, 1e-3);
+  EXPECT_EQ(UtmZone(33.3, 44.4), 38);
+  EXPECT_EQ(UtmZone(60, 2), 31);
+  EXPECT_EQ(UtmZone(60, 4), 32);
+  EXPECT_EQ(UtmZone(85, 10), 0);
+  UtmLocalFrame f;
+  ASSERT_TRUE(UtmLocalFrame::At(0.001, 9.0, &f));
+  EXPECT_EQ(f.zone, 32);
+  EXPECT_TRUE(f.north);
+  const Eigen::Vector2d south = f.ToLocal(-0.001, 9.0);
+  EXPECT_NEAR(south.x(), -221.1, 0.2);
+  EXPECT_NEAR(south.y(), 0, 1e-6);
+  EXPECT_FALSE(LatLonToUtm(95, 0, 31, true, &e, &n));
+  EXPECT_TRUE(std::isnan(e));
+  EXPECT_FALSE(f.ToLocal(0.0, -171.0).allFinite());
+  EXPECT_FALSE(UtmLocalFrame::At(std::nan(""), 0, &f));
 }
 
 TEST(ImportGoats, ExcerptOfTheRealFile) {

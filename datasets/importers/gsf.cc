@@ -325,8 +325,8 @@ Status ImportGsf(const ImportRequest& req, ImportSummary* sum) {
   if (c.nav.fixes.empty() || c.nav.attitude.empty())
     return Status::InvalidInput(req.in_path +
                                 ": no swath pings or no attitude (need both)");
-  const UtmLocalFrame frame =
-      UtmLocalFrame::At(c.nav.fixes[0].lat_deg, c.nav.fixes[0].lon_deg);
+  UtmLocalFrame frame;
+  if (s = SurveyFrame(req.in_path, c.nav, &frame); !s.ok()) return s;
   Manifest m = SurveyManifest("gsf", req.in_path, options, frame, false, true);
   m.metadata["gsf_version"] = c.version;
   AddSurveyFigures(c.nav, frame, &m);

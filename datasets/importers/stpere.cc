@@ -194,23 +194,8 @@ double Nmea(double v) {
   return std::floor(v / 100) + std::fmod(v, 100.0) / 60.0;
 }
 
-// The local frame's origin: the first DGPS fix in UTM.
-struct UtmOrigin {
-  int zone;
-  double easting_m, northing_m;
-};
-
-UtmOrigin FirstFixOrigin(const Log& gps, const StPereColumns& c) {
-  UtmOrigin o;
-  const double lon0 = Nmea(gps.rows[0][c.g_lon]);
-  o.zone = UtmZone(lon0);
-  LatLonToUtm(Nmea(gps.rows[0][c.g_lat]), lon0, o.zone, &o.easting_m,
-              &o.northing_m);
-  return o;
-}
-
 Manifest StPereManifest(const ImportRequest& req, const std::string& dvl_path,
-                        const UtmOrigin& origin) {
+                        const UtmLocalFrame& origin) {
   Manifest m;
   m.name = "stpere";
   m.description =
@@ -224,16 +209,20 @@ Manifest StPereManifest(const ImportRequest& req, const std::string& dvl_path,
   m.metadata["source"] = dvl_path;
   m.metadata["heading"] = req.heading;
   m.metadata["utm_zone"] = std::to_string(origin.zone);
-  m.metadata["utm_origin_easting_m"] = FormatDouble(origin.easting_m);
-  m.metadata["utm_origin_northing_m"] = FormatDouble(origin.northing_m);
+  m.metadata["utm_hemisphere"] = origin.north ? "north" : "south";
+  m.metadata["utm_origin_easting_m"] = FormatDouble(origin.origin_easting_m);
+  m.metadata["utm_origin_northing_m"] = FormatDouble(origin.origin_northing_m);
+  m.metadata["origin_lat_deg"] = FormatDouble(origin.origin_lat_deg);
+  m.metadata["origin_lon_deg"] = FormatDouble(origin.origin_lon_deg);
+  m.metadata["datum"] = "WGS84";
   return m;
 }
 
 // DGPS fixes -> groundtruth (x north, y east of the origin); rows without a
 // fix are skipped, rows with a repeated time dropped and counted.
 Status WriteGroundTruth(const StPereLogs& logs, const StPereColumns& c,
-                        const UtmOrigin& origin, DatasetWriter* w, long* n_gt,
-                        long* gt_dropped) {
+                        const UtmLocalFrame& origin, DatasetWriter* w,
+                        long* n_gt, long* gt_dropped) {
   const Log& gps = logs.gps;
   double last_t = -1e300;
   for (size_t i = 0; i < gps.rows.size(); ++i) {
@@ -244,12 +233,16 @@ Status WriteGroundTruth(const StPereLogs& logs, const StPereColumns& c,
       continue;
     }
     last_t = r[c.g_t];
-    double e, n;
-    LatLonToUtm(Nmea(r[c.g_lat]), Nmea(r[c.g_lon]), origin.zone, &e, &n);
+    const Eigen::Vector2d xy =
+        origin.ToLocal(Nmea(r[c.g_lat]), Nmea(r[c.g_lon]));
+    if (!xy.allFinite())
+      return Status::InvalidInput(
+          Where(logs.gps_path, gps.lines[i]) +
+          "field 'latitude'/'longitude': not a position in UTM zone " +
+          std::to_string(origin.zone) + " of the first fix");
     GroundTruthPose g;
     g.t = Time::FromSeconds(r[c.g_t]);
-    g.position_m =
-        Eigen::Vector3d(n - origin.northing_m, e - origin.easting_m, 0);
+    g.position_m = Eigen::Vector3d(xy.x(), xy.y(), 0);
     if (Status s = w->Write(g); !s.ok())
       return Status::InvalidInput(Where(logs.gps_path, gps.lines[i]) +
                                   s.message());
@@ -318,7 +311,13 @@ Status ImportStPere(const ImportRequest& req, ImportSummary* sum) {
   if (s = FindColumns(logs, &c); !s.ok()) return s;
   if (logs.gps.rows.empty() || logs.dvl.rows.empty() || logs.mti.rows.empty())
     return Status::InvalidInput(req.in_path + ": empty logs");
-  const UtmOrigin origin = FirstFixOrigin(logs.gps, c);
+  // The local frame's origin: the first DGPS row.
+  UtmLocalFrame origin;
+  if (!UtmLocalFrame::At(Nmea(logs.gps.rows[0][c.g_lat]),
+                         Nmea(logs.gps.rows[0][c.g_lon]), &origin))
+    return Status::InvalidInput(
+        Where(logs.gps_path, logs.gps.lines[0]) +
+        "field 'latitude'/'longitude': not a geodetic position");
 
   auto w = DatasetWriter::Create(
       req.out_dir, StPereManifest(req, logs.dvl_path, origin), &s);

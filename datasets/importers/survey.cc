@@ -53,6 +53,22 @@ bool VelocityAt(const std::vector<Eigen::Vector3d>& p,
 
 }  // namespace
 
+Status SurveyFrame(const std::string& path, const SurveyNavigation& nav,
+                   UtmLocalFrame* frame) {
+  const SurveyFix& o = nav.fixes.front();
+  if (!UtmLocalFrame::At(o.lat_deg, o.lon_deg, frame))
+    return Status::InvalidInput(path + ": record " + std::to_string(o.record) +
+                                ": the first fix is not a geodetic position");
+  for (const SurveyFix& f : nav.fixes)
+    if (!frame->ToLocal(f.lat_deg, f.lon_deg).allFinite())
+      return Status::InvalidInput(
+          path + ": record " + std::to_string(f.record) + ": latitude " +
+          std::to_string(f.lat_deg) + ", longitude " +
+          std::to_string(f.lon_deg) + " deg is outside UTM zone " +
+          std::to_string(frame->zone) + " of the first fix");
+  return Status::Ok();
+}
+
 bool CheckLatLon(double lat_deg, double lon_deg, const std::string& where,
                  Status* status) {
   if (std::abs(lat_deg) <= 84 && std::abs(lon_deg) <= 180) return true;
@@ -92,6 +108,7 @@ Manifest SurveyManifest(const std::string& format, const std::string& source,
   m.metadata["source"] = source;
   m.metadata["dvl"] = "velocity over ground from the position fixes";
   m.metadata["utm_zone"] = std::to_string(frame.zone);
+  m.metadata["utm_hemisphere"] = frame.north ? "north" : "south";
   m.metadata["utm_origin_easting_m"] = FormatDouble(frame.origin_easting_m);
   m.metadata["utm_origin_northing_m"] = FormatDouble(frame.origin_northing_m);
   m.metadata["origin_lat_deg"] = FormatDouble(frame.origin_lat_deg);

@@ -76,6 +76,12 @@ struct SurveyNavigation {
   bool has_depth = false;  // fixes carry a measured depth (depth stream)
 };
 
+// The local frame of the survey: the grid of its first fix, in which every
+// fix must be expressible (an error names the first that is not, by its
+// record number in `path`).
+Status SurveyFrame(const std::string& path, const SurveyNavigation& nav,
+                   UtmLocalFrame* frame);
+
 // Checks a latitude/longitude pair; false with *status naming the record.
 bool CheckLatLon(double lat_deg, double lon_deg, const std::string& where,
                  Status* status);

@@ -1,5 +1,7 @@
-// Geodetic latitude/longitude (WGS84) to UTM and the importers' local metric
-// frame: x north, y east (m) of the UTM grid, relative to an origin fix.
+// Geodetic latitude/longitude (WGS84) to UTM/UPS through GeographicLib
+// (Karney 2011, transverse Mercator to a few nanometres), and the
+// importers' local metric frame: x north, y east (m) of the grid, relative
+// to an origin fix.
 #ifndef AUVSLAM_DATASETS_IMPORTERS_UTM_H_
 #define AUVSLAM_DATASETS_IMPORTERS_UTM_H_
 
@@ -7,23 +9,29 @@
 
 namespace auvslam {
 
-// The UTM zone (1..60) of a longitude in degrees.
-int UtmZone(double lon_deg);
+// The standard UTM/UPS zone of a point: 1..60 (with the Norway and Svalbard
+// exceptions), 0 for UPS (north of 84 deg N, south of 80 deg S).
+int UtmZone(double lat_deg, double lon_deg);
 
-// Transverse Mercator (UTM, WGS84), Krueger series to n^3: easting,
-// northing in metres in `zone`.
-void LatLonToUtm(double lat_deg, double lon_deg, int zone, double* easting,
-                 double* northing);
+// Easting and northing (m) of a point in `zone` (forced; 0 is UPS) with the
+// false northing of hemisphere `north`. False (outputs NaN) when the point
+// cannot be expressed there (a latitude beyond +-90 deg, a longitude too far
+// from the zone's central meridian).
+bool LatLonToUtm(double lat_deg, double lon_deg, int zone, bool north,
+                 double* easting, double* northing);
 
-// The local frame of an import: UTM (zone of the origin's longitude), x =
-// northing - origin northing, y = easting - origin easting.
+// The local frame of an import: the grid zone and hemisphere of the origin
+// fix, x = northing - origin northing, y = easting - origin easting; the
+// manifest records the origin (latitude, longitude, datum WGS84) and grid.
 struct UtmLocalFrame {
   int zone = 0;
+  bool north = true;
   double origin_easting_m = 0, origin_northing_m = 0;
   double origin_lat_deg = 0, origin_lon_deg = 0;
 
-  static UtmLocalFrame At(double lat_deg, double lon_deg);
-  // (x north, y east) in metres.
+  // False when the origin is not a geodetic position.
+  static bool At(double lat_deg, double lon_deg, UtmLocalFrame* frame);
+  // (x north, y east) in metres; NaN where LatLonToUtm is false.
   Eigen::Vector2d ToLocal(double lat_deg, double lon_deg) const;
 };
 

@@ -401,8 +401,8 @@ Status ImportXtf(const ImportRequest& req, ImportSummary* sum) {
   if (c.nav.fixes.empty() || c.nav.attitude.empty())
     return Status::InvalidInput(
         req.in_path + ": no position fixes or no attitude (need both)");
-  const UtmLocalFrame frame =
-      UtmLocalFrame::At(c.nav.fixes[0].lat_deg, c.nav.fixes[0].lon_deg);
+  UtmLocalFrame frame;
+  if (s = SurveyFrame(req.in_path, c.nav, &frame); !s.ok()) return s;
   Manifest m = SurveyManifest("xtf", req.in_path, options, frame,
                               c.nav.has_depth, !c.pings.empty());
   AddSurveyFigures(c.nav, frame, &m);
