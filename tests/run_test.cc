@@ -771,6 +771,38 @@ class OverlaySurvey {
   bool ok_ = false;
 };
 
+// Exact constraints from a dataset's ground truth: every `step_s` from
+// `first_s` on, the displacement over `span_s` in the frame of the heading
+// at its start, with a `std_m` horizontal std (0.01 on the angles).
+bool TruthConstraints(const std::string& data, double first_s, double span_s,
+                      double step_s, double std_m,
+                      std::vector<LoopConstraint>* cs) {
+  std::vector<StampedPose> truth;
+  if (!ReadTum(data + "/groundtruth.tum", &truth).ok() || truth.empty())
+    return false;
+  auto at = [&](double t) {
+    return *std::lower_bound(
+        truth.begin(), truth.end(), t,
+        [](const StampedPose& p, double x) { return p.t.seconds() < x; });
+  };
+  for (double t = first_s; t + span_s < truth.back().t.seconds(); t += step_s) {
+    const StampedPose a = at(t), b = at(t + span_s);
+    const double yaw0 =
+        RollPitchYawFromQuaternion(Eigen::Quaterniond(a.pose.rotation()))(2);
+    LoopConstraint c;
+    c.t_from = a.t;
+    c.t_to = b.t;
+    c.relative.head<2>() =
+        Eigen::Rotation2Dd(-yaw0) *
+        (b.pose.translation() - a.pose.translation()).head<2>();
+    c.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-4;
+    c.covariance.topLeftCorner<3, 3>() =
+        Eigen::Matrix3d::Identity() * std_m * std_m;
+    cs->push_back(c);
+  }
+  return !cs->empty();
+}
+
 // A 5-minute bathy-survey whose heading sensor reads 2 deg too much: with
 // per-particle heading errors (prior std 2 deg, tempered weights) every
 // particle-cloud snapshot contains the truth (squared Mahalanobis distance
@@ -869,28 +901,8 @@ TEST(RunCommand, RbpfGridWeighsParticlesByLoopClosureConstraints) {
                              "mission: {duration_s: 300}\n"
                              "sensors: {dvl: {scale_factor: 0.02}}\n");
   ASSERT_TRUE(survey.ok());
-  std::vector<StampedPose> truth;
-  ASSERT_TRUE(ReadTum(survey.data() + "/groundtruth.tum", &truth).ok());
   std::vector<LoopConstraint> cs;
-  auto at = [&](double t) {
-    return *std::lower_bound(
-        truth.begin(), truth.end(), t,
-        [](const StampedPose& p, double x) { return p.t.seconds() < x; });
-  };
-  for (double t = 10; t + 60 < truth.back().t.seconds(); t += 20) {
-    const StampedPose a = at(t), b = at(t + 60);
-    const double yaw0 =
-        RollPitchYawFromQuaternion(Eigen::Quaterniond(a.pose.rotation()))(2);
-    LoopConstraint c;
-    c.t_from = a.t;
-    c.t_to = b.t;
-    c.relative.head<2>() =
-        Eigen::Rotation2Dd(-yaw0) *
-        (b.pose.translation() - a.pose.translation()).head<2>();
-    c.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-4;
-    c.covariance.topLeftCorner<3, 3>() *= 25;  // 5 cm
-    cs.push_back(c);
-  }
+  ASSERT_TRUE(TruthConstraints(survey.data(), 10, 60, 20, 0.05, &cs));
   const std::string csv = (survey.dir() / "truth.csv").string();
   std::ofstream(csv) << ConstraintsToCsv(cs);
   const std::string opts =
@@ -1045,7 +1057,9 @@ TEST(RunCommand,
 // rbpf-occ on real laser scans: the bundled excerpt of the Intel log (41
 // scans) with seeded odometry noise; its trajectory is closer to the
 // reference than dead reckoning's (SE(2)-aligned: the global heading of a
-// laser map is unobservable).
+// laser map is unobservable). Constraints from the reference (30 s apart,
+// every 3 s) weight its particles, and the trajectory comes closer to the
+// reference's (unaligned: they carry the heading the scans cannot).
 TEST(RunCommand, RbpfOccOnRealLaserScans) {
   const fs::path base = fs::temp_directory_path() /
                         ("auvslam_occ_intel_" + std::to_string(::getpid()));
@@ -1058,16 +1072,27 @@ TEST(RunCommand, RbpfOccOnRealLaserScans) {
          data)
           .code,
       0);
-  auto ate = [&](const std::string& backend) {
-    const std::string out = (base / backend).string();
-    const Ran r =
-        Sh("run --dataset " + data + " --backend " + backend + " --out " + out);
+  auto metrics = [&](const std::string& backend, const std::string& name,
+                     const std::string& args) {
+    const std::string out = (base / name).string();
+    const Ran r = Sh("run --dataset " + data + " --backend " + backend + args +
+                     " --out " + out);
     EXPECT_EQ(r.code, 0) << r.out;
     std::ifstream in(out + "/metrics.json");
-    return nlohmann::json::parse(in)["ate_rmse_se2_m"].get<double>();
+    return nlohmann::json::parse(in);
   };
-  const double dr = ate("dr"), pf = ate("rbpf-occ");
-  EXPECT_LT(pf, 0.6 * dr) << "rbpf-occ " << pf << " dr " << dr;
+  const nlohmann::json pf = metrics("rbpf-occ", "occ", "");
+  const double dr = metrics("dr", "dr", "")["ate_rmse_se2_m"].get<double>();
+  EXPECT_LT(pf["ate_rmse_se2_m"].get<double>(), 0.6 * dr) << "dr " << dr;
+  std::vector<LoopConstraint> cs;
+  ASSERT_TRUE(TruthConstraints(data, 34, 30, 3, 0.05, &cs));
+  const std::string csv = (base / "truth.csv").string();
+  std::ofstream(csv) << ConstraintsToCsv(cs);
+  const nlohmann::json with =
+      metrics("rbpf-occ", "with", " --constraints " + csv);
+  EXPECT_GE(with["loop_closures_used"].get<double>(), 0.8 * cs.size());
+  EXPECT_LT(with["ate_rmse_m"].get<double>(),
+            0.8 * pf["ate_rmse_m"].get<double>());
   // A bad option is refused, naming it, with no output.
   ExpectConfigRefused(data, "rbpf-occ", base,
                       "backends:\n  rbpf-occ: {p_hit: 0.3}\n", "p_hit");

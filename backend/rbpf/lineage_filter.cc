@@ -1,6 +1,9 @@
 #include "backend/rbpf/lineage_filter.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 
 #include "datasets/pose_layout.h"
 #include "frontend/backend_common.h"
@@ -132,6 +135,50 @@ int LineageParticleFilter::StepNear(Time t, double tolerance_s) const {
   return best;
 }
 
+bool LineageParticleFilter::WeightByConstraint(
+    const LoopConstraint& lc, const ConstraintWeightingOptions& o,
+    const std::vector<Eigen::Vector2d>& xy_now) {
+  const int from = StepNear(lc.t_from, o.constraint_time_tolerance_s);
+  const uint32_t now = last_step();
+  if (from < 0 || static_cast<uint32_t>(from) >= now ||
+      StepNear(lc.t_to, o.constraint_time_tolerance_s) !=
+          static_cast<int>(now)) {
+    ++constraints_unplaced_;
+    return false;
+  }
+  const Eigen::Matrix2d S = lc.covariance.topLeftCorner<2, 2>();
+  Eigen::LLT<Eigen::Matrix2d> llt(S);
+  if (llt.info() != Eigen::Success) {
+    ++constraints_rejected_;
+    return false;
+  }
+  const double log_norm =
+      -std::log(2 * M_PI) -
+      std::log(llt.matrixL().toDenseMatrix().diagonal().prod());
+  const Eigen::Vector2d z = lc.relative.head<2>();
+  std::vector<Eigen::Vector2d> rel(xy_now.size());
+  for (size_t i = 0; i < xy_now.size(); ++i) {
+    const Node owner = history_.OwnerOf(tree_, tree_.leaf(i), from);
+    if (owner == AncestryTree::kNone) {
+      ++constraints_unplaced_;
+      return false;
+    }
+    const double yaw0 = headings_ ? history_.YawAt(owner, from) : StepYaw(from);
+    rel[i] = Eigen::Rotation2Dd(-yaw0) *
+             (xy_now[i] - history_.PositionAt(owner, from).cast<double>());
+  }
+  double inlier = 0;
+  AddRobustLogLikelihood(
+      [&](size_t i) {
+        const Eigen::Vector2d w = llt.matrixL().solve(z - rel[i]);
+        return log_norm - 0.5 * w.squaredNorm();
+      },
+      2, o.constraint_outlier_window_m, o.constraint_outlier_prob,
+      [&](size_t, double rho) { inlier += rho; });
+  (inlier >= 0.5 * xy_now.size() ? constraints_used_ : constraints_rejected_)++;
+  return true;
+}
+
 void LineageParticleFilter::SampleMapMemory() {
   peak_map_bytes_ = std::max(peak_map_bytes_, map_->MemoryBytes());
 }
@@ -174,6 +221,11 @@ Status LineageParticleFilter::Finish(BackendResult* result) {
   c["selected_particle"] = best;
   c["time_resample_s"] = resample_s_;  // wall time: resampling, pruning
   c["time_map_insert_s"] = insert_s_;  // map updates
+  if (constraints_used_ + constraints_rejected_ + constraints_unplaced_ > 0) {
+    c["loop_closures_used"] = constraints_used_;
+    c["loop_closures_rejected"] = constraints_rejected_;
+    c["loop_closures_unplaced"] = constraints_unplaced_;
+  }
   AddCounters(&c);
   return Status::Ok();
 }

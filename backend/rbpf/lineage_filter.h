@@ -16,8 +16,11 @@
 #define AUVSLAM_BACKEND_RBPF_LINEAGE_FILTER_H_
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -58,6 +61,32 @@ struct LineageFilterOptions {
             "must be in (0, 1]");
     model_keys();
     b.Field("snapshot_interval_s", &snapshot_interval_s);
+  }
+};
+
+// Loop-closure constraints in a lineage filter (a constraints file given to
+// the run): each weights every particle by the robust likelihood of its own
+// horizontal displacement between t_from and t_to (through its lineage), in
+// the frame of its heading at t_from, against the constraint's (dx, dy) and
+// covariance: (1 - eps) N + eps / W^2, eps = constraint_outlier_prob over
+// W = constraint_outlier_window_m. use_constraints false: ignored.
+struct ConstraintWeightingOptions {
+  bool use_constraints = true;
+  double constraint_outlier_prob = 0.1;
+  double constraint_outlier_window_m = 100;  // uniform outlier density, m
+  double constraint_time_tolerance_s = 0.5;  // placing t_from/t_to on steps
+  template <class B>
+  void Bind(B& b) {
+    b.Field("use_constraints", &use_constraints);
+    b.Field("constraint_outlier_prob", &constraint_outlier_prob);
+    b.Check(constraint_outlier_prob >= 0 && constraint_outlier_prob < 1,
+            "constraint_outlier_prob", "must be in [0, 1)");
+    b.Field("constraint_outlier_window_m", &constraint_outlier_window_m);
+    b.Check(constraint_outlier_window_m > 0, "constraint_outlier_window_m",
+            "must be > 0");
+    b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
+    b.Check(constraint_time_tolerance_s >= 0, "constraint_time_tolerance_s",
+            "must be >= 0");
   }
 };
 
@@ -143,6 +172,39 @@ class LineageParticleFilter : public Backend, private AncestryTree::Listener {
   uint32_t last_step() const {
     return static_cast<uint32_t>(steps_.size() - 1);
   }
+  // Adds each particle's robust log likelihood log((1 - eps) N_i + eps /
+  // W^dof) to its log weight, then shifts the log weights (largest 0):
+  // `gaussian_loglik(i)` is the Gaussian log density of particle i's
+  // residual, `dof` the measurement's dimension, eps = `outlier_prob`, W =
+  // `window_m`; `inlier(i, rho)` receives particle i's inlier probability.
+  template <class F, class M>
+  void AddRobustLogLikelihood(const F& gaussian_loglik, int dof,
+                              double window_m, double outlier_prob,
+                              const M& inlier) {
+    const double log_eps =
+        outlier_prob > 0 ? std::log(outlier_prob) - dof * std::log(window_m)
+                         : -std::numeric_limits<double>::infinity();
+    const double log_in = std::log1p(-outlier_prob);
+    for (size_t i = 0; i < logw_.size(); ++i) {
+      const double a = log_in + gaussian_loglik(i), m = std::max(a, log_eps);
+      const double total =
+          m + std::log(std::exp(a - m) + std::exp(log_eps - m));
+      logw_[i] += total;
+      inlier(i, std::exp(a - total));
+    }
+    SubtractMaxLogWeight();
+  }
+  // A loop-closure constraint (ConstraintWeightingOptions) against every
+  // particle's position now, `xy_now` (the frontend ends an increment at
+  // t_to just before it, so the last step must be at t_to): weights the
+  // particles and counts it used, rejected (most particles' inlier
+  // probability below 1/2, or a covariance that is not positive definite)
+  // or unplaced (t_from or t_to on no step, or t_from before a lineage's
+  // history). Returns whether it weighted them (the caller resamples).
+  // Finish reports the counts (loop_closures_used, _rejected, _unplaced).
+  bool WeightByConstraint(const LoopConstraint& lc,
+                          const ConstraintWeightingOptions& options,
+                          const std::vector<Eigen::Vector2d>& xy_now);
   // Samples the map's memory for the peak counter.
   void SampleMapMemory();
   void FollowNavigation(const OdometryIncrement& inc);
@@ -206,6 +268,8 @@ class LineageParticleFilter : public Backend, private AncestryTree::Listener {
   uint32_t serial_ = 0;
   std::vector<Owner> owners_;
   long resamplings_ = 0;
+  long constraints_used_ = 0, constraints_rejected_ = 0,
+       constraints_unplaced_ = 0;
   size_t peak_map_bytes_ = 0;
   double resample_s_ = 0, insert_s_ = 0;
 };

@@ -43,6 +43,7 @@ class ToyFilter : public LineageParticleFilter {
   using LineageParticleFilter::log_weights;
   using LineageParticleFilter::RecordStep;
   using LineageParticleFilter::ResampleIfDegenerate;
+  using LineageParticleFilter::WeightByConstraint;
   CountingMap* map_ = nullptr;
 
  private:
@@ -128,6 +129,77 @@ TEST(LineageParticleFilter, ResamplesOnlyADegenerateSetAndSharesLineages) {
   EXPECT_NEAR(r.ess_over_time[2][1],
               (1 + 2 * e) * (1 + 2 * e) / (1 + 2 * e * e) / 3, 1e-12);
   EXPECT_EQ(r.ess_over_time[2][2], 0);
+}
+
+// A step recorded again at the same time after resampling (a measurement
+// weighted the particles between an increment and a scan at one instant)
+// replaces the resampled lineages' positions at that step; when the
+// lineages later merge, the trajectory keeps one position per step.
+TEST(LineageParticleFilter, AStepRecordedAgainAfterResamplingStaysOneStep) {
+  ToyFilter f(/*headings=*/false);
+  ASSERT_TRUE(f.Start(Context()).ok());
+  f.RecordStep(Time::FromSeconds(1), {{0, 0}, {1, 0}, {2, 0}});
+  std::vector<int> parents;
+  f.log_weights() = {-100, 0, -100};
+  ASSERT_TRUE(f.ResampleIfDegenerate(&parents));
+  f.RecordStep(Time::FromSeconds(1), {{5, 0}, {5, 1}, {5, 2}});
+  f.RecordStep(Time::FromSeconds(2), {{6, 0}, {6, 1}, {6, 2}});
+  // Particle 0 alone: its lineage merges into the common parent.
+  f.log_weights() = {0, -100, -100};
+  ASSERT_TRUE(f.ResampleIfDegenerate(&parents));
+  f.RecordStep(Time::FromSeconds(3), {{7, 0}, {7, 0}, {7, 0}});
+  BackendResult r;
+  ASSERT_TRUE(f.Finish(&r).ok());
+  ASSERT_EQ(r.trajectory.size(), 3u);
+  EXPECT_DOUBLE_EQ(r.trajectory[0].pose.translation().x(), 5);
+  EXPECT_DOUBLE_EQ(r.trajectory[0].pose.translation().y(), 0);
+  EXPECT_DOUBLE_EQ(r.trajectory[1].pose.translation().x(), 6);
+  EXPECT_DOUBLE_EQ(r.trajectory[2].pose.translation().x(), 7);
+}
+
+// A loop-closure constraint weights each particle by its own displacement
+// since t_from, in the frame of its heading then: the particles head north
+// (pi/2) and moved 1.95, 2 and 3 m north, and the constraint says 2 m
+// ahead: the second keeps its weight, the first is 0.5 sigma off, the third
+// falls to the outlier floor; two of three inliers: used. A constraint whose
+// t_from is on no step is unplaced, one without a positive-definite
+// covariance rejected; the summary counts them.
+TEST(LineageParticleFilter, ConstraintsWeighParticlesByTheirOwnDisplacement) {
+  ToyFilter f(/*headings=*/true);
+  ASSERT_TRUE(f.Start(Context()).ok());
+  const double north = M_PI / 2;
+  f.RecordStep(Time::FromSeconds(1), std::vector<SE2>(3, SE2(0, 0, north)));
+  const std::vector<SE2> now = {SE2(0, 1.95, north), SE2(0, 2, north),
+                                SE2(0, 3, north)};
+  f.RecordStep(Time::FromSeconds(5), now);
+  std::vector<Eigen::Vector2d> xy;
+  for (const SE2& p : now) xy.push_back(p.translation());
+  LoopConstraint lc;
+  lc.t_from = Time::FromSeconds(1);
+  lc.t_to = Time::FromSeconds(5);
+  lc.relative.setZero();
+  lc.relative(0) = 2;  // ahead, in the frame of the heading at t_from
+  lc.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
+  ConstraintWeightingOptions o;
+  ASSERT_TRUE(f.WeightByConstraint(lc, o, xy));
+  const std::vector<double>& w = f.log_weights();
+  EXPECT_EQ(w[1], 0);
+  // 1 m off at 0.1 m std: the outlier floor, log(eps / W^2) below the
+  // inlier's log((1 - eps) / (2 pi 0.01)).
+  const double floor = std::log(0.1 / 1e4) - std::log(0.9 / (2 * M_PI * 0.01));
+  EXPECT_NEAR(w[0], -0.5 * 0.5 * 0.5, 1e-4);
+  EXPECT_NEAR(w[2], floor, 1e-4);
+  LoopConstraint early = lc;
+  early.t_from = Time::FromSeconds(3);
+  EXPECT_FALSE(f.WeightByConstraint(early, o, xy));
+  LoopConstraint singular = lc;
+  singular.covariance.setZero();
+  EXPECT_FALSE(f.WeightByConstraint(singular, o, xy));
+  BackendResult r;
+  ASSERT_TRUE(f.Finish(&r).ok());
+  EXPECT_EQ(r.summary.counters["loop_closures_used"], 1);
+  EXPECT_EQ(r.summary.counters["loop_closures_unplaced"], 1);
+  EXPECT_EQ(r.summary.counters["loop_closures_rejected"], 1);
 }
 
 }  // namespace

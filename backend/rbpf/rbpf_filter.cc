@@ -158,12 +158,6 @@ void BathymetricRbpf::AddCounters(
     c["fixes_used"] = fixes_used_;
     c["ranges_used"] = ranges_used_;
   }
-  if (constraints_used_ + constraints_rejected_ + constraints_unplaced_ > 0) {
-    c["loop_closures_used"] = constraints_used_;
-    // Most particles' inlier probability below 1/2, or no covariance.
-    c["loop_closures_rejected"] = constraints_rejected_;
-    c["loop_closures_unplaced"] = constraints_unplaced_;
-  }
   c["time_weight_s"] = weight_s_;  // wall time: scoring the particles
   c["time_score_s"] = score_s_;
   // Lineage nodes each inserted ping was written for (mean): the map's
@@ -274,19 +268,8 @@ void BathymetricRbpf::Handle(const MultibeamPing& ping) {
 template <class F, class M>
 void BathymetricRbpf::WeightRobustly(const F& gaussian_loglik, int dof,
                                      const M& move, double outlier_prob) {
-  const double log_eps =
-      outlier_prob > 0
-          ? std::log(outlier_prob) - dof * std::log(o_.fix_outlier_window_m)
-          : -std::numeric_limits<double>::infinity();
-  const double log_in = std::log1p(-outlier_prob);
-  std::vector<double>& logw = log_weights();
-  for (size_t i = 0; i < xy_.size(); ++i) {
-    const double a = log_in + gaussian_loglik(i), m = std::max(a, log_eps);
-    const double total = m + std::log(std::exp(a - m) + std::exp(log_eps - m));
-    logw[i] += total;
-    move(i, std::exp(a - total));
-  }
-  SubtractMaxLogWeight();
+  AddRobustLogLikelihood(gaussian_loglik, dof, o_.fix_outlier_window_m,
+                         outlier_prob, move);
   Resample();
 }
 
@@ -387,50 +370,12 @@ void BathymetricRbpf::Handle(const LblRangeRecord& r) {
   ++ranges_used_;
 }
 
-// A constraint's (dx, dy) in the frame of the heading at t_from against
-// each particle's own displacement since then (its lineage's position at
-// t_from; the frontend ends an increment at t_to just before it).
+// Each particle's displacement since t_from against the constraint
+// (LineageParticleFilter::WeightByConstraint).
 void BathymetricRbpf::Handle(const LoopConstraint& lc) {
-  if (!o_.use_constraints) return;
-  const int from = StepNear(lc.t_from, o_.constraint_time_tolerance_s);
-  const uint32_t now = last_step();
-  if (from < 0 || static_cast<uint32_t>(from) >= now ||
-      StepNear(lc.t_to, o_.constraint_time_tolerance_s) !=
-          static_cast<int>(now)) {
-    ++constraints_unplaced_;
-    return;
-  }
-  const Eigen::Matrix2d S = lc.covariance.topLeftCorner<2, 2>();
-  Eigen::LLT<Eigen::Matrix2d> llt(S);
-  if (llt.info() != Eigen::Success) {
-    ++constraints_rejected_;
-    return;
-  }
-  const double log_norm =
-      -std::log(2 * M_PI) -
-      std::log(llt.matrixL().toDenseMatrix().diagonal().prod());
-  const Eigen::Vector2d z = lc.relative.head<2>();
-  std::vector<Eigen::Vector2d> rel(xy_.size());
-  for (size_t i = 0; i < xy_.size(); ++i) {
-    const Node owner = history().OwnerOf(tree(), tree().leaf(i), from);
-    if (owner == AncestryTree::kNone) {
-      ++constraints_unplaced_;
-      return;
-    }
-    const double yaw0 =
-        heading_errors_ ? history().YawAt(owner, from) : StepYaw(from);
-    rel[i] = Eigen::Rotation2Dd(-yaw0) *
-             (xy_[i] - history().PositionAt(owner, from).cast<double>());
-  }
-  double inlier = 0;
-  WeightRobustly(
-      [&](size_t i) {
-        const Eigen::Vector2d w = llt.matrixL().solve(z - rel[i]);
-        return log_norm - 0.5 * w.squaredNorm();
-      },
-      2, [&](size_t, double rho) { inlier += rho; },
-      o_.constraint_outlier_prob);
-  (inlier >= 0.5 * xy_.size() ? constraints_used_ : constraints_rejected_)++;
+  if (o_.constraints.use_constraints &&
+      WeightByConstraint(lc, o_.constraints, xy_))
+    Resample();
 }
 
 PingGeometry BathymetricRbpf::Geometry(const MultibeamPing& ping) const {

@@ -75,16 +75,9 @@ struct BathymetricRbpfOptions {
   std::string fix_update = "weight";
   double fix_outlier_prob = 0.05;     // prior probability of an outlier
   double fix_outlier_window_m = 100;  // width of the uniform outlier density
-  // Loop-closure constraints (a constraints file given to the run): each
-  // weights every particle by the robust likelihood of its own horizontal
-  // displacement between t_from and t_to (through its lineage), in the
-  // frame of its heading at t_from, against the constraint's (dx, dy)
-  // and covariance: (1 - eps) N + eps / W^2, eps = constraint_outlier_prob
-  // over W = fix_outlier_window_m. false: constraints are ignored.
-  bool use_constraints = true;
-  double constraint_outlier_prob = 0.1;
-  double constraint_time_tolerance_s = 0.5;  // placing t_from on a step, s
-  std::string final_selection = "offline";   // offline | online | weight
+  // Loop-closure constraints (lineage_filter.h).
+  ConstraintWeightingOptions constraints;
+  std::string final_selection = "offline";  // offline | online | weight
   int offline_candidates = 8;  // best-weighted particles scored by Algorithm 5
   // Prior map (Barkby et al. 2012 §3.3): an ESRI ASCII grid of seabed depth (m,
   // down; the map.asc a run writes) in the dataset's world frame, entered as
@@ -116,13 +109,7 @@ struct BathymetricRbpfOptions {
       b.Check(fix_outlier_prob >= 0 && fix_outlier_prob < 1, "fix_outlier_prob",
               "must be in [0, 1)");
       b.Check(fix_outlier_window_m > 0, "fix_outlier_window_m", "must be > 0");
-      b.Field("use_constraints", &use_constraints);
-      b.Field("constraint_outlier_prob", &constraint_outlier_prob);
-      b.Check(constraint_outlier_prob >= 0 && constraint_outlier_prob < 1,
-              "constraint_outlier_prob", "must be in [0, 1)");
-      b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
-      b.Check(constraint_time_tolerance_s >= 0, "constraint_time_tolerance_s",
-              "must be >= 0");
+      constraints.Bind(b);
       b.Field("final_selection", &final_selection);
       b.Field("offline_candidates", &offline_candidates);
       b.Check(overlap_fraction > 0 && overlap_fraction <= 1, "overlap_fraction",
@@ -186,13 +173,10 @@ class BathymetricRbpf : public LineageParticleFilter {
   void Handle(const RangeScan2d&) {}
   void Handle(const LoopConstraint& lc);
   void Weight(const PingGeometry& g);
-  // Adds the robust log-likelihood of each particle's residual (a fix, a
-  // range or a constraint) to its log weight and resamples when
-  // degenerate: (1 - eps) N + eps / W^dof with eps = `outlier_prob` and W =
-  // fix_outlier_window_m; `gaussian_loglik(i)` is the Gaussian log density
-  // of particle i's residual, `dof` the measurement's dimension.
-  // `move(i, rho)` is called with particle i's inlier probability rho
-  // (kernels move by it).
+  // Adds the robust log-likelihood of each particle's residual (a fix or a
+  // range; AddRobustLogLikelihood with W = fix_outlier_window_m) to its log
+  // weight and resamples when degenerate. `move(i, rho)` is called with
+  // particle i's inlier probability rho (kernels move by it).
   template <class F, class M>
   void WeightRobustly(const F& gaussian_loglik, int dof, const M& move,
                       double outlier_prob);
@@ -231,8 +215,6 @@ class BathymetricRbpf : public LineageParticleFilter {
   const Manifest* manifest_ = nullptr;
   long weightings_ = 0, pings_ = 0, declined_ = 0, owners_inserted_ = 0;
   long fixes_used_ = 0, ranges_used_ = 0;
-  long constraints_used_ = 0, constraints_rejected_ = 0,
-       constraints_unplaced_ = 0;
   double selection_error_m_ = -1;
   int selected_ = -1;
   double score_s_ = 0, weight_s_ = 0;

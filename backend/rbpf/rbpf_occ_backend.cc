@@ -7,16 +7,18 @@
 // dead-reckoning increments; at a scan each draws its pose and weight from
 // the proposal, the set is resampled on the effective sample size, and the
 // scan enters the map once per lineage node owning that step's pose.
+// Loop-closure constraints (a constraints file given to the run) weight
+// the particles by their own displacement between the constraint's times.
 #include <algorithm>
 #include <cmath>
 #include <memory>
 
 #include "backend/backend.h"
-#include "frontend/backend_common.h"
 #include "backend/rbpf/dp_occupancy_map.h"
 #include "backend/rbpf/lineage_filter.h"
 #include "backend/rbpf/scan_match_proposal.h"
 #include "datasets/config_binder.h"
+#include "frontend/backend_common.h"
 
 namespace auvslam {
 namespace {
@@ -25,12 +27,14 @@ struct RbpfOccOptions {
   LineageFilterOptions filter;
   OccupancyMapKeys map;
   ScanMatchOptions proposal;  // the improved proposal's keys
+  ConstraintWeightingOptions constraints;
   RbpfOccOptions() { filter.particles = 30, filter.max_particles = 10000; }
   template <class B>
   void Bind(B& b) {
     filter.Bind(b, [&] {
       map.Bind(b);
       proposal.Bind(b);
+      constraints.Bind(b);
     });
   }
 };
@@ -80,12 +84,23 @@ class RbpfOccBackend : public LineageParticleFilter {
   void Handle(const RangeScan2d& r) {
     if (laser_) ProcessScan(RangeBeamsOf(r, o_.map.max_free_range_m));
   }
-  // Range data only; everything else is ignored explicitly.
+  // A loop-closure constraint weights each particle by its own displacement
+  // since t_from (LineageParticleFilter::WeightByConstraint), then the set
+  // is resampled on the effective sample size.
+  void Handle(const LoopConstraint& lc) {
+    if (!o_.constraints.use_constraints) return;
+    std::vector<Eigen::Vector2d> xy(pose_.size());
+    for (size_t k = 0; k < pose_.size(); ++k)
+      xy[k] = (pose_[k] * proposal_->MotionSinceScan()).translation();
+    if (!WeightByConstraint(lc, o_.constraints, xy)) return;
+    std::vector<int> parents;
+    if (ResampleIfDegenerate(&parents)) CopyParents(parents, &pose_);
+  }
+  // Range data and constraints; everything else is ignored explicitly.
   void Handle(const PositionFixRecord&) {}
   void Handle(const LblRangeRecord&) {}
   void Handle(const LandmarkObservation&) {}
   void Handle(const MultibeamPing&) {}
-  void Handle(const LoopConstraint&) {}
 
   void ProcessScan(const RangeBeams& scan) {
     if (!proposal_->TakeScan()) return;
