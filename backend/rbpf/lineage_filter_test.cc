@@ -134,7 +134,9 @@ TEST(LineageParticleFilter, ResamplesOnlyADegenerateSetAndSharesLineages) {
 // A step recorded again at the same time after resampling (a measurement
 // weighted the particles between an increment and a scan at one instant)
 // replaces the resampled lineages' positions at that step; when the
-// lineages later merge, the trajectory keeps one position per step.
+// lineages later merge, the trajectory keeps one position per step, also
+// through a second resampling before the next step (lineages without
+// records).
 TEST(LineageParticleFilter, AStepRecordedAgainAfterResamplingStaysOneStep) {
   ToyFilter f(/*headings=*/false);
   ASSERT_TRUE(f.Start(Context()).ok());
@@ -145,6 +147,8 @@ TEST(LineageParticleFilter, AStepRecordedAgainAfterResamplingStaysOneStep) {
   f.RecordStep(Time::FromSeconds(1), {{5, 0}, {5, 1}, {5, 2}});
   f.RecordStep(Time::FromSeconds(2), {{6, 0}, {6, 1}, {6, 2}});
   // Particle 0 alone: its lineage merges into the common parent.
+  f.log_weights() = {0, -100, -100};
+  ASSERT_TRUE(f.ResampleIfDegenerate(&parents));
   f.log_weights() = {0, -100, -100};
   ASSERT_TRUE(f.ResampleIfDegenerate(&parents));
   f.RecordStep(Time::FromSeconds(3), {{7, 0}, {7, 0}, {7, 0}});

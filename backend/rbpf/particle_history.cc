@@ -49,11 +49,16 @@ void ParticleHistory::Merge(Node child, Node into) {
   Segment& p = At(into);
   if (p.xy.empty()) p.first_step = c.first_step;
   // A child recorded at the parent's last step again (the step was
-  // recorded anew after resampling) replaces the parent's entry there.
-  const size_t keep =
-      std::min<size_t>(p.xy.size(), c.first_step - p.first_step);
-  p.xy.resize(keep);
-  if (!p.yaw.empty()) p.yaw.resize(keep);
+  // recorded anew after resampling) replaces the parent's entry there. A
+  // child without records (resampled again before the next step) adds
+  // nothing.
+  if (!c.xy.empty() && !p.xy.empty() &&
+      c.first_step < p.first_step + p.xy.size()) {
+    const size_t keep =
+        c.first_step > p.first_step ? c.first_step - p.first_step : 0;
+    p.xy.resize(keep);
+    if (!p.yaw.empty()) p.yaw.resize(keep);
+  }
   p.xy.insert(p.xy.end(), c.xy.begin(), c.xy.end());
   p.yaw.insert(p.yaw.end(), c.yaw.begin(), c.yaw.end());
   std::vector<Eigen::Vector2f>().swap(c.xy);
