@@ -1057,9 +1057,9 @@ TEST(RunCommand,
 // rbpf-occ on real laser scans: the bundled excerpt of the Intel log (41
 // scans) with seeded odometry noise; its trajectory is closer to the
 // reference than dead reckoning's (SE(2)-aligned: the global heading of a
-// laser map is unobservable). Constraints from the reference (30 s apart,
+// laser map is unobservable). Constraints from the reference (60 s apart,
 // every 3 s) weight its particles, and the trajectory comes closer to the
-// reference's (unaligned: they carry the heading the scans cannot).
+// reference, aligned or not.
 TEST(RunCommand, RbpfOccOnRealLaserScans) {
   const fs::path base = fs::temp_directory_path() /
                         ("auvslam_occ_intel_" + std::to_string(::getpid()));
@@ -1085,14 +1085,16 @@ TEST(RunCommand, RbpfOccOnRealLaserScans) {
   const double dr = metrics("dr", "dr", "")["ate_rmse_se2_m"].get<double>();
   EXPECT_LT(pf["ate_rmse_se2_m"].get<double>(), 0.6 * dr) << "dr " << dr;
   std::vector<LoopConstraint> cs;
-  ASSERT_TRUE(TruthConstraints(data, 34, 30, 3, 0.05, &cs));
+  ASSERT_TRUE(TruthConstraints(data, 34, 60, 3, 0.05, &cs));
   const std::string csv = (base / "truth.csv").string();
   std::ofstream(csv) << ConstraintsToCsv(cs);
   const nlohmann::json with =
       metrics("rbpf-occ", "with", " --constraints " + csv);
   EXPECT_GE(with["loop_closures_used"].get<double>(), 0.8 * cs.size());
   EXPECT_LT(with["ate_rmse_m"].get<double>(),
-            0.8 * pf["ate_rmse_m"].get<double>());
+            0.6 * pf["ate_rmse_m"].get<double>());
+  EXPECT_LT(with["ate_rmse_se2_m"].get<double>(),
+            0.6 * pf["ate_rmse_se2_m"].get<double>());
   // A bad option is refused, naming it, with no output.
   ExpectConfigRefused(data, "rbpf-occ", base,
                       "backends:\n  rbpf-occ: {p_hit: 0.3}\n", "p_hit");
