@@ -37,21 +37,12 @@ namespace {
 
 constexpr double kDegPerHour = M_PI / 180 / 3600;  // rad/s of 1 deg/h
 
-struct IcebergBackendOptions {
+// The ping keys as rbpf-grid's, except the tempered likelihood_exponent
+// (0.1): the pings then resample less often, so the cloud keeps its spread
+// of yaw rates until revisits can tell them apart.
+struct IcebergBackendOptions : PingWeightingOptions {
   LineageFilterOptions lineage;
   DpGridOptions map;  // cell_m, model_std_m, outlier_prob (ice frame)
-  double overlap_fraction = 0.1;  // gamma_overlap of Algorithm 3
-  // Weight only when at least this fraction of particles have B_min
-  // soundings over their map.
-  double min_particles_fraction = 0.5;
-  int beam_stride = 1;               // use every k-th beam
-  double range_std_fraction = 0.01;  // sounding range std / range
-  // Exponent on each ping's joint likelihood (soundings share attitude and
-  // map errors): below 1 the pings resample less often, so the cloud keeps
-  // its spread of yaw rates until revisits can tell them apart.
-  double likelihood_exponent = 0.1;
-  double map_delay_s = 5.0;         // a ping enters the map this long after, s
-  double motion_noise_scale = 1.0;  // multiplies the increment covariance
   // Ice model (NTNU SAMCoT 2016, slide "Propagate"): time constants T (s)
   // and white-noise stds sigma of the velocity (m/s per sqrt(s), both
   // axes) and of the yaw rate (deg/h per sqrt(s)); the priors at the start
@@ -73,27 +64,12 @@ struct IcebergBackendOptions {
   bool use_fixes = true;
   double fix_outlier_prob = 0.05;
   double fix_outlier_window_m = 100;
+  IcebergBackendOptions() { likelihood_exponent = 0.1; }
   template <class B>
   void Bind(B& b) {
     lineage.Bind(b, [&] {
       map.Bind(b);
-      b.Field("overlap_fraction", &overlap_fraction);
-      b.Field("min_particles_fraction", &min_particles_fraction);
-      b.Field("beam_stride", &beam_stride);
-      b.Field("range_std_fraction", &range_std_fraction);
-      b.Field("likelihood_exponent", &likelihood_exponent);
-      b.Field("map_delay_s", &map_delay_s);
-      b.Field("motion_noise_scale", &motion_noise_scale);
-      b.Check(overlap_fraction > 0 && overlap_fraction <= 1, "overlap_fraction",
-              "must be in (0, 1]");
-      b.Check(min_particles_fraction > 0 && min_particles_fraction <= 1,
-              "min_particles_fraction", "must be in (0, 1]");
-      b.Check(beam_stride >= 1, "beam_stride", "must be >= 1");
-      b.Check(range_std_fraction > 0, "range_std_fraction", "must be > 0");
-      b.Check(likelihood_exponent > 0 && likelihood_exponent <= 1,
-              "likelihood_exponent", "must be in (0, 1]");
-      b.Check(map_delay_s >= 0, "map_delay_s", "must be >= 0");
-      b.Check(motion_noise_scale >= 0, "motion_noise_scale", "must be >= 0");
+      PingWeightingOptions::Bind(b);
       BindIce(b);
     });
   }
@@ -459,34 +435,28 @@ void IcebergFilter::Resample() {
 void IcebergFilter::Handle(const PositionFixRecord& f) {
   if (!o_.use_fixes) return;
   const Eigen::Matrix2d R = f.covariance_m2.topLeftCorner<2, 2>();
-  const double eps = o_.fix_outlier_prob;
-  const double log_out =
-      eps > 0 ? std::log(eps) - 2 * std::log(o_.fix_outlier_window_m)
-              : -std::numeric_limits<double>::infinity();
-  const double log_in = std::log1p(-eps);
-  std::vector<double>& logw = log_weights();
+  // A fix without a positive-definite covariance says nothing; with one,
+  // every particle's predictive covariance P_xy + R is positive definite.
+  if (Eigen::LLT<Eigen::Matrix2d>(R).info() != Eigen::Success) return;
+  std::vector<Eigen::Vector2d> z(xy_.size());
   long inliers = 0;
-  for (size_t i = 0; i < xy_.size(); ++i) {
-    IceTranslationFilter& k = ice_xy_[i];
-    const Eigen::Vector2d z =
-        f.position_m.head<2>() -
-        SE2(0, 0, ice_yaw_[i].yaw_rad).rotation() * xy_[i];
-    const Eigen::Matrix2d S = k.cov.topLeftCorner<2, 2>() + R;
-    Eigen::LLT<Eigen::Matrix2d> llt(S);
-    if (llt.info() != Eigen::Success) continue;
-    const Eigen::Vector2d w = llt.matrixL().solve(z - k.mean.head<2>());
-    const double a = log_in - std::log(2 * M_PI) -
-                     std::log(llt.matrixL().toDenseMatrix().diagonal().prod()) -
-                     0.5 * w.squaredNorm();
-    const double top = std::max(a, log_out);
-    const double total =
-        top + std::log(std::exp(a - top) + std::exp(log_out - top));
-    logw[i] += total;
-    if (a >= total - std::log(2.0) && k.Update(z, R)) ++inliers;
-  }
+  AddRobustLogLikelihood(
+      [&](size_t i) {
+        const IceTranslationFilter& k = ice_xy_[i];
+        z[i] = f.position_m.head<2>() -
+               SE2(0, 0, ice_yaw_[i].yaw_rad).rotation() * xy_[i];
+        const Eigen::LLT<Eigen::Matrix2d> llt(k.cov.topLeftCorner<2, 2>() + R);
+        const Eigen::Vector2d w = llt.matrixL().solve(z[i] - k.mean.head<2>());
+        return -std::log(2 * M_PI) -
+               std::log(llt.matrixL().toDenseMatrix().diagonal().prod()) -
+               0.5 * w.squaredNorm();
+      },
+      2, o_.fix_outlier_window_m, o_.fix_outlier_prob,
+      [&](size_t i, double rho) {
+        if (rho >= 0.5 && ice_xy_[i].Update(z[i], R)) ++inliers;
+      });
   (2 * inliers >= static_cast<long>(xy_.size()) ? fixes_used_
                                                 : fixes_rejected_)++;
-  SubtractMaxLogWeight();
   Resample();
 }
 

@@ -90,6 +90,47 @@ struct ConstraintWeightingOptions {
   }
 };
 
+// How multibeam pings weight a bathymetric lineage filter's particles
+// (Barkby et al. 2012 Algorithm 3; keys of rbpf-grid, rbpf-traj and
+// iceberg, bound where each backend's model keys start).
+struct PingWeightingOptions {
+  double overlap_fraction = 0.1;  // gamma_overlap of Algorithm 3
+  // Weight only when at least this fraction of particles have B_min
+  // soundings over their map (others get the lowest weight of those that do).
+  double min_particles_fraction = 0.5;
+  int beam_stride = 1;  // use every k-th beam
+  double range_std_fraction =
+      0.01;  // sounding range std / range (Barkby et al. 2012 eq. 4: lambda)
+  // Exponent on each ping's joint likelihood (1: the soundings are
+  // independent, as NTNU 2016 models them; < 1 tempers the weights for
+  // soundings that share attitude and map errors).
+  double likelihood_exponent = 1.0;
+  double map_delay_s =
+      5.0;  // a ping enters the map this long after it is weighted
+  double motion_noise_scale =
+      1.0;  // multiplies the increment covariance before sampling
+  template <class B>
+  void Bind(B& b) {
+    b.Field("overlap_fraction", &overlap_fraction);
+    b.Field("min_particles_fraction", &min_particles_fraction);
+    b.Field("beam_stride", &beam_stride);
+    b.Field("range_std_fraction", &range_std_fraction);
+    b.Field("likelihood_exponent", &likelihood_exponent);
+    b.Field("map_delay_s", &map_delay_s);
+    b.Field("motion_noise_scale", &motion_noise_scale);
+    b.Check(overlap_fraction > 0 && overlap_fraction <= 1, "overlap_fraction",
+            "must be in (0, 1]");
+    b.Check(min_particles_fraction > 0 && min_particles_fraction <= 1,
+            "min_particles_fraction", "must be in (0, 1]");
+    b.Check(beam_stride >= 1, "beam_stride", "must be >= 1");
+    b.Check(range_std_fraction > 0, "range_std_fraction", "must be > 0");
+    b.Check(likelihood_exponent > 0 && likelihood_exponent <= 1,
+            "likelihood_exponent", "must be in (0, 1]");
+    b.Check(map_delay_s >= 0, "map_delay_s", "must be >= 0");
+    b.Check(motion_noise_scale >= 0, "motion_noise_scale", "must be >= 0");
+  }
+};
+
 // Per-step records of the shared navigation filter (Barkby et al. 2012
 // §3.1: depth and attitude are common to all particles).
 struct NavigationState {

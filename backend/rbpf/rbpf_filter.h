@@ -37,23 +37,8 @@ namespace auvslam {
 
 // The bathymetric model's options (both backends read them from their
 // config section, with the lineage filter's).
-struct BathymetricRbpfOptions {
+struct BathymetricRbpfOptions : PingWeightingOptions {
   LineageFilterOptions lineage;
-  double overlap_fraction = 0.1;  // gamma_overlap of Algorithm 3
-  // Weight only when at least this fraction of particles have B_min
-  // soundings over their map (others get the lowest weight of those that do).
-  double min_particles_fraction = 0.5;
-  int beam_stride = 1;  // use every k-th beam
-  double range_std_fraction =
-      0.01;  // sounding range std / range (Barkby et al. 2012 eq. 4: lambda)
-  // Exponent on each ping's joint likelihood (1: the soundings are
-  // independent, as NTNU 2016 models them; < 1 tempers the weights for
-  // soundings that share attitude and map errors).
-  double likelihood_exponent = 1.0;
-  double map_delay_s =
-      5.0;  // a ping enters the map this long after it is weighted
-  double motion_noise_scale =
-      1.0;  // multiplies the increment covariance before sampling
   // Per-particle navigation errors (all stds 0: none): each particle draws
   // its heading error and DVL scale factor and moves along its own
   // corrected heading, so the cloud spreads as the drift they cause and
@@ -88,13 +73,7 @@ struct BathymetricRbpfOptions {
   template <class B>
   void Bind(B& b) {
     lineage.Bind(b, [&] {
-      b.Field("overlap_fraction", &overlap_fraction);
-      b.Field("min_particles_fraction", &min_particles_fraction);
-      b.Field("beam_stride", &beam_stride);
-      b.Field("range_std_fraction", &range_std_fraction);
-      b.Field("likelihood_exponent", &likelihood_exponent);
-      b.Field("map_delay_s", &map_delay_s);
-      b.Field("motion_noise_scale", &motion_noise_scale);
+      PingWeightingOptions::Bind(b);
       errors.Bind(b);
       b.Field("use_fixes", &use_fixes);
       b.Field("fix_update", &fix_update);
@@ -112,16 +91,6 @@ struct BathymetricRbpfOptions {
       constraints.Bind(b);
       b.Field("final_selection", &final_selection);
       b.Field("offline_candidates", &offline_candidates);
-      b.Check(overlap_fraction > 0 && overlap_fraction <= 1, "overlap_fraction",
-              "must be in (0, 1]");
-      b.Check(min_particles_fraction > 0 && min_particles_fraction <= 1,
-              "min_particles_fraction", "must be in (0, 1]");
-      b.Check(beam_stride >= 1, "beam_stride", "must be >= 1");
-      b.Check(range_std_fraction > 0, "range_std_fraction", "must be > 0");
-      b.Check(likelihood_exponent > 0 && likelihood_exponent <= 1,
-              "likelihood_exponent", "must be in (0, 1]");
-      b.Check(map_delay_s >= 0, "map_delay_s", "must be >= 0");
-      b.Check(motion_noise_scale >= 0, "motion_noise_scale", "must be >= 0");
       b.Check(final_selection == "offline" || final_selection == "online" ||
                   final_selection == "weight",
               "final_selection", "must be offline, online or weight");
