@@ -7,6 +7,7 @@ include(GoogleTest)
 function(auvslam_test name)
   add_executable(${name} ${name}.cc)
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     AUVSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     AUVSLAM_BINARY_DIR="${PROJECT_BINARY_DIR}")

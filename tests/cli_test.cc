@@ -14,29 +14,14 @@
 #include <vector>
 
 #include "datasets/dataset.h"
+#include "tests/cli_runner.h"
 
 namespace auvslam {
 namespace {
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;  // stdout and stderr together
-};
-
-RunResult RunCli(const std::string& args) {
-  const std::string cmd =
-      std::string(AUVSLAM_BINARY_DIR) + "/auvslam " + args + " 2>&1";
-  RunResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using RunResult = CliRun;
+RunResult RunCli(const std::string& args) { return RunAuvslam(args); }
 
 std::string Src(const std::string& rel) {
   return std::string(AUVSLAM_SOURCE_DIR) + "/" + rel;
@@ -44,7 +29,7 @@ std::string Src(const std::string& rel) {
 
 TEST(Cli, Version) {
   const RunResult r = RunCli("--version");
-  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.code, 0);
   EXPECT_EQ(r.out.rfind("auvslam ", 0), 0u) << r.out;
   // X.Y.Z
   int x, y, z;
@@ -52,27 +37,27 @@ TEST(Cli, Version) {
 }
 
 TEST(Cli, UsageErrorsExitWithTwo) {
-  EXPECT_EQ(RunCli("").exit_code, 2);
-  EXPECT_EQ(RunCli("no-such-command").exit_code, 2);
-  EXPECT_EQ(RunCli("validate").exit_code, 2);  // DIR is required
-  EXPECT_EQ(RunCli("validate a b").exit_code, 2);
+  EXPECT_EQ(RunCli("").code, 2);
+  EXPECT_EQ(RunCli("no-such-command").code, 2);
+  EXPECT_EQ(RunCli("validate").code, 2);  // DIR is required
+  EXPECT_EQ(RunCli("validate a b").code, 2);
 }
 
 TEST(Cli, EverySubcommandHasHelp) {
   for (const char* sub : {"validate", "simulate", "run", "eval", "import",
                           "posegraph", "constraints", "compare", "sweep"}) {
     const RunResult r = RunCli(std::string(sub) + " --help");
-    EXPECT_EQ(r.exit_code, 0) << sub;
+    EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
   }
   const RunResult top = RunCli("--help");
-  EXPECT_EQ(top.exit_code, 0);
+  EXPECT_EQ(top.code, 0);
   EXPECT_NE(top.out.find("validate"), std::string::npos);
 }
 
 TEST(Cli, ValidateAcceptsTheSample) {
   const RunResult r = RunCli("validate " + Src("datasets/samples/mini-survey"));
-  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(r.code, 0) << r.out;
   // One line per stream, plus the final line.
   for (const char* stream :
        {"groundtruth", "attitude", "depth", "dvl", "odometry2d", "gps", "usbl",
@@ -86,7 +71,7 @@ TEST(Cli, ValidateAcceptsTheSample) {
 
 TEST(Cli, ValidateAcceptsTheGoodBaseOfTheBadTable) {
   const RunResult r = RunCli("validate " + Src("tests/data/bad/good"));
-  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(r.code, 0) << r.out;
 }
 
 TEST(Cli, SimulateWritesAValidDatasetAndRejectsBadInput) {
@@ -97,16 +82,15 @@ TEST(Cli, SimulateWritesAValidDatasetAndRejectsBadInput) {
   std::ofstream(cfg) << "duration_s: 10\n";
   RunResult r = RunCli("simulate --scenario harbor-fls --seed 2 --config " +
                        cfg + " --out " + out.string());
-  EXPECT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_EQ(RunCli("validate " + out.string()).exit_code, 0);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(RunCli("validate " + out.string()).code, 0);
   // Bad scenario, bad config key: exit 2, nothing written.
   const fs::path never = out.string() + "_never";
-  EXPECT_EQ(
-      RunCli("simulate --scenario moon --out " + never.string()).exit_code, 2);
+  EXPECT_EQ(RunCli("simulate --scenario moon --out " + never.string()).code, 2);
   std::ofstream(cfg) << "duration_s: 10\nsped_mps: 2\n";
   r = RunCli("simulate --scenario harbor-fls --config " + cfg + " --out " +
              never.string());
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find(cfg + ":2: field 'sped_mps': unknown key"),
             std::string::npos)
       << r.out;
@@ -114,7 +98,7 @@ TEST(Cli, SimulateWritesAValidDatasetAndRejectsBadInput) {
   // A bad terrain file names its line.
   r = RunCli("simulate --scenario bathy-survey --terrain " +
              Src("tests/data/terrain/bad.csv") + " --out " + never.string());
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("bad.csv:2:"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(never));
   fs::remove_all(out);
@@ -132,11 +116,11 @@ TEST(Cli, ProgressIsOneFinalLineWithoutATerminalAndNoneWithQuiet) {
                           Src("datasets/samples/mini-survey") +
                           " --backend dr --out " + (dir / "dr").string();
   RunResult r = RunCli(run);
-  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("run dr: 100% done ("), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("streaming"), std::string::npos) << r.out;
   r = RunCli(run + " --quiet");
-  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(r.out.find("run dr:"), std::string::npos) << r.out;
   EXPECT_NO_THROW(nlohmann::json::parse(r.out)) << r.out;
   const std::string log = (dir / "same-time.log").string();
@@ -149,21 +133,21 @@ TEST(Cli, ProgressIsOneFinalLineWithoutATerminalAndNoneWithQuiet) {
                              " --time-base index:5 --out " +
                              (dir / "imported").string();
   r = RunCli(import);
-  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("import carmen: 100% FLASER scans ("), std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("synthetic clock (--time-base index:5)"),
             std::string::npos)
       << r.out;
   r = RunCli(import + " --quiet");
-  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(r.out.find("import carmen:"), std::string::npos) << r.out;
   fs::remove_all(dir);
 }
 
 TEST(Cli, ValidateMissingDirectory) {
   const RunResult r = RunCli("validate /nonexistent/dataset");
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("/nonexistent/dataset/dataset.yaml"), std::string::npos)
       << r.out;
 }
@@ -211,7 +195,7 @@ TEST(Cli, ValidateRejectsEveryBadCaseNamingFileLineAndField) {
     }
     // Program: exit code 2 and the same message on stderr.
     const RunResult r = RunCli("validate " + dir);
-    EXPECT_EQ(r.exit_code, 2) << r.out;
+    EXPECT_EQ(r.code, 2) << r.out;
     EXPECT_NE(r.out.find(s.message()), std::string::npos) << r.out;
   }
 }
@@ -261,7 +245,7 @@ TEST(Cli, CompareOverDatasetSeeds) {
   RunResult r =
       RunCli("compare --scenario bathy-survey --dataset-seeds 2-4" + common +
              " --backends dr,fused-dr --out " + out.string());
-  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   for (const char* b : {"dr", "fused-dr"})
     for (int d = 2; d <= 4; ++d)
       EXPECT_TRUE(fs::exists(out / "runs" / b /
@@ -284,7 +268,7 @@ TEST(Cli, CompareOverDatasetSeeds) {
              (dir / "mb.yaml").string() + " --config " + run +
              " --dataset-cache " + (dir / "cache").string() +
              " --backends dr --out " + (dir / "one").string());
-  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(fs::exists(dir / "one" / "runs" / "dr" / "dataset-3" / "seed-5" /
                          "metrics.json"));
   // Bad input: nothing written, exit 2, the option named.
@@ -296,7 +280,7 @@ TEST(Cli, CompareOverDatasetSeeds) {
         "--scenario bathy-survey --dataset-seeds 1 --config " + run +
             " --config " + run}) {
     r = RunCli("compare " + args + " --out " + bad.string());
-    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.out;
+    EXPECT_EQ(r.code, 2) << args << ": " << r.out;
     EXPECT_FALSE(fs::exists(bad)) << args;
   }
   // Overlays apply in order, as for simulate: the second one's keys win.
@@ -304,7 +288,7 @@ TEST(Cli, CompareOverDatasetSeeds) {
   std::ofstream(later) << "mission: {duration_s: 40}\n";
   r = RunCli("simulate --scenario bathy-survey --config " + overlay +
              " --config " + later + " --print-config");
-  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("duration_s: 40"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("cell_m: 2"), std::string::npos) << r.out;
   fs::remove_all(dir);
@@ -390,12 +374,12 @@ TEST(Cli, CompareAndSweepResumeAfterAnInterruption) {
     EXPECT_FALSE(fs::exists(out)) << args;
     ASSERT_TRUE(fs::exists(partial)) << args;
     RunResult r = RunCli(args + out.string());
-    ASSERT_EQ(r.exit_code, 0) << r.out;
+    ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_NE(r.out.find("runs already complete"), std::string::npos) << r.out;
     EXPECT_FALSE(fs::exists(partial));
     fs::remove_all(dir / "whole");
     r = RunCli(args + (dir / "whole").string());
-    ASSERT_EQ(r.exit_code, 0) << r.out;
+    ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_EQ(r.out.find("resuming"), std::string::npos) << r.out;
     EXPECT_EQ(SummaryWithoutTimes(out), SummaryWithoutTimes(dir / "whole"))
         << args;
@@ -415,18 +399,18 @@ TEST(Cli, SweepRejectsBadPlans) {
   const std::string ds =
       "dataset: " + Src("datasets/samples/mini-survey") + "\n";
   RunResult r = plan(ds + "backends: [dr]\nseeds: [1]\nbogus: 3\n");
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("plan.yaml:4: field 'bogus': unknown key"),
             std::string::npos)
       << r.out;
   r = plan(ds + "backends: [no-such]\n");
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("unknown backend 'no-such'"), std::string::npos)
       << r.out;
   r = plan(ds +
            "backends: [rbpf-grid]\nparameters:\n  backends.rbpf-grid.particle: "
            "[5, 10]\n");
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("backends.rbpf-grid.particle (line 4)"),
             std::string::npos)
       << r.out;
@@ -434,14 +418,14 @@ TEST(Cli, SweepRejectsBadPlans) {
   r = plan(ds +
            "backends: [rbpf-grid]\nparameters:\n  "
            "backends.rbpf-grid.particles: [5, -1]\n");
-  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_EQ(r.code, 2) << r.out;
   // A scenario plan: dataset or scenario, not both; seeds as for compare.
   r = plan(ds + "scenario: bathy-survey\ndataset_seeds: 1-2\nbackends: [dr]\n");
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("give either dataset or scenario"), std::string::npos)
       << r.out;
   r = plan("scenario: bathy-survey\ndataset_seeds: 2-1\nbackends: [dr]\n");
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("plan.yaml:2: field 'dataset_seeds'"), std::string::npos)
       << r.out;
   EXPECT_FALSE(fs::exists(dir / "out"));
@@ -453,7 +437,7 @@ TEST(Cli, SweepRejectsBadPlans) {
       "scenario: bathy-survey\ndataset_seeds: 3,5\nscenario_config: "
       "short.yaml\ndataset_cache: cache\nbackends: [dr]\nseeds: [1]\n"
       "parameters:\n  registration.cell_m: [1, 2]\n");
-  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   for (const char* p : {"p000", "p001"})
     for (const char* d : {"dataset-3", "dataset-5"})
       EXPECT_TRUE(fs::exists(dir / "out" / "points" / p / "runs" / "dr" / d /

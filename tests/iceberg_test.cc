@@ -3,7 +3,6 @@
 // does not fit (no DVL on the ice, a multibeam not looking up at a keel, a
 // planar world) or bad options are refused with exit 2, nothing written.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -14,25 +13,14 @@
 #include <string>
 #include <vector>
 
+#include "tests/cli_runner.h"
+
 namespace {
 namespace fs = std::filesystem;
 
-struct Ran {
-  int code;
-  std::string out;
-};
-Ran Sh(const std::string& args) {
-  FILE* p = popen(
-      (std::string(AUVSLAM_BINARY_DIR) + "/auvslam " + args + " 2>&1").c_str(),
-      "r");
-  Ran r{-1, ""};
-  char b[4096];
-  size_t n;
-  while ((n = fread(b, 1, sizeof(b), p)) > 0) r.out.append(b, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using auvslam::CliRun;
+using Ran = CliRun;
+Ran Sh(const std::string& args) { return auvslam::RunAuvslam(args); }
 
 std::string ReadText(const fs::path& p) {
   std::ifstream in(p);

@@ -2,7 +2,6 @@
 // 2D benchmarks (../shared/datasets, as CI has it), re-scoring of the written
 // file, TORO input, and robustness to false loop closures.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
@@ -13,23 +12,16 @@
 #include <sstream>
 
 #include "datasets/testing/temp_paths.h"
+#include "tests/cli_runner.h"
 
 namespace {
 namespace fs = std::filesystem;
 
 // `auvslam posegraph ARGS`: its stdout and stderr, and its exit code.
 std::string PosegraphText(const std::string& args, int* code = nullptr) {
-  FILE* p = popen(
-      (std::string(AUVSLAM_BINARY_DIR) + "/auvslam posegraph " + args + " 2>&1")
-          .c_str(),
-      "r");
-  std::string out;
-  char b[4096];
-  size_t n;
-  while ((n = fread(b, 1, sizeof(b), p)) > 0) out.append(b, n);
-  const int st = pclose(p);
-  if (code) *code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return out;
+  const auvslam::CliRun r = auvslam::RunAuvslam("posegraph " + args);
+  if (code) *code = r.code;
+  return r.out;
 }
 
 nlohmann::json Posegraph(const std::string& args, int* code = nullptr) {
@@ -100,17 +92,10 @@ TEST(PosegraphCli, SmallFilesToroAndBadInput) {
   EXPECT_EQ(j["dimension"], 2);
   EXPECT_EQ(j["poses"], 100);
   EXPECT_EQ(j["termination"], "CONVERGENCE");
-  int code = 0;
-  FILE* p = popen((std::string(AUVSLAM_BINARY_DIR) +
-                   "/auvslam posegraph --input /nonexistent.g2o --output " +
-                   Tmp("x") + " 2>&1")
-                      .c_str(),
-                  "r");
-  char b[256];
-  while (fread(b, 1, sizeof(b), p) > 0) {
-  }
-  code = WEXITSTATUS(pclose(p));
-  EXPECT_EQ(code, 2);
+  EXPECT_EQ(auvslam::RunAuvslam("posegraph --input /nonexistent.g2o --output " +
+                                Tmp("x"))
+                .code,
+            2);
   EXPECT_FALSE(fs::exists(Tmp("x")));
 }
 

@@ -1,7 +1,6 @@
 // Metrics against hand-computed values, and `auvslam run` / `auvslam eval`
 // end to end on the bundled sample.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
@@ -16,6 +15,7 @@
 #include "datasets/se3.h"
 #include "datasets/tum.h"
 #include "frontend/constraints_io.h"
+#include "tests/cli_runner.h"
 #include "tools/metrics.h"
 #include "tools/run_config.h"
 
@@ -127,22 +127,8 @@ TEST(Metrics, AssociationNearestWithin10msElseInterpolated) {
   EXPECT_NEAR(rm[1].pose.translation().x(), 5, 1e-12);  // interpolated
 }
 
-struct Ran {
-  int code;
-  std::string out;
-};
-Ran Sh(const std::string& args) {
-  FILE* p = popen(
-      (std::string(AUVSLAM_BINARY_DIR) + "/auvslam " + args + " 2>&1").c_str(),
-      "r");
-  Ran r{-1, ""};
-  char b[4096];
-  size_t n;
-  while ((n = fread(b, 1, sizeof(b), p)) > 0) r.out.append(b, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using Ran = CliRun;
+Ran Sh(const std::string& args) { return RunAuvslam(args); }
 
 // Runs `backend` on `data` with the run config `yaml` (written to
 // base/NAME.yaml) and the extra arguments `args`, output in base/NAME;

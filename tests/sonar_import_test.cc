@@ -4,7 +4,6 @@
 // by hand from hex dumps and a separate script following the published
 // layouts (byte offsets in the comments), not by the importers' code.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <cmath>
@@ -17,6 +16,7 @@
 #include "datasets/dataset.h"
 #include "datasets/importers/importers.h"
 #include "datasets/testing/temp_paths.h"
+#include "tests/cli_runner.h"
 
 namespace auvslam {
 namespace {
@@ -46,15 +46,9 @@ std::string Tmp(const std::string& name) {
 
 // `auvslam ARGS` with stderr folded into the returned text.
 std::string Cli(const std::string& args, int* code) {
-  const std::string cmd =
-      std::string(AUVSLAM_BINARY_DIR) + "/auvslam " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), p)) out.append(buf, n);
-  const int st = pclose(p);
-  *code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return out;
+  const CliRun r = RunAuvslam(args);
+  *code = r.code;
+  return r.out;
 }
 
 Status DoImport(const std::string& format, const std::string& in,
