@@ -208,13 +208,7 @@ Manifest StPereManifest(const ImportRequest& req, const std::string& dvl_path,
   m.metadata["importer"] = "stpere";
   m.metadata["source"] = dvl_path;
   m.metadata["heading"] = req.heading;
-  m.metadata["utm_zone"] = std::to_string(origin.zone);
-  m.metadata["utm_hemisphere"] = origin.north ? "north" : "south";
-  m.metadata["utm_origin_easting_m"] = FormatDouble(origin.origin_easting_m);
-  m.metadata["utm_origin_northing_m"] = FormatDouble(origin.origin_northing_m);
-  m.metadata["origin_lat_deg"] = FormatDouble(origin.origin_lat_deg);
-  m.metadata["origin_lon_deg"] = FormatDouble(origin.origin_lon_deg);
-  m.metadata["datum"] = "WGS84";
+  origin.Describe(&m.metadata);
   return m;
 }
 

@@ -107,13 +107,7 @@ Manifest SurveyManifest(const std::string& format, const std::string& source,
   m.metadata["importer"] = format;
   m.metadata["source"] = source;
   m.metadata["dvl"] = "velocity over ground from the position fixes";
-  m.metadata["utm_zone"] = std::to_string(frame.zone);
-  m.metadata["utm_hemisphere"] = frame.north ? "north" : "south";
-  m.metadata["utm_origin_easting_m"] = FormatDouble(frame.origin_easting_m);
-  m.metadata["utm_origin_northing_m"] = FormatDouble(frame.origin_northing_m);
-  m.metadata["origin_lat_deg"] = FormatDouble(frame.origin_lat_deg);
-  m.metadata["origin_lon_deg"] = FormatDouble(frame.origin_lon_deg);
-  m.metadata["datum"] = "WGS84";
+  frame.Describe(&m.metadata);
   return m;
 }
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "datasets/number_format.h"
+
 namespace auvslam {
 
 using GeographicLib::UTMUPS;
@@ -50,6 +52,18 @@ Eigen::Vector2d UtmLocalFrame::ToLocal(double lat_deg, double lon_deg) const {
   double e, n;
   LatLonToUtm(lat_deg, lon_deg, zone, north, &e, &n);
   return Eigen::Vector2d(n - origin_northing_m, e - origin_easting_m);
+}
+
+void UtmLocalFrame::Describe(
+    std::map<std::string, std::string>* metadata) const {
+  auto& m = *metadata;
+  m["utm_zone"] = std::to_string(zone);
+  m["utm_hemisphere"] = north ? "north" : "south";
+  m["utm_origin_easting_m"] = FormatDouble(origin_easting_m);
+  m["utm_origin_northing_m"] = FormatDouble(origin_northing_m);
+  m["origin_lat_deg"] = FormatDouble(origin_lat_deg);
+  m["origin_lon_deg"] = FormatDouble(origin_lon_deg);
+  m["datum"] = "WGS84";
 }
 
 }  // namespace auvslam

@@ -6,6 +6,8 @@
 #define AUVSLAM_DATASETS_IMPORTERS_UTM_H_
 
 #include <Eigen/Core>
+#include <map>
+#include <string>
 
 namespace auvslam {
 
@@ -33,6 +35,10 @@ struct UtmLocalFrame {
   static bool At(double lat_deg, double lon_deg, UtmLocalFrame* frame);
   // (x north, y east) in metres; NaN where LatLonToUtm is false.
   Eigen::Vector2d ToLocal(double lat_deg, double lon_deg) const;
+  // The frame in a manifest's metadata: utm_zone, utm_hemisphere,
+  // utm_origin_easting_m, utm_origin_northing_m, origin_lat_deg,
+  // origin_lon_deg and datum.
+  void Describe(std::map<std::string, std::string>* metadata) const;
 };
 
 }  // namespace auvslam
