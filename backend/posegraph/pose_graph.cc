@@ -389,6 +389,19 @@ class PoseGraphFileReader {
   Status AssemblePoses() {
     int n = vertices_.empty() ? 0 : vertices_.rbegin()->first + 1;
     for (const auto& e : g_->edges) n = std::max(n, std::max(e.i, e.j) + 1);
+    // Every id k > 0 without a VERTEX line needs its own odometry edge
+    // (k-1 -> k): with more such ids than edges, refuse before allocating
+    // them (an id of 10^9 is not a graph of 10^9 poses).
+    const size_t missing = static_cast<size_t>(n) - vertices_.size() -
+                           (vertices_.count(0) || n == 0 ? 0 : 1);
+    if (missing > g_->edges.size()) {
+      int k = 1;
+      while (vertices_.count(k)) ++k;
+      return Status::InvalidInput(
+          path_ + ": vertex " + std::to_string(k) +
+          " has no VERTEX line and no odometry edge from " +
+          std::to_string(k - 1));
+    }
     g_->poses.assign(n, SE3());
     g_->has_vertex.assign(n, false);
     for (const auto& [id, p] : vertices_) {
