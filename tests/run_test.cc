@@ -652,6 +652,33 @@ TEST(RunCommand, EkfEstimatesAGyroBias) {
   EXPECT_GT(with["gyro_bias_final_degph"].get<double>(),
             20);  // the sign and the order of the true 93 deg/h
   EXPECT_LT(with["gyro_bias_final_degph"].get<double>(), 200);
+  // The matches relative to the keyframes whose scans they hit (a keyframe
+  // every 5 s of the 360 s mission): every match finds its keyframe, the
+  // bias is still estimated, and the pose covariance now carries the map's
+  // placement error, so the final horizontal std is well above the one
+  // relative to the map (when written: 0.045 m against 0.018 m; ATE 0.25 m
+  // against 0.15 m).
+  const nlohmann::json kf = RunWithConfig(
+      data, "ekf", base, "keyframe",
+      "backends:\n  ekf: {heading: increments, gyro_bias_std_degph: 100, "
+      "match_update: keyframe}\n");
+  EXPECT_LT(kf["ate_rmse_m"].get<double>(), 0.5 * dr);
+  EXPECT_NEAR(kf["keyframes"].get<double>(), 72, 8);
+  EXPECT_EQ(kf["scan_matches_unanchored"].get<double>(), 0);
+  EXPECT_GT(kf["scan_matches_used"].get<double>(), 500);
+  EXPECT_GT(kf["gyro_bias_final_degph"].get<double>(), 20);
+  EXPECT_LT(kf["gyro_bias_final_degph"].get<double>(), 200);
+  auto final_std = [&](const std::string& run) {
+    std::ifstream in(base / run / "covariance.csv");
+    std::string line, last;
+    while (std::getline(in, line))
+      if (!line.empty()) last = line;
+    std::vector<double> v;
+    std::stringstream ss(last);
+    for (std::string f; std::getline(ss, f, ',');) v.push_back(std::stod(f));
+    return v.size() > 7 ? std::sqrt(v[1] + v[7]) : 0.0;  // c11 + c22
+  };
+  EXPECT_GT(final_std("keyframe"), 1.5 * final_std("with"));
   fs::remove_all(base);
 }
 

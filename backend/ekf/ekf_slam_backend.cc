@@ -14,6 +14,7 @@
 #include <cmath>
 #include <deque>
 #include <memory>
+#include <unordered_map>
 
 #include "backend/backend.h"
 #include "backend/ekf/heading_options.h"
@@ -71,6 +72,21 @@ struct EkfSlamOptions {
   double min_score = 0.5;
   double gate_prob = 0.999;  // Mahalanobis gate of the match (3 dof)
   double measurement_cov_scale = 1.0;
+  // What a scan match measures. absolute (default): the pose in the map's
+  // frame, H = I (Mu et al. 2022 eq. 14-15): the map is taken as exact, so
+  // the covariance is the pose relative to the filter's own map and the
+  // map's placement error is never in it. keyframe: the pose relative to
+  // the keyframe whose scans the matched points hit (a delayed-state EKF,
+  // Roman & Singh 2005; Eustice et al. 2006): each keyframe's pose is
+  // cloned into the state, each scan entering the map remembers its
+  // keyframe and its pose relative to it (with that relative pose's
+  // covariance at the time, added to the match's), and the match updates
+  // the current pose against the clone, so the map's placement error stays
+  // a state with its correlations.
+  std::string match_update = "absolute";
+  // keyframe: a matched scan becomes a keyframe (its pose cloned) when the
+  // last keyframe is at least this old, s.
+  double keyframe_every_s = 5.0;
   // A scan enters the grid this long after it was matched (0: at once, as
   // in Mu et al. 2022). Matching only against older scans weakens the scan-to-
   // scan correlation of the matches, which the filter treats as
@@ -124,6 +140,9 @@ struct EkfSlamOptions {
     b.Check(min_score >= 0 && min_score <= 1, "min_score", "must be in [0, 1]");
     b.Field("gate_prob", &gate_prob);
     b.Field("measurement_cov_scale", &measurement_cov_scale);
+    b.OneOf("match_update", &match_update, {"absolute", "keyframe"});
+    b.Field("keyframe_every_s", &keyframe_every_s);
+    b.Check(keyframe_every_s > 0, "keyframe_every_s", "must be > 0");
     b.Field("map_delay_s", &map_delay_s);
     b.Check(map_delay_s >= 0 || map_delay_s == -1, "map_delay_s",
             "must be >= 0, or -1 (FLS: 30 s, 15 s with "
@@ -159,6 +178,11 @@ class EkfSlamBackend : public Backend {
     grid_ = std::make_unique<OccupancyGrid>(
         go, c.start.position_m.x() - o_.map_size_m / 2,
         c.start.position_m.y() - o_.map_size_m / 2, n, n);
+    if (o_.match_update == "keyframe") {
+      provenance_nx_ = (n + kProvenanceCells - 1) / kProvenanceCells;
+      provenance_.assign(static_cast<size_t>(provenance_nx_) * provenance_nx_,
+                         -1);
+    }
     filter_.Initialize(c.start.t, c.start.Planar(), Eigen::Matrix4d::Zero());
     start_t_ = c.start.t;
     const PlanarPose p0 = c.start.Planar();
@@ -184,9 +208,7 @@ class EkfSlamBackend : public Backend {
 
   Status Finish(BackendResult* result) override {
     for (const Pending& p : pending_)
-      grid_->InsertScan(
-          p.pose, p.pts, {},
-          p.range_resolution_m);  // the delayed scans join the output map
+      InsertPending(p);  // the delayed scans join the output map
     pending_.clear();
     result->trajectory = std::move(trajectory_);
     GridMap m;
@@ -221,6 +243,11 @@ class EkfSlamBackend : public Backend {
       result->summary.counters["matcher_evaluations_per_scan"] =
           static_cast<double>(evaluations_) / matches_;
     if (nis_n_ > 0) result->summary.counters["nis_mean"] = nis_sum_ / nis_n_;
+    if (o_.match_update == "keyframe") {
+      result->summary.counters["keyframes"] = keyframes_;
+      // Matches whose points hit no mapped scan (not applied).
+      result->summary.counters["scan_matches_unanchored"] = unanchored_;
+    }
     if (constraints_seen_ > 0 && o_.use_constraints) {
       result->summary.counters["loop_closures_used"] = lc_used_;
       // Gated out, or (of those) unplaced: no clone at t_from or the
@@ -236,6 +263,27 @@ class EkfSlamBackend : public Backend {
   }
 
  private:
+  struct Pending {
+    Time t;
+    SE2 pose;
+    std::vector<Eigen::Vector2d> pts;
+    double range_resolution_m;
+    int scan_id;  // match_update keyframe: its MapScan, else -1
+  };
+  // match_update keyframe: a scan in the map, relative to its keyframe.
+  struct MapScan {
+    int keyframe = -1;                           // clone id
+    Eigen::Vector3d placed, delta;               // [x, y, yaw]
+    Eigen::Matrix3d delta_cov = Eigen::Matrix3d::Zero();
+  };
+  // Provenance cells are this many grid cells wide.
+  static constexpr int kProvenanceCells = 4;
+  std::vector<MapScan> map_scans_;
+  std::vector<int> provenance_;  // map scan first hitting each coarse cell
+  int provenance_nx_ = 0;
+  int keyframe_ = -1;
+  Time keyframe_t_;
+  long keyframes_ = 0, unanchored_ = 0;
   void Handle(const OdometryIncrement& inc) {
     if (o_.filter != "ukf" || !filter_.PredictUnscented(inc.increment))
       filter_.Predict(inc.increment);  // eq. (9)-(12)
@@ -246,7 +294,7 @@ class EkfSlamBackend : public Backend {
     // A constraint will start here: keep this pose (stochastic cloning).
     if (inc.anchor && o_.use_constraints &&
         (clone_t_.empty() || inc.increment.t_to > clone_t_.back())) {
-      filter_.ClonePose();
+      clone_id_.push_back(filter_.ClonePose());
       clone_t_.push_back(inc.increment.t_to);
     }
   }
@@ -276,7 +324,7 @@ class EkfSlamBackend : public Backend {
                             : 0.0;
     const KalmanUpdateResult u =
         from_start ? filter_.UpdateRelativeToFixedPose(start_xy_yaw_, z, R, gate)
-                   : filter_.UpdateRelativePose(best, z, R, gate);
+                   : filter_.UpdateRelativePose(clone_id_[best], z, R, gate);
     if (!u.applied) {
       ++lc_rejected_;
       return;
@@ -334,7 +382,10 @@ class EkfSlamBackend : public Backend {
       match_seconds_ += m.summary.time_s;
       evaluations_ += m.summary.evaluations;
       ++matches_;
-      if (m.success) {
+      if (m.success && o_.match_update == "keyframe") {
+        UpdateAgainstKeyframe(m, pts);
+        pose = filter_.pose().ToSe2();
+      } else if (m.success) {
         // eq. (14)-(15): z = [x, y, psi], H = I on those states.
         Eigen::VectorXd y(3);
         y << m.pose.x() - x.x_m, m.pose.y() - x.y_m,
@@ -355,14 +406,123 @@ class EkfSlamBackend : public Backend {
         ++rejected_, ++failed_;
       }
     }
+    int scan_id = -1;
+    if (o_.match_update == "keyframe") scan_id = RememberMapScan(t);
     // Map update with the corrected pose, map_delay_s later.
-    pending_.push_back({t, pose, pts, range_resolution_m});
+    pending_.push_back({t, pose, pts, range_resolution_m, scan_id});
     while (!pending_.empty() &&
            (t - pending_.front().t).seconds() >= map_delay_s) {
-      grid_->InsertScan(pending_.front().pose, pending_.front().pts, {},
-                        pending_.front().range_resolution_m);
+      InsertPending(pending_.front());
       pending_.pop_front();
     }
+  }
+  void InsertPending(const Pending& p) {
+    grid_->InsertScan(p.pose, p.pts, {}, p.range_resolution_m);
+    if (p.scan_id < 0) return;
+    // The coarse cells this scan's returns reach first remember it.
+    for (const auto& b : p.pts) {
+      const int c = ProvenanceCell(p.pose * b);
+      if (c >= 0 && provenance_[c] < 0) provenance_[c] = p.scan_id;
+    }
+  }
+  int ProvenanceCell(const Eigen::Vector2d& w) const {
+    int i, j;
+    if (!grid_->Cell(w, &i, &j)) return -1;
+    return (j / kProvenanceCells) * provenance_nx_ + i / kProvenanceCells;
+  }
+
+  // match_update: keyframe. Clones the pose when the last keyframe is
+  // keyframe_every_s old, and returns the id of the scan at time t, which
+  // remembers its keyframe, its pose and its pose relative to the keyframe
+  // with that relative pose's covariance now.
+  int RememberMapScan(Time t) {
+    if (keyframe_ < 0 || (t - keyframe_t_).seconds() >= o_.keyframe_every_s) {
+      keyframe_ = filter_.ClonePose();
+      keyframe_t_ = t;
+      ++keyframes_;
+    }
+    const PlanarPose p = filter_.pose();
+    MapScan ms;
+    ms.keyframe = keyframe_;
+    ms.placed << p.x_m, p.y_m, p.yaw_rad;
+    const Eigen::MatrixXd& P = filter_.full_covariance();
+    const int c = filter_.clone_index(keyframe_);
+    const Eigen::Vector3d k = filter_.clone(keyframe_);
+    Eigen::Vector4d rel;
+    Eigen::Matrix4d Ja, Jb;
+    RelativePlanarPose(Eigen::Vector4d(k(0), k(1), 0, k(2)),
+                       Eigen::Vector4d(p.x_m, p.y_m, 0, p.yaw_rad), &rel, &Ja,
+                       &Jb);
+    ms.delta << rel(0), rel(1), rel(3);
+    // J = [J_keyframe, J_pose] over the states (c, c+1, c+2) and (0, 1, 3).
+    const std::array<int, 3> rows = {0, 1, 3}, cols = {0, 1, 3};
+    const std::array<int, 3> ik = {c, c + 1, c + 2}, ip = {0, 1, 3};
+    Eigen::Matrix<double, 3, 6> J;
+    std::array<int, 6> idx;
+    for (int a = 0; a < 3; ++a) {
+      idx[a] = ik[a];
+      idx[a + 3] = ip[a];
+      for (int b = 0; b < 3; ++b) {
+        J(a, b) = Ja(rows[a], cols[b]);
+        J(a, b + 3) = Jb(rows[a], cols[b]);
+      }
+    }
+    Eigen::Matrix<double, 6, 6> S;
+    for (int a = 0; a < 6; ++a)
+      for (int b = 0; b < 6; ++b) S(a, b) = P(idx[a], idx[b]);
+    ms.delta_cov = J * S * J.transpose();
+    ms.delta_cov = 0.5 * (ms.delta_cov + ms.delta_cov.transpose());
+    map_scans_.push_back(ms);
+    return static_cast<int>(map_scans_.size()) - 1;
+  }
+
+  // The match m (the pose in the map's frame) as the current pose relative
+  // to the keyframe of the map scan that most of its points hit:
+  // z = delta (+) (placed^-1 m.pose), R = J_r R_m J_r^T + J_d Sigma_d J_d^T.
+  void UpdateAgainstKeyframe(const ScanMatchResult& m,
+                             const std::vector<Eigen::Vector2d>& pts) {
+    std::unordered_map<int, int> votes;
+    for (const auto& b : pts) {
+      const int c = ProvenanceCell(m.pose * b);
+      if (c >= 0 && provenance_[c] >= 0) ++votes[provenance_[c]];
+    }
+    int best = -1, most = 0;
+    for (const auto& [id, n] : votes)
+      if (n > most || (n == most && id < best)) best = id, most = n;
+    if (best < 0) {
+      ++rejected_, ++unanchored_;
+      return;
+    }
+    const MapScan& ms = map_scans_[best];
+    Eigen::Vector4d r4, z4;
+    Eigen::Matrix4d Ja, Jb, Jd, Jr;
+    RelativePlanarPose(
+        Eigen::Vector4d(ms.placed(0), ms.placed(1), 0, ms.placed(2)),
+        Eigen::Vector4d(m.pose.x(), m.pose.y(), 0, m.pose.yaw()), &r4, &Ja,
+        &Jb);
+    ComposePlanarPose(Eigen::Vector4d(ms.delta(0), ms.delta(1), 0, ms.delta(2)),
+                      r4, &z4, &Jd, &Jr);
+    const std::array<int, 3> sel = {0, 1, 3};
+    Eigen::Matrix3d Jb3, Jd3, Jr3;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        Jb3(a, b) = Jb(sel[a], sel[b]);
+        Jd3(a, b) = Jd(sel[a], sel[b]);
+        Jr3(a, b) = Jr(sel[a], sel[b]);
+      }
+    const Eigen::Matrix3d Rm = m.covariance * o_.measurement_cov_scale;
+    const Eigen::Matrix3d Rr = Jb3 * Rm * Jb3.transpose();
+    Eigen::Matrix3d R = Jr3 * Rr * Jr3.transpose() +
+                        Jd3 * ms.delta_cov * Jd3.transpose();
+    R = 0.5 * (R + R.transpose());
+    const KalmanUpdateResult u = filter_.UpdateRelativePose(
+        ms.keyframe, Eigen::Vector3d(z4(0), z4(1), z4(3)), R,
+        ChiSquareQuantile(3, o_.gate_prob));
+    (u.applied ? used_ : rejected_)++;
+    if (!u.applied) return;
+    nis_sum_ += u.nis;
+    ++nis_n_;
+    Record(filter_.time());
   }
   // EKF-SLAM as in Mu et al. 2022 uses navigation and scans (and here the
   // loop-closure constraints).
@@ -375,12 +535,6 @@ class EkfSlamBackend : public Backend {
     AppendOrReplace(&trajectory_, PlanarTrajectoryPose(t, filter_, rp_));
   }
 
-  struct Pending {
-    Time t;
-    SE2 pose;
-    std::vector<Eigen::Vector2d> pts;
-    double range_resolution_m;
-  };
   struct SensorDefaults {
     double map_delay_s, window_min_m;  // the options with their -1 resolved
   };
@@ -396,7 +550,9 @@ class EkfSlamBackend : public Backend {
   long scans_ = 0, used_ = 0, rejected_ = 0, failed_ = 0, nis_n_ = 0,
        matches_ = 0, evaluations_ = 0;
   double match_seconds_ = 0, nis_sum_ = 0;
-  std::vector<Time> clone_t_;  // the time of each clone, increasing
+  // The constraints' clones: their times, increasing, and clone ids.
+  std::vector<Time> clone_t_;
+  std::vector<int> clone_id_;
   Time start_t_;
   Eigen::Vector3d start_xy_yaw_ = Eigen::Vector3d::Zero();
   long constraints_seen_ = 0, lc_used_ = 0, lc_rejected_ = 0, lc_unplaced_ = 0;
