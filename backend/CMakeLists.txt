@@ -11,6 +11,7 @@ add_library(auvslam_backend STATIC
   posegraph/costs.cc
   posegraph/initialization.cc
   posegraph/marginals.cc
+  posegraph/certificate.cc
   posegraph/posegraph_backend.cc
   posegraph/pose_graph.cc
   posegraph/pose_graph_solver.cc

@@ -61,6 +61,9 @@ TEST(PosegraphCli, ChordalReachesTheSeSyncOptimaAndTheFileRescores) {
     std::snprintf(rounded, sizeof(rounded), "%.3e", cost);
     EXPECT_NEAR(std::stod(rounded), optimum, 2e-4 * optimum)
         << name << " " << cost;
+    // Rosen et al. 2019's certificate says so (auto with the chordal cost).
+    EXPECT_TRUE(j["certified"].get<bool>()) << name;
+    EXPECT_LT(j["suboptimality_bound"].get<double>(), 1e-5 * cost) << name;
     const nlohmann::json r =
         Posegraph("--input " + out + " --output " + Tmp("re") +
                   " --score-only --cost chordal");
@@ -78,6 +81,17 @@ TEST(PosegraphCli, MitConvergesFromChordalButNotFromOdometry) {
                                      Tmp("mo") + " --init odometry");
   EXPECT_EQ(c["termination"], "CONVERGENCE");
   EXPECT_GT(o["final_cost"].get<double>(), 10 * c["final_cost"].get<double>());
+  // The chordal cost from odometry also stops in a local minimum, which the
+  // certificate refuses; its bound covers the gap to the optimum (61.15).
+  const nlohmann::json oc =
+      Posegraph("--input " + in + " --output " + Tmp("moc") +
+                " --init odometry --cost chordal");
+  EXPECT_GT(oc["sesync_cost"].get<double>(), 10 * 61.15);
+  EXPECT_FALSE(oc["certified"].get<bool>());
+  EXPECT_GE(oc["suboptimality_bound"].get<double>(),
+            oc["sesync_cost"].get<double>() - 61.16);
+  // Without --certify on, a geodesic solve carries no certificate keys.
+  EXPECT_FALSE(o.contains("certified"));
 }
 
 TEST(PosegraphCli, SmallFilesToroAndBadInput) {

@@ -143,6 +143,10 @@ struct PoseGraphArgs {
   // positive-definite matrix (otherwise: chordal keeps it, geodesic
   // refuses).
   bool repair_information = false;
+  // The SE-Sync certificate (CertifyGlobalOptimum): auto = with the
+  // chordal cost (the objective it certifies) on graphs without priors.
+  std::string certify = "auto";
+  OptimalityCertificateOptions certificate;
 };
 
 void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
@@ -200,6 +204,20 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
                 "Without it the chordal cost uses SE-Sync's isotropic weights "
                 "of the matrix as read and\n"
                 "the geodesic cost refuses the file naming the edge's line");
+  sub->add_option(
+         "--certify", a->certify,
+         "Global-optimality certificate of the SE-Sync objective (Rosen et "
+         "al. 2019): auto (default:\n"
+         "with --cost chordal on graphs without priors), on (any cost: the "
+         "bound then says how far\n"
+         "the result's sesync_cost is from that objective's global minimum) "
+         "or off")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
+  sub->add_option("--certify-eta", a->certificate.eta,
+                  "Certificate tolerance: certified when the certificate "
+                  "matrix's smallest eigenvalue\n"
+                  ">= -eta (default 1e-5, the units of the edge weights)")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--ground-truth", a->ground_truth,
                   "2D ground truth, one pose per line: 'x y theta' in vertex "
                   "order (vertigo format) or 'id x y theta' (matched by id); "
@@ -209,7 +227,11 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
       "initial_cost, final_cost\n"
       "(sum r^T Omega r, no 1/2), sesync_cost (SE-Sync objective of the "
       "result), iterations,\n"
-      "solve_seconds, termination.");
+      "solve_seconds, termination; with the certificate certified "
+      "(true/false), suboptimality_bound\n"
+      "(sesync_cost minus the global minimum is at most this; null: none "
+      "found), certificate_eta and\n"
+      "certificate_seconds.");
 }
 
 // ATE after SE(2) alignment of the estimate onto the ground truth (the
@@ -299,11 +321,33 @@ int RunPoseGraph(const PoseGraphArgs& a) {
   if (sum.termination == "FAILURE")
     return ReportStatus("posegraph",
                         Status::RunFailed("solver failed: " + sum.message));
+  nlohmann::json cert = nlohmann::json::object();
+  const bool certify =
+      a.certify == "on" ||
+      (a.certify == "auto" && a.solver.cost == "chordal" && g.priors.empty());
+  if (certify) {
+    OptimalityCertificate c;
+    if (s = CertifyGlobalOptimum(g, a.certificate, &c); !s.ok())
+      return ReportStatus("posegraph", s);
+    cert["certified"] = c.certified;
+    // JSON has no infinity: null when no tolerance up to the largest tried
+    // gave a dual certificate.
+    if (std::isfinite(c.suboptimality_bound))
+      cert["suboptimality_bound"] = c.suboptimality_bound;
+    else
+      cert["suboptimality_bound"] = nullptr;
+    if (std::isfinite(c.eta_used))
+      cert["certificate_eta"] = c.eta_used;
+    else
+      cert["certificate_eta"] = nullptr;
+    cert["certificate_seconds"] = c.seconds;
+  }
   s = WriteFileAtomically(a.output, PoseGraphToG2o(g));
   if (!s.ok()) return ReportStatus("posegraph", s);
   nlohmann::json j = SummaryJson(sum);
   if (a.outliers > 0) j["outliers_added"] = g.edges.size() - real_edges;
   if (!truth.empty()) j["ate_m"] = AlignedAte2d(g, truth);
+  j.update(cert);
   std::cout << j.dump() << "\n";
   return 0;
 }

@@ -231,6 +231,51 @@ class PoseGraphSolver {
   Options options_;
 };
 
+// ------------------------------------------------------------ certificate
+
+// The dual certificate of global optimality of SE-Sync (Rosen et al. 2019
+// §4, Theorem 7): for poses X = [t | R], the SE-Sync objective is
+// tr(X M X^T) with M the data matrix of the edges' isotropic weights
+// (EdgeWeights), the Lagrange multipliers of the rotation constraints are
+// Lambda_i = sym(R_i^T (X M)_{R_i}), and S = M - blkdiag(0_t, Lambda). Any
+// block-diagonal Lambda' with S' = M - blkdiag(0, Lambda') PSD is dual
+// feasible, so f* >= tr(Lambda'); with Lambda' = Lambda - eta I this holds
+// when S + eta I_R (translation 0 removed: the gauge) has a Cholesky
+// factor, tested with CHOLMOD as in Rosen 2021's regularised verification.
+struct OptimalityCertificateOptions {
+  // Regularisation of the test, absolute, in the units of the weights:
+  // certified when lambda_min(S) >= -eta (SE-Sync's MATLAB default
+  // min_eig_lower_bound is -1e-3) and the stationarity gap is below
+  // eta d n. The bound then uses the smallest eta down to 1e-6 eta that
+  // passes (bisections / 2 factorisations). Failing at eta, eta is raised
+  // (x10, then `bisections` halvings of log10 eta) to the smallest that
+  // passes, which bounds -lambda_min(S) from above.
+  double eta = 1e-5;
+  int bisections = 30;
+};
+
+struct OptimalityCertificate {
+  bool certified = false;
+  // f(X) - f* <= suboptimality_bound (the SE-Sync objective's units, as
+  // sesync_cost): max(0, f(X) - tr(Lambda)) + eta_used d n; infinite when
+  // no eta up to the largest tried passes (a disconnected graph).
+  double suboptimality_bound = 0;
+  // The eta that passed (>= -lambda_min(S)), and -eta_used as a lower
+  // bound of lambda_min(S).
+  double eta_used = 0;
+  double objective = 0;         // f(X) = tr(X M X^T), = SESyncObjective
+  double stationarity_gap = 0;  // f(X) - tr(Lambda)
+  int factorizations = 0;
+  double seconds = 0;
+};
+
+// Certifies graph.poses against the SE-Sync objective of its edges (priors
+// are not part of that objective: refused, as are graphs with fewer than
+// two poses).
+Status CertifyGlobalOptimum(const PoseGraph& graph,
+                            const OptimalityCertificateOptions& options,
+                            OptimalityCertificate* certificate);
+
 // ------------------------------------------------------------ marginals
 
 // Marginal covariances of a solved graph's poses (the graph's edges and

@@ -392,6 +392,48 @@ TEST(PoseGraphSolver, ReachesAtLeastTheTruthsCostFromChordalInit) {
   }
 }
 
+// Rosen et al. 2019's certificate: the data matrix gives the SE-Sync
+// objective exactly; a chordal optimum (a noisy graph solved from the
+// chordal start) is certified; the same graph moved off the optimum is
+// not, and its bound covers its true suboptimality (f(X) - f*, with f*
+// the certified optimum's cost).
+TEST(OptimalityCertificate, CertifiesTheOptimumAndBoundsAPerturbedEstimate) {
+  for (int d : {2, 3}) {
+    PoseGraph truth;
+    PoseGraph g = SyntheticGraph(d, 80, 0.05, 20 + d, &truth);
+    PoseGraphSolver::Options o;
+    o.init = "chordal";
+    o.cost = "chordal";
+    PoseGraphSolver::Summary sum;
+    ASSERT_TRUE(PoseGraphSolver(o).Solve(&g, &sum).ok());
+    OptimalityCertificate c;
+    ASSERT_TRUE(CertifyGlobalOptimum(g, {}, &c).ok());
+    EXPECT_NEAR(c.objective, SESyncObjective(g), 1e-9 * SESyncObjective(g));
+    EXPECT_TRUE(c.certified) << d << "D bound " << c.suboptimality_bound;
+    EXPECT_LT(c.suboptimality_bound, 1e-4 * c.objective);
+    EXPECT_GE(c.suboptimality_bound, 0);
+    const double optimum = c.objective;
+    // Off the optimum: rotate the second half of the poses about pose 40.
+    PoseGraph off = g;
+    const SE3 turn = off.poses[40] * FromSE2(0, 0, 0.6) * off.poses[40].inverse();
+    for (int k = 40; k < off.num_poses(); ++k) off.poses[k] = turn * off.poses[k];
+    ASSERT_TRUE(CertifyGlobalOptimum(off, {}, &c).ok());
+    EXPECT_FALSE(c.certified) << d << "D";
+    EXPECT_GT(c.objective, 1.5 * optimum);
+    EXPECT_GE(c.suboptimality_bound, c.objective - optimum) << d << "D";
+    EXPECT_TRUE(std::isfinite(c.suboptimality_bound));
+  }
+  // Priors are not part of the SE-Sync objective: refused.
+  PoseGraph truth;
+  PoseGraph g = SyntheticGraph(2, 10, 0.0, 3, &truth);
+  PoseGraphPrior p;
+  p.i = 1;
+  p.information = Eigen::Matrix3d::Identity();
+  g.priors.push_back(p);
+  OptimalityCertificate c;
+  EXPECT_FALSE(CertifyGlobalOptimum(g, {}, &c).ok());
+}
+
 TEST(PoseGraphSolver, RefusesOptionsThatFailTheirChecksNamingTheKey) {
   PoseGraph truth;
   PoseGraph g = SyntheticGraph(2, 10, 0.0, 30, &truth);
