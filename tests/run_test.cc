@@ -339,6 +339,144 @@ TEST(RunCommand, LandmarkEkfAndSmootherAgreeOnASyntheticVictoria) {
   fs::remove_all(base);
 }
 
+// A small landmark world in the Victoria Park text format with known truth:
+// `laps` laps of a 30 m circle through a 20 m grid of trees, odometry noise
+// as stated (heading 0.005 rad per 0.5 m step), sightings every third step
+// within 20 m ahead, sigma 0.63 m. With `outlier`, one extra sighting on the
+// first lap lies 14 m from the trees around it (half-way between four
+// grid trees), under a fresh id. Writes `path`; returns the number of trees
+// seen.
+int WriteSmallLandmarkWorld(const fs::path& path, int laps, bool outlier) {
+  const double sx = 0.01, sy = 0.002, st = 0.005, sl = std::sqrt(0.4);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::map<int, long> tree_id;
+  long next_id = 1, pose_id = 0;
+  std::ofstream f(path);
+  f.precision(10);
+  const double R = 30.0, w = 0.5 / R;
+  Eigen::Vector3d x = Eigen::Vector3d::Zero();
+  const int steps = static_cast<int>(laps * 2 * M_PI * R / 0.5);
+  for (int k = 0; k < steps; ++k) {
+    const double a = k == 0 ? 0 : w;
+    const double dx = R * std::sin(a), dy = R * (1 - std::cos(a));
+    x = Eigen::Vector3d(x(0) + std::cos(x(2)) * dx - std::sin(x(2)) * dy,
+                        x(1) + std::sin(x(2)) * dx + std::cos(x(2)) * dy,
+                        x(2) + a);
+    const long id = next_id++;
+    f << "ODOMETRY " << pose_id << " " << id << " " << dx + sx * n01(rng)
+      << " " << dy + sy * n01(rng) << " " << a + st * n01(rng) << " "
+      << sx * sx << " 0 0 " << sy * sy << " 0 " << st * st << "\n";
+    pose_id = id;
+    if (k % 3) continue;
+    const double c = std::cos(x(2)), s = std::sin(x(2));
+    auto body = [&](double tx, double ty) {
+      return Eigen::Vector2d(c * (tx - x(0)) + s * (ty - x(1)),
+                             -s * (tx - x(0)) + c * (ty - x(1)));
+    };
+    for (int j = 0; j < 49; ++j) {
+      const Eigen::Vector2d b = body(-50 + 20 * (j / 7), -30 + 20 * (j % 7));
+      if (b.x() <= 0 || b.norm() >= 20) continue;
+      if (!tree_id.count(j)) tree_id[j] = next_id++;
+      f << "LANDMARK " << pose_id << " " << tree_id[j] << " "
+        << b.x() + sl * n01(rng) << " " << b.y() + sl * n01(rng)
+        << " 0.4 0 0.4\n";
+    }
+    // The outlier: at (20, 0), 14 m from its four nearest trees, seen once
+    // when the robot is 15 m from it, ahead, on the first lap.
+    const Eigen::Vector2d o = body(20, 0);
+    if (outlier && k < steps / laps && o.x() > 0 && o.norm() < 15) {
+      f << "LANDMARK " << pose_id << " " << next_id++ << " " << o.x() << " "
+        << o.y() << " 0.4 0 0.4\n";
+      outlier = false;
+    }
+  }
+  return static_cast<int>(tree_id.size());
+}
+
+// Ignoring the ids: on a clean world NN and JCBB find every tree once and
+// associate every sighting as the ids do. One outlier sighting starts a
+// landmark that, confirmed at once (`confirm_sightings: 1`, no merging),
+// stays in the map as a duplicate; as a tentative landmark it is predicted
+// in view and not seen, and removed. The exported associations give the
+// smoother the same landmarks.
+TEST(RunCommand, LandmarkEkfTentativeLandmarksStopAnOutlierDuplicate) {
+  const fs::path base =
+      fs::temp_directory_path() / ("auvslam_tent_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const int trees = WriteSmallLandmarkWorld(base / "clean.txt", 2, false);
+  ASSERT_EQ(WriteSmallLandmarkWorld(base / "outlier.txt", 2, true), trees);
+  ASSERT_GT(trees, 10);
+  for (const char* world : {"clean", "outlier"}) {
+    const std::string ds = (base / world).string();
+    ASSERT_EQ(Sh("import --format victoria --in " + ds + ".txt --out " + ds)
+                  .code,
+              0);
+  }
+  const std::string clean = (base / "clean").string(),
+                    outlier = (base / "outlier").string();
+  int discarded = 0;  // of the last run: sightings in the ambiguous band
+  for (const char* association : {"nn", "jcbb"}) {
+    const std::string a = std::string("association: ") + association;
+    const nlohmann::json c = RunWithConfig(
+        clean, "ekf-landmarks", base, std::string("c_") + association,
+        "backends:\n  ekf-landmarks: {" + a + "}\n");
+    EXPECT_EQ(c["landmarks"].get<int>(), trees) << association;
+    EXPECT_EQ(c["association_purity"].get<double>(), 1.0) << association;
+    EXPECT_EQ(c["log_ids_recovered"].get<int>(), trees) << association;
+    EXPECT_EQ(c["landmarks_tentative_removed"].get<int>(), 0) << association;
+    // The outlier: a permanent duplicate without tentative landmarks...
+    const nlohmann::json once = RunWithConfig(
+        outlier, "ekf-landmarks", base, std::string("o1_") + association,
+        "backends:\n  ekf-landmarks: {" + a +
+            ", confirm_sightings: 1, merge_prob: 0}\n");
+    EXPECT_EQ(once["landmarks"].get<int>(), trees + 1) << association;
+    // ... and removed as a tentative one.
+    const nlohmann::json t = RunWithConfig(
+        outlier, "ekf-landmarks", base, std::string("o2_") + association,
+        "backends:\n  ekf-landmarks: {" + a + ", export_associations: true}\n");
+    EXPECT_EQ(t["landmarks"].get<int>(), trees) << association;
+    EXPECT_EQ(t["landmarks_tentative_removed"].get<int>(), 1) << association;
+    EXPECT_EQ(t["landmarks_tentative_at_end"].get<int>(), 0) << association;
+    EXPECT_EQ(t["association_purity"].get<double>(), 1.0) << association;
+    discarded = t["observations_discarded"].get<int>();
+  }
+  // associations.csv: one row per sighting, the outlier's landmark and the
+  // discarded sightings' -1, the others a partition equal to the trees'.
+  std::ifstream in(base / "o2_jcbb" / "associations.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "t_s,log_id,x_body_m,y_body_m,landmark");
+  std::map<long, std::set<long>> of_id, of_landmark;
+  int rows = 0, unused = 0;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string t, id, xb, yb, lm;
+    std::getline(ss, t, ',');
+    std::getline(ss, id, ',');
+    std::getline(ss, xb, ',');
+    std::getline(ss, yb, ',');
+    std::getline(ss, lm, ',');
+    ++rows;
+    if (std::stol(lm) < 0) {
+      ++unused;
+      continue;
+    }
+    of_id[std::stol(id)].insert(std::stol(lm));
+    of_landmark[std::stol(lm)].insert(std::stol(id));
+  }
+  EXPECT_EQ(unused, 1 + discarded);
+  EXPECT_EQ(static_cast<int>(of_id.size()), trees);
+  EXPECT_EQ(static_cast<int>(of_landmark.size()), trees);
+  for (const auto& [id, lms] : of_id) EXPECT_EQ(lms.size(), 1u) << id;
+  std::ifstream sightings(outlier + "/landmarks.csv");
+  int lines = -1;
+  while (std::getline(sightings, line)) ++lines;
+  EXPECT_EQ(rows, lines);
+  fs::remove_all(base);
+}
+
 TEST(RunCommand, DrAndFusedDrOnTheSample) {
   const std::string sample =
       std::string(AUVSLAM_SOURCE_DIR) + "/datasets/samples/mini-survey";

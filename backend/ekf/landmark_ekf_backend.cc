@@ -7,9 +7,17 @@
 // the individually compatible landmarks; the associated ones are fused in
 // one update; first sightings (id unknown, or no landmark
 // within the new-landmark gate) initialise landmarks.
+// Ignoring the ids, a new landmark is tentative until `confirm_sightings`
+// sightings confirm it, and is removed from the state if it is predicted
+// inside the sensor's footprint but not seen `tentative_misses` times first
+// (landmark quality, Dissanayake et al. 2001 §V); two landmarks whose
+// difference passes the chi-square gate of its covariance are merged.
 #include <cmath>
+#include <algorithm>
+#include <cstdio>
 #include <limits>
 #include <map>
+#include <set>
 
 #include "backend/backend.h"
 #include "datasets/config_binder.h"
@@ -32,9 +40,34 @@ struct LandmarkEkfOptions {
       500;  // the run fails beyond (the dense EKF is O(n^2) per update)
   // Multiplies the frontend's increment covariance (1: trust it as given).
   double odometry_cov_scale = 1.0;
+  // nn / jcbb only. A new landmark is tentative until this many sightings
+  // (its first included) confirm it (1: every new landmark is confirmed at
+  // once). A tentative landmark is removed from the state after
+  // `tentative_misses` scans in which its predicted position is inside the
+  // footprint of the sightings so far (their largest range and |bearing|)
+  // but no sighting went to it. One that is never in view again stays
+  // (`landmarks_tentative_at_end`).
+  int confirm_sightings = 2;
+  int tentative_misses = 2;
+  // nn / jcbb only. Two landmarks whose difference d has d^T S^-1 d below
+  // the chi-square(2) quantile of this probability (S the covariance of d,
+  // their cross covariance included) are merged into the older one; 0
+  // turns merging off.
+  double merge_prob = 0.99;
+  // Writes associations.csv in the output folder: one row per sighting,
+  // in log order, with the landmark it ended in (see docs/METRICS.md).
+  bool export_associations = false;
   template <class B>
   void Bind(B& b) {
     b.Field("odometry_cov_scale", &odometry_cov_scale);
+    b.Field("confirm_sightings", &confirm_sightings);
+    b.Check(confirm_sightings >= 1, "confirm_sightings", "must be >= 1");
+    b.Field("tentative_misses", &tentative_misses);
+    b.Check(tentative_misses >= 1, "tentative_misses", "must be >= 1");
+    b.Field("merge_prob", &merge_prob);
+    b.Check(merge_prob >= 0 && merge_prob < 1, "merge_prob",
+            "must be in [0, 1)");
+    b.Field("export_associations", &export_associations);
     b.Check(odometry_cov_scale > 0, "odometry_cov_scale", "must be > 0");
     b.Field("max_landmarks", &max_landmarks);
     b.OneOf("association", &association, {"id", "nn", "jcbb"});
@@ -73,40 +106,64 @@ class LandmarkEkfBackend : public Backend {
     nis_.Report(&result->summary.counters);
     result->nis_over_time = nis_.series;
     Flush();
+    long tentative_left = 0;
+    for (const LandmarkInfo& l : lms_) tentative_left += !l.confirmed;
     result->trajectory = std::move(trajectory_);
     if (failed_)
       return Status::RunFailed(
           "more than max_landmarks = " + std::to_string(o_.max_landmarks) +
           " landmarks (association '" + o_.association +
           "' keeps creating new ones)");
-    result->summary.counters["landmarks"] =
-        static_cast<double>((x_.size() - 3) / 2);
-    result->summary.counters["observations_used"] = used_;
-    result->summary.counters["observations_new_landmark"] = created_;
-    result->summary.counters["observations_discarded"] = discarded_;
-    result->summary.counters["state_dimension"] =
-        static_cast<double>(x_.size());
+    auto& c = result->summary.counters;
+    c["landmarks"] = static_cast<double>(lms_.size());
+    c["observations_used"] = used_;
+    c["observations_new_landmark"] = created_;
+    c["observations_discarded"] = discarded_;
+    c["state_dimension"] = static_cast<double>(x_.size());
     if (o_.association != "id") {
-      // Purity against the log's ids: the share of the used observations
-      // whose id is the most frequent id of the landmark they went to, and
-      // how many distinct ids got their own landmark.
+      c["landmarks_tentative_removed"] =
+          static_cast<double>(tentative_removed_);
+      c["landmarks_tentative_at_end"] = static_cast<double>(tentative_left);
+      c["landmarks_merged"] = static_cast<double>(merged_);
+      // Purity against the log's ids: the share of the sightings in a
+      // final landmark whose id is the most frequent id of that landmark,
+      // and how many distinct ids are the majority id of some landmark.
+      std::map<long, std::map<int64_t, long>> counts;  // landmark -> id -> n
+      for (const Sighting& r : sightings_) {
+        const long lm = Final(r.uid);
+        if (lm >= 0 && r.log_id >= 0) ++counts[lm][r.log_id];
+      }
       long majority = 0, total = 0;
-      std::map<int64_t, int> best_of_id;
-      for (const auto& [lm, counts] : seen_ids_) {
-        long best = 0, sum = 0;
+      std::set<int64_t> majority_ids;
+      for (const auto& [lm, ids] : counts) {
+        long best = 0;
         int64_t best_id = -1;
-        for (const auto& [id, n] : counts) {
-          sum += n;
+        for (const auto& [id, n] : ids) {
+          total += n;
           if (n > best) best = n, best_id = id;
         }
-        majority += best, total += sum;
-        best_of_id[best_id] = lm;
+        majority += best;
+        majority_ids.insert(best_id);
       }
-      if (total > 0)
-        result->summary.counters["association_purity"] =
-            double(majority) / total;
-      result->summary.counters["log_ids_recovered"] =
-          static_cast<double>(best_of_id.size());
+      if (total > 0) c["association_purity"] = double(majority) / total;
+      c["log_ids_recovered"] = static_cast<double>(majority_ids.size());
+    }
+    if (o_.export_associations) {
+      // Final landmarks numbered 0.. in order of their uid.
+      std::map<long, long> number;
+      for (const LandmarkInfo& l : lms_) number[l.uid] = 0;
+      long k = 0;
+      for (auto& [uid, n] : number) n = k++;
+      std::string csv = "t_s,log_id,x_body_m,y_body_m,landmark\n";
+      char buf[160];
+      for (const Sighting& r : sightings_) {
+        const long lm = Final(r.uid);
+        std::snprintf(buf, sizeof buf, "%.3f,%lld,%.9g,%.9g,%ld\n",
+                      r.t.seconds(), static_cast<long long>(r.log_id),
+                      r.z.x(), r.z.y(), lm >= 0 ? number.at(lm) : -1L);
+        csv += buf;
+      }
+      result->files.push_back({"associations.csv", std::move(csv)});
     }
     return Status::Ok();
   }
@@ -182,7 +239,7 @@ class LandmarkEkfBackend : public Backend {
 
   void Flush() {
     if (batch_.empty() || failed_) return;
-    if ((x_.size() - 3) / 2 > o_.max_landmarks) {
+    if (static_cast<int>(lms_.size()) > o_.max_landmarks) {
       failed_ = true;
       batch_.clear();
       return;
@@ -198,17 +255,24 @@ class LandmarkEkfBackend : public Backend {
           continue;
         }
         if (it != ids_.end())
-          assign[i] = it->second;
+          assign[i] = it->second;  // slots never move without removals
         else
           make_new[i] = true;
       }
     } else {
       Associate(&assign, &make_new);
     }
-    // Which of the log's ids each landmark is seen with (association purity).
+    const size_t first_row = sightings_.size();
+    for (int i = 0; i < m; ++i) {
+      const Eigen::Vector2d& z = batch_[i].position_body_m;
+      footprint_range_m_ = std::max(footprint_range_m_, z.norm());
+      footprint_bearing_rad_ =
+          std::max(footprint_bearing_rad_, std::abs(std::atan2(z.y(), z.x())));
+    }
     for (int i = 0; i < m; ++i)
-      if (assign[i] >= 0 && batch_[i].landmark_id >= 0)
-        ++seen_ids_[assign[i]][batch_[i].landmark_id];
+      sightings_.push_back({batch_[i].t, batch_[i].landmark_id,
+                            batch_[i].position_body_m,
+                            assign[i] >= 0 ? lms_[assign[i]].uid : -1});
     // One stacked update for all associated observations.
     int k = 0;
     for (int a : assign) k += a >= 0;
@@ -230,8 +294,20 @@ class LandmarkEkfBackend : public Backend {
       const KalmanUpdateResult u = KalmanUpdate(y, H, R, &x_, &P_);
       nis_.Add(u, t_);
       x_(2) = WrapAngle(x_(2));
-      if (u.applied) used_ += k;
+      if (u.applied) {
+        used_ += k;
+        for (int i = 0; i < m; ++i)
+          if (assign[i] >= 0) {
+            LandmarkInfo& l = lms_[assign[i]];
+            if (++l.sightings >= o_.confirm_sightings) l.confirmed = true;
+          }
+      } else {
+        for (int i = 0; i < m; ++i) sightings_[first_row + i].uid = -1;
+      }
     }
+    std::vector<int> fresh;  // slots created or updated in this batch
+    for (int i = 0; i < m; ++i)
+      if (assign[i] >= 0) fresh.push_back(assign[i]);
     // New landmarks: l = p + R(yaw) z, covariance by the Jacobians.
     for (int i = 0; i < m; ++i) {
       if (!make_new[i]) continue;
@@ -255,21 +331,133 @@ class LandmarkEkfBackend : public Backend {
                              Rm * batch_[i].covariance_m2 * Rm.transpose();
       x_ = xn;
       P_ = Pn;
-      if (batch_[i].landmark_id >= 0) {
+      LandmarkInfo info;
+      info.uid = next_uid_++;
+      info.created = t_;
+      info.confirmed = o_.association == "id" || o_.confirm_sightings <= 1;
+      lms_.push_back(info);
+      if (batch_[i].landmark_id >= 0 && o_.association == "id")
         ids_.emplace(batch_[i].landmark_id, (n - 3) / 2);
-        ++seen_ids_[(n - 3) / 2][batch_[i].landmark_id];
-      }
+      sightings_[first_row + i].uid = info.uid;
+      fresh.push_back((n - 3) / 2);
       ++created_;
     }
     batch_.clear();
+    if (o_.association != "id") {
+      RemoveMissedTentative(assign, fresh);
+      MergeDuplicates(fresh);
+    }
     Record();
+  }
+
+  // Counts a miss for every tentative landmark not seen in this batch whose
+  // predicted body-frame position is inside the footprint, and removes
+  // those with `tentative_misses` misses. Deleting a landmark's rows and
+  // columns of x and P marginalises it out exactly. Updates `fresh`.
+  void RemoveMissedTentative(const std::vector<int>& assign,
+                             std::vector<int>& fresh) {
+    std::vector<bool> seen(lms_.size(), false);
+    for (int a : assign)
+      if (a >= 0) seen[a] = true;
+    for (int j : fresh) seen[j] = true;  // created in this batch
+    for (int j = static_cast<int>(lms_.size()) - 1; j >= 0; --j) {
+      LandmarkInfo& l = lms_[j];
+      if (l.confirmed || seen[j]) continue;
+      Eigen::Vector2d h;
+      Eigen::Matrix<double, 2, 5> Hb;
+      PredictBlock(j, &h, &Hb);
+      if (h.norm() > footprint_range_m_ ||
+          std::abs(std::atan2(h.y(), h.x())) > footprint_bearing_rad_)
+        continue;
+      if (++l.misses < o_.tentative_misses) continue;
+      removed_.insert(l.uid);
+      RemoveSlot(j);
+      ++tentative_removed_;
+      for (int& f : fresh)
+        if (f > j) --f;
+    }
+  }
+
+  void RemoveSlot(int j) {
+    const int n = static_cast<int>(x_.size()), a = 3 + 2 * j,
+              tail = n - a - 2;
+    if (tail > 0) {
+      x_.segment(a, tail) = x_.segment(a + 2, tail).eval();
+      P_.block(a, 0, tail, n) = P_.block(a + 2, 0, tail, n).eval();
+      P_.block(0, a, n, tail) = P_.block(0, a + 2, n, tail).eval();
+    }
+    x_.conservativeResize(n - 2);
+    P_.conservativeResize(n - 2, n - 2);
+    lms_.erase(lms_.begin() + j);
+  }
+
+  // Merges each landmark of `slots` with every other landmark whose
+  // difference passes the merge gate: the update l_a - l_b = 0 (a
+  // near-perfect constraint) fuses their information, then the younger one
+  // is marginalised out. Its sightings count towards the older one.
+  void MergeDuplicates(std::vector<int> slots) {
+    if (o_.merge_prob <= 0) return;
+    const double gate = ChiSquareQuantile(2, o_.merge_prob);
+    while (!slots.empty()) {
+      const int a = slots.back();
+      slots.pop_back();
+      const int ia = 3 + 2 * a;
+      int best = -1;
+      double best_d = gate;
+      for (int b = 0; b < static_cast<int>(lms_.size()); ++b) {
+        if (b == a) continue;
+        const int ib = 3 + 2 * b;
+        const Eigen::Vector2d d = x_.segment<2>(ia) - x_.segment<2>(ib);
+        const Eigen::Matrix2d S =
+            P_.block<2, 2>(ia, ia) + P_.block<2, 2>(ib, ib) -
+            P_.block<2, 2>(ia, ib) - P_.block<2, 2>(ib, ia);
+        const double nis = d.dot(S.ldlt().solve(d));
+        if (nis < best_d) best_d = nis, best = b;
+      }
+      if (best < 0) continue;
+      const int keep = lms_[a].uid < lms_[best].uid ? a : best,
+                drop = keep == a ? best : a;
+      const int ik = 3 + 2 * keep, id = 3 + 2 * drop;
+      Eigen::MatrixXd H = Eigen::MatrixXd::Zero(2, x_.size());
+      H.block<2, 2>(0, ik).setIdentity();
+      H.block<2, 2>(0, id) = -Eigen::Matrix2d::Identity();
+      const Eigen::VectorXd y = x_.segment<2>(id) - x_.segment<2>(ik);
+      const Eigen::MatrixXd R = 1e-9 * Eigen::MatrixXd::Identity(2, 2);
+      const KalmanUpdateResult u = KalmanUpdate(y, H, R, &x_, &P_);
+      if (!u.applied) continue;
+      x_(2) = WrapAngle(x_(2));
+      LandmarkInfo& k = lms_[keep];
+      k.sightings += lms_[drop].sightings;
+      if (k.sightings >= o_.confirm_sightings || lms_[drop].confirmed)
+        k.confirmed = true;
+      merged_into_[lms_[drop].uid] = k.uid;
+      ++merged_;
+      RemoveSlot(drop);
+      // Slots after `drop` moved down by one; the kept one may merge again.
+      for (int& s : slots)
+        if (s > drop) --s;
+      slots.erase(std::remove(slots.begin(), slots.end(), drop), slots.end());
+      slots.push_back(keep > drop ? keep - 1 : keep);
+    }
+  }
+
+  // The uid of the landmark a sighting's landmark ended in (-1: removed or
+  // never associated).
+  long Final(long uid) const {
+    while (uid >= 0) {
+      auto it = merged_into_.find(uid);
+      if (it == merged_into_.end()) break;
+      uid = it->second;
+    }
+    return uid < 0 || removed_.count(uid) ? -1 : uid;
   }
 
   // NN or JCBB over the landmarks individually compatible with each
   // observation (NIS from the 5 x 5 robot/landmark block of P: exact, and
   // cheap for every landmark); an observation compatible with none (beyond
-  // the new-landmark gate from every landmark) starts a landmark, an
-  // ambiguous one is discarded.
+  // the new-landmark gate from every landmark not taken by another
+  // observation of the scan: one landmark gives at most one sighting per
+  // scan) starts a landmark, an ambiguous one is discarded.
   void Associate(std::vector<int>* assign, std::vector<bool>* make_new) {
     const int m = static_cast<int>(batch_.size()),
               nl = static_cast<int>((x_.size() - 3) / 2);
@@ -278,7 +466,8 @@ class LandmarkEkfBackend : public Backend {
     p.P = &P_;
     const double gate = ChiSquareQuantile(2, o_.individual_gate_prob);
     const double new_gate = ChiSquareQuantile(2, o_.new_landmark_prob);
-    std::vector<double> min_nis(m, std::numeric_limits<double>::infinity());
+    // (landmark, NIS) inside the new-landmark gate, per observation.
+    std::vector<std::vector<std::pair<int, double>>> near(m);
     Eigen::Matrix<double, 5, 5> Pb;
     for (int i = 0; i < m; ++i) {
       p.R.push_back(batch_[i].covariance_m2);
@@ -294,7 +483,7 @@ class LandmarkEkfBackend : public Backend {
         const Eigen::Matrix2d S =
             Hb * Pb * Hb.transpose() + batch_[i].covariance_m2;
         const double nis = y.dot(S.ldlt().solve(y));
-        min_nis[i] = std::min(min_nis[i], nis);
+        if (nis <= new_gate) near[i].emplace_back(j, nis);
         if (nis > gate) continue;
         AssociationCandidate cand;
         cand.observation = i;
@@ -326,13 +515,17 @@ class LandmarkEkfBackend : public Backend {
     *assign = o_.association == "nn"
                   ? NearestNeighbour(p, gate)
                   : JointCompatibility(p, gate, o_.joint_gate_prob);
+    std::set<int> taken;
+    for (int a : *assign)
+      if (a >= 0) taken.insert(a);
     for (int i = 0; i < m; ++i) {
-      if ((*assign)[i] < 0) {
-        if (min_nis[i] > new_gate)
-          (*make_new)[i] = true;
-        else
-          ++discarded_;
-      }
+      if ((*assign)[i] >= 0) continue;
+      bool ambiguous = false;
+      for (const auto& [j, nis] : near[i]) ambiguous |= !taken.count(j);
+      if (ambiguous)
+        ++discarded_;
+      else
+        (*make_new)[i] = true;
     }
   }
 
@@ -353,8 +546,25 @@ class LandmarkEkfBackend : public Backend {
   std::vector<StampedPose> trajectory_;
   NisStats nis_;
   long used_ = 0, created_ = 0, discarded_ = 0;
-  std::map<int, std::map<int64_t, long>>
-      seen_ids_;  // landmark -> log id -> observations
+  struct LandmarkInfo {
+    long uid = 0;  // never reused; sightings refer to landmarks by it
+    Time created;
+    int sightings = 1;
+    int misses = 0;  // in view and not seen, while tentative
+    bool confirmed = false;
+  };
+  struct Sighting {
+    Time t;
+    int64_t log_id = -1;
+    Eigen::Vector2d z;
+    long uid = -1;  // the landmark it was fused in or started, -1 none
+  };
+  std::vector<LandmarkInfo> lms_;  // per landmark slot of the state
+  std::vector<Sighting> sightings_;
+  std::map<long, long> merged_into_;  // uid -> uid it was merged into
+  std::set<long> removed_;            // uids of removed tentative landmarks
+  long next_uid_ = 0, tentative_removed_ = 0, merged_ = 0;
+  double footprint_range_m_ = 0, footprint_bearing_rad_ = 0;
   bool failed_ = false;
 };
 
