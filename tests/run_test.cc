@@ -474,6 +474,13 @@ TEST(RunCommand, LandmarkEkfTentativeLandmarksStopAnOutlierDuplicate) {
   int lines = -1;
   while (std::getline(sightings, line)) ++lines;
   EXPECT_EQ(rows, lines);
+  // Bad options: refused with the key, nothing written.
+  ExpectConfigRefused(clean, "ekf-landmarks", base,
+                      "backends:\n  ekf-landmarks:\n    confirm_sightings: 0\n",
+                      "confirm_sightings");
+  ExpectConfigRefused(clean, "ekf-landmarks", base,
+                      "backends:\n  ekf-landmarks:\n    merge_prob: 1\n",
+                      "merge_prob");
   fs::remove_all(base);
 }
 

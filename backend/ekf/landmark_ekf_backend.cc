@@ -12,8 +12,8 @@
 // inside the sensor's footprint but not seen `tentative_misses` times first
 // (landmark quality, Dissanayake et al. 2001 §V); two landmarks whose
 // difference passes the chi-square gate of its covariance are merged.
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <map>
@@ -43,7 +43,7 @@ struct LandmarkEkfOptions {
   // nn / jcbb only. A new landmark is tentative until this many sightings
   // (its first included) confirm it (1: every new landmark is confirmed at
   // once). A tentative landmark is removed from the state after
-  // `tentative_misses` scans in which its predicted position is inside the
+  // `tentative_misses` scans (batches of sightings at one time) in which its predicted position is inside the
   // footprint of the sightings so far (their largest range and |bearing|)
   // but no sighting went to it. One that is never in view again stays
   // (`landmarks_tentative_at_end`).
@@ -60,6 +60,7 @@ struct LandmarkEkfOptions {
   template <class B>
   void Bind(B& b) {
     b.Field("odometry_cov_scale", &odometry_cov_scale);
+    b.Check(odometry_cov_scale > 0, "odometry_cov_scale", "must be > 0");
     b.Field("confirm_sightings", &confirm_sightings);
     b.Check(confirm_sightings >= 1, "confirm_sightings", "must be >= 1");
     b.Field("tentative_misses", &tentative_misses);
@@ -68,7 +69,6 @@ struct LandmarkEkfOptions {
     b.Check(merge_prob >= 0 && merge_prob < 1, "merge_prob",
             "must be in [0, 1)");
     b.Field("export_associations", &export_associations);
-    b.Check(odometry_cov_scale > 0, "odometry_cov_scale", "must be > 0");
     b.Field("max_landmarks", &max_landmarks);
     b.OneOf("association", &association, {"id", "nn", "jcbb"});
     auto probability = [&](const char* key, double* p) {
@@ -344,7 +344,7 @@ class LandmarkEkfBackend : public Backend {
     }
     batch_.clear();
     if (o_.association != "id") {
-      RemoveMissedTentative(assign, fresh);
+      RemoveMissedTentative(assign, &fresh);
       MergeDuplicates(fresh);
     }
     Record();
@@ -355,11 +355,11 @@ class LandmarkEkfBackend : public Backend {
   // those with `tentative_misses` misses. Deleting a landmark's rows and
   // columns of x and P marginalises it out exactly. Updates `fresh`.
   void RemoveMissedTentative(const std::vector<int>& assign,
-                             std::vector<int>& fresh) {
+                             std::vector<int>* fresh) {
     std::vector<bool> seen(lms_.size(), false);
     for (int a : assign)
       if (a >= 0) seen[a] = true;
-    for (int j : fresh) seen[j] = true;  // created in this batch
+    for (int j : *fresh) seen[j] = true;  // created or seen in this batch
     for (int j = static_cast<int>(lms_.size()) - 1; j >= 0; --j) {
       LandmarkInfo& l = lms_[j];
       if (l.confirmed || seen[j]) continue;
@@ -373,7 +373,7 @@ class LandmarkEkfBackend : public Backend {
       removed_.insert(l.uid);
       RemoveSlot(j);
       ++tentative_removed_;
-      for (int& f : fresh)
+      for (int& f : *fresh)
         if (f > j) --f;
     }
   }
@@ -395,7 +395,7 @@ class LandmarkEkfBackend : public Backend {
   // difference passes the merge gate: the update l_a - l_b = 0 (a
   // near-perfect constraint) fuses their information, then the younger one
   // is marginalised out. Its sightings count towards the older one.
-  void MergeDuplicates(std::vector<int> slots) {
+  void MergeDuplicates(std::vector<int> slots) {  // by value: a work list
     if (o_.merge_prob <= 0) return;
     const double gate = ChiSquareQuantile(2, o_.merge_prob);
     while (!slots.empty()) {
