@@ -344,9 +344,12 @@ TEST(RunCommand, LandmarkEkfAndSmootherAgreeOnASyntheticVictoria) {
 // as stated (heading 0.005 rad per 0.5 m step), sightings every third step
 // within 20 m ahead, sigma 0.63 m. With `outlier`, one extra sighting on the
 // first lap lies 14 m from the trees around it (half-way between four
-// grid trees), under a fresh id. Writes `path`; returns the number of trees
+// grid trees), under a fresh id. With `double_detection`, the first
+// sighting of the first tree comes with a second detection of that tree
+// 0.3 m away, under a fresh id. Writes `path`; returns the number of trees
 // seen.
-int WriteSmallLandmarkWorld(const fs::path& path, int laps, bool outlier) {
+int WriteSmallLandmarkWorld(const fs::path& path, int laps, bool outlier,
+                            bool double_detection = false) {
   const double sx = 0.01, sy = 0.002, st = 0.005, sl = std::sqrt(0.4);
   std::mt19937 rng(7);
   std::normal_distribution<double> n01(0.0, 1.0);
@@ -381,6 +384,11 @@ int WriteSmallLandmarkWorld(const fs::path& path, int laps, bool outlier) {
       f << "LANDMARK " << pose_id << " " << tree_id[j] << " "
         << b.x() + sl * n01(rng) << " " << b.y() + sl * n01(rng)
         << " 0.4 0 0.4\n";
+      if (double_detection) {
+        f << "LANDMARK " << pose_id << " " << next_id++ << " " << b.x() + 0.3
+          << " " << b.y() << " 0.4 0 0.4\n";
+        double_detection = false;
+      }
     }
     // The outlier: at (20, 0), 14 m from its four nearest trees, seen once
     // when the robot is 15 m from it, ahead, on the first lap.
@@ -398,8 +406,8 @@ int WriteSmallLandmarkWorld(const fs::path& path, int laps, bool outlier) {
 // associate every sighting as the ids do. One outlier sighting starts a
 // landmark that, confirmed at once (`confirm_sightings: 1`, no merging),
 // stays in the map as a duplicate; as a tentative landmark it is predicted
-// in view and not seen, and removed. The exported associations give the
-// smoother the same landmarks.
+// in view and not seen, and removed. The exported associations are the
+// trees' partition. A tree detected twice in one scan is merged.
 TEST(RunCommand, LandmarkEkfTentativeLandmarksStopAnOutlierDuplicate) {
   const fs::path base =
       fs::temp_directory_path() / ("auvslam_tent_" + std::to_string(::getpid()));
@@ -474,6 +482,29 @@ TEST(RunCommand, LandmarkEkfTentativeLandmarksStopAnOutlierDuplicate) {
   int lines = -1;
   while (std::getline(sightings, line)) ++lines;
   EXPECT_EQ(rows, lines);
+  // A tree detected twice in one scan starts two landmarks (both fresh:
+  // the ambiguity test does not apply within a scan's new landmarks);
+  // merging makes them one. Tentative landmarks are off here, so that only
+  // merging can remove the second.
+  ASSERT_EQ(WriteSmallLandmarkWorld(base / "double.txt", 2, false, true),
+            trees);
+  const std::string twice = (base / "double").string();
+  ASSERT_EQ(Sh("import --format victoria --in " + twice + ".txt --out " +
+               twice)
+                .code,
+            0);
+  const nlohmann::json unmerged =
+      RunWithConfig(twice, "ekf-landmarks", base, "d0",
+                    "backends:\n  ekf-landmarks: {association: jcbb, "
+                    "confirm_sightings: 1, merge_prob: 0}\n");
+  EXPECT_EQ(unmerged["landmarks"].get<int>(), trees + 1);
+  const nlohmann::json merged =
+      RunWithConfig(twice, "ekf-landmarks", base, "d1",
+                    "backends:\n  ekf-landmarks: {association: jcbb, "
+                    "confirm_sightings: 1}\n");
+  EXPECT_EQ(merged["landmarks"].get<int>(), trees);
+  EXPECT_EQ(merged["landmarks_merged"].get<int>(), 1);
+  EXPECT_EQ(merged["log_ids_recovered"].get<int>(), trees);
   // Bad options: refused with the key, nothing written.
   ExpectConfigRefused(clean, "ekf-landmarks", base,
                       "backends:\n  ekf-landmarks:\n    confirm_sightings: 0\n",
