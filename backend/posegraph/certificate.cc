@@ -61,6 +61,106 @@ void CertDataMatrixTriplets(const PoseGraph& g, const CertLayout& L,
   }
 }
 
+// f(X) = tr(X M X^T) and the multipliers Lambda_i = sym(R_i^T (X M)_{R_i})
+// (Rosen et al. 2019 eq. 15), with tr(Lambda).
+void CertMultipliers(const PoseGraph& g, const CertLayout& L,
+                     const CertSparse& M, std::vector<Eigen::MatrixXd>* lambda,
+                     double* f, double* trace) {
+  const int N = L.size(), d = L.d, n = L.n;
+  // X^T (N x d) and Y = M X^T: (X M)_{:, k} = Y.row(k)^T.
+  Eigen::MatrixXd Xt(N, d);
+  for (int i = 0; i < n; ++i) {
+    Xt.row(L.t(i)) = TranslationOf(g.poses[i], d).transpose();
+    Xt.block(L.r(i, 0), 0, d, d) = RotationOf(g.poses[i], d).transpose();
+  }
+  const Eigen::MatrixXd Y = M * Xt;
+  *f = (Xt.array() * Y.array()).sum();
+  lambda->resize(n);
+  *trace = 0;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::MatrixXd A = RotationOf(g.poses[i], d).transpose() *
+                              Y.block(L.r(i, 0), 0, d, d).transpose();
+    (*lambda)[i] = 0.5 * (A + A.transpose());
+    *trace += (*lambda)[i].trace();
+  }
+}
+
+// S + eta I_R (S = M - blkdiag(0, Lambda) without translation 0, the gauge:
+// the objective does not change when every t moves alike, so its Schur
+// complement onto the rotations is the same), factorised for any eta.
+class RegularisedCertificate {
+ public:
+  RegularisedCertificate(const std::vector<CertTriplet>& m,
+                         const std::vector<Eigen::MatrixXd>& lambda,
+                         const CertLayout& L)
+      : S_(L.size() - 1, L.size() - 1) {
+    std::vector<CertTriplet> s;
+    s.reserve(m.size() + lambda.size() * L.d * L.d);
+    for (const CertTriplet& t : m)
+      if (t.row() != 0 && t.col() != 0)
+        s.emplace_back(t.row() - 1, t.col() - 1, t.value());
+    for (int i = 0; i < L.n; ++i)
+      for (int a = 0; a < L.d; ++a)
+        for (int b = 0; b < L.d; ++b)
+          s.emplace_back(L.r(i, a) - 1, L.r(i, b) - 1, -lambda[i](a, b));
+    S_.setFromTriplets(s.begin(), s.end());
+    S_.makeCompressed();
+    // The rotation diagonal (all present: kappa I), where eta goes.
+    for (int k = L.n - 1; k < L.size() - 1; ++k) {
+      diag_.push_back(&S_.coeffRef(k, k));
+      base_.push_back(*diag_.back());
+      scale_ = std::max(scale_, std::abs(base_.back()));
+    }
+    chol_.cholmod().print = 0;  // a failed factorisation is the answer
+    chol_.analyzePattern(S_);
+  }
+  bool PositiveDefinite(double eta) {
+    for (size_t k = 0; k < diag_.size(); ++k) *diag_[k] = base_[k] + eta;
+    chol_.factorize(S_);
+    ++factorizations_;
+    return chol_.info() == Eigen::Success;
+  }
+  double scale() const { return scale_; }
+  int factorizations() const { return factorizations_; }
+
+ private:
+  CertSparse S_;
+  std::vector<double*> diag_;
+  std::vector<double> base_;
+  double scale_ = 0;
+  int factorizations_ = 0;
+  Eigen::CholmodSupernodalLLT<CertSparse, Eigen::Lower> chol_;
+};
+
+// The smallest eta that passes: down to 1e-6 eta when eta passes (the
+// tightest bound), else up by 10x to 1e3 x the largest diagonal entry and
+// then bisected in log10; infinity when none passes.
+double SmallestPassingEta(RegularisedCertificate* S, double eta, bool pass,
+                          int bisections) {
+  if (bisections == 0)
+    return pass ? eta : std::numeric_limits<double>::infinity();
+  double lo, hi;
+  int steps = bisections;
+  if (pass) {
+    lo = 1e-6 * eta, hi = eta, steps = bisections / 2;
+    if (S->PositiveDefinite(lo)) return lo;
+  } else {
+    lo = hi = eta;
+    bool found = false;
+    while (!found && hi < 1e3 * std::max(S->scale(), 1.0)) {
+      lo = hi;
+      hi *= 10;
+      found = S->PositiveDefinite(hi);
+    }
+    if (!found) return std::numeric_limits<double>::infinity();
+  }
+  for (int k = 0; k < steps; ++k) {
+    const double mid = std::sqrt(lo * hi);
+    (S->PositiveDefinite(mid) ? hi : lo) = mid;
+  }
+  return hi;
+}
+
 }  // namespace
 
 Status CertifyGlobalOptimum(const PoseGraph& g,
@@ -80,109 +180,26 @@ Status CertifyGlobalOptimum(const PoseGraph& g,
   CertLayout L;
   L.n = g.num_poses();
   L.d = g.dimension;
-  const int N = L.size(), d = L.d, n = L.n;
+  const int d = L.d, n = L.n;
   std::vector<CertTriplet> trip;
   trip.reserve(g.edges.size() * (6 * d * d + 8 * d + 4));
   CertDataMatrixTriplets(g, L, &trip);
-  CertSparse M(N, N);
+  CertSparse M(L.size(), L.size());
   M.setFromTriplets(trip.begin(), trip.end());
-
-  // X^T (N x d) and Y = M X^T: (X M)_{:, k} = Y.row(k)^T.
-  Eigen::MatrixXd Xt(N, d);
-  for (int i = 0; i < n; ++i) {
-    Xt.row(L.t(i)) = TranslationOf(g.poses[i], d).transpose();
-    Xt.block(L.r(i, 0), 0, d, d) = RotationOf(g.poses[i], d).transpose();
-  }
-  const Eigen::MatrixXd Y = M * Xt;
-  const double f = (Xt.array() * Y.array()).sum();  // tr(X M X^T)
-  // Lambda_i = sym(R_i^T (X M)_{R_i}), Rosen et al. 2019 eq. 15.
-  std::vector<Eigen::MatrixXd> lambda(n);
-  double trace = 0;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::MatrixXd Ri = RotationOf(g.poses[i], d);
-    const Eigen::MatrixXd XMi = Y.block(L.r(i, 0), 0, d, d).transpose();
-    const Eigen::MatrixXd A = Ri.transpose() * XMi;
-    lambda[i] = 0.5 * (A + A.transpose());
-    trace += lambda[i].trace();
-  }
+  std::vector<Eigen::MatrixXd> lambda;
+  double f, trace;
+  CertMultipliers(g, L, M, &lambda, &f, &trace);
   c->objective = f;
   c->stationarity_gap = f - trace;
-
-  // S = M - blkdiag(0, Lambda) without translation 0 (the gauge: the
-  // objective does not change when every t moves alike, so its Schur
-  // complement onto the rotations is the same), index k -> k - 1.
-  std::vector<CertTriplet> s;
-  s.reserve(trip.size() + static_cast<size_t>(n) * d * d);
-  for (const CertTriplet& t : trip)
-    if (t.row() != 0 && t.col() != 0)
-      s.emplace_back(t.row() - 1, t.col() - 1, t.value());
-  for (int i = 0; i < n; ++i)
-    for (int a = 0; a < d; ++a)
-      for (int b = 0; b < d; ++b)
-        s.emplace_back(L.r(i, a) - 1, L.r(i, b) - 1, -lambda[i](a, b));
-  CertSparse S(N - 1, N - 1);
-  S.setFromTriplets(s.begin(), s.end());
-  S.makeCompressed();
-  // The rotation diagonal's entries (all present: kappa I), where eta goes.
-  std::vector<double*> diag;
-  std::vector<double> base;
-  for (int k = n - 1; k < N - 1; ++k) {
-    double* v = &S.coeffRef(k, k);
-    diag.push_back(v);
-    base.push_back(*v);
-  }
-  Eigen::CholmodSupernodalLLT<CertSparse, Eigen::Lower> chol;
-  chol.cholmod().print = 0;  // a failed factorisation is the answer, not news
-  chol.analyzePattern(S);
-  auto positive_definite = [&](double eta) {
-    for (size_t k = 0; k < diag.size(); ++k) *diag[k] = base[k] + eta;
-    chol.factorize(S);
-    ++c->factorizations;
-    return chol.info() == Eigen::Success;
-  };
-  double eta = o.eta;
-  bool pass = positive_definite(eta);
+  RegularisedCertificate S(trip, lambda, L);
+  const bool pass = S.PositiveDefinite(o.eta);
   c->certified = pass && c->stationarity_gap <= o.eta * d * n;
-  if (pass && o.bisections > 0) {
-    // The tightest bound: the smallest eta down to 1e-6 eta that passes.
-    double lo = 1e-6 * eta, hi = eta;
-    if (positive_definite(lo)) {
-      hi = lo;
-    } else {
-      for (int k = 0; k < o.bisections / 2; ++k) {
-        const double mid = std::sqrt(lo * hi);
-        (positive_definite(mid) ? hi : lo) = mid;
-      }
-    }
-    eta = hi;
-  } else if (!pass && o.bisections > 0) {
-    // Bracket: raise eta by 10x until it passes (up to the largest diagonal
-    // entry of S times 1e3), then bisect log10(eta).
-    double scale = 0;
-    for (double b : base) scale = std::max(scale, std::abs(b));
-    double lo = eta, hi = eta;
-    bool found = false;
-    while (hi < 1e3 * std::max(scale, 1.0)) {
-      lo = hi;
-      hi *= 10;
-      if (positive_definite(hi)) {
-        found = true;
-        break;
-      }
-    }
-    if (found) {
-      for (int k = 0; k < o.bisections; ++k) {
-        const double mid = std::sqrt(lo * hi);
-        (positive_definite(mid) ? hi : lo) = mid;
-      }
-      eta = hi;
-      pass = true;
-    }
-  }
-  c->eta_used = pass ? eta : std::numeric_limits<double>::infinity();
+  c->eta_used = SmallestPassingEta(&S, o.eta, pass, o.bisections);
+  c->factorizations = S.factorizations();
   c->suboptimality_bound =
-      pass ? std::max(0.0, c->stationarity_gap) + c->eta_used * d * n
-           : std::numeric_limits<double>::infinity();
+      std::isfinite(c->eta_used)
+          ? std::max(0.0, c->stationarity_gap) + c->eta_used * d * n
+          : std::numeric_limits<double>::infinity();
   c->seconds = std::chrono::duration<double>(
                    std::chrono::steady_clock::now() - t0)
                    .count();
