@@ -1471,13 +1471,30 @@ TEST(RunCommand, RbpfOccOnRealLaserScans) {
   ASSERT_TRUE(TruthConstraints(data, 34, 60, 3, 0.05, &cs));
   const std::string csv = (base / "truth.csv").string();
   std::ofstream(csv) << ConstraintsToCsv(cs);
-  const nlohmann::json with =
-      metrics("rbpf-occ", "with", " --constraints " + csv);
+  // The default motion_noise_scale (-1) is 4 for wheel odometry: the same
+  // run as with 4 written out.
+  const std::string four = (base / "four.yaml").string();
+  std::ofstream(four) << "backends:\n  rbpf-occ: {motion_noise_scale: 4}\n";
+  metrics("rbpf-occ", "occ4", " --config " + four);
+  auto text = [&](const std::string& run) {
+    std::ifstream in(base / run / "trajectory.tum");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_FALSE(text("occ").empty());
+  EXPECT_EQ(text("occ"), text("occ4"));
+  // The constraints' effect at the excerpt's stated odometry noise (the
+  // default 4x inflation for wheel odometry leaves them little to correct
+  // on these 41 scans).
+  const std::string stated = (base / "stated.yaml").string();
+  std::ofstream(stated) << "backends:\n  rbpf-occ: {motion_noise_scale: 1}\n";
+  const nlohmann::json pf1 = metrics("rbpf-occ", "occ1", " --config " + stated);
+  const nlohmann::json with = metrics(
+      "rbpf-occ", "with", " --config " + stated + " --constraints " + csv);
   EXPECT_GE(with["loop_closures_used"].get<double>(), 0.8 * cs.size());
   EXPECT_LT(with["ate_rmse_m"].get<double>(),
-            0.6 * pf["ate_rmse_m"].get<double>());
+            0.6 * pf1["ate_rmse_m"].get<double>());
   EXPECT_LT(with["ate_rmse_se2_m"].get<double>(),
-            0.6 * pf["ate_rmse_se2_m"].get<double>());
+            0.6 * pf1["ate_rmse_se2_m"].get<double>());
   // A bad option is refused, naming it, with no output.
   ExpectConfigRefused(data, "rbpf-occ", base,
                       "backends:\n  rbpf-occ: {p_hit: 0.3}\n", "p_hit");

@@ -52,6 +52,12 @@ class RbpfOccBackend : public LineageParticleFilter {
       return Status::InvalidInput(c.dataset->dir() +
                                   ": rbpf-occ needs a 2-D scan or FLS stream");
     laser_ = stream->kind == StreamKind::kScan2d;
+    if (o_.proposal.motion_noise_scale < 0)
+      o_.proposal.motion_noise_scale =
+          c.manifest().Has(StreamKind::kOdometry2d) &&
+                  !c.manifest().Has(StreamKind::kDvl)
+              ? 4.0
+              : 1.0;
     mount_ = SE2(stream->mount.lever_arm_m.x(), stream->mount.lever_arm_m.y(),
                  stream->mount.rpy_rad.z());
     auto map = std::make_unique<DpOccupancyMap>(o_.map.MapOptions(laser_));

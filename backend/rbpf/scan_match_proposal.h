@@ -42,7 +42,12 @@ struct ScanMatchOptions {
   // The improved proposal needs this fraction of the scoring returns on
   // observed cells of the particle's map; else the motion model is used.
   double min_observed_fraction = 0.5;
-  double motion_noise_scale = 1.0;  // multiplies the increment covariance
+  // Multiplies the increment covariance. -1 (default): 4 for wheel
+  // odometry (a dataset with a 2-D odometry stream and no DVL), whose
+  // stated noise in logs leaves out the per-run scale and heading-drift
+  // errors, and 1 for DVL dead reckoning, whose stated noise holds
+  // (docs/BENCHMARKS.md, "`rbpf-occ` on laser logs").
+  double motion_noise_scale = -1;
   // A scan is used once the vehicle has moved this far or turned this much
   // since the last used scan (GMapping's linear/angular update); others
   // are skipped. 0 and 0: every scan.
@@ -75,7 +80,9 @@ struct ScanMatchOptions {
             "must be in [0, 20]");
     b.Check(min_observed_fraction >= 0 && min_observed_fraction <= 1,
             "min_observed_fraction", "must be in [0, 1]");
-    b.Check(motion_noise_scale >= 0, "motion_noise_scale", "must be >= 0");
+    b.Check(motion_noise_scale >= 0 || motion_noise_scale == -1,
+            "motion_noise_scale",
+            "must be >= 0, or -1 (4 for wheel odometry, 1 for a DVL)");
     b.Check(min_travel_m >= 0, "min_travel_m", "must be >= 0");
     b.Check(min_turn_rad >= 0, "min_turn_rad", "must be >= 0");
   }
