@@ -10,6 +10,7 @@ add_library(auvslam_backend STATIC
   ekf/landmark_ekf_backend.cc
   posegraph/costs.cc
   posegraph/initialization.cc
+  posegraph/marginalization.cc
   posegraph/marginals.cc
   posegraph/posegraph_backend.cc
   posegraph/pose_graph.cc

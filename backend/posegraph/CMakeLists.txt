@@ -1,3 +1,4 @@
 auvslam_test(posegraph_test auvslam_backend)
 auvslam_test(navigation_errors_test auvslam_backend)
 auvslam_test(marginals_test auvslam_backend)
+auvslam_test(marginalization_test auvslam_backend)
