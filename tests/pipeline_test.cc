@@ -375,6 +375,91 @@ TEST(Pipeline, SmootherCovariancesAndOnlineWindowMode) {
   fs::remove(r.config_path);
 }
 
+// Window mode with marginalisation on surveys of 2.5 minutes and of the
+// whole planned path (about 11 minutes): the
+// work of one window solve (its parameter and residual blocks, and the list
+// entries it reads) does not grow with the mission, where holding the old
+// nodes instead reads every list at every solve. Loop closures 90 s back
+// reach nodes already marginalised: each is used (held node, its marginal
+// covariance added), none dropped.
+TEST(Pipeline, WindowMarginalisationKeepsEachSolveBounded) {
+  struct Counts {
+    double blocks, residuals, visited, late, dropped, solves;
+    size_t csv_rows;
+    double ate, dr_ate, far;
+  };
+  auto run = [](double duration_s, bool marginalize) {
+    const std::string d = fs::temp_directory_path() /
+                          ("auvslam_window_" + std::to_string(::getpid()) +
+                           "_" + std::to_string(int(duration_s)));
+    if (!fs::exists(d)) {
+      std::ofstream(d + ".sim.yaml")
+          << "mission: {duration_s: " << duration_s
+          << "}\nterrain: {cell_m: 2}\n"
+             "sensors: {multibeam: {enabled: false}, dvl: {std_fraction: "
+             "0.03, std_floor_mps: 0.02, gm_std_mps: 0.02, gm_tau_s: 60}, "
+             "attitude: {heading_std_deg: 2.0, rate_std_degps: 0.5}}\n";
+      SimulateInto("bathy-survey", d + ".sim.yaml", d);
+      fs::remove(d + ".sim.yaml");
+    }
+    std::vector<StampedPose> gt;
+    EXPECT_TRUE(ReadTum(d + "/groundtruth.tum", &gt).ok());
+    std::vector<LoopConstraint> cs;
+    for (double t = 120; t <= std::min(duration_s, gt.back().t.seconds());
+         t += 30) {
+      cs.push_back(TruthConstraint(t - 90, t, gt));
+      cs.push_back(TruthConstraint(t - 20, t, gt));
+    }
+    const std::string path = WriteConstraints(cs);
+    RunRequest r;
+    r.dataset_dir = d;
+    r.backend = "posegraph";
+    r.constraints_path = path;
+    r.config_path = DriftingConfig(
+        path + ".yaml", std::string("  posegraph:\n    window_s: 60\n"
+                                    "    window_every: 5\n"
+                                    "    window_marginalize: ") +
+                            (marginalize ? "true" : "false") + "\n");
+    RunOutcome out;
+    EXPECT_TRUE(RunBackend(r, &out).ok());
+    RunRequest dr = r;
+    dr.backend = "dr";
+    RunOutcome dro;
+    EXPECT_TRUE(RunBackend(dr, &dro).ok());
+    fs::remove(path);
+    fs::remove(r.config_path);
+    auto& c = out.result.summary.counters;
+    Counts k{c["window_max_parameter_blocks"], c["window_max_residual_blocks"],
+             c["window_max_factors_visited"], c["window_loop_closures_late"],
+             c["window_loop_closures_dropped"], c["window_solves"], 0,
+             out.metrics.ate_rmse_m, dro.metrics.ate_rmse_m,
+             static_cast<double>(cs.size() / 2)};
+    for (const BackendFile& f : out.result.files)
+      if (f.path == "window_solves.csv")
+        k.csv_rows = std::count(f.contents.begin(), f.contents.end(), '\n') - 1;
+    return k;
+  };
+  const Counts short_m = run(150, true), long_m = run(1200, true);
+  EXPECT_GT(long_m.solves, 3 * short_m.solves);
+  EXPECT_EQ(long_m.csv_rows, static_cast<size_t>(long_m.solves));
+  EXPECT_LE(long_m.blocks, 1.1 * short_m.blocks);
+  EXPECT_LE(long_m.residuals, 1.1 * short_m.residuals);
+  EXPECT_LE(long_m.visited, 1.1 * short_m.visited);
+  EXPECT_GT(long_m.far, 10);
+  EXPECT_EQ(long_m.late, long_m.far);
+  EXPECT_EQ(long_m.dropped, 0);
+  EXPECT_LT(long_m.ate, long_m.dr_ate);
+  const Counts short_f = run(150, false), long_f = run(1200, false);
+  EXPECT_GT(long_f.visited, 3 * short_f.visited);
+  for (double d : {150, 1200}) {
+    std::error_code ec;
+    fs::remove_all(fs::temp_directory_path() /
+                       ("auvslam_window_" + std::to_string(::getpid()) + "_" +
+                        std::to_string(int(d))),
+                   ec);
+  }
+}
+
 // The smoother's covariances from the Cholesky factor (the default) equal
 // ceres::Covariance's (the computation before it) to 1e-9 of the standard
 // deviations each entry couples, with the same trajectory; a limit that

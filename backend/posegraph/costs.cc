@@ -801,9 +801,10 @@ ceres::Problem::Options FactorGraphProblemOptions() {
 
 FactorGraph::FactorGraph() : problem_(FactorGraphProblemOptions()) {}
 
-void FactorGraph::Add(ceres::CostFunction* cost, ceres::LossFunction* loss,
-                      const std::vector<double*>& blocks) {
-  problem_.AddResidualBlock(cost, loss, blocks);
+ceres::ResidualBlockId FactorGraph::Add(ceres::CostFunction* cost,
+                                        ceres::LossFunction* loss,
+                                        const std::vector<double*>& blocks) {
+  return problem_.AddResidualBlock(cost, loss, blocks);
 }
 
 ceres::LossFunction* FactorGraph::Kernel(const std::string& kernel,

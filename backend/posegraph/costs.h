@@ -167,8 +167,8 @@ class FactorGraph {
   FactorGraph& operator=(const FactorGraph&) = delete;
 
   // Adds the factor cost(blocks...), robustified by `loss` (nullptr: least
-  // squares; from Kernel()).
-  void Add(ceres::CostFunction* cost, ceres::LossFunction* loss,
+  // squares; from Kernel()). Returns Ceres' id of the factor.
+  ceres::ResidualBlockId Add(ceres::CostFunction* cost, ceres::LossFunction* loss,
            const std::vector<double*>& blocks);
   // A kernel for the next factors, held by the list (see NewRobustLoss).
   ceres::LossFunction* Kernel(const std::string& kernel, double scale, int dof);

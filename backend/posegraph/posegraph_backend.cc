@@ -41,17 +41,22 @@
 #include <ceres/ceres.h>
 
 #include <array>
+#include <chrono>
 #include <cmath>
+#include <deque>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <set>
 
 #include "backend/backend.h"
 #include "backend/posegraph/costs.h"
 #include "backend/posegraph/initialization.h"
+#include "backend/posegraph/marginalization.h"
 #include "backend/posegraph/marginals.h"
 #include "backend/posegraph/pose_graph_solver.h"
 #include "datasets/config_binder.h"
+#include "datasets/number_format.h"
 #include "datasets/pose_layout.h"
 #include "filters/kalman.h"
 #include "frontend/backend_common.h"
@@ -107,6 +112,22 @@ struct PoseGraphBackendOptions {
   int64_t covariance_max_factor_nonzeros = 100000000;
   double window_s = 0;    // > 0: sliding-window (online) mode, window length
   int window_every = 10;  // re-optimise every this many keyframes
+  // Window mode: the nodes leaving the window (older than window_s at a
+  // solve) are marginalised into a linear prior on the blocks they share
+  // factors with (the Schur complement, marginalization.h; Sibley et al.
+  // 2010 §3, Leutenegger et al. 2015 §IV.B), so each solve costs what its
+  // window holds. false: the old nodes are held at their estimates instead
+  // (their information is lost). A loop closure that reaches a node already
+  // marginalised holds that node at its estimate, its marginal covariance
+  // from the window it left added to the constraint's (correlations
+  // dropped); one whose both ends are marginalised when it arrives is not
+  // used (counter window_loop_closures_dropped).
+  bool window_marginalize = true;
+  // Window mode's trajectory: causal (each keyframe's estimate at the last
+  // solve that had it as the newest node: what was known online) or
+  // smoothed (each node's estimate when it left the window, the last
+  // window's for the rest, after a final window solve).
+  std::string window_report = "causal";
   // Batch mode with landmarks: when a landmark is seen again after at least
   // this long unseen (a revisit), the graph so far is re-optimised before
   // the next keyframe, so that the final solve starts near its optimum and
@@ -163,6 +184,8 @@ struct PoseGraphBackendOptions {
     b.Field("covariance_max_factor_nonzeros", &covariance_max_factor_nonzeros);
     b.Field("window_s", &window_s);
     b.Field("window_every", &window_every);
+    b.Field("window_marginalize", &window_marginalize);
+    b.Field("window_report", &window_report);
     b.Field("landmark_revisit_solve_s", &landmark_revisit_solve_s);
     errors.Bind(b);
     b.Field("init", &init);
@@ -204,6 +227,8 @@ struct PoseGraphBackendOptions {
     b.Check(max_iterations >= 1, "max_iterations", "must be >= 1");
     b.Check(window_s >= 0, "window_s", "must be >= 0");
     b.Check(window_every >= 1, "window_every", "must be >= 1");
+    b.Check(window_report == "causal" || window_report == "smoothed",
+            "window_report", "expected causal or smoothed");
   }
 };
 
@@ -234,6 +259,10 @@ class PoseGraphBackend : public Backend {
 
   Status Finish(BackendResult* result) override {
     if (Status s = CheckSupported(); !s.ok()) return s;
+    const bool window = o_.window_s > 0;
+    // Window mode: a last window over the keyframes since the last solve;
+    // the whole graph below is built for its counts only, not solved.
+    if (window && last_window_size_ != nodes_.size()) SolveWindow();
     FactorGraph factors;
     PoseGraph graph;  // the same factors as g2o (chordal start, export)
     record_ = &graph;
@@ -250,7 +279,7 @@ class PoseGraphBackend : public Backend {
       if (Status s = ChordalStart(&graph); !s.ok()) return s;
     }
     PoseGraphSolver::Summary solve;
-    if (has_factors) Solver().Solve(&factors, &solve);
+    if (has_factors && !window) Solver().Solve(&factors, &solve);
     if (o_.dof == 6)
       for (Node& n : nodes_) SetPlanar(Pose6(n), &n);
     std::vector<std::optional<Eigen::Matrix3d>> cov(nodes_.size());
@@ -262,7 +291,11 @@ class PoseGraphBackend : public Backend {
     for (size_t k = 0; k < nodes_.size(); ++k)
       result->trajectory.push_back(FinalPose(k, cov[k]));
     ReportCounts(&summary);
-    if (has_factors && solve.termination == "FAILURE") {
+    if (window) {
+      ReportWindow(&summary);
+      result->files.push_back({"window_solves.csv", window_csv_});
+    }
+    if (has_factors && !window && solve.termination == "FAILURE") {
       return Status::RunFailed("Ceres failed: " + solve.message);
     }
     if (!o_.export_graph.empty()) {
@@ -371,7 +404,10 @@ class PoseGraphBackend : public Backend {
     landmark_obs_.push_back(
         {node, l.landmark_id, l.position_body_m, l.covariance_m2});
   }
-  void Handle(const LoopConstraint& c) { constraints_.push_back(c); }
+  void Handle(const LoopConstraint& c) {
+    open_loops_.push_back(constraints_.size());
+    constraints_.push_back(c);
+  }
   // Raw sonar data reaches the smoother only through the frontend's
   // constraints.
   void Handle(const MultibeamPing&) {}
@@ -665,24 +701,27 @@ class PoseGraphBackend : public Backend {
   }
 
   void AddOdometry(int lo, FactorGraph* factors) {
-    const bool slow = o_.errors.heading_gm_std_deg > 0;
     for (const Odo& od : odometry_) {
       if (od.from < lo && od.to < lo) continue;
-      Node &a = nodes_[od.from], &b = nodes_[od.to];
-      RecordEdge(od.from, od.to, od.delta, od.cov.inverse());
-      if (!o_.errors.any()) {
-        factors->Add(NewGeodesic2dCost(od.delta, od.cov.inverse()), nullptr,
-                     {a.x.data(), b.x.data()});
-        continue;
-      }
-      std::vector<double*> blocks = {a.x.data(), b.x.data(), nav_.data()};
-      if (slow) blocks.insert(blocks.end(), {&a.g, &b.g});
-      factors->Add(
-          NewNavigationOdometry2dCost(od.delta, od.cov.inverse(),
-                                      NavigationErrorDraw::Basis(a.psi),
-                                      NavigationErrorDraw::Basis(b.psi), slow),
-          nullptr, blocks);
+      AddOdometryFactor(od, factors);
     }
+  }
+  void AddOdometryFactor(const Odo& od, FactorGraph* factors) {
+    const bool slow = o_.errors.heading_gm_std_deg > 0;
+    Node &a = nodes_[od.from], &b = nodes_[od.to];
+    RecordEdge(od.from, od.to, od.delta, od.cov.inverse());
+    if (!o_.errors.any()) {
+      factors->Add(NewGeodesic2dCost(od.delta, od.cov.inverse()), nullptr,
+                   {a.x.data(), b.x.data()});
+      return;
+    }
+    std::vector<double*> blocks = {a.x.data(), b.x.data(), nav_.data()};
+    if (slow) blocks.insert(blocks.end(), {&a.g, &b.g});
+    factors->Add(
+        NewNavigationOdometry2dCost(od.delta, od.cov.inverse(),
+                                    NavigationErrorDraw::Basis(a.psi),
+                                    NavigationErrorDraw::Basis(b.psi), slow),
+        nullptr, blocks);
   }
 
   // The priors of the navigation errors: N(0, std^2) on the shared block
@@ -691,21 +730,7 @@ class PoseGraphBackend : public Backend {
   void AddNavigationErrorPriors(int lo, FactorGraph* factors) {
     const NavigationErrorOptions& e = o_.errors;
     const double deg = M_PI / 180;
-    const std::array<double, 6> sigma = {
-        e.heading_bias_std_deg * deg,      e.compass_deviation_std_deg * deg,
-        e.compass_deviation_std_deg * deg, e.compass_deviation_std_deg * deg,
-        e.compass_deviation_std_deg * deg, e.dvl_scale_std};
-    if (!factors->HasBlock(nav_.data())) return;
-    factors->Add(NewNavigationErrorPrior(sigma), nullptr, {nav_.data()});
-    std::vector<int> fixed;
-    for (int i = 0; i < 6; ++i)
-      if (!(sigma[i] > 0)) fixed.push_back(i);
-    if (fixed.size() == 6)
-      factors->SetConstant(nav_.data());
-    else if (!fixed.empty())
-      factors->SetManifold(
-          nav_.data(),
-          factors->Own(std::make_unique<ceres::SubsetManifold>(6, fixed)));
+    if (!AddNavigationErrorPrior(factors)) return;
     if (!(e.heading_gm_std_deg > 0)) return;
     const double sg = e.heading_gm_std_deg * deg;
     if (lo == 0) factors->Add(NewScalarPrior(sg), nullptr, {&nodes_[0].g});
@@ -718,28 +743,55 @@ class PoseGraphBackend : public Backend {
       if (factors->HasBlock(&nodes_[k].g)) factors->SetConstant(&nodes_[k].g);
   }
 
+  // The prior on the shared navigation-error block (entries of std 0 held
+  // at 0), when a factor uses the block; false when none does.
+  bool AddNavigationErrorPrior(FactorGraph* factors) {
+    const NavigationErrorOptions& e = o_.errors;
+    const double deg = M_PI / 180;
+    const std::array<double, 6> sigma = {
+        e.heading_bias_std_deg * deg,      e.compass_deviation_std_deg * deg,
+        e.compass_deviation_std_deg * deg, e.compass_deviation_std_deg * deg,
+        e.compass_deviation_std_deg * deg, e.dvl_scale_std};
+    if (!factors->HasBlock(nav_.data())) return false;
+    factors->Add(NewNavigationErrorPrior(sigma), nullptr, {nav_.data()});
+    std::vector<int> fixed;
+    for (int i = 0; i < 6; ++i)
+      if (!(sigma[i] > 0)) fixed.push_back(i);
+    if (fixed.size() == 6) {
+      factors->SetConstant(nav_.data());
+    } else if (!fixed.empty()) {
+      // One manifold for the run: a window's marginalisation prior keeps it.
+      if (!nav_manifold_)
+        nav_manifold_ = std::make_unique<ceres::SubsetManifold>(6, fixed);
+      factors->SetManifold(nav_.data(), nav_manifold_.get());
+    }
+    return true;
+  }
+
   void AddHeadingPriors(int lo, FactorGraph* factors) {
+    for (size_t k = std::max(1, lo); k < nodes_.size(); ++k)
+      AddHeadingPrior(static_cast<int>(k), factors);
+  }
+  void AddHeadingPrior(int k, FactorGraph* factors) {
     const double floor = o_.heading_min_std_deg * M_PI / 180;
     const bool slow = o_.errors.heading_gm_std_deg > 0;
-    for (size_t k = std::max(1, lo); k < nodes_.size(); ++k) {
-      Node& n = nodes_[k];
-      if (!(n.yaw_std > 0)) continue;
-      const double sigma = std::max(n.yaw_std, floor);
-      if (!o_.errors.any()) {
-        // g2o: the prior's x, y rows are zero (heading only).
-        RecordPrior(static_cast<int>(k), Eigen::Vector3d(0, 0, n.yaw_obs),
-                    Eigen::Vector3d(0, 0, 1 / (sigma * sigma)).asDiagonal());
-        factors->Add(NewHeadingPrior2dCost(n.yaw_obs, sigma), nullptr,
-                     {n.x.data()});
-        continue;
-      }
-      std::vector<double*> blocks = {n.x.data(), nav_.data()};
-      if (slow) blocks.push_back(&n.g);
-      factors->Add(
-          NewNavigationHeading2dCost(
-              n.yaw_obs, sigma, NavigationErrorDraw::Basis(n.yaw_obs), slow),
-          nullptr, blocks);
+    Node& n = nodes_[k];
+    if (!(n.yaw_std > 0)) return;
+    const double sigma = std::max(n.yaw_std, floor);
+    if (!o_.errors.any()) {
+      // g2o: the prior's x, y rows are zero (heading only).
+      RecordPrior(k, Eigen::Vector3d(0, 0, n.yaw_obs),
+                  Eigen::Vector3d(0, 0, 1 / (sigma * sigma)).asDiagonal());
+      factors->Add(NewHeadingPrior2dCost(n.yaw_obs, sigma), nullptr,
+                   {n.x.data()});
+      return;
     }
+    std::vector<double*> blocks = {n.x.data(), nav_.data()};
+    if (slow) blocks.push_back(&n.g);
+    factors->Add(
+        NewNavigationHeading2dCost(n.yaw_obs, sigma,
+                                   NavigationErrorDraw::Basis(n.yaw_obs), slow),
+        nullptr, blocks);
   }
 
   void AddLoopClosures(int lo, FactorGraph* factors) {
@@ -764,19 +816,21 @@ class PoseGraphBackend : public Backend {
   void AddFixes(int lo, FactorGraph* factors) {
     for (const auto& [k, f] : fixes_) {
       if (k < lo) continue;
-      // g2o: a pose prior at heading 0 (its error is then the world-frame
-      // offset) with a zero heading row.
-      Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
-      info.topLeftCorner<2, 2>() =
-          f.covariance_m2.topLeftCorner<2, 2>().inverse();
-      RecordPrior(k, Eigen::Vector3d(f.position_m.x(), f.position_m.y(), 0),
-                  info);
-      factors->Add(NewPositionPrior2dCost(
-                       f.position_m.head<2>(),
-                       f.covariance_m2.topLeftCorner<2, 2>().inverse()),
-                   nullptr, {nodes_[k].x.data()});
-      ++stats_.fixes;
+      AddFix(k, f, factors);
     }
+  }
+  void AddFix(int k, const PositionFixRecord& f, FactorGraph* factors) {
+    // g2o: a pose prior at heading 0 (its error is then the world-frame
+    // offset) with a zero heading row.
+    Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+    info.topLeftCorner<2, 2>() = f.covariance_m2.topLeftCorner<2, 2>().inverse();
+    RecordPrior(k, Eigen::Vector3d(f.position_m.x(), f.position_m.y(), 0),
+                info);
+    factors->Add(
+        NewPositionPrior2dCost(f.position_m.head<2>(),
+                               f.covariance_m2.topLeftCorner<2, 2>().inverse()),
+        nullptr, {nodes_[k].x.data()});
+    ++stats_.fixes;
   }
 
   // Ranges with a Huber kernel at sqrt(chi2_0.95(1)), and the prior on the
@@ -784,29 +838,36 @@ class PoseGraphBackend : public Backend {
   void AddRanges(int lo, FactorGraph* factors) {
     for (const auto& [k, r] : ranges_) {
       if (k < lo) continue;
-      const Beacon* b = manifest_->FindBeacon(r.beacon_id);
-      if (!b) continue;
-      const double dz = planar_ ? 0.0 : nodes_[k].z - b->position_m.z();
-      factors->Add(NewRange2dCost(b->position_m.head<2>(), dz, r.range_m,
-                                  std::max(r.std_m, 1e-3)),
-                   factors->Kernel("huber", 0, 1),
-                   {nodes_[k].x.data(), range_model_.data()});
-      ++stats_.ranges;
+      AddRange(k, r, factors);
     }
-    if (stats_.ranges > 0) {
-      factors->Add(NewRangeModelPrior(std::max(o_.range_scale_std, 1e-9),
-                                      std::max(o_.range_bias_std_m, 1e-9)),
-                   nullptr, {range_model_.data()});
-    }
+    if (stats_.ranges > 0) AddRangeModelPrior(factors);
+  }
+  void AddRange(int k, const LblRangeRecord& r, FactorGraph* factors) {
+    const Beacon* b = manifest_->FindBeacon(r.beacon_id);
+    if (!b) return;
+    const double dz = planar_ ? 0.0 : nodes_[k].z - b->position_m.z();
+    factors->Add(NewRange2dCost(b->position_m.head<2>(), dz, r.range_m,
+                                std::max(r.std_m, 1e-3)),
+                 factors->Kernel("huber", 0, 1),
+                 {nodes_[k].x.data(), range_model_.data()});
+    ++stats_.ranges;
+  }
+  void AddRangeModelPrior(FactorGraph* factors) {
+    factors->Add(NewRangeModelPrior(std::max(o_.range_scale_std, 1e-9),
+                                    std::max(o_.range_bias_std_m, 1e-9)),
+                 nullptr, {range_model_.data()});
   }
 
   void AddLandmarkObservations(int lo, FactorGraph* factors) {
     for (const LandmarkObs& ob : landmark_obs_) {
       if (ob.node < lo) continue;
-      factors->Add(NewLandmark2dCost(ob.z, ob.cov.inverse()), nullptr,
-                   {nodes_[ob.node].x.data(), landmarks_[ob.id].p.data()});
-      ++stats_.landmark_obs;
+      AddLandmarkObservation(ob, factors);
     }
+  }
+  void AddLandmarkObservation(const LandmarkObs& ob, FactorGraph* factors) {
+    factors->Add(NewLandmark2dCost(ob.z, ob.cov.inverse()), nullptr,
+                 {nodes_[ob.node].x.data(), landmarks_[ob.id].p.data()});
+    ++stats_.landmark_obs;
   }
 
   void HoldBoundary(int lo, FactorGraph* factors) {
@@ -843,8 +904,10 @@ class PoseGraphBackend : public Backend {
   StampedPose FinalPose(size_t k,
                         const std::optional<Eigen::Matrix3d>& cov) const {
     const Node& n = nodes_[k];
-    // Online mode reports what was known at each keyframe's time.
-    const std::array<double, 3>& x = o_.window_s > 0 ? online_[k] : n.x;
+    // Online mode reports what was known at each keyframe's time (or, with
+    // window_report: smoothed, the node's last window estimate).
+    const std::array<double, 3>& x =
+        o_.window_s > 0 && o_.window_report == "causal" ? online_[k] : n.x;
     StampedPose p;
     p.t = n.t;
     p.pose = SE3::FromRollPitchYaw(Eigen::Vector3d(x[0], x[1], n.z), n.rp(0),
@@ -920,16 +983,213 @@ class PoseGraphBackend : public Backend {
     ++revisit_solves_;
   }
 
+  // One window solve: the nodes of the last window_s (from node 1 on;
+  // node 0, the known start, is held). With window_marginalize, the window
+  // is the nodes not yet marginalised and the prior of those that were;
+  // after the solve the nodes now older than window_s are marginalised
+  // into the next prior. Without, the nodes older than window_s are held at
+  // their estimates. A row of window_solves.csv per solve.
   void SolveWindow() {
+    const auto t0 = std::chrono::steady_clock::now();
     const Time t_lo = nodes_.back().t - Duration::Seconds(o_.window_s);
     int lo = static_cast<int>(nodes_.size()) - 1;
     while (lo > 1 && nodes_[lo - 1].t >= t_lo) --lo;
     FactorGraph factors;
-    Build(lo, &factors);
+    std::vector<std::pair<ceres::ResidualBlockId, size_t>> loop_ids;
+    int64_t visited = 0;
+    const int first = o_.window_marginalize ? marg_lo_ : lo;
+    if (o_.window_marginalize) {
+      visited = BuildWindow(&factors, &loop_ids);
+    } else {
+      Build(lo, &factors);
+      // Build reads every list (the old window's cost grows with them).
+      visited = static_cast<int64_t>(odometry_.size() + nodes_.size() +
+                                     constraints_.size() + fixes_.size() +
+                                     ranges_.size() + landmark_obs_.size());
+    }
     PoseGraphSolver::Summary solve;
     if (factors.num_factors() > 0) Solver().Solve(&factors, &solve);
     online_.back() = nodes_.back().x;
     ++window_solves_;
+    last_window_size_ = nodes_.size();
+    ceres::Problem* problem = factors.problem();
+    const int blocks = problem->NumParameterBlocks();
+    const int residuals = problem->NumResidualBlocks();
+    window_max_.blocks = std::max(window_max_.blocks, blocks);
+    window_max_.residuals = std::max(window_max_.residuals, residuals);
+    window_max_.visited = std::max(window_max_.visited, visited);
+    if (o_.window_marginalize && lo > marg_lo_) MarginalizeUpTo(lo, &factors, loop_ids);
+    const double seconds = std::chrono::duration<double>(
+                               std::chrono::steady_clock::now() - t0)
+                               .count();
+    window_csv_ += FormatDouble((nodes_.back().t - nodes_[0].t).seconds()) +
+                   "," + std::to_string(nodes_.size() - first) + "," +
+                   std::to_string(blocks) + "," + std::to_string(residuals) +
+                   "," + std::to_string(visited) + "," +
+                   FormatDouble(seconds) + "\n";
+  }
+
+  // Window mode with marginalisation: whether node k has left the window
+  // (node 0, the held start, never does).
+  bool Marginalised(int k) const { return k >= 1 && k < marg_lo_; }
+
+  // The window's factors: every factor on nodes >= marg_lo_ (and node 0,
+  // held) that was not marginalised, the prior, the priors of the shared
+  // blocks. Lists are read from the window's first entry (they are in node
+  // order) and the loop closures from those still open, so the work does
+  // not grow with the mission. A loop closure with one end marginalised
+  // holds that node at its estimate with the constraint whitened by the
+  // node's marginal covariance from the window it left (HeldBlockWhitening).
+  // Returns the entries read (window_max_factors_visited).
+  int64_t BuildWindow(
+      FactorGraph* factors,
+      std::vector<std::pair<ceres::ResidualBlockId, size_t>>* loop_ids) {
+    const int m = marg_lo_;
+    const int n = static_cast<int>(nodes_.size());
+    int64_t visited = 0;
+    for (int i = m == 1 ? 0 : m; i < static_cast<int>(odometry_.size()); ++i) {
+      AddOdometryFactor(odometry_[i], factors);
+      ++visited;
+    }
+    if (o_.use_heading)
+      for (int k = std::max(1, m); k < n; ++k, ++visited)
+        AddHeadingPrior(k, factors);
+    const double slow_std = o_.errors.heading_gm_std_deg * M_PI / 180;
+    if (slow_std > 0)
+      for (int k = m == 1 ? 1 : m + 1; k < n; ++k, ++visited) {
+        const double dt = (nodes_[k].t - nodes_[k - 1].t).seconds();
+        factors->Add(
+            NewGaussMarkovCost(std::exp(-dt / o_.errors.heading_gm_tau_s),
+                               slow_std),
+            nullptr, {&nodes_[k - 1].g, &nodes_[k].g});
+      }
+    std::vector<size_t> still_open;
+    for (size_t i : open_loops_) {
+      ++visited;
+      const LoopConstraint& lc = constraints_[i];
+      if (lc.t_to > nodes_.back().t) {  // not arrived yet
+        still_open.push_back(i);
+        continue;
+      }
+      const int a = NearestNode(lc.t_from), b = NearestNode(lc.t_to);
+      if (a < 0 || b < 0 || a == b) continue;  // counted by Build(0)
+      if (Marginalised(a) && Marginalised(b)) {
+        ++window_loops_dropped_;
+        continue;
+      }
+      still_open.push_back(i);
+      const Eigen::Matrix3d info = lc.XyYawCovariance().inverse();
+      ceres::CostFunction* cost = NewGeodesic2dCost(lc.XyYaw(), info);
+      std::vector<double*> blocks = {nodes_[a].x.data(), nodes_[b].x.data()};
+      const int held = Marginalised(a) ? 0 : Marginalised(b) ? 1 : -1;
+      if (held >= 0) {
+        if (late_loops_.insert(i).second) ++window_loops_late_;
+        const auto cov = node_cov_.find(held == 0 ? a : b);
+        if (cov != node_cov_.end()) {
+          const Eigen::MatrixXd w =
+              HeldBlockWhitening(*cost, blocks, held, cov->second);
+          if (w.size() > 0) cost = NewWhitenedCost(cost, w);
+        }
+      }
+      loop_ids->emplace_back(
+          factors->Add(cost, factors->Kernel(o_.robust, o_.robust_scale, 3),
+                       blocks),
+          i);
+      if (held >= 0) factors->SetConstant(blocks[held]);
+    }
+    open_loops_ = std::move(still_open);
+    auto from = [m](const auto& list) {
+      return std::lower_bound(
+          list.begin(), list.end(), m,
+          [](const auto& entry, int k) { return entry.first < k; });
+    };
+    for (auto it = from(fixes_); it != fixes_.end(); ++it, ++visited)
+      AddFix(it->first, it->second, factors);
+    for (auto it = from(ranges_); it != ranges_.end(); ++it, ++visited)
+      AddRange(it->first, it->second, factors);
+    for (auto it = std::lower_bound(
+             landmark_obs_.begin(), landmark_obs_.end(), m,
+             [](const LandmarkObs& ob, int k) { return ob.node < k; });
+         it != landmark_obs_.end(); ++it, ++visited)
+      AddLandmarkObservation(*it, factors);
+    if (!prior_.empty())
+      factors->Add(prior_.NewCost(), nullptr, prior_.blocks());
+    // The shared blocks' priors are never marginalised (no node leaves
+    // with them): they stay in every window that has the block.
+    if (factors->HasBlock(range_model_.data())) AddRangeModelPrior(factors);
+    if (o_.errors.any()) AddNavigationErrorPrior(factors);
+    if (factors->HasBlock(nodes_[0].x.data()))
+      factors->SetConstant(nodes_[0].x.data());
+    if (factors->HasBlock(&nodes_[0].g)) factors->SetConstant(&nodes_[0].g);
+    return visited;
+  }
+
+  // Marginalises nodes [marg_lo_, lo) of the solved window into prior_
+  // (their poses, and slow heading errors); with loop closures in the run,
+  // their marginal covariances are kept first, for the loop closures that
+  // may reach them later.
+  void MarginalizeUpTo(
+      int lo, FactorGraph* factors,
+      const std::vector<std::pair<ceres::ResidualBlockId, size_t>>& loop_ids) {
+    ceres::Problem* problem = factors->problem();
+    std::vector<double*> leaving;
+    for (int k = marg_lo_; k < lo; ++k) {
+      leaving.push_back(nodes_[k].x.data());
+      if (problem->HasParameterBlock(&nodes_[k].g))
+        leaving.push_back(&nodes_[k].g);
+    }
+    if (!constraints_.empty()) {
+      std::vector<std::vector<const double*>> groups;
+      for (int k = marg_lo_; k < lo; ++k) groups.push_back({nodes_[k].x.data()});
+      MarginalsOptions mo;
+      std::vector<Eigen::MatrixXd> cov;
+      MarginalsSummary ms;
+      if (ComputeMarginals(problem, groups, mo, &cov, &ms).ok()) {
+        for (int k = marg_lo_; k < lo; ++k)
+          node_cov_[k] = Eigen::Matrix3d(cov[k - marg_lo_]);
+      } else {
+        ++window_covariance_failures_;
+      }
+    }
+    MarginalizationPrior prior;
+    std::vector<ceres::ResidualBlockId> consumed;
+    MarginalizationSummary ms;
+    if (!Marginalize(problem, leaving, MarginalizationOptions(), &prior,
+                     &consumed, &ms)
+             .ok()) {
+      ++window_marginalization_failures_;  // the window grows instead
+      return;
+    }
+    prior_ = std::move(prior);
+    window_max_.prior = std::max(window_max_.prior, ms.kept_size);
+    window_marginalized_ += lo - marg_lo_;
+    // Loop closures linearised into the prior are closed.
+    const std::set<ceres::ResidualBlockId> gone(consumed.begin(),
+                                                consumed.end());
+    std::set<size_t> closed;
+    for (const auto& [id, i] : loop_ids)
+      if (gone.count(id)) closed.insert(i);
+    std::vector<size_t> still_open;
+    for (size_t i : open_loops_)
+      if (!closed.count(i)) still_open.push_back(i);
+    open_loops_ = std::move(still_open);
+    marg_lo_ = lo;
+  }
+
+  void ReportWindow(BackendSummary* summary) const {
+    auto& c = summary->counters;
+    c["window_max_parameter_blocks"] = window_max_.blocks;
+    c["window_max_residual_blocks"] = window_max_.residuals;
+    c["window_max_factors_visited"] = static_cast<double>(window_max_.visited);
+    if (!o_.window_marginalize) return;
+    c["window_marginalized_nodes"] = window_marginalized_;
+    c["window_prior_max_size"] = window_max_.prior;
+    c["window_loop_closures_late"] = window_loops_late_;
+    c["window_loop_closures_dropped"] = window_loops_dropped_;
+    if (window_covariance_failures_ > 0)
+      c["window_covariance_failures"] = window_covariance_failures_;
+    if (window_marginalization_failures_ > 0)
+      c["window_marginalization_failures"] = window_marginalization_failures_;
   }
 
   // The marginal covariances of the nodes' [x, y, yaw] (node 0, the known
@@ -1004,7 +1264,9 @@ class PoseGraphBackend : public Backend {
   const Manifest* manifest_ = nullptr;
   bool planar_ = false;
   int threads_ = 1;
-  std::vector<Node> nodes_;
+  // A deque: the window's marginalisation prior refers to the nodes'
+  // blocks, which must not move as nodes are added.
+  std::deque<Node> nodes_;
   std::vector<std::array<double, 3>> online_;
   std::vector<Odo> odometry_;
   std::vector<LoopConstraint> constraints_;
@@ -1017,6 +1279,23 @@ class PoseGraphBackend : public Backend {
   Stats stats_;
   long unassociated_ = 0;
   double window_solves_ = 0;
+  // Window mode.
+  size_t last_window_size_ = 0;  // nodes at the last window solve
+  int marg_lo_ = 1;              // first node not marginalised
+  MarginalizationPrior prior_;   // of the marginalised nodes
+  std::unique_ptr<ceres::Manifold> nav_manifold_;  // outlives prior_
+  std::vector<size_t> open_loops_;  // constraints_ not yet marginalised
+  std::set<size_t> late_loops_;     // those that reached a marginalised node
+  std::map<int, Eigen::Matrix3d> node_cov_;  // marginalised nodes' [x y yaw]
+  struct {
+    int blocks = 0, residuals = 0, prior = 0;
+    int64_t visited = 0;
+  } window_max_;
+  double window_marginalized_ = 0, window_loops_late_ = 0,
+         window_loops_dropped_ = 0, window_covariance_failures_ = 0,
+         window_marginalization_failures_ = 0;
+  std::string window_csv_ =
+      "t_s,nodes,parameter_blocks,residual_blocks,factors_visited,solve_s\n";
   double revisit_solves_ = 0;
   bool revisit_pending_ = false;
 };
