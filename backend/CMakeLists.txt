@@ -9,6 +9,7 @@ add_library(auvslam_backend STATIC
   ekf/ekf_slam_backend.cc
   ekf/landmark_ekf_backend.cc
   posegraph/costs.cc
+  posegraph/incremental.cc
   posegraph/initialization.cc
   posegraph/marginalization.cc
   posegraph/marginals.cc

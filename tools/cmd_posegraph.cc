@@ -131,6 +131,12 @@ Status ReadGroundTruth2d(const std::string& path,
   return Status::Ok();
 }
 
+// --incremental K: an integer K >= 1.
+bool ParseWindowPoses(const std::string& v, int* k) {
+  double d = 0;
+  return ParseDouble(v, &d) && DoubleToInt(d, k) && *k >= 1;
+}
+
 struct PoseGraphArgs {
   std::string input, output;
   PoseGraphSolver::Options solver;
@@ -143,6 +149,12 @@ struct PoseGraphArgs {
   // positive-definite matrix (otherwise: chordal keeps it, geodesic
   // refuses).
   bool repair_information = false;
+  // Incremental smoothing (SolveIncremental): "" off, "full" (every pose
+  // so far at each solve) or K (a window of K poses, older ones
+  // marginalised); a solve every `incremental_every` vertices.
+  std::string incremental;
+  int incremental_every = 1;
+  std::string incremental_late = "inflate";
 };
 
 void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
@@ -200,6 +212,31 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
                 "Without it the chordal cost uses SE-Sync's isotropic weights "
                 "of the matrix as read and\n"
                 "the geodesic cost refuses the file naming the edge's line");
+  sub->add_option(
+         "--incremental", a->incremental,
+         "Incremental smoothing, vertices in id order (2D, geodesic): full "
+         "(re-solve the whole graph so far:\n"
+         "the causal estimate of iSAM2) or K (a window of the last K poses, "
+         "older ones marginalised\n"
+         "into a prior). The output is the final estimate; the summary adds "
+         "causal_ate_m with --ground-truth")
+      ->check([](const std::string& v) {
+        if (v == "full") return std::string();
+        int k = 0;
+        return ParseWindowPoses(v, &k)
+                   ? std::string()
+                   : std::string("expected full or a window of K >= 1 poses");
+      });
+  sub->add_option("--incremental-every", a->incremental_every,
+                  "With --incremental: solve every this many vertices "
+                  "(default 1)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--incremental-late", a->incremental_late,
+                  "With --incremental K: an edge reaching a marginalised "
+                  "pose holds it with its marginal\n"
+                  "covariance added (inflate, default), holds it as stated "
+                  "(hold) or is not used (drop)")
+      ->check(CLI::IsMember({"inflate", "hold", "drop"}));
   sub->add_option("--ground-truth", a->ground_truth,
                   "2D ground truth, one pose per line: 'x y theta' in vertex "
                   "order (vertigo format) or 'id x y theta' (matched by id); "
@@ -291,7 +328,26 @@ int RunPoseGraph(const PoseGraphArgs& a) {
     AddFalseLoopClosures(a.outliers, static_cast<uint64_t>(a.outlier_seed), &g);
   const PoseGraphSolver solver(a.solver);
   PoseGraphSolver::Summary sum;
-  if (a.score_only) {
+  IncrementalResult inc;
+  if (!a.incremental.empty()) {
+    if (a.score_only)
+      return ReportStatus("posegraph",
+                          Status::InvalidInput("--incremental: not with "
+                                               "--score-only"));
+    IncrementalOptions io;
+    if (a.incremental != "full") ParseWindowPoses(a.incremental, &io.window_poses);
+    io.every = a.incremental_every;
+    io.late_edges = a.incremental_late;
+    if (s = SolveIncremental(g, a.solver, io, &inc); !s.ok())
+      return ReportStatus("posegraph", s);
+    const PoseGraph input = g;
+    g.poses = inc.smoothed;
+    sum = solver.Score(g);
+    sum.initial_cost = solver.Score(input).initial_cost;
+    sum.solve_seconds = inc.seconds;
+    sum.iterations = 0;
+    sum.init = "incremental";
+  } else if (a.score_only) {
     sum = solver.Score(g);
   } else if (s = solver.Solve(&g, &sum); !s.ok()) {
     return ReportStatus("posegraph", s);
@@ -304,6 +360,21 @@ int RunPoseGraph(const PoseGraphArgs& a) {
   nlohmann::json j = SummaryJson(sum);
   if (a.outliers > 0) j["outliers_added"] = g.edges.size() - real_edges;
   if (!truth.empty()) j["ate_m"] = AlignedAte2d(g, truth);
+  if (!a.incremental.empty()) {
+    j["incremental"] = a.incremental;
+    j["incremental_every"] = a.incremental_every;
+    j["incremental_late"] = a.incremental_late;
+    j["incremental_solves"] = inc.solves;
+    j["incremental_max_parameter_blocks"] = inc.max_parameter_blocks;
+    j["incremental_max_residual_blocks"] = inc.max_residual_blocks;
+    j["incremental_late_edges"] = inc.late_edges;
+    j["incremental_dropped_edges"] = inc.dropped_edges;
+    if (!truth.empty()) {
+      PoseGraph causal = g;
+      causal.poses = inc.causal;
+      j["causal_ate_m"] = AlignedAte2d(causal, truth);
+    }
+  }
   std::cout << j.dump() << "\n";
   return 0;
 }

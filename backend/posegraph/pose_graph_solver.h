@@ -231,6 +231,44 @@ class PoseGraphSolver {
   Options options_;
 };
 
+// ------------------------------------------------------------ incremental
+
+// Incremental smoothing of a 2D graph (geodesic cost, the solver's kernel
+// on loop closures; priors are not supported): vertices arrive in id
+// order, each with the edges whose later end it is, and the graph is
+// re-optimised every `every` vertices (and after the last). With
+// window_poses = K > 0 the last K poses are optimised and older ones are
+// marginalised into a linear prior (marginalization.h, as the `posegraph`
+// backend's window mode); an edge reaching a pose already marginalised
+// holds that pose at its estimate with its marginal covariance (from the
+// window it left) added to the edge's; one whose both ends are marginalised
+// when it arrives is not used. K = 0: every pose so far is optimised at
+// every solve (full incremental smoothing: the causal estimate iSAM2
+// computes). A new pose starts from the previous one composed with the
+// odometry edge into it (or with the input's relative pose).
+struct IncrementalOptions {
+  int window_poses = 0;
+  int every = 1;
+  // An edge reaching a marginalised pose: inflate (held, the pose's
+  // marginal covariance added), hold (held, the edge's covariance as
+  // stated) or drop (not used); hold and drop are for measuring the choice.
+  std::string late_edges = "inflate";
+};
+struct IncrementalResult {
+  // Each pose as estimated at the first solve that had it (causal), and at
+  // the end (each pose's estimate when it left the window, the last
+  // window's for the rest).
+  std::vector<SE3> causal, smoothed;
+  int solves = 0;
+  int max_parameter_blocks = 0, max_residual_blocks = 0;
+  int late_edges = 0, dropped_edges = 0;
+  double seconds = 0;  // wall time of the solves and marginalisations
+};
+Status SolveIncremental(const PoseGraph& graph,
+                        const PoseGraphSolver::Options& solver,
+                        const IncrementalOptions& options,
+                        IncrementalResult* result);
+
 // ------------------------------------------------------------ marginals
 
 // Marginal covariances of a solved graph's poses (the graph's edges and

@@ -392,6 +392,85 @@ TEST(PoseGraphSolver, ReachesAtLeastTheTruthsCostFromChordalInit) {
   }
 }
 
+// Incremental smoothing (SolveIncremental): without a window it is full
+// incremental smoothing, whose last solve is the batch optimum; with a
+// window of K poses each solve's size is bounded by the window whatever the
+// graph's length, and every loop closure that reaches a marginalised pose
+// is used (or, on request, dropped).
+TEST(PoseGraphSolver, IncrementalWindowIsBoundedAndFullEndsAtTheBatchOptimum) {
+  PoseGraph truth;
+  const PoseGraph g = SyntheticGraph(2, 150, 0.05, 21, &truth);
+  PoseGraphSolver::Options o;
+  PoseGraph batch = g;
+  PoseGraphSolver::Summary bs;
+  ASSERT_TRUE(PoseGraphSolver(o).Solve(&batch, &bs).ok());
+  IncrementalOptions full;
+  full.every = 5;
+  IncrementalResult rf;
+  ASSERT_TRUE(SolveIncremental(g, o, full, &rf).ok());
+  EXPECT_EQ(rf.solves, 30);
+  EXPECT_EQ(rf.max_parameter_blocks, 150);
+  EXPECT_EQ(rf.late_edges + rf.dropped_edges, 0);
+  // The same optimum (to the solver's stopping rule, relative cost change
+  // 1e-9).
+  PoseGraph fs = g;
+  fs.poses = rf.smoothed;
+  EXPECT_NEAR(GeodesicChi2(fs), GeodesicChi2(batch),
+              1e-6 * GeodesicChi2(batch));
+  for (int k = 0; k < g.num_poses(); ++k)
+    EXPECT_LT((rf.smoothed[k].translation() - batch.poses[k].translation())
+                  .norm(),
+              1e-3)
+        << k;
+  // The causal estimate of the last pose is its final one; earlier poses'
+  // differ (they were estimated before the later loop closures).
+  EXPECT_LT((rf.causal.back().translation() - rf.smoothed.back().translation())
+                .norm(),
+            1e-12);
+  EXPECT_GT((rf.causal[60].translation() - rf.smoothed[60].translation())
+                .norm(),
+            1e-6);
+  const int window = 20, every = 5;
+  for (int n : {150, 450}) {
+    PoseGraph t;
+    const PoseGraph h = SyntheticGraph(2, n, 0.05, 22, &t);
+    int loops = 0, far = 0;
+    for (const PoseGraphEdge& e : h.edges) {
+      if (e.is_odometry()) continue;
+      ++loops;
+      far += e.j - e.i >= window + every ? 1 : 0;
+    }
+    IncrementalOptions io;
+    io.window_poses = window;
+    io.every = every;
+    IncrementalResult r;
+    ASSERT_TRUE(SolveIncremental(h, o, io, &r).ok());
+    // The window's poses, node 0 and the poses held for the loop closures
+    // arriving over one window (one per 3 poses).
+    EXPECT_LE(r.max_parameter_blocks, window + every + (window + every) / 3 + 2)
+        << n;
+    EXPECT_GE(r.late_edges, far) << n;
+    EXPECT_LE(r.late_edges, loops) << n;
+    EXPECT_EQ(r.dropped_edges, 0) << n;
+    PoseGraph sm = h, odo = h;
+    sm.poses = r.smoothed;
+    for (int k = 1; k < n; ++k)
+      odo.poses[k] = odo.poses[k - 1] * h.edges[k - 1].measurement;
+    EXPECT_LT(GeodesicChi2(sm), 0.5 * GeodesicChi2(odo)) << n;
+    io.late_edges = "drop";
+    IncrementalResult d;
+    ASSERT_TRUE(SolveIncremental(h, o, io, &d).ok());
+    EXPECT_EQ(d.late_edges, 0);
+    EXPECT_EQ(d.dropped_edges, r.late_edges);
+  }
+  IncrementalOptions bad;
+  bad.window_poses = -1;
+  IncrementalResult r;
+  EXPECT_FALSE(SolveIncremental(g, o, bad, &r).ok());
+  PoseGraph g3 = SyntheticGraph(3, 20, 0.05, 23, &truth);
+  EXPECT_FALSE(SolveIncremental(g3, o, IncrementalOptions(), &r).ok());
+}
+
 TEST(PoseGraphSolver, RefusesOptionsThatFailTheirChecksNamingTheKey) {
   PoseGraph truth;
   PoseGraph g = SyntheticGraph(2, 10, 0.0, 30, &truth);
