@@ -10,7 +10,9 @@
 // so far is also re-optimised at each landmark revisit, so the final solve
 // does not start from dead reckoning); `window_s` > 0 re-optimises a
 // sliding window as keyframes arrive and reports the online (causal)
-// estimate. Marginal covariances of the final poses (batch mode) come from
+// estimate, the nodes leaving the window marginalised into a linear prior
+// (marginalization.h; `window_marginalize`) so that each solve costs what
+// the window holds, whatever the mission's length. Marginal covariances of the final poses (batch mode) come from
 // the sparse Cholesky factor of the information matrix (marginals.h);
 // when they are not computed the summary says why. Optionally the
 // navigation errors of the heading sensor and the DVL
