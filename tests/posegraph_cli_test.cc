@@ -114,6 +114,46 @@ TEST(PosegraphCli, DcsKeepsManhattanWithinTwiceTheCleanAteUnderOutliers) {
   }
 }
 
+// --incremental on Manhattan: the full incremental smoother ends at the
+// batch optimum (the same ATE), a window of 100 poses keeps every solve
+// within the window, uses every edge that reaches a marginalised pose, and
+// is worse than the batch but far better than dropping those edges; bad
+// values are refused with exit 2 and nothing written.
+TEST(PosegraphCli, IncrementalManhattanFullEndsAtTheBatchAndWindowsStayBounded) {
+  const std::string dir = kShared + "pose-graphs-vertigo/manhattan/";
+  AUVSLAM_REQUIRE_DATASET(dir);
+  const std::string args =
+      "--input " + dir + "g2o/manhattanOlson3500.g2o --output " + Tmp("mi") +
+      " --ground-truth " + dir + "manhattanOlson3500_nodes_groundTruth.dat";
+  const nlohmann::json b = Posegraph(args + " --init odometry");
+  const double batch = b["ate_m"], chi2 = b["final_cost"];
+  const nlohmann::json full =
+      Posegraph(args + " --incremental full --incremental-every 50");
+  // The same optimum, to the solver's stopping rule.
+  EXPECT_NEAR(full["ate_m"].get<double>(), batch, 5e-3);
+  EXPECT_NEAR(full["final_cost"].get<double>(), chi2, 1e-3 * chi2);
+  EXPECT_EQ(full["incremental_solves"].get<int>(), 70);
+  EXPECT_EQ(full["incremental_max_parameter_blocks"].get<int>(), 3500);
+  const std::string w = args + " --incremental 100 --incremental-every 10";
+  const nlohmann::json win = Posegraph(w);
+  EXPECT_LE(win["incremental_max_parameter_blocks"].get<int>(), 250);
+  EXPECT_GT(win["incremental_late_edges"].get<int>(), 500);
+  EXPECT_EQ(win["incremental_dropped_edges"].get<int>(), 0);
+  EXPECT_GT(win["ate_m"].get<double>(), batch);
+  const nlohmann::json drop = Posegraph(w + " --incremental-late drop");
+  EXPECT_EQ(drop["incremental_dropped_edges"].get<int>(),
+            win["incremental_late_edges"].get<int>());
+  EXPECT_GT(drop["final_cost"].get<double>(),
+            10 * win["final_cost"].get<double>());
+  for (const char* bad : {"0", "-3", "1.5", "all"}) {
+    int code = -1;
+    fs::remove(Tmp("mi"));
+    PosegraphText(args + " --incremental " + bad, &code);
+    EXPECT_EQ(code, 2) << bad;
+    EXPECT_FALSE(fs::exists(Tmp("mi"))) << bad;
+  }
+}
+
 // --ground-truth reads 'x y theta' in vertex order and 'id x y theta' by
 // id (the same ATE, in any order); any other layout is refused with
 // file:line and exit 2, and nothing is written.
