@@ -1,6 +1,8 @@
 // auvslam posegraph --input FILE --output FILE [--init odometry|chordal|input]
 //                   [--cost geodesic|chordal] [--robust none|huber|cauchy|dcs]
 //                   [--edge2-info-order toro|g2o|auto] [--repair-information]
+//                   [--incremental full|K [--incremental-every E]
+//                    [--incremental-late inflate|hold|drop]]
 // Uses only the pose-graph engine's public API (pose_graph_solver.h).
 #include <Eigen/SVD>
 #include <cmath>
