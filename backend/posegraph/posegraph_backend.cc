@@ -1028,6 +1028,7 @@ class PoseGraphBackend : public Backend {
                    "," + std::to_string(nodes_.size() - first) + "," +
                    std::to_string(blocks) + "," + std::to_string(residuals) +
                    "," + std::to_string(visited) + "," +
+                   std::to_string(solve.iterations) + "," +
                    FormatDouble(seconds) + "\n";
   }
 
@@ -1297,7 +1298,8 @@ class PoseGraphBackend : public Backend {
          window_loops_dropped_ = 0, window_covariance_failures_ = 0,
          window_marginalization_failures_ = 0;
   std::string window_csv_ =
-      "t_s,nodes,parameter_blocks,residual_blocks,factors_visited,solve_s\n";
+      "t_s,nodes,parameter_blocks,residual_blocks,factors_visited,iterations,"
+      "solve_s\n";
   double revisit_solves_ = 0;
   bool revisit_pending_ = false;
 };
