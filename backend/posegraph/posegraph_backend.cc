@@ -12,13 +12,13 @@
 // sliding window as keyframes arrive and reports the online (causal)
 // estimate, the nodes leaving the window marginalised into a linear prior
 // (marginalization.h; `window_marginalize`) so that each solve costs what
-// the window holds, whatever the mission's length. Marginal covariances of the final poses (batch mode) come from
-// the sparse Cholesky factor of the information matrix (marginals.h);
-// when they are not computed the summary says why. Optionally the
-// navigation errors of the heading sensor and the DVL
-// (frontend/navigation_errors.h): the constant ones as one
-// shared block with Gaussian priors, entering every odometry factor and
-// heading reading, and the slow heading error as one value per node with
+// the window holds, whatever the mission's length. Marginal covariances of
+// the final poses (batch mode) come from the sparse Cholesky factor of the
+// information matrix (marginals.h); when they are not computed the summary
+// says why. Optionally the navigation errors of the heading sensor and the
+// DVL (frontend/navigation_errors.h): the constant ones as one shared
+// block with Gaussian priors, entering every odometry factor and heading
+// reading, and the slow heading error as one value per node with
 // Gauss-Markov factors between consecutive nodes (costs.h); the nodes then
 // carry the true heading, psi - b(psi).
 //
@@ -125,8 +125,9 @@ struct PoseGraphBackendOptions {
   // dropped); one whose both ends are marginalised when it arrives is not
   // used (counter window_loop_closures_dropped).
   bool window_marginalize = true;
-  // Window mode's trajectory: causal (each keyframe's estimate at the last
-  // solve that had it as the newest node: what was known online) or
+  // Window mode's trajectory: causal (each keyframe as known at its own
+  // time: the solve that had it as the newest node, else its dead
+  // reckoning from the estimate before it) or
   // smoothed (each node's estimate when it left the window, the last
   // window's for the rest, after a final window solve).
   std::string window_report = "causal";
