@@ -9,7 +9,9 @@ add_library(auvslam_backend STATIC
   ekf/ekf_slam_backend.cc
   ekf/landmark_ekf_backend.cc
   posegraph/costs.cc
+  posegraph/incremental.cc
   posegraph/initialization.cc
+  posegraph/marginalization.cc
   posegraph/marginals.cc
   posegraph/certificate.cc
   posegraph/posegraph_backend.cc
