@@ -49,6 +49,9 @@ struct GridMap {
   double x0_m = 0, y0_m = 0, cell_m = 1;
   int nx = 0, ny = 0;
   std::vector<double> values;  // row-major by j; NaN = unobserved
+  // The standard deviation of each cell's value (bathymetry: of its depth
+  // estimate, m), as `values`; empty when the map has none.
+  std::vector<double> std_m;
 };
 
 // How a run went. A backend whose run failed says so through Finish's

@@ -7,6 +7,7 @@ add_library(auvslam_datasets
   lie.cc
   manifest.cc
   number_format.cc
+  raster.cc
   stream_io.cc
   tum.cc
   yaml_config.cc
@@ -29,6 +30,10 @@ add_library(auvslam_datasets
 target_include_directories(auvslam_datasets PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
 find_package(ZLIB REQUIRED)
+# GDAL (Debian libgdal-dev, a CMake package config): rasters in
+# (datasets/raster.h), GeoTIFF maps out. Private, but the static library
+# carries it to its users (cmake/auvslamConfig.cmake.in finds it again).
+find_package(GDAL CONFIG REQUIRED)
 # GeographicLib (Debian libgeographiclib-dev ships no CMake package config):
 # the library and its headers, as an imported target.
 find_library(GEOGRAPHICLIB_LIBRARY GeographicLib REQUIRED)
@@ -36,7 +41,7 @@ find_path(GEOGRAPHICLIB_INCLUDE_DIR GeographicLib/UTMUPS.hpp REQUIRED)
 target_include_directories(auvslam_datasets SYSTEM PRIVATE
   ${GEOGRAPHICLIB_INCLUDE_DIR})
 target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp ZLIB::ZLIB
-  PRIVATE ${GEOGRAPHICLIB_LIBRARY})
+  PRIVATE ${GEOGRAPHICLIB_LIBRARY} GDAL::GDAL)
 target_compile_definitions(auvslam_datasets PRIVATE
   AUVSLAM_TERRAIN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/terrains")
 auvslam_unity(auvslam_datasets)
@@ -49,6 +54,7 @@ if(BUILD_TESTING)
   auvslam_test(dataset_test auvslam_datasets)
   auvslam_test(tum_test auvslam_datasets)
   auvslam_test(esri_grid_test auvslam_datasets)
+  auvslam_test(raster_test auvslam_datasets GDAL::GDAL)
   auvslam_test(yaml_config_test auvslam_datasets)
   auvslam_test(parallel_test auvslam_datasets)
   auvslam_test(planar_pose_test auvslam_datasets)

@@ -7,7 +7,7 @@ PACKAGES=(
   g++ cmake make pkg-config
   libeigen3-dev libceres-dev libsuitesparse-dev libnanoflann-dev
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libgeographiclib-dev
-  libgtest-dev libbenchmark-dev zlib1g-dev
+  libgtest-dev libbenchmark-dev zlib1g-dev libgdal-dev
   clang-14 libfuzzer-14-dev libclang-rt-14-dev
   chromium
   slurmctld slurmd slurm-client munge

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "backend/backend.h"
+#include "datasets/importers/utm.h"
 #include "frontend/registration_error.h"
 #include "tools/metrics.h"
 
@@ -30,6 +31,9 @@ struct RunOutcome {
   nlohmann::json metrics_json;
   double runtime_s = 0;
   std::string world_frame = "ned";  // the dataset's (report axes)
+  // The dataset's UTM local frame (manifest metadata), if it has one: the
+  // CRS of map.tif.
+  std::optional<UtmLocalFrame> geodetic_origin;
   // Non-empty: the run stopped before the end of the data (the memory
   // budget), why; the result covers the data up to there.
   std::string stopped;

@@ -15,6 +15,7 @@
 #include "datasets/dataset.h"
 #include "datasets/esri_grid.h"
 #include "datasets/number_format.h"
+#include "datasets/raster.h"
 #include "frontend/constraints_io.h"
 #include "frontend/registration_error.h"
 #include "tools/ice_metrics.h"
@@ -176,6 +177,17 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   const std::unique_ptr<Dataset> dataset = Dataset::Open(req.dataset_dir, &s);
   if (!dataset) return s;
   const Manifest& manifest = dataset->manifest();
+  {
+    bool present = false;
+    UtmLocalFrame origin;
+    if (s = UtmLocalFrame::FromMetadata(
+            manifest.metadata,
+            (fs::path(req.dataset_dir) / "dataset.yaml").string(), &present,
+            &origin);
+        !s.ok())
+      return s;
+    if (present) out->geodetic_origin = origin;
+  }
   std::vector<LoopConstraint> constraints;
   if (!req.constraints_path.empty()) {
     if (s = ReadConstraints(req.constraints_path, &constraints); !s.ok())
@@ -318,11 +330,68 @@ std::string PgmOf(const GridMap& m) {
   return text;
 }
 
-// map.asc for bathymetry, map.pgm for occupancy.
-Status WriteMap(const fs::path& dir, const GridMap& m) {
-  if (m.kind == "bathymetry")
-    return WriteEsriGrid((dir / "map.asc").string(), EsriGridOf(m));
-  return WriteFileAtomically((dir / "map.pgm").string(), PgmOf(m));
+// A map as a north-up GeoTIFF raster. "ned" worlds (x north, y east):
+// columns along y, rows along x from the north down, so the raster is
+// map.asc transposed; with a geodetic origin the corner is offset by the
+// origin's easting and northing and the CRS is its UTM/UPS grid (the
+// local frame is UTM minus the origin, datasets/importers/utm.h), without
+// one the coordinates are the local east and north. "planar" worlds: the
+// layout of map.asc (columns along x, rows along y from the top), no CRS.
+// Bands: bathymetry "depth_m" (positive down) and, if the map has one,
+// "depth_std_m"; occupancy "occupancy_probability".
+GeoRaster GeoRasterOf(const GridMap& m, const std::string& world_frame,
+                      const std::optional<UtmLocalFrame>& origin) {
+  const bool ned = world_frame != "planar";
+  GeoRaster r;
+  r.cell_m = m.cell_m;
+  auto band = [&](const std::vector<double>& v, const char* name,
+                  const char* unit) {
+    GeoRaster::Band b{name, unit, {}};
+    b.values.reserve(v.size());
+    if (ned) {  // raster row = x from the north, column = y
+      for (int i = m.nx - 1; i >= 0; --i)
+        for (int j = 0; j < m.ny; ++j)
+          b.values.push_back(v[static_cast<size_t>(j) * m.nx + i]);
+    } else {
+      for (int j = m.ny - 1; j >= 0; --j)
+        for (int i = 0; i < m.nx; ++i)
+          b.values.push_back(v[static_cast<size_t>(j) * m.nx + i]);
+    }
+    r.bands.push_back(std::move(b));
+  };
+  const double x_low = m.x0_m - m.cell_m / 2, y_low = m.y0_m - m.cell_m / 2;
+  if (ned) {
+    r.nx = m.ny, r.ny = m.nx;
+    r.west_m = y_low, r.north_m = x_low + m.nx * m.cell_m;
+    if (origin) {
+      r.west_m += origin->origin_easting_m;
+      r.north_m += origin->origin_northing_m;
+      r.epsg = origin->Epsg();
+    }
+  } else {
+    r.nx = m.nx, r.ny = m.ny;
+    r.west_m = x_low, r.north_m = y_low + m.ny * m.cell_m;
+  }
+  if (m.kind == "bathymetry") {
+    band(m.values, "depth_m", "m");
+    if (!m.std_m.empty()) band(m.std_m, "depth_std_m", "m");
+  } else {
+    band(m.values, "occupancy_probability", "");
+  }
+  return r;
+}
+
+// map.asc for bathymetry, map.pgm for occupancy; map.tif for both.
+Status WriteMap(const fs::path& dir, const GridMap& m,
+                const std::string& world_frame,
+                const std::optional<UtmLocalFrame>& origin) {
+  Status s =
+      m.kind == "bathymetry"
+          ? WriteEsriGrid((dir / "map.asc").string(), EsriGridOf(m))
+          : WriteFileAtomically((dir / "map.pgm").string(), PgmOf(m));
+  if (!s.ok() || m.nx < 1 || m.ny < 1) return s;
+  return WriteGeoTiff((dir / "map.tif").string(),
+                      GeoRasterOf(m, world_frame, origin));
 }
 
 // Marginal covariances next to the trajectory: t then the upper triangle of
@@ -363,7 +432,8 @@ Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& out) {
   if (s.ok())
     s = WriteFileAtomically((staging / "report_data.json").string(),
                             ReportData(out).dump() + "\n");
-  if (s.ok() && out.result.map) s = WriteMap(staging, *out.result.map);
+  if (s.ok() && out.result.map) s = WriteMap(staging, *out.result.map, out.world_frame,
+                 out.geodetic_origin);
   if (s.ok() && out.result.ice)  // iceberg runs (CONTRACTS.md)
     s = WriteTum((staging / "trajectory_ice.tum").string(),
                  out.result.ice->trajectory_ice);

@@ -520,11 +520,14 @@ GridMap DpGridMap::Render(const AncestryTree& tree,
   m.x0_m = (i0 + 0.5) * o_.cell_m, m.y0_m = (j0 + 0.5) * o_.cell_m;
   m.values.assign(static_cast<size_t>(m.nx) * m.ny,
                   std::numeric_limits<double>::quiet_NaN());
+  m.std_m = m.values;
   for (int j = j0; j <= j1; ++j)
     for (int i = i0; i <= i1; ++i) {
       double d, info;
-      if (Estimate(tree, leaf, i, j, &d, &info))
-        m.values[static_cast<size_t>(j - j0) * m.nx + (i - i0)] = d;
+      if (!Estimate(tree, leaf, i, j, &d, &info)) continue;
+      const size_t k = static_cast<size_t>(j - j0) * m.nx + (i - i0);
+      m.values[k] = d;
+      m.std_m[k] = 1 / std::sqrt(info);  // the fused estimate's information
     }
   return m;
 }

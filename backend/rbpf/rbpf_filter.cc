@@ -6,7 +6,7 @@
 #include <limits>
 #include <numeric>
 
-#include "datasets/esri_grid.h"
+#include "datasets/raster.h"
 #include "datasets/parallel.h"
 #include "datasets/random.h"
 #include "frontend/backend_common.h"
@@ -95,12 +95,13 @@ Status BathymetricRbpf::StartFilter(const std::string& name,
 Status BathymetricRbpf::AddPriorMap(const BackendContext& c) {
   Dem dem;
   const std::string where = c.config.Where("prior_map");
-  if (Status s = ReadEsriGrid(o_.prior_map, &dem); !s.ok())
+  if (Status s = ReadRaster(o_.prior_map, &dem); !s.ok())
     return Status::InvalidInput(where + s.message());
   if (!dem.georeferenced)
     return Status::InvalidInput(
         where + o_.prior_map +
-        ": needs an ESRI ASCII grid with xllcorner, yllcorner, cellsize");
+        ": needs a georeferenced raster (a geotransform; ESRI grids: "
+                 "xllcorner, yllcorner, cellsize)");
   const Eigen::Vector2d start = c.start.position_m.head<2>();
   const float var = static_cast<float>(o_.prior_map_std_m * o_.prior_map_std_m);
   constexpr int kBlock = 16;

@@ -64,10 +64,11 @@ struct BathymetricRbpfOptions : PingWeightingOptions {
   ConstraintWeightingOptions constraints;
   std::string final_selection = "offline";  // offline | online | weight
   int offline_candidates = 8;  // best-weighted particles scored by Algorithm 5
-  // Prior map (Barkby et al. 2012 §3.3): an ESRI ASCII grid of seabed depth (m,
-  // down; the map.asc a run writes) in the dataset's world frame, entered as
-  // the first entries of the shared log, owned by the root of the ancestry
-  // tree, so every particle inherits it. Empty: none.
+  // Prior map (Barkby et al. 2012 §3.3): a georeferenced raster of seabed
+  // depth (m, down), any GDAL format, columns along the world frame's x and
+  // rows along its y as in the map.asc a run writes (not map.tif, which is
+  // east/north), entered as the first entries of the shared log, owned by
+  // the root of the ancestry tree, so every particle inherits it. Empty: none.
   std::string prior_map;
   double prior_map_std_m = 0.2;  // depth std of each prior cell, m
   template <class B>

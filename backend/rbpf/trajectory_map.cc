@@ -830,7 +830,7 @@ GridMap TrajectoryMap::Render(const AncestryTree& tree,
   m.nx = static_cast<int>(std::floor(x1 - m.x0_m)) + 1;
   m.ny = static_cast<int>(std::floor(y1 - m.y0_m)) + 1;
   std::vector<double> sum(static_cast<size_t>(m.nx) * m.ny, 0.0),
-      cnt(sum.size(), 0.0);
+      sum2(sum.size(), 0.0), cnt(sum.size(), 0.0);
   for (int p = 0; p < history_->pings(); ++p) {
     const PingGeometry& g = history_->ping(p);
     const Eigen::Vector2f v = path[history_->ping_step(p)];
@@ -840,13 +840,24 @@ GridMap TrajectoryMap::Render(const AncestryTree& tree,
       const int j = std::clamp(
           static_cast<int>(v.y() + g.offset[b].y() - m.y0_m), 0, m.ny - 1);
       sum[static_cast<size_t>(j) * m.nx + i] += g.depth[b];
+      sum2[static_cast<size_t>(j) * m.nx + i] +=
+          static_cast<double>(g.depth[b]) * g.depth[b];
       cnt[static_cast<size_t>(j) * m.nx + i] += 1;
     }
   }
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   m.values.resize(sum.size());
-  for (size_t k = 0; k < sum.size(); ++k)
-    m.values[k] =
-        cnt[k] > 0 ? sum[k] / cnt[k] : std::numeric_limits<double>::quiet_NaN();
+  m.std_m.resize(sum.size());
+  for (size_t k = 0; k < sum.size(); ++k) {
+    m.values[k] = cnt[k] > 0 ? sum[k] / cnt[k] : kNaN;
+    // The standard error of the cell's mean: the soundings' sample spread
+    // over sqrt(n); unknown for fewer than two soundings.
+    const double var =
+        cnt[k] > 1 ? std::max(0.0, (sum2[k] - sum[k] * m.values[k]) /
+                                       (cnt[k] - 1))
+                   : kNaN;
+    m.std_m[k] = std::sqrt(var / cnt[k]);
+  }
   return m;
 }
 

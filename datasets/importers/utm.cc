@@ -66,4 +66,56 @@ void UtmLocalFrame::Describe(
   m["datum"] = "WGS84";
 }
 
+Status UtmLocalFrame::FromMetadata(
+    const std::map<std::string, std::string>& metadata, const std::string& file,
+    bool* present, UtmLocalFrame* f) {
+  *present = metadata.count("utm_zone") > 0;
+  if (!*present) return Status::Ok();
+  auto field = [&](const std::string& key, std::string* value) {
+    const auto it = metadata.find(key);
+    if (it == metadata.end())
+      return Status::InvalidInput(file + ": metadata '" + key +
+                                  "': missing (the dataset has a utm_zone)");
+    *value = it->second;
+    return Status::Ok();
+  };
+  auto bad = [&](const std::string& key, const std::string& value,
+                 const std::string& expected) {
+    return Status::InvalidInput(file + ": metadata '" + key + "': expected " +
+                                expected + ", got '" + value + "'");
+  };
+  std::string zone, hemisphere, easting, northing, datum;
+  for (auto [key, value] :
+       {std::pair{"utm_zone", &zone}, {"utm_hemisphere", &hemisphere},
+        {"utm_origin_easting_m", &easting},
+        {"utm_origin_northing_m", &northing}, {"datum", &datum}})
+    if (Status s = field(key, value); !s.ok()) return s;
+  double v;
+  if (!ParseDouble(zone, &v) || !DoubleToInt(v, &f->zone) || f->zone < 0 ||
+      f->zone > 60)
+    return bad("utm_zone", zone, "an integer 0 (UPS) to 60");
+  if (hemisphere != "north" && hemisphere != "south")
+    return bad("utm_hemisphere", hemisphere, "north or south");
+  f->north = hemisphere == "north";
+  if (!ParseDouble(easting, &f->origin_easting_m) ||
+      !std::isfinite(f->origin_easting_m))
+    return bad("utm_origin_easting_m", easting, "a finite number");
+  if (!ParseDouble(northing, &f->origin_northing_m) ||
+      !std::isfinite(f->origin_northing_m))
+    return bad("utm_origin_northing_m", northing, "a finite number");
+  if (datum != "WGS84") return bad("datum", datum, "WGS84");
+  const auto lat = metadata.find("origin_lat_deg"),
+             lon = metadata.find("origin_lon_deg");
+  f->origin_lat_deg = f->origin_lon_deg =
+      std::numeric_limits<double>::quiet_NaN();
+  if (lat != metadata.end()) ParseDouble(lat->second, &f->origin_lat_deg);
+  if (lon != metadata.end()) ParseDouble(lon->second, &f->origin_lon_deg);
+  return Status::Ok();
+}
+
+int UtmLocalFrame::Epsg() const {
+  if (zone == 0) return north ? 32661 : 32761;
+  return (north ? 32600 : 32700) + zone;
+}
+
 }  // namespace auvslam

@@ -9,6 +9,8 @@
 #include <map>
 #include <string>
 
+#include "datasets/status.h"
+
 namespace auvslam {
 
 // The standard UTM/UPS zone of a point: 1..60 (with the Norway and Svalbard
@@ -39,6 +41,16 @@ struct UtmLocalFrame {
   // utm_origin_easting_m, utm_origin_northing_m, origin_lat_deg,
   // origin_lon_deg and datum.
   void Describe(std::map<std::string, std::string>* metadata) const;
+  // The frame Describe wrote, read back from `metadata` (utm_zone,
+  // utm_hemisphere, utm_origin_easting_m, utm_origin_northing_m, datum
+  // WGS84): *present false when there is no utm_zone; a field missing or
+  // malformed is an error naming `file` and the field.
+  static Status FromMetadata(const std::map<std::string, std::string>& metadata,
+                             const std::string& file, bool* present,
+                             UtmLocalFrame* frame);
+  // The EPSG code of the grid: WGS 84 / UTM zone N north (326NN) or south
+  // (327NN), UPS north (32661) or south (32761) for zone 0.
+  int Epsg() const;
 };
 
 }  // namespace auvslam

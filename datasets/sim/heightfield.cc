@@ -272,11 +272,9 @@ Status LoadXyz(const std::string& path, Dem* dem) {
 }  // namespace
 
 Status LoadDem(const std::string& path, Dem* dem) {
-  if (EndsWith(path, ".asc")) return ReadEsriGrid(path, dem);
   if (EndsWith(path, ".csv")) return LoadCsvMatrix(path, dem);
   if (EndsWith(path, ".xyz")) return LoadXyz(path, dem);
-  return Status::InvalidInput(
-      path + ": unknown terrain format (expected .asc, .csv or .xyz)");
+  return ReadRaster(path, dem);  // any GDAL raster
 }
 
 HeightField ResampleDem(const Dem& dem, double width, double height,

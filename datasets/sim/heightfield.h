@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "datasets/esri_grid.h"
+#include "datasets/raster.h"
 #include "datasets/status.h"
 
 namespace auvslam {
@@ -61,8 +62,9 @@ class HeightField {
   std::vector<double> values_;
 };
 
-// Reads an ESRI ASCII grid (.asc), a CSV matrix of heights (.csv) or an XYZ
-// point list on a regular lattice (.xyz: "x y z" lines, '#' comments).
+// Reads a CSV matrix of heights (.csv), an XYZ point list on a regular
+// lattice (.xyz: "x y z" lines, '#' comments) or, any other name, a raster
+// through GDAL (ReadRaster: GeoTIFF, BAG, ESRI ASCII grid, NetCDF, ...).
 Status LoadDem(const std::string& path, Dem* dem);
 
 // Resamples `dem` onto a grid covering [0, width] x [0, height] with

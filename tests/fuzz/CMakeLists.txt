@@ -35,7 +35,7 @@ endfunction()
 # SKIP_UNITY_BUILD_INCLUSION is compiled alone).
 if(AUVSLAM_FUZZ)
   set(reader_sources
-    datasets/dataset.cc datasets/esri_grid.cc datasets/manifest.cc
+    datasets/dataset.cc datasets/manifest.cc datasets/raster.cc
     datasets/number_format.cc datasets/stream_io.cc datasets/tum.cc
     datasets/yaml_config.cc datasets/sim/simulator.cc
     datasets/importers/binary_record.cc
