@@ -48,6 +48,9 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# GDAL 3.6 (Debian libgdal-dev ships a CMake package config): only
+# datasets/raster.cc includes it (and the tests that make rasters).
+find_package(GDAL 3.6 CONFIG REQUIRED)
 
 # nanoflann 1.4 ships a CMake config, but only the header is needed; it is
 # wrapped in one adapter file (frontend/kdtree.h), never included elsewhere.

@@ -30,10 +30,6 @@ add_library(auvslam_datasets
 target_include_directories(auvslam_datasets PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
 find_package(ZLIB REQUIRED)
-# GDAL (Debian libgdal-dev, a CMake package config): rasters in
-# (datasets/raster.h), GeoTIFF maps out. Private, but the static library
-# carries it to its users (cmake/auvslamConfig.cmake.in finds it again).
-find_package(GDAL CONFIG REQUIRED)
 # GeographicLib (Debian libgeographiclib-dev ships no CMake package config):
 # the library and its headers, as an imported target.
 find_library(GEOGRAPHICLIB_LIBRARY GeographicLib REQUIRED)
@@ -41,7 +37,10 @@ find_path(GEOGRAPHICLIB_INCLUDE_DIR GeographicLib/UTMUPS.hpp REQUIRED)
 target_include_directories(auvslam_datasets SYSTEM PRIVATE
   ${GEOGRAPHICLIB_INCLUDE_DIR})
 target_link_libraries(auvslam_datasets PUBLIC Eigen3::Eigen yaml-cpp ZLIB::ZLIB
-  PRIVATE ${GEOGRAPHICLIB_LIBRARY} GDAL::GDAL)
+  PRIVATE ${GEOGRAPHICLIB_LIBRARY}
+  # GDAL: rasters in (raster.h), GeoTIFF maps out. Private, but the static
+  # library carries it to its users (auvslamConfig.cmake finds it again).
+  GDAL::GDAL)
 target_compile_definitions(auvslam_datasets PRIVATE
   AUVSLAM_TERRAIN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/terrains")
 auvslam_unity(auvslam_datasets)

@@ -1,6 +1,8 @@
 # Cross-module and command-line tests. Unit tests sit beside the code.
 auvslam_test(cli_test auvslam_tools)
 add_dependencies(cli_test auvslam)
+auvslam_test(raster_cli_test auvslam_datasets GDAL::GDAL)
+add_dependencies(raster_cli_test auvslam)
 auvslam_test(importers_test auvslam_datasets)
 auvslam_test(sonar_import_test auvslam_datasets)
 add_dependencies(sonar_import_test auvslam)

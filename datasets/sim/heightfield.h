@@ -1,8 +1,8 @@
 // A regular-grid height field z = h(x, y) with bilinear interpolation and
 // exact ray casting against the bilinear surface: the seabed (z = depth,
 // positive down) of bathy-survey and the ice keel (z = draft) of iceberg.
-// Also the terrain loaders (ESRI ASCII grid, CSV matrix, XYZ) and fractal
-// detail.
+// Also the terrain loaders (CSV matrix, XYZ, and GDAL rasters through
+// datasets/raster.h) and fractal detail.
 #ifndef AUVSLAM_DATASETS_SIM_HEIGHTFIELD_H_
 #define AUVSLAM_DATASETS_SIM_HEIGHTFIELD_H_
 

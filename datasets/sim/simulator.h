@@ -341,7 +341,8 @@ struct LawnmowerOptions {
 
 struct TerrainOptions {
   // "topobathy", "volcano" (bundled real DEMs, datasets/terrains/) or a path
-  // to an ESRI ASCII grid (.asc), CSV matrix (.csv) or XYZ lattice (.xyz).
+  // to a CSV matrix (.csv), an XYZ lattice (.xyz) or any GDAL raster
+  // (GeoTIFF, BAG, ESRI ASCII grid, NetCDF, ...; band 1).
   std::string source = "topobathy";
   double mean_depth_m =
       100.0;               // seabed depth at mid relief (iceberg: keel draft)
