@@ -15,9 +15,9 @@ namespace auvslam {
 
 // Reads band 1 of any GDAL raster into `dem`: row 0 the northernmost row
 // (a south-up raster is flipped), NODATA and NaN cells as NaN, and, when the
-// raster has a geotransform, the lower-left corner and cell size
-// (georeferenced; to the rounding of GDAL's geotransform, which holds the
-// upper-left corner). Refused, naming the file: a file GDAL cannot open as a
+// raster has a geotransform (GDAL's default (0, 1, 0, 0, 0, 1) counts as
+// none), the lower-left corner and cell size (georeferenced; to the
+// rounding of GDAL's geotransform, which holds the upper-left corner). Refused, naming the file: a file GDAL cannot open as a
 // raster, no band, a complex band, fewer than 2 x 2 or more than
 // kMaxRasterCells cells, a rotated geotransform, non-square or mirrored
 // cells, an infinite height, a read error. ESRI ASCII grids are read as

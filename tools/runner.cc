@@ -163,6 +163,21 @@ bool MissionEnd(const Dataset& dataset, Time* end) {
   return false;
 }
 
+// The dataset's geodetic origin (manifest metadata), if it has one.
+Status ReadGeodeticOrigin(const Manifest& manifest,
+                          const std::string& dataset_dir,
+                          std::optional<UtmLocalFrame>* origin) {
+  bool present = false;
+  UtmLocalFrame frame;
+  if (Status s = UtmLocalFrame::FromMetadata(
+          manifest.metadata, (fs::path(dataset_dir) / "dataset.yaml").string(),
+          &present, &frame);
+      !s.ok())
+    return s;
+  if (present) *origin = frame;
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status RunBackend(const RunRequest& req, RunOutcome* out) {
@@ -177,17 +192,8 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   const std::unique_ptr<Dataset> dataset = Dataset::Open(req.dataset_dir, &s);
   if (!dataset) return s;
   const Manifest& manifest = dataset->manifest();
-  {
-    bool present = false;
-    UtmLocalFrame origin;
-    if (s = UtmLocalFrame::FromMetadata(
-            manifest.metadata,
-            (fs::path(req.dataset_dir) / "dataset.yaml").string(), &present,
-            &origin);
-        !s.ok())
-      return s;
-    if (present) out->geodetic_origin = origin;
-  }
+  s = ReadGeodeticOrigin(manifest, req.dataset_dir, &out->geodetic_origin);
+  if (!s.ok()) return s;
   std::vector<LoopConstraint> constraints;
   if (!req.constraints_path.empty()) {
     if (s = ReadConstraints(req.constraints_path, &constraints); !s.ok())
@@ -432,8 +438,10 @@ Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& out) {
   if (s.ok())
     s = WriteFileAtomically((staging / "report_data.json").string(),
                             ReportData(out).dump() + "\n");
-  if (s.ok() && out.result.map) s = WriteMap(staging, *out.result.map, out.world_frame,
-                 out.geodetic_origin);
+  // An iceberg run's map is in the moving ice frame: no CRS for it.
+  if (s.ok() && out.result.map)
+    s = WriteMap(staging, *out.result.map, out.world_frame,
+                 out.result.ice ? std::nullopt : out.geodetic_origin);
   if (s.ok() && out.result.ice)  // iceberg runs (CONTRACTS.md)
     s = WriteTum((staging / "trajectory_ice.tum").string(),
                  out.result.ice->trajectory_ice);

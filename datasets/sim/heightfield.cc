@@ -9,6 +9,7 @@
 
 #include "datasets/number_format.h"
 #include "datasets/random.h"
+#include "datasets/raster.h"
 
 namespace auvslam {
 

@@ -11,7 +11,6 @@
 #include <vector>
 
 #include "datasets/esri_grid.h"
-#include "datasets/raster.h"
 #include "datasets/status.h"
 
 namespace auvslam {
