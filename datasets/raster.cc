@@ -93,12 +93,12 @@ Status CheckEsriGridData(const std::string& path, int nx, int ny) {
 // Opens `path` as a raster; ESRI ASCII grids again with their heights as
 // Float64 (GDAL's AAIGrid driver would read them as Float32 or Int32).
 Status OpenRaster(const std::string& path, DatasetPtr* ds) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    return Status::InvalidInput(path + ": cannot open file");
   ds->reset(static_cast<GDALDataset*>(GDALOpenEx(
       path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr,
       nullptr)));
+  std::error_code ec;  // GDAL names like NETCDF:"file.nc":var are no files
+  if (!*ds && !std::filesystem::exists(path, ec))
+    return Status::InvalidInput(path + ": cannot open file");
   if (!*ds)
     return Status::InvalidInput(path + ": not a raster GDAL can read" +
                                 GdalScope::LastError());
@@ -157,8 +157,15 @@ Status ReadRaster(const std::string& path, Dem* dem) {
   GdalScope gdal;
   DatasetPtr ds;
   if (Status s = OpenRaster(path, &ds); !s.ok()) return s;
-  if (ds->GetRasterCount() < 1)
-    return Status::InvalidInput(path + ": raster has no band");
+  if (ds->GetRasterCount() < 1) {
+    // A container (NetCDF, HDF5) of several rasters: name the first.
+    const char* sub = ds->GetMetadataItem("SUBDATASET_1_NAME", "SUBDATASETS");
+    return Status::InvalidInput(
+        path + ": raster has no band" +
+        (sub ? std::string(" (it holds subdatasets: give one, e.g. ") + sub +
+                   ")"
+             : std::string()));
+  }
   GDALRasterBand* band = ds->GetRasterBand(1);
   if (GDALDataTypeIsComplex(band->GetRasterDataType()))
     return Status::InvalidInput(path + ": band 1 is complex (" +

@@ -187,6 +187,12 @@ TEST(Raster, GeoTiffBagAndNetcdfTerrainsReadAsTheSameHeights) {
     EXPECT_EQ(dem.x_ll, 500000);
     EXPECT_EQ(dem.y_ll, 4100000);
   }
+  // A GDAL dataset name that is not a file: the NetCDF variable by name.
+  Dem dem;
+  const std::string var = "NETCDF:\"" + TempFile("t.nc") + "\":Band1";
+  const Status s = ReadRaster(var, &dem);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ExpectHeights(dem);
 }
 
 TEST(Raster, SouthUpRasterIsFlippedToNorthFirst) {
