@@ -19,8 +19,12 @@ TEST(EsriGrid, FormatWritesTheHeaderAndRowsNorthFirst) {
   dem.x_ll = -12.25;
   dem.y_ll = 1.0 / 3;
   dem.cell = 0.7;
-  dem.z = {30, std::sqrt(2.0), std::numeric_limits<double>::quiet_NaN(),
-           -1e-300, std::numeric_limits<double>::infinity(), 4};
+  dem.z = {30,
+           std::sqrt(2.0),
+           std::numeric_limits<double>::quiet_NaN(),
+           -1e-300,
+           std::numeric_limits<double>::infinity(),
+           4};
   EXPECT_EQ(FormatEsriGrid(dem),
             "ncols 3\nnrows 2\nxllcorner -12.25\nyllcorner "
             "0.3333333333333333\ncellsize 0.7\nNODATA_value -9999\n"

@@ -83,19 +83,19 @@ Status CheckEsriGridData(const std::string& path, int nx, int ny) {
     if (count > expected) break;
   }
   if (count != expected)
-    return Status::InvalidInput(path + ": expected " +
-                                std::to_string(expected) +
-                                " values (ncols x nrows), got " +
-                                (count > expected ? "more" : std::to_string(count)));
+    return Status::InvalidInput(
+        path + ": expected " + std::to_string(expected) +
+        " values (ncols x nrows), got " +
+        (count > expected ? "more" : std::to_string(count)));
   return Status::Ok();
 }
 
 // Opens `path` as a raster; ESRI ASCII grids again with their heights as
 // Float64 (GDAL's AAIGrid driver would read them as Float32 or Int32).
 Status OpenRaster(const std::string& path, DatasetPtr* ds) {
-  ds->reset(static_cast<GDALDataset*>(GDALOpenEx(
-      path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr,
-      nullptr)));
+  ds->reset(static_cast<GDALDataset*>(
+      GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr,
+                 nullptr, nullptr)));
   std::error_code ec;  // GDAL names like NETCDF:"file.nc":var are no files
   if (!*ds && !std::filesystem::exists(path, ec))
     return Status::InvalidInput(path + ": cannot open file");
@@ -107,9 +107,9 @@ Status OpenRaster(const std::string& path, DatasetPtr* ds) {
   ds->reset();
   const char* const drivers[] = {"AAIGrid", nullptr};
   const char* const options[] = {"DATATYPE=Float64", nullptr};
-  ds->reset(static_cast<GDALDataset*>(GDALOpenEx(
-      path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, drivers, options,
-      nullptr)));
+  ds->reset(static_cast<GDALDataset*>(
+      GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, drivers,
+                 options, nullptr)));
   if (!*ds)
     return Status::InvalidInput(path + ": not a raster GDAL can read" +
                                 GdalScope::LastError());
@@ -130,19 +130,18 @@ Status ReadGeoreference(const std::string& path, GDALDataset& ds, Dem* dem) {
       gt[5] == 1)
     return Status::Ok();
   if (gt[2] != 0 || gt[4] != 0)
-    return Status::InvalidInput(
-        path + ": rotated geotransform (row rotation " + FormatDouble(gt[2]) +
-        ", column rotation " + FormatDouble(gt[4]) +
-        "): only north-up rasters are read");
+    return Status::InvalidInput(path + ": rotated geotransform (row rotation " +
+                                FormatDouble(gt[2]) + ", column rotation " +
+                                FormatDouble(gt[4]) +
+                                "): only north-up rasters are read");
   if (!(gt[1] > 0) || !std::isfinite(gt[1]) || !std::isfinite(gt[0]) ||
       !std::isfinite(gt[3]))
     return Status::InvalidInput(path + ": pixel width " + FormatDouble(gt[1]) +
                                 ": needs a positive finite cell width");
   if (std::fabs(gt[5]) != gt[1])
-    return Status::InvalidInput(path + ": non-square cells (" +
-                                FormatDouble(gt[1]) + " x " +
-                                FormatDouble(std::fabs(gt[5])) +
-                                "): needs one cell size");
+    return Status::InvalidInput(
+        path + ": non-square cells (" + FormatDouble(gt[1]) + " x " +
+        FormatDouble(std::fabs(gt[5])) + "): needs one cell size");
   dem->georeferenced = true;
   dem->cell = gt[1];
   dem->x_ll = gt[0];
@@ -177,25 +176,25 @@ Status ReadRaster(const std::string& path, Dem* dem) {
                                 " x " + std::to_string(ny) +
                                 " cells: needs at least 2 x 2");
   if (static_cast<long long>(nx) * ny > kMaxRasterCells)
-    return Status::InvalidInput(
-        path + ": raster of " + std::to_string(nx) + " x " +
-        std::to_string(ny) + " cells: more than " +
-        std::to_string(kMaxRasterCells) + " cells");
+    return Status::InvalidInput(path + ": raster of " + std::to_string(nx) +
+                                " x " + std::to_string(ny) +
+                                " cells: more than " +
+                                std::to_string(kMaxRasterCells) + " cells");
   dem->nx = nx;
   dem->ny = ny;
   if (Status s = ReadGeoreference(path, *ds, dem); !s.ok()) return s;
   std::vector<double> z(static_cast<size_t>(nx) * ny);
-  if (band->RasterIO(GF_Read, 0, 0, nx, ny, z.data(), nx, ny, GDT_Float64, 0,
-                     0, nullptr) != CE_None)
+  if (band->RasterIO(GF_Read, 0, 0, nx, ny, z.data(), nx, ny, GDT_Float64, 0, 0,
+                     nullptr) != CE_None)
     return Status::InvalidInput(path + ": cannot read band 1" +
                                 GdalScope::LastError());
   int has_nodata = 0;
   const double nodata = band->GetNoDataValue(&has_nodata);
   for (size_t k = 0; k < z.size(); ++k) {
     if (std::isinf(z[k]))
-      return Status::InvalidInput(
-          path + ": row " + std::to_string(k / nx + 1) + ", column " +
-          std::to_string(k % nx + 1) + ": infinite height");
+      return Status::InvalidInput(path + ": row " + std::to_string(k / nx + 1) +
+                                  ", column " + std::to_string(k % nx + 1) +
+                                  ": infinite height");
     if (has_nodata && z[k] == nodata)
       z[k] = std::numeric_limits<double>::quiet_NaN();
   }
@@ -219,8 +218,7 @@ Status WriteGeoTiff(const std::string& path, const GeoRaster& r) {
   GdalScope gdal;
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
   if (!driver) return Status::RunFailed(path + ": GDAL has no GTiff driver");
-  const std::string tmp =
-      path + ".tmp-" + std::to_string(::getpid()) + ".tif";
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + ".tif";
   const char* const options[] = {"COMPRESS=DEFLATE", "PREDICTOR=3", nullptr};
   auto fail = [&](const std::string& what) {
     std::remove(tmp.c_str());

@@ -17,13 +17,13 @@ namespace auvslam {
 // (a south-up raster is flipped), NODATA and NaN cells as NaN, and, when the
 // raster has a geotransform (GDAL's default (0, 1, 0, 0, 0, 1) counts as
 // none), the lower-left corner and cell size (georeferenced; to the
-// rounding of GDAL's geotransform, which holds the upper-left corner). Refused, naming the file: a file GDAL cannot open as a
-// raster, no band, a complex band, fewer than 2 x 2 or more than
-// kMaxRasterCells cells, a rotated geotransform, non-square or mirrored
-// cells, an infinite height, a read error. ESRI ASCII grids are read as
-// Float64, and their data section is checked first (GDAL's AAIGrid driver
-// reads a short or non-numeric data section as zeros): the count of heights
-// and each height, naming the line and column.
+// rounding of GDAL's geotransform, which holds the upper-left corner). Refused,
+// naming the file: a file GDAL cannot open as a raster, no band, a complex
+// band, fewer than 2 x 2 or more than kMaxRasterCells cells, a rotated
+// geotransform, non-square or mirrored cells, an infinite height, a read error.
+// ESRI ASCII grids are read as Float64, and their data section is checked first
+// (GDAL's AAIGrid driver reads a short or non-numeric data section as zeros):
+// the count of heights and each height, naming the line and column.
 Status ReadRaster(const std::string& path, Dem* dem);
 // 2^26 cells (512 MB of heights): a header's size is only a claim.
 inline constexpr long long kMaxRasterCells = 1LL << 26;
@@ -33,8 +33,8 @@ inline constexpr long long kMaxRasterCells = 1LL << 26;
 // east/north frame when `epsg` is 0), square cells of cell_m.
 struct GeoRaster {
   struct Band {
-    std::string description;  // GDAL band description, e.g. "depth_m"
-    std::string unit;         // GDAL unit type ("m"; empty: none)
+    std::string description;     // GDAL band description, e.g. "depth_m"
+    std::string unit;            // GDAL unit type ("m"; empty: none)
     std::vector<double> values;  // row-major from the north row; NaN: nodata
   };
   int nx = 0, ny = 0;

@@ -42,8 +42,8 @@ bool MakeRaster(const std::string& driver, const std::string& path, int nx,
   GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
   GDALDriver* out = GetGDALDriverManager()->GetDriverByName(driver.c_str());
   if (!mem || !out) return false;
-  GDALDataset* src = mem->Create("", nx, ny, 1,
-                                 float32 ? GDT_Float32 : GDT_Float64, nullptr);
+  GDALDataset* src =
+      mem->Create("", nx, ny, 1, float32 ? GDT_Float32 : GDT_Float64, nullptr);
   double g[6];
   std::copy(gt, gt + 6, g);
   src->SetGeoTransform(g);
@@ -144,8 +144,9 @@ TEST(Raster, BadEsriGridDataIsRefusedWithItsLine) {
       << s.message();
   std::ofstream(path) << header << "1 2\n3\n";
   s = ReadRaster(path, &dem);
-  EXPECT_NE(s.message().find(path + ": expected 4 values (ncols x nrows), got 3"),
-            std::string::npos)
+  EXPECT_NE(
+      s.message().find(path + ": expected 4 values (ncols x nrows), got 3"),
+      std::string::npos)
       << s.message();
   std::ofstream(path) << header << "1 inf\n3 4\n";
   s = ReadRaster(path, &dem);
@@ -171,13 +172,13 @@ TEST(Raster, GeoTiffBagAndNetcdfTerrainsReadAsTheSameHeights) {
     std::string driver, name;
     bool float32;
   };
-  for (const Case& c : {Case{"GTiff", "t.tif", false},
-                        Case{"BAG", "t.bag", true},
-                        Case{"netCDF", "t.nc", false}}) {
+  for (const Case& c :
+       {Case{"GTiff", "t.tif", false}, Case{"BAG", "t.bag", true},
+        Case{"netCDF", "t.nc", false}}) {
     SCOPED_TRACE(c.driver);
     const std::string path = TempFile(c.name);
-    ASSERT_TRUE(
-        MakeRaster(c.driver, path, 4, 3, gt, Heights(), -9999, 32631, c.float32));
+    ASSERT_TRUE(MakeRaster(c.driver, path, 4, 3, gt, Heights(), -9999, 32631,
+                           c.float32));
     Dem dem;
     const Status s = ReadRaster(path, &dem);
     ASSERT_TRUE(s.ok()) << s.message();
@@ -235,7 +236,8 @@ TEST(Raster, BadRastersAreRefusedNamingTheFile) {
   expect(rotated, "rotated geotransform");
   const std::string oblong = TempFile("oblong.tif");
   const double gt_oblong[6] = {0, 1, 0, 10, 0, -2};
-  ASSERT_TRUE(MakeRaster("GTiff", oblong, 4, 3, gt_oblong, Heights(), -9999, 0));
+  ASSERT_TRUE(
+      MakeRaster("GTiff", oblong, 4, 3, gt_oblong, Heights(), -9999, 0));
   expect(oblong, "non-square cells");
   const std::string mirrored = TempFile("mirrored.tif");
   const double gt_mirror[6] = {10, -1, 0, 10, 0, -1};
@@ -270,8 +272,8 @@ TEST(Raster, WrittenGeoTiffOpensWithItsCrsBandsAndGeotransform) {
   const Status s = WriteGeoTiff(path, r);
   ASSERT_TRUE(s.ok()) << s.message();
   // Nothing else in the folder: no temporary file, no .aux.xml sidecar.
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()),
-            1);
+  EXPECT_EQ(
+      std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
   GDALAllRegister();
   GDALDataset* ds = static_cast<GDALDataset*>(
       GDALOpenEx(path.c_str(), GDAL_OF_RASTER, nullptr, nullptr, nullptr));
@@ -297,9 +299,8 @@ TEST(Raster, WrittenGeoTiffOpensWithItsCrsBandsAndGeotransform) {
                              0, 0, nullptr),
               CE_None);
     for (size_t k = 0; k < v.size(); ++k)
-      EXPECT_EQ(v[k], std::isnan(r.bands[b].values[k])
-                          ? kGeoTiffNodata
-                          : r.bands[b].values[k])
+      EXPECT_EQ(v[k], std::isnan(r.bands[b].values[k]) ? kGeoTiffNodata
+                                                       : r.bands[b].values[k])
           << b << " " << k;
   }
   GDALClose(ds);

@@ -67,8 +67,8 @@ bool WriteWithGdal(const Dem& dem, const std::string& driver,
   GDALDriver* out = GetGDALDriverManager()->GetDriverByName(driver.c_str());
   if (!mem || !out) return false;
   GDALDataset* src = mem->Create("", dem.nx, dem.ny, 1, GDT_Float32, nullptr);
-  double gt[6] = {dem.x_ll, dem.cell, 0, dem.y_ll + dem.ny * dem.cell, 0,
-                  -dem.cell};
+  double gt[6] = {dem.x_ll, dem.cell, 0, dem.y_ll + dem.ny * dem.cell,
+                  0,        -dem.cell};
   src->SetGeoTransform(gt);
   OGRSpatialReference srs;
   srs.importFromEPSG(32631);
@@ -118,10 +118,12 @@ TEST(RasterCli, GeoTiffAndBagTerrainsGiveTheDatasetOfTheSameAscHeights) {
   std::ofstream(cfg) << "mission: {duration_s: 40}\nterrain: {cell_m: 2}\n";
   std::map<std::string, std::map<std::string, std::string>> made;
   for (const std::string& t : {asc, tif, bag}) {
-    const fs::path out = base / ("sim_" + fs::path(t).extension().string().substr(1));
-    const CliRun r = RunAuvslam("simulate --scenario bathy-survey --seed 3 "
-                                "--config " + cfg + " --terrain " + t +
-                                " --out " + out.string());
+    const fs::path out =
+        base / ("sim_" + fs::path(t).extension().string().substr(1));
+    const CliRun r = RunAuvslam(
+        "simulate --scenario bathy-survey --seed 3 "
+        "--config " +
+        cfg + " --terrain " + t + " --out " + out.string());
     ASSERT_EQ(r.code, 0) << r.out;
     made[t] = DatasetFiles(out);
   }
@@ -254,11 +256,11 @@ TEST(RasterCli, RunWritesMapTifWithTheCrsTheCornerAndTheValuesOfMapAsc) {
   EXPECT_EQ(gt[4], 0);
   const int w = ds->GetRasterXSize(), h = ds->GetRasterYSize();
   std::vector<double> depth(static_cast<size_t>(w) * h), sd(depth.size());
-  ASSERT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, w, h, depth.data(),
-                                           w, h, GDT_Float64, 0, 0, nullptr),
-            CE_None);
-  ASSERT_EQ(ds->GetRasterBand(2)->RasterIO(GF_Read, 0, 0, w, h, sd.data(), w,
+  ASSERT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, w, h, depth.data(), w,
                                            h, GDT_Float64, 0, 0, nullptr),
+            CE_None);
+  ASSERT_EQ(ds->GetRasterBand(2)->RasterIO(GF_Read, 0, 0, w, h, sd.data(), w, h,
+                                           GDT_Float64, 0, 0, nullptr),
             CE_None);
   int has = 0;
   EXPECT_EQ(ds->GetRasterBand(1)->GetNoDataValue(&has), -9999);
@@ -269,9 +271,9 @@ TEST(RasterCli, RunWritesMapTifWithTheCrsTheCornerAndTheValuesOfMapAsc) {
     for (int col = 0; col < w; ++col) {
       // Raster (row, col) is world x from the north, world y from the west:
       // map.asc column ncols - 1 - row, row nrows - 1 - col.
-      const double a = asc.z[static_cast<size_t>(asc.nrows - 1 - col) *
-                                 asc.ncols +
-                             (asc.ncols - 1 - row)];
+      const double a =
+          asc.z[static_cast<size_t>(asc.nrows - 1 - col) * asc.ncols +
+                (asc.ncols - 1 - row)];
       const double d = depth[static_cast<size_t>(row) * w + col],
                    s = sd[static_cast<size_t>(row) * w + col];
       mismatches += a != d;
@@ -321,8 +323,8 @@ TEST(RasterCli, AMalformedGeodeticOriginIsRefusedAndNothingWritten) {
   m.metadata["utm_hemisphere"] = "up";
   std::ofstream(data + "/dataset.yaml") << ManifestToYaml(m);
   const fs::path out = base / "run";
-  const CliRun r = RunAuvslam("run --dataset " + data +
-                              " --backend dr --out " + out.string());
+  const CliRun r = RunAuvslam("run --dataset " + data + " --backend dr --out " +
+                              out.string());
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find(data + "/dataset.yaml: metadata 'utm_hemisphere': "
                               "expected north or south, got 'up'"),

@@ -391,10 +391,9 @@ GeoRaster GeoRasterOf(const GridMap& m, const std::string& world_frame,
 Status WriteMap(const fs::path& dir, const GridMap& m,
                 const std::string& world_frame,
                 const std::optional<UtmLocalFrame>& origin) {
-  Status s =
-      m.kind == "bathymetry"
-          ? WriteEsriGrid((dir / "map.asc").string(), EsriGridOf(m))
-          : WriteFileAtomically((dir / "map.pgm").string(), PgmOf(m));
+  Status s = m.kind == "bathymetry"
+                 ? WriteEsriGrid((dir / "map.asc").string(), EsriGridOf(m))
+                 : WriteFileAtomically((dir / "map.pgm").string(), PgmOf(m));
   if (!s.ok() || m.nx < 1 || m.ny < 1) return s;
   return WriteGeoTiff((dir / "map.tif").string(),
                       GeoRasterOf(m, world_frame, origin));

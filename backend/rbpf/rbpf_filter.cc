@@ -6,9 +6,9 @@
 #include <limits>
 #include <numeric>
 
-#include "datasets/raster.h"
 #include "datasets/parallel.h"
 #include "datasets/random.h"
+#include "datasets/raster.h"
 #include "frontend/backend_common.h"
 #include "frontend/frontend.h"
 #include "frontend/registration_error.h"
@@ -101,7 +101,7 @@ Status BathymetricRbpf::AddPriorMap(const BackendContext& c) {
     return Status::InvalidInput(
         where + o_.prior_map +
         ": needs a georeferenced raster (a geotransform; ESRI grids: "
-                 "xllcorner, yllcorner, cellsize)");
+        "xllcorner, yllcorner, cellsize)");
   const Eigen::Vector2d start = c.start.position_m.head<2>();
   const float var = static_cast<float>(o_.prior_map_std_m * o_.prior_map_std_m);
   constexpr int kBlock = 16;

@@ -853,9 +853,9 @@ GridMap TrajectoryMap::Render(const AncestryTree& tree,
     // The standard error of the cell's mean: the soundings' sample spread
     // over sqrt(n); unknown for fewer than two soundings.
     const double var =
-        cnt[k] > 1 ? std::max(0.0, (sum2[k] - sum[k] * m.values[k]) /
-                                       (cnt[k] - 1))
-                   : kNaN;
+        cnt[k] > 1
+            ? std::max(0.0, (sum2[k] - sum[k] * m.values[k]) / (cnt[k] - 1))
+            : kNaN;
     m.std_m[k] = std::sqrt(var / cnt[k]);
   }
   return m;

@@ -85,10 +85,11 @@ Status UtmLocalFrame::FromMetadata(
                                 expected + ", got '" + value + "'");
   };
   std::string zone, hemisphere, easting, northing, datum;
-  for (auto [key, value] :
-       {std::pair{"utm_zone", &zone}, {"utm_hemisphere", &hemisphere},
-        {"utm_origin_easting_m", &easting},
-        {"utm_origin_northing_m", &northing}, {"datum", &datum}})
+  for (auto [key, value] : {std::pair{"utm_zone", &zone},
+                            {"utm_hemisphere", &hemisphere},
+                            {"utm_origin_easting_m", &easting},
+                            {"utm_origin_northing_m", &northing},
+                            {"datum", &datum}})
     if (Status s = field(key, value); !s.ok()) return s;
   double v;
   if (!ParseDouble(zone, &v) || !DoubleToInt(v, &f->zone) || f->zone < 0 ||
