@@ -157,7 +157,7 @@ TEST(RasterCli, BadTerrainRastersAreRefusedNamingTheFile) {
     EXPECT_FALSE(fs::exists(never));
   };
   const std::string text = (base / "notes.tif").string();
-  std::ofstream(text) << "II*\0 not really a tiff\n";
+  std::ofstream(text) << "II* a TIFF byte order mark, then text\n";
   refused(text, "not a raster GDAL can read");
   Dem dem = Terrain();
   const std::string asc = (base / "short.asc").string();
