@@ -1,8 +1,8 @@
 // A regular-grid height field z = h(x, y) with bilinear interpolation and
 // exact ray casting against the bilinear surface: the seabed (z = depth,
 // positive down) of bathy-survey and the ice keel (z = draft) of iceberg.
-// Also the terrain loaders (ESRI ASCII grid, CSV matrix, XYZ) and fractal
-// detail.
+// Also the terrain loaders (CSV matrix, XYZ, and GDAL rasters through
+// datasets/raster.h) and fractal detail.
 #ifndef AUVSLAM_DATASETS_SIM_HEIGHTFIELD_H_
 #define AUVSLAM_DATASETS_SIM_HEIGHTFIELD_H_
 
@@ -61,8 +61,9 @@ class HeightField {
   std::vector<double> values_;
 };
 
-// Reads an ESRI ASCII grid (.asc), a CSV matrix of heights (.csv) or an XYZ
-// point list on a regular lattice (.xyz: "x y z" lines, '#' comments).
+// Reads a CSV matrix of heights (.csv), an XYZ point list on a regular
+// lattice (.xyz: "x y z" lines, '#' comments) or, any other name, a raster
+// through GDAL (ReadRaster: GeoTIFF, BAG, ESRI ASCII grid, NetCDF, ...).
 Status LoadDem(const std::string& path, Dem* dem);
 
 // Resamples `dem` onto a grid covering [0, width] x [0, height] with
