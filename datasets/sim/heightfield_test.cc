@@ -173,8 +173,12 @@ TEST(Pockmarks, BowlsOfTheConfiguredDepthAndDiameter) {
   for (int j = 0; j < a.ny(); ++j)
     for (int i = 0; i < a.nx(); ++i) {
       const double r = 0.5 * std::hypot(i - bi, j - bj);
-      if (r > 15.5) EXPECT_EQ(a.node(i, j), 50.0) << i << "," << j;
-      if (r < 14) EXPECT_GT(a.node(i, j), 50.0) << i << "," << j;
+      if (r > 15.5) {
+        EXPECT_EQ(a.node(i, j), 50.0) << i << "," << j;
+      }
+      if (r < 14) {
+        EXPECT_GT(a.node(i, j), 50.0) << i << "," << j;
+      }
     }
   // Two pockmarks never make the seabed shallower.
   HeightField two = flat;
