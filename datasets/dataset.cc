@@ -274,6 +274,10 @@ Status WriteFileAtomically(const std::string& path,
       return Status::RunFailed(path + ": write failed");
     }
   }
+  return RenameIntoPlace(tmp, path);
+}
+
+Status RenameIntoPlace(const std::string& tmp, const std::string& path) {
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     std::remove(tmp.c_str());
     return Status::RunFailed(path +

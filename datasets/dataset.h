@@ -158,6 +158,9 @@ Status ValidateDataset(const std::string& dir,
 // Writes `content` to `path` atomically (temporary file in the same folder,
 // then rename): the rule for every output file of auvslam.
 Status WriteFileAtomically(const std::string& path, const std::string& content);
+// The last step of an atomic write: renames the finished temporary file
+// `tmp` to `path`, removing `tmp` if that fails.
+Status RenameIntoPlace(const std::string& tmp, const std::string& path);
 
 }  // namespace auvslam
 

@@ -13,6 +13,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "datasets/dataset.h"
 #include "datasets/number_format.h"
 
 namespace auvslam {
@@ -254,12 +255,7 @@ Status WriteGeoTiff(const std::string& path, const GeoRaster& r) {
     ds.reset();  // GDALClose flushes; its failures are only in the error state
     if (CPLGetLastErrorType() >= CE_Failure) return fail("write failed");
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    return Status::RunFailed(path +
-                             ": cannot rename temporary file into place");
-  }
-  return Status::Ok();
+  return RenameIntoPlace(tmp, path);
 }
 
 }  // namespace auvslam
