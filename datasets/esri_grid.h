@@ -26,6 +26,12 @@ struct Dem {
   // (x_ll + (c + 0.5) cell, y_ll + (ny - 1 - r + 0.5) cell).
   bool georeferenced = false;
   double x_ll = 0, y_ll = 0, cell = 1;
+  // ReadRaster only: whether the raster names a coordinate reference
+  // system, its EPSG code where GDAL identifies one (0: none or not
+  // identified), and band 1's description (a BAG's is "elevation").
+  bool has_crs = false;
+  int epsg = 0;
+  std::string band_description;
 };
 
 // The grid as ESRI ASCII text with the lower-left corner and cell size of

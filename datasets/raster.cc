@@ -2,10 +2,12 @@
 
 #include <gdal.h>
 #include <gdal_priv.h>
+#include <ogr_spatialref.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -151,6 +153,24 @@ Status ReadGeoreference(const std::string& path, GDALDataset& ds, Dem* dem) {
   return Status::Ok();
 }
 
+// The raster's CRS: present or not, and its EPSG code if GDAL knows it.
+void ReadCrs(GDALDataset& ds, Dem* dem) {
+  dem->has_crs = false;
+  dem->epsg = 0;
+  const OGRSpatialReference* srs = ds.GetSpatialRef();
+  if (!srs || srs->IsEmpty()) return;
+  dem->has_crs = true;
+  OGRSpatialReference id(*srs);
+  // A compound CRS (a BAG's: the UTM grid + a vertical datum): its
+  // horizontal part places the cells.
+  if (id.IsCompound()) id.StripVertical();
+  if (!id.GetAuthorityCode(nullptr)) id.AutoIdentifyEPSG();
+  const char* name = id.GetAuthorityName(nullptr);
+  const char* code = id.GetAuthorityCode(nullptr);
+  if (name && code && std::string(name) == "EPSG") dem->epsg = std::atoi(code);
+  CPLErrorReset();  // an unidentified CRS is not an error here
+}
+
 }  // namespace
 
 Status ReadRaster(const std::string& path, Dem* dem) {
@@ -184,6 +204,8 @@ Status ReadRaster(const std::string& path, Dem* dem) {
   dem->nx = nx;
   dem->ny = ny;
   if (Status s = ReadGeoreference(path, *ds, dem); !s.ok()) return s;
+  ReadCrs(*ds, dem);
+  dem->band_description = band->GetDescription();
   std::vector<double> z(static_cast<size_t>(nx) * ny);
   if (band->RasterIO(GF_Read, 0, 0, nx, ny, z.data(), nx, ny, GDT_Float64, 0, 0,
                      nullptr) != CE_None)

@@ -20,6 +20,7 @@
 
 #include "datasets/esri_grid.h"
 #include "datasets/manifest.h"
+#include "datasets/raster.h"
 #include "tests/cli_runner.h"
 
 namespace auvslam {
@@ -59,9 +60,9 @@ Dem Terrain() {
 }
 
 // `dem` written by GDAL's `driver` (from a MEM dataset, CreateCopy), with
-// the CRS EPSG:32631.
+// the CRS `epsg`.
 bool WriteWithGdal(const Dem& dem, const std::string& driver,
-                   const std::string& path) {
+                   const std::string& path, int epsg = 32631) {
   GDALAllRegister();
   GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
   GDALDriver* out = GetGDALDriverManager()->GetDriverByName(driver.c_str());
@@ -71,7 +72,7 @@ bool WriteWithGdal(const Dem& dem, const std::string& driver,
                   0,        -dem.cell};
   src->SetGeoTransform(gt);
   OGRSpatialReference srs;
-  srs.importFromEPSG(32631);
+  srs.importFromEPSG(epsg);
   src->SetSpatialRef(&srs);
   std::vector<double> z = dem.z;
   if (src->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, dem.nx, dem.ny, z.data(),
@@ -331,6 +332,101 @@ TEST(RasterCli, AMalformedGeodeticOriginIsRefusedAndNothingWritten) {
             std::string::npos)
       << r.out;
   EXPECT_FALSE(fs::exists(out));
+  fs::remove_all(base);
+}
+
+}  // namespace
+}  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// The poses of a TUM trajectory file, one row of 8 numbers each.
+std::vector<std::vector<double>> Tum(const fs::path& p) {
+  std::vector<std::vector<double>> rows;
+  std::ifstream in(p);
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    std::vector<double> v;
+    for (double x; ss >> x;) v.push_back(x);
+    rows.push_back(v);
+  }
+  return rows;
+}
+
+// A prior map with a CRS is placed through the dataset's geodetic origin:
+// the map.tif of a run, or a BAG of its elevations (negated, as a BAG is
+// positive up), gives the same run as its map.asc in the world frame. In a
+// dataset without an origin, or in another UTM zone, it is refused.
+TEST(RasterCli, PriorMapFromMapTifOrABagIsPlacedByTheGeodeticOrigin) {
+  const fs::path base = FreshDir("raster_prior");
+  const std::string data = SimulateSurvey(base, "geo", true);
+  ASSERT_FALSE(data.empty());
+  const fs::path prior = base / "prior";
+  CliRun r = RunAuvslam("run --dataset " + data + " --backend rbpf-grid --out " +
+                        prior.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  Dem tif;
+  ASSERT_TRUE(ReadRaster((prior / "map.tif").string(), &tif).ok());
+  Dem bag = tif;
+  for (double& z : bag.z) z = -z;
+  const std::string bag_path = (base / "prior.bag").string();
+  ASSERT_TRUE(WriteWithGdal(bag, "BAG", bag_path));
+  auto run = [&](const std::string& name, const std::string& map,
+                 const std::string& dataset) {
+    const std::string cfg = (base / (name + ".yaml")).string();
+    std::ofstream(cfg) << "backends:\n  rbpf-grid: {particles: 40, prior_map: "
+                       << map << "}\n";
+    return RunAuvslam("run --dataset " + dataset +
+                      " --backend rbpf-grid --config " + cfg + " --out " +
+                      (base / name).string());
+  };
+  for (const auto& [name, map] :
+       {std::pair<std::string, std::string>{"asc", (prior / "map.asc").string()},
+        {"tif", (prior / "map.tif").string()},
+        {"bag", bag_path}}) {
+    r = run(name, map, data);
+    ASSERT_EQ(r.code, 0) << name << ": " << r.out;
+  }
+  const auto a = Tum(base / "asc" / "trajectory.tum");
+  ASSERT_GT(a.size(), 100u);
+  for (const char* other : {"tif", "bag"}) {
+    const auto b = Tum(base / other / "trajectory.tum");
+    ASSERT_EQ(b.size(), a.size()) << other;
+    double worst = 0;
+    for (size_t k = 0; k < a.size(); ++k)
+      for (size_t q = 0; q < a[k].size(); ++q)
+        worst = std::max(worst, std::fabs(a[k][q] - b[k][q]));
+    EXPECT_LT(worst, 1e-6) << other;
+  }
+  // Without the sign: the BAG read as depths is another seabed.
+  const std::string wrong = (base / "wrong.yaml").string();
+  std::ofstream(wrong) << "backends:\n  rbpf-grid: {particles: 40, "
+                          "prior_map_values: depth, prior_map: "
+                       << bag_path << "}\n";
+  ASSERT_EQ(RunAuvslam("run --dataset " + data +
+                       " --backend rbpf-grid --config " + wrong + " --out " +
+                       (base / "wrong").string())
+                .code,
+            0);
+  EXPECT_NE(Slurp(base / "wrong" / "trajectory.tum"),
+            Slurp(base / "bag" / "trajectory.tum"));
+  // No geodetic origin, or another zone: refused, naming the key and why.
+  const std::string plain = SimulateSurvey(base, "plain", false);
+  ASSERT_FALSE(plain.empty());
+  r = run("noorigin", (prior / "map.tif").string(), plain);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("prior_map"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("geodetic origin"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(base / "noorigin"));
+  const std::string zone32 = (base / "zone32.tif").string();
+  ASSERT_TRUE(WriteWithGdal(tif, "GTiff", zone32, 32632));
+  r = run("zone32", zone32, data);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("EPSG:32632"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("EPSG:32631"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(base / "zone32"));
   fs::remove_all(base);
 }
 

@@ -8,6 +8,7 @@
 
 #include "datasets/parallel.h"
 #include "datasets/random.h"
+#include "datasets/importers/utm.h"
 #include "datasets/raster.h"
 #include "frontend/backend_common.h"
 #include "frontend/frontend.h"
@@ -87,6 +88,62 @@ Status BathymetricRbpf::StartFilter(const std::string& name,
   return Status::Ok();
 }
 
+namespace {
+
+// Where a prior map's cells go in the world frame, and the sign that makes
+// its values depths (BathymetricOptions::prior_map, prior_map_values).
+struct PriorMapPlacement {
+  bool grid = false;  // the raster is in the dataset's UTM grid
+  bool ned = true;
+  double east0 = 0, north0 = 0;
+  double sign = 1;
+  Status Resolve(const Dem& dem, const BackendContext& c,
+                 const std::string& path, const std::string& values) {
+    sign = values == "elevation" ||
+                   (values == "auto" && dem.band_description == "elevation")
+               ? -1
+               : 1;
+    if (!dem.has_crs) return Status::Ok();
+    bool present = false;
+    UtmLocalFrame frame;
+    const std::string manifest = c.dataset->dir() + "/dataset.yaml";
+    if (Status s = UtmLocalFrame::FromMetadata(c.manifest().metadata, manifest,
+                                               &present, &frame);
+        !s.ok())
+      return s;
+    const std::string crs =
+        dem.epsg ? "EPSG:" + std::to_string(dem.epsg) : "a CRS";
+    if (!present)
+      return Status::InvalidInput(
+          path + ": the raster is in " + crs + ", but the dataset has no " +
+          "geodetic origin (" + manifest + ": utm_zone) to place it by");
+    if (dem.epsg != frame.Epsg())
+      return Status::InvalidInput(
+          path + ": the raster is in " + crs + ", the dataset's grid is EPSG:" +
+          std::to_string(frame.Epsg()) + " (reproject it, e.g. gdalwarp " +
+          "-t_srs EPSG:" + std::to_string(frame.Epsg()) + ")");
+    const std::string& wf = c.manifest().world_frame;
+    if (wf != "ned" && wf != "enu")
+      return Status::InvalidInput(path + ": a raster in a CRS needs a world " +
+                                  "frame ned or enu, the dataset's is '" + wf +
+                                  "'");
+    grid = true;
+    ned = wf == "ned";
+    east0 = frame.origin_easting_m;
+    north0 = frame.origin_northing_m;
+    return Status::Ok();
+  }
+  // The world position of the raster point (a, b): its x and y without a
+  // CRS, else its easting and northing.
+  Eigen::Vector2d World(double a, double b) const {
+    if (!grid) return {a, b};
+    const double e = a - east0, n = b - north0;
+    return ned ? Eigen::Vector2d(n, e) : Eigen::Vector2d(e, n);
+  }
+};
+
+}  // namespace
+
 // §3.3: the prior map enters the log before the first ping, in blocks of
 // 16 x 16 cells (one log entry each, placed at the start position), so
 // that every particle inherits it through the root and a map's lookups
@@ -102,6 +159,10 @@ Status BathymetricRbpf::AddPriorMap(const BackendContext& c) {
         where + o_.prior_map +
         ": needs a georeferenced raster (a geotransform; ESRI grids: "
         "xllcorner, yllcorner, cellsize)");
+  PriorMapPlacement place;
+  if (Status s = place.Resolve(dem, c, o_.prior_map, o_.prior_map_values);
+      !s.ok())
+    return Status::InvalidInput(where + s.message());
   const Eigen::Vector2d start = c.start.position_m.head<2>();
   const float var = static_cast<float>(o_.prior_map_std_m * o_.prior_map_std_m);
   constexpr int kBlock = 16;
@@ -116,11 +177,12 @@ Status BathymetricRbpf::AddPriorMap(const BackendContext& c) {
         for (int col = c0; col < std::min(dem.nx, c0 + kBlock); ++col) {
           const double z = dem.z[static_cast<size_t>(r) * dem.nx + col];
           if (!std::isfinite(z)) continue;
-          const double x = dem.x_ll + (col + 0.5) * dem.cell,
-                       y = dem.y_ll + (dem.ny - 1 - r + 0.5) * dem.cell;
-          g->offset.emplace_back(static_cast<float>(x - start.x()),
-                                 static_cast<float>(y - start.y()));
-          g->depth.push_back(static_cast<float>(z));
+          const Eigen::Vector2d w =
+              place.World(dem.x_ll + (col + 0.5) * dem.cell,
+                          dem.y_ll + (dem.ny - 1 - r + 0.5) * dem.cell);
+          g->offset.emplace_back(static_cast<float>(w.x() - start.x()),
+                                 static_cast<float>(w.y() - start.y()));
+          g->depth.push_back(static_cast<float>(place.sign * z));
           g->var.push_back(var);
         }
       if (g->size() == 0) continue;

@@ -64,13 +64,20 @@ struct BathymetricRbpfOptions : PingWeightingOptions {
   ConstraintWeightingOptions constraints;
   std::string final_selection = "offline";  // offline | online | weight
   int offline_candidates = 8;  // best-weighted particles scored by Algorithm 5
-  // Prior map (Barkby et al. 2012 §3.3): a georeferenced raster of seabed
-  // depth (m, down), any GDAL format, columns along the world frame's x and
-  // rows along its y as in the map.asc a run writes (not map.tif, which is
-  // east/north), entered as the first entries of the shared log, owned by
-  // the root of the ancestry tree, so every particle inherits it. Empty: none.
+  // Prior map (Barkby et al. 2012 §3.3): a georeferenced raster of the
+  // seabed, any GDAL format, entered as the first entries of the shared
+  // log, owned by the root of the ancestry tree, so every particle inherits
+  // it. Empty: none. A raster without a CRS is in the world frame, columns
+  // along its x and rows along its y, as the map.asc a run writes; one with
+  // a CRS (map.tif, a GeoTIFF or BAG survey) must be in the UTM grid of the
+  // dataset's geodetic origin (manifest metadata), and is placed in the
+  // world frame through it (ned: x north, y east; enu: x east, y north).
   std::string prior_map;
   double prior_map_std_m = 0.2;  // depth std of each prior cell, m
+  // The prior map's values: depth (m, positive down, as map.asc and
+  // map.tif), elevation (m, positive up: negated), or auto: elevation when
+  // band 1 is described as "elevation" (a BAG), depth otherwise.
+  std::string prior_map_values = "auto";
   template <class B>
   void Bind(B& b) {
     lineage.Bind(b, [&] {
@@ -100,6 +107,8 @@ struct BathymetricRbpfOptions : PingWeightingOptions {
     b.Field("prior_map", &prior_map);
     b.Field("prior_map_std_m", &prior_map_std_m);
     b.Check(prior_map_std_m > 0, "prior_map_std_m", "must be > 0");
+    b.OneOf("prior_map_values", &prior_map_values,
+            {"auto", "depth", "elevation"});
   }
 };
 
