@@ -65,8 +65,12 @@ void SolveExactly(ceres::Problem* problem) {
   o.linear_solver_type = ceres::DENSE_QR;
   o.max_num_iterations = 100;
   o.initial_trust_region_radius = 1e16;  // the first step is Gauss-Newton's
+  // Stop on the gradient once the Gauss-Newton step has reached the
+  // optimum: there round-off makes further steps' model decrease <= 0,
+  // which Ceres counts as invalid steps and, after 5, as a FAILURE whose
+  // parameters it does not write back.
   o.function_tolerance = 1e-20;
-  o.gradient_tolerance = 1e-20;
+  o.gradient_tolerance = 1e-10;
   o.parameter_tolerance = 1e-20;
   o.logging_type = ceres::SILENT;
   ceres::Solver::Summary s;
