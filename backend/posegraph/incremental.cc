@@ -157,15 +157,7 @@ class IncrementalSmoother {
         !s.ok())
       return s;
     prior_ = std::move(next);
-    const std::set<ceres::ResidualBlockId> gone(consumed.begin(),
-                                                consumed.end());
-    std::set<int> closed;
-    for (const auto& [id, k] : ids)
-      if (gone.count(id)) closed.insert(k);
-    std::vector<int> keep;
-    for (int k : open_)
-      if (!closed.count(k)) keep.push_back(k);
-    open_ = std::move(keep);
+    RemoveConsumed(consumed, ids, &open_);
     m_ = lo;
     return Status::Ok();
   }

@@ -29,6 +29,8 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Core>
+#include <set>
+#include <utility>
 #include <vector>
 
 #include "datasets/status.h"
@@ -90,6 +92,24 @@ Status Marginalize(ceres::Problem* problem, const std::vector<double*>& leaving,
                    MarginalizationPrior* prior,
                    std::vector<ceres::ResidualBlockId>* consumed,
                    MarginalizationSummary* summary);
+
+// After Marginalize: the entries of `open` whose residual block (`ids`
+// maps each added block to its entry) was consumed into the prior are
+// removed, in order; the others stay open for the next window.
+template <class Index>
+void RemoveConsumed(
+    const std::vector<ceres::ResidualBlockId>& consumed,
+    const std::vector<std::pair<ceres::ResidualBlockId, Index>>& ids,
+    std::vector<Index>* open) {
+  const std::set<ceres::ResidualBlockId> gone(consumed.begin(), consumed.end());
+  std::set<Index> closed;
+  for (const auto& [id, k] : ids)
+    if (gone.count(id)) closed.insert(k);
+  std::vector<Index> keep;
+  for (Index k : *open)
+    if (!closed.count(k)) keep.push_back(k);
+  *open = std::move(keep);
+}
 
 // A factor between a block held at its estimate (index `held` of `blocks`,
 // Euclidean, with covariance `held_cov`) and the others: the inner cost's

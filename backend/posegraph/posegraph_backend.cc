@@ -1168,15 +1168,7 @@ class PoseGraphBackend : public Backend {
     window_max_.prior = std::max(window_max_.prior, ms.kept_size);
     window_marginalized_ += lo - marg_lo_;
     // Loop closures linearised into the prior are closed.
-    const std::set<ceres::ResidualBlockId> gone(consumed.begin(),
-                                                consumed.end());
-    std::set<size_t> closed;
-    for (const auto& [id, i] : loop_ids)
-      if (gone.count(id)) closed.insert(i);
-    std::vector<size_t> still_open;
-    for (size_t i : open_loops_)
-      if (!closed.count(i)) still_open.push_back(i);
-    open_loops_ = std::move(still_open);
+    RemoveConsumed(consumed, loop_ids, &open_loops_);
     marg_lo_ = lo;
   }
 
