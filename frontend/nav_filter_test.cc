@@ -976,3 +976,285 @@ TEST(PlanarPoseEkf, RelativePoseUpdatesFromAFixedPoseAreConsistent) {
 
 }  // namespace
 }  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// LBL beacons surveyed 2 m off (per axis) and ranges with a slowly varying
+// error per beacon (Gauss-Markov, 0.8 m, 300 s) on top of white noise: a
+// vehicle circling among three beacons for 20 minutes with good odometry.
+// With the beacon states (AddBeaconErrors, the true error model) the final
+// position's NEES and the survey errors' NEES are consistent over 60
+// realisations (mean within the two-sided 95 % chi-square band); without
+// them the white-noise filter trusts the ranges, and its NEES is far above
+// the band. The survey errors' estimate is closer to the truth than the
+// prior (0).
+TEST(PlanarPoseEkf, BeaconErrorStatesMakeBiasedRangesConsistent) {
+  const double sb = 2.0, sg = 0.8, tau = 300, sr = 0.3, dt = 1.0;
+  const Eigen::Vector3d beacons[3] = {
+      {-120, -80, 0}, {150, -60, 0}, {20, 160, 0}};
+  const Eigen::Vector4d q(4e-4, 4e-4, 1e-8, 1e-8);  // odometry variances
+  const int kRuns = 60, kSteps = 1200;
+  Rng rng(11);
+  double nees_with = 0, nees_without = 0, nees_beacon = 0, err_with = 0,
+         err_prior = 0;
+  for (int run = 0; run < kRuns; ++run) {
+    Eigen::Vector2d offset[3];
+    double gm[3];
+    for (int b = 0; b < 3; ++b) {
+      offset[b] = Eigen::Vector2d(rng.Gaussian(0, sb), rng.Gaussian(0, sb));
+      gm[b] = rng.Gaussian(0, sg);
+    }
+    PlanarPoseEkf truth, with, without;
+    for (PlanarPoseEkf* f : {&truth, &with, &without})
+      f->Initialize(Time::FromSeconds(0), PlanarPose{100, 0, 0, M_PI / 2},
+                    Eigen::Matrix4d::Zero());
+    with.AddBeaconErrors(3, sb, sg, tau);
+    ASSERT_EQ(with.full_covariance().rows(), 4 + 9);
+    const double phi = std::exp(-dt / tau);
+    for (int k = 0; k < kSteps; ++k) {
+      PlanarIncrement inc;
+      inc.t_from = Time::FromSeconds(k * dt);
+      inc.t_to = Time::FromSeconds((k + 1) * dt);
+      inc.delta = SE2(1.0, 0, 0.01);  // a circle of 100 m radius
+      inc.covariance.setZero();
+      truth.Predict(inc);
+      inc.delta = SE2(1.0 + rng.Gaussian(0, std::sqrt(q(0))),
+                      rng.Gaussian(0, std::sqrt(q(1))), 0.01);
+      inc.covariance = q.asDiagonal();
+      for (int b = 0; b < 3; ++b)
+        gm[b] = phi * gm[b] + sg * std::sqrt(1 - phi * phi) * rng.Gaussian();
+      for (PlanarPoseEkf* f : {&with, &without}) {
+        f->Predict(inc);
+        f->SetHeading(truth.pose().yaw_rad, 1e-4);
+      }
+      if (k % 5 != 4) continue;
+      for (int b = 0; b < 3; ++b) {
+        Eigen::Vector3d at = beacons[b];
+        at.head<2>() += offset[b];
+        const double r = (truth.pose().xy_m() - at.head<2>()).norm() + gm[b] +
+                         rng.Gaussian(0, sr);
+        const LblRangeRecord rec{inc.t_to, b + 1, r, sr};
+        with.UpdateRange(rec, beacons[b], true, 0, 0, b);
+        without.UpdateRange(rec, beacons[b], true, 0, 0);
+      }
+    }
+    auto nees = [&](const PlanarPoseEkf& f) {
+      const Eigen::Vector2d e = f.pose().xy_m() - truth.pose().xy_m();
+      return e.dot(f.covariance().topLeftCorner<2, 2>().ldlt().solve(e));
+    };
+    nees_with += nees(with) / kRuns;
+    nees_without += nees(without) / kRuns;
+    const Eigen::Vector2d eb = with.beacon_position_error(0) - offset[0];
+    const Eigen::Matrix2d Pb = with.full_covariance().block<2, 2>(4, 4);
+    nees_beacon += eb.dot(Pb.ldlt().solve(eb)) / kRuns;
+    err_with += eb.norm() / kRuns;
+    err_prior += offset[0].norm() / kRuns;
+  }
+  ExpectConsistentMean(nees_with, 2, kRuns, "position NEES with the states");
+  ExpectConsistentMean(nees_beacon, 2, kRuns, "beacon 1 survey error NEES");
+  EXPECT_GT(nees_without, 10 * nees_with);
+  EXPECT_LT(err_with, 0.5 * err_prior);
+}
+
+// The beacons' slowly varying range errors are stationary Gauss-Markov
+// states: a prediction over dt keeps their variance at gm_std^2 and scales
+// their mean and cross-covariances by exp(-dt / tau); the survey errors are
+// constant.
+TEST(PlanarPoseEkf, BeaconRangeErrorsDecayAsGaussMarkovStates) {
+  const double sg = 0.5, tau = 400, dt = 100, phi = std::exp(-dt / tau);
+  PlanarPoseEkf f;
+  f.Initialize(Time::FromSeconds(0), PlanarPose{50, 0, 0, 0},
+               Eigen::Matrix4d::Identity());
+  f.AddBeaconErrors(2, 1.5, sg, tau);
+  const Eigen::Vector3d b(0, 0, 0);
+  f.UpdateRange(LblRangeRecord{Time::FromSeconds(0), 1, 52.0, 0.2}, b, true,
+                0, 0, 1);
+  const Eigen::MatrixXd P0 = f.full_covariance();
+  const double e0 = f.beacon_range_error(1);
+  const Eigen::Vector2d d0 = f.beacon_position_error(1);
+  ASSERT_GT(e0, 0.01);  // the long range pulled the range error up
+  PlanarIncrement inc;
+  inc.t_from = Time::FromSeconds(0);
+  inc.t_to = Time::FromSeconds(dt);
+  inc.delta = SE2(0, 0, 0);
+  inc.covariance.setZero();
+  f.Predict(inc);
+  const Eigen::MatrixXd& P = f.full_covariance();
+  const int e = 4 + 4 + 1;  // slot 1's range error, after 2 x 2 offsets
+  EXPECT_NEAR(f.beacon_range_error(1), phi * e0, 1e-12);
+  EXPECT_NEAR(P(e, e), phi * phi * P0(e, e) + sg * sg * (1 - phi * phi),
+              1e-12);
+  EXPECT_NEAR(P(e, 0), phi * P0(e, 0), 1e-12);
+  EXPECT_NEAR(P(e, 6), phi * P0(e, 6), 1e-12);  // with slot 1's offset
+  EXPECT_EQ(f.beacon_position_error(1), d0);
+  EXPECT_NEAR(P(6, 6), P0(6, 6), 1e-15);
+  EXPECT_NEAR(P(4, 4), 1.5 * 1.5, 1e-15);  // slot 0 untouched by slot 1
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P)
+                .eigenvalues()
+                .minCoeff(),
+            -1e-12);
+}
+
+}  // namespace
+}  // namespace auvslam
+
+namespace auvslam {
+namespace {
+
+// The pose after one increment u over dt seconds with a DVL velocity error
+// v (body frame) and scale s: the displacement (u - dt v) / (1 + s).
+Eigen::Vector4d ComposeWithVelocityError(const Eigen::Vector4d& x,
+                                         const Eigen::Vector4d& u,
+                                         const Eigen::Vector2d& v, double s,
+                                         double dt) {
+  Eigen::Vector4d ue = u, out;
+  ue.head<2>() = (u.head<2>() - dt * v) / (1 + s);
+  Eigen::Matrix4d J1, J2;
+  ComposePlanarPose(x, ue, &out, &J1, &J2);
+  return out;
+}
+
+// The DVL's slow velocity error is a Gauss-Markov state pair: one
+// prediction over dt keeps its variance at the stationary sigma^2, its
+// cross-covariance with the pose is the numeric derivative of the composed
+// pose times sigma^2 phi, and the scale factor's column accounts for the
+// velocity error's share of the displacement. The covariance stays
+// symmetric PSD.
+TEST(PlanarPoseEkf, DvlVelocityErrorPredictionMatchesNumericDerivative) {
+  const double sv = 0.003, tau = 300, dt = 20, ss = 0.004;
+  const double phi = std::exp(-dt / tau);
+  PlanarPoseEkf f;
+  const Eigen::Vector4d x0(3, -2, 5, 2.0);
+  f.Initialize(Time::FromSeconds(0), PlanarPose::FromVector(x0),
+               Eigen::Matrix4d::Zero());
+  f.AddNavigationErrors(0, 0, ss);
+  f.AddDvlVelocityError(sv, tau);
+  ASSERT_EQ(f.full_covariance().rows(), 4 + 1 + 2);
+  ASSERT_EQ(f.dvl_velocity_index(), 5);
+  PlanarIncrement inc;
+  inc.t_from = Time::FromSeconds(0);
+  inc.t_to = Time::FromSeconds(dt);
+  inc.delta = SE2(30.0, 4.0, 0.1);
+  inc.dz_m = 0.2;
+  inc.covariance.setZero();
+  f.Predict(inc);
+  const Eigen::Vector4d u(30.0, 4.0, 0.2, 0.1);
+  const Eigen::MatrixXd& P = f.full_covariance();
+  const double eps = 1e-6;
+  for (int j = 0; j < 2; ++j) {
+    Eigen::Vector2d vp = Eigen::Vector2d::Zero(), vm = vp;
+    vp(j) = eps, vm(j) = -eps;
+    const Eigen::Vector4d d = (ComposeWithVelocityError(x0, u, vp, 0, dt) -
+                               ComposeWithVelocityError(x0, u, vm, 0, dt)) /
+                              (2 * eps);
+    for (int i = 0; i < 4; ++i)
+      EXPECT_NEAR(P(i, 5 + j), d(i) * sv * sv * phi, 1e-7 * sv * sv)
+          << i << "," << j;
+    EXPECT_NEAR(P(5 + j, 5 + j), sv * sv, 1e-15);
+  }
+  EXPECT_NEAR(P(5, 6), 0, 1e-18);
+  // A second prediction from a state with a velocity error: the scale's
+  // column is the derivative at that error.
+  PlanarPoseEkf g;
+  g.Initialize(Time::FromSeconds(0), PlanarPose::FromVector(x0),
+               Eigen::Matrix4d::Zero());
+  g.AddNavigationErrors(0, 0, ss);
+  g.AddDvlVelocityError(sv, tau);
+  PositionFixRecord fix;  // pulls v away from 0 through the prediction
+  fix.t = Time::FromSeconds(dt);
+  fix.source = PositionFixRecord::Source::kGps;
+  g.Predict(inc);
+  fix.position_m = Eigen::Vector3d(g.pose().x_m + 0.05, g.pose().y_m - 0.04, 0);
+  fix.covariance_m2 = Eigen::Matrix3d::Identity() * 1e-4;
+  g.UpdateFix(fix, 0);
+  const Eigen::Vector4d x1 = g.pose().ToVector();
+  const Eigen::Vector2d v1 = g.dvl_velocity_error();
+  const double s1 = g.dvl_scale_error();
+  ASSERT_GT(v1.norm(), 1e-5);
+  const Eigen::MatrixXd P1 = g.full_covariance();
+  g.Predict(inc);
+  EXPECT_LT((g.pose().ToVector() -
+             ComposeWithVelocityError(x1, u, v1, s1, dt))
+                .norm(),
+            1e-12);
+  // Cov(pose, s) after = J_x Cov(x, s) + J_s Var(s) + J_v Cov(v, s).
+  Eigen::VectorXd cross = Eigen::VectorXd::Zero(4);
+  for (int i = 0; i < 4; ++i) {
+    Eigen::Vector4d xp = x1, xm = x1;
+    xp(i) += eps, xm(i) -= eps;
+    cross += (ComposeWithVelocityError(xp, u, v1, s1, dt) -
+              ComposeWithVelocityError(xm, u, v1, s1, dt)) /
+             (2 * eps) * P1(i, 4);
+  }
+  cross += (ComposeWithVelocityError(x1, u, v1, s1 + eps, dt) -
+            ComposeWithVelocityError(x1, u, v1, s1 - eps, dt)) /
+           (2 * eps) * P1(4, 4);
+  for (int j = 0; j < 2; ++j) {
+    Eigen::Vector2d vp = v1, vm = v1;
+    vp(j) += eps, vm(j) -= eps;
+    cross += (ComposeWithVelocityError(x1, u, vp, s1, dt) -
+              ComposeWithVelocityError(x1, u, vm, s1, dt)) /
+             (2 * eps) * P1(5 + j, 4);
+  }
+  const Eigen::MatrixXd& P2 = g.full_covariance();
+  for (int i = 0; i < 4; ++i)
+    EXPECT_NEAR(P2(i, 4), cross(i), 1e-9 * ss * ss + 1e-6 * std::abs(cross(i)))
+        << i;
+  EXPECT_LT((P2 - P2.transpose()).norm(), 1e-15);
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P2)
+                .eigenvalues()
+                .minCoeff(),
+            -1e-15);
+}
+
+// Dead reckoning east with a DVL whose forward velocity reads 5 mm/s too
+// much (a slow error far longer than the run), fixes of 0.5 m every 20 s:
+// with the velocity state the error is estimated within 3 sigma and the
+// position before each fix is closer to the truth than without it; without
+// fixes the covariance grows as the velocity error predicts (sigma_v t for
+// t << tau).
+TEST(PlanarPoseEkf, DvlVelocityErrorIsEstimatedFromFixes) {
+  const double v = 0.005, sv = 0.005, tau = 1e5, sf = 0.5;
+  Rng rng(3);
+  PlanarPoseEkf with, without, grow;
+  for (PlanarPoseEkf* f : {&with, &without, &grow})
+    f->Initialize(Time::FromSeconds(0), PlanarPose(), Eigen::Matrix4d::Zero());
+  with.AddDvlVelocityError(sv, tau);
+  grow.AddDvlVelocityError(sv, tau);
+  double x = 0, sum_with = 0, sum_without = 0;
+  for (int k = 1; k <= 1800; ++k) {  // 30 min at 1 m/s
+    PlanarIncrement inc;
+    inc.t_from = Time::FromSeconds(k - 1);
+    inc.t_to = Time::FromSeconds(k);
+    inc.delta = SE2(1.0 + v, 0, 0);
+    inc.covariance = Eigen::Vector4d(1e-6, 1e-6, 1e-8, 1e-8).asDiagonal();
+    x += 1.0;
+    for (PlanarPoseEkf* f : {&with, &without, &grow}) {
+      f->Predict(inc);
+      f->SetHeading(0, 1e-4);
+    }
+    if (k % 20 != 0) continue;
+    PositionFixRecord fix;
+    fix.t = Time::FromSeconds(k);
+    fix.source = PositionFixRecord::Source::kGps;
+    fix.position_m =
+        Eigen::Vector3d(x + rng.Gaussian(0, sf), rng.Gaussian(0, sf), 0);
+    fix.covariance_m2 = Eigen::Matrix3d::Identity() * sf * sf;
+    for (PlanarPoseEkf* f : {&with, &without}) {
+      if (k > 900) (f == &with ? sum_with : sum_without) +=
+          std::abs(f->pose().x_m - x);
+      f->UpdateFix(fix, 0);
+    }
+  }
+  const Eigen::MatrixXd& G = grow.full_covariance();
+  EXPECT_NEAR(std::sqrt(G(0, 0)), sv * 1800, 0.02 * sv * 1800);
+  const Eigen::MatrixXd& P = with.full_covariance();
+  const int i = with.dvl_velocity_index();
+  EXPECT_NEAR(with.dvl_velocity_error()(0), v, 3 * std::sqrt(P(i, i)));
+  EXPECT_LT(std::sqrt(P(i, i)), 0.3 * sv);
+  EXPECT_LT(sum_with, 0.7 * sum_without);
+}
+
+}  // namespace
+}  // namespace auvslam

@@ -11,6 +11,7 @@ void NavigationErrorOptions::AddTo(PlanarPoseEkf* filter) const {
   filter->AddNavigationErrors(heading_bias_std_deg * kDeg,
                               compass_deviation_std_deg * kDeg, dvl_scale_std,
                               heading_gm_std_deg * kDeg, heading_gm_tau_s);
+  filter->AddDvlVelocityError(dvl_gm_std_mps, dvl_gm_tau_s);
 }
 
 std::array<double, 5> NavigationErrorDraw::Basis(double psi) {

@@ -25,6 +25,19 @@ struct NavigationErrorOptions {
   double dvl_scale_std = 0;              // of the scale factor (0.003: 0.3 %)
   double heading_gm_std_deg = 0;         // stationary std of g, deg
   double heading_gm_tau_s = 600;         // correlation time of g, s
+  // The DVL's slowly varying velocity error (PlanarPoseEkf::
+  // AddDvlVelocityError): stationary std per body axis, m/s, and
+  // correlation time, s. Only the backends that call BindDvlVelocity take
+  // these keys (dr, fused-dr, ekf); elsewhere they are unknown keys.
+  double dvl_gm_std_mps = 0;
+  double dvl_gm_tau_s = 300;
+  template <class B>
+  void BindDvlVelocity(B& b) {
+    b.Field("dvl_gm_std_mps", &dvl_gm_std_mps);
+    b.Field("dvl_gm_tau_s", &dvl_gm_tau_s);
+    b.Check(dvl_gm_std_mps >= 0, "dvl_gm_std_mps", "must be >= 0");
+    b.Check(dvl_gm_tau_s > 0, "dvl_gm_tau_s", "must be > 0");
+  }
   template <class B>
   void Bind(B& b) {
     b.Field("heading_bias_std_deg", &heading_bias_std_deg);
@@ -42,9 +55,10 @@ struct NavigationErrorOptions {
   }
   bool any() const {
     return heading_bias_std_deg > 0 || compass_deviation_std_deg > 0 ||
-           dvl_scale_std > 0 || heading_gm_std_deg > 0;
+           dvl_scale_std > 0 || heading_gm_std_deg > 0 || dvl_gm_std_mps > 0;
   }
-  // Appends the errors as states of `filter` (after Initialize).
+  // Appends the errors as states of `filter` (after Initialize), the DVL
+  // velocity error last.
   void AddTo(PlanarPoseEkf* filter) const;
 };
 

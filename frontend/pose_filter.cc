@@ -29,6 +29,24 @@ void PlanarPoseEkf::Initialize(Time t, const PlanarPose& pose,
   if (bias_index_ >= 0)
     P_(bias_index_, bias_index_) = range_bias_std * range_bias_std;
   gyro_index_ = -1;
+  num_beacons_ = 0;
+  beacon_position_index_ = beacon_range_index_ = -1;
+  dvl_velocity_index_ = -1;
+}
+
+void PlanarPoseEkf::AddDvlVelocityError(double std_mps, double tau_s) {
+  AUVSLAM_CHECK(clones_begin_ < 0);  // clones stay the last states
+  if (dvl_velocity_index_ >= 0 || !(std_mps > 0) || !(tau_s > 0)) return;
+  const int n0 = static_cast<int>(x_.size());
+  dvl_velocity_index_ = n0;
+  dvl_gm_std_mps_ = std_mps;
+  dvl_gm_tau_s_ = tau_s;
+  x_.conservativeResize(n0 + 2);
+  x_.tail<2>().setZero();
+  P_.conservativeResize(n0 + 2, n0 + 2);
+  P_.rightCols<2>().setZero();
+  P_.bottomRows<2>().setZero();
+  P_.bottomRightCorner<2, 2>() = Eigen::Matrix2d::Identity() * std_mps * std_mps;
 }
 
 void PlanarPoseEkf::AddYawRateBias(double std_radps, double tau_s) {
@@ -78,6 +96,48 @@ void PlanarPoseEkf::AddNavigationErrors(double bias_std_rad,
     dvl_scale_index_ = n - 1;
     P_(n - 1, n - 1) = scale_std * scale_std;
   }
+}
+
+void PlanarPoseEkf::AddBeaconErrors(int num_beacons, double position_std_m,
+                                    double gm_std_m, double gm_tau_s) {
+  AUVSLAM_CHECK(clones_begin_ < 0);  // clones stay the last states
+  if (num_beacons_ > 0 || num_beacons <= 0) return;
+  const bool position = position_std_m > 0, range = gm_std_m > 0 && gm_tau_s > 0;
+  if (!position && !range) return;
+  num_beacons_ = num_beacons;
+  const int n0 = static_cast<int>(x_.size());
+  int n = n0;
+  if (position) {
+    beacon_position_index_ = n;
+    n += 2 * num_beacons;
+  }
+  if (range) {
+    beacon_range_index_ = n;
+    n += num_beacons;
+    beacon_gm_std_m_ = gm_std_m;
+    beacon_gm_tau_s_ = gm_tau_s;
+  }
+  x_.conservativeResize(n);
+  x_.tail(n - n0).setZero();
+  P_.conservativeResize(n, n);
+  P_.rightCols(n - n0).setZero();
+  P_.bottomRows(n - n0).setZero();
+  for (int i = 0; position && i < 2 * num_beacons; ++i)
+    P_(beacon_position_index_ + i, beacon_position_index_ + i) =
+        position_std_m * position_std_m;
+  for (int k = 0; range && k < num_beacons; ++k)
+    P_(beacon_range_index_ + k, beacon_range_index_ + k) = gm_std_m * gm_std_m;
+}
+
+Eigen::Vector2d PlanarPoseEkf::beacon_position_error(int k) const {
+  if (beacon_position_index_ < 0 || k < 0 || k >= num_beacons_)
+    return Eigen::Vector2d::Zero();
+  return x_.segment<2>(beacon_position_index_ + 2 * k);
+}
+
+double PlanarPoseEkf::beacon_range_error(int k) const {
+  if (beacon_range_index_ < 0 || k < 0 || k >= num_beacons_) return 0.0;
+  return x_(beacon_range_index_ + k);
 }
 
 double PlanarPoseEkf::HeadingBasis(int state, double psi,
@@ -132,12 +192,12 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   const int nb = clones_begin_ >= 0 ? clones_begin_ : n;
   Eigen::MatrixXd F = Eigen::MatrixXd::Identity(nb, nb),
                   G = Eigen::MatrixXd::Zero(nb, 4);
-  if (heading_index_ < 0 && dvl_scale_index_ < 0) {
+  if (heading_index_ < 0 && dvl_scale_index_ < 0 && dvl_velocity_index_ < 0) {
     ComposePlanarPose(x_.head<4>(), u, &out, &Jp, &Ju);
     F.topLeftCorner<4, 4>() = Jp;
     G.topRows<4>() = Ju;
   } else {
-    PredictWithNavigationErrors(u, &out, &F, &G);
+    PredictWithNavigationErrors(u, std::max(dt, 0.0), &out, &F, &G);
     Ju = G.topRows<4>();  // for the gyro-bias column below
   }
   if (gyro_index_ >= 0) {
@@ -150,6 +210,18 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
   const double phi_g =
       slow_index_ >= 0 ? std::exp(-std::max(dt, 0.0) / slow_tau_s_) : 1.0;
   if (slow_index_ >= 0) F(slow_index_, slow_index_) = phi_g;
+  // The beacons' slowly varying range errors decay likewise.
+  const double phi_r = beacon_range_index_ >= 0
+                           ? std::exp(-std::max(dt, 0.0) / beacon_gm_tau_s_)
+                           : 1.0;
+  for (int k = 0; beacon_range_index_ >= 0 && k < num_beacons_; ++k)
+    F(beacon_range_index_ + k, beacon_range_index_ + k) = phi_r;
+  // And the DVL's slow velocity error.
+  const double phi_v = dvl_velocity_index_ >= 0
+                           ? std::exp(-std::max(dt, 0.0) / dvl_gm_tau_s_)
+                           : 1.0;
+  for (int i = 0; dvl_velocity_index_ >= 0 && i < 2; ++i)
+    F(dvl_velocity_index_ + i, dvl_velocity_index_ + i) = phi_v;
   Eigen::MatrixXd Pn = F * P_.topLeftCorner(nb, nb) * F.transpose() +
                        G * inc.covariance * G.transpose();
   if (gyro_index_ >= 0) {
@@ -161,6 +233,16 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
     Pn(slow_index_, slow_index_) +=
         slow_std_rad_ * slow_std_rad_ * (1 - phi_g * phi_g);
     x_(slow_index_) *= phi_g;
+  }
+  for (int k = 0; dvl_velocity_index_ >= 0 && k < 2; ++k) {
+    const int i = dvl_velocity_index_ + k;
+    Pn(i, i) += dvl_gm_std_mps_ * dvl_gm_std_mps_ * (1 - phi_v * phi_v);
+    x_(i) *= phi_v;
+  }
+  for (int k = 0; beacon_range_index_ >= 0 && k < num_beacons_; ++k) {
+    const int i = beacon_range_index_ + k;
+    Pn(i, i) += beacon_gm_std_m_ * beacon_gm_std_m_ * (1 - phi_r * phi_r);
+    x_(i) *= phi_r;
   }
   if (nb < n) {
     // Cov(moving, clones) <- F Cov(moving, clones).
@@ -175,8 +257,11 @@ void PlanarPoseEkf::Predict(const PlanarIncrement& inc) {
 // The prediction with the navigation-error states: the increment u
 // composed on the pose whose heading is corrected by b(psi), its
 // displacement divided by (1 + s); the pose keeps the sensor's heading
-// (psi + dyaw). F and G as in Predict, with the error states' columns.
+// (psi + dyaw); the DVL's slow velocity error v, over the increment's dt
+// seconds, is taken off the displacement before the scale. F and G as in
+// Predict, with the error states' columns.
 void PlanarPoseEkf::PredictWithNavigationErrors(const Eigen::Vector4d& u,
+                                                double dt,
                                                 Eigen::Vector4d* out,
                                                 Eigen::MatrixXd* F,
                                                 Eigen::MatrixXd* G) const {
@@ -192,6 +277,7 @@ void PlanarPoseEkf::PredictWithNavigationErrors(const Eigen::Vector4d& u,
   }
   const double k = 1 / (1 + dvl_scale_error());
   Eigen::Vector4d ue = u, xe = x_.head<4>();
+  ue.head<2>() -= dt * dvl_velocity_error();
   ue.head<2>() *= k;
   xe(3) -= b;
   Eigen::Matrix4d Jp, Ju;
@@ -203,7 +289,11 @@ void PlanarPoseEkf::PredictWithNavigationErrors(const Eigen::Vector4d& u,
     F->block<2, 1>(0, heading_index_ + j) = -Jp.block<2, 1>(0, 3) * h(j);
   if (dvl_scale_index_ >= 0)
     F->block<2, 1>(0, dvl_scale_index_) =
-        -Ju.topLeftCorner<2, 2>() * u.head<2>() * (k * k);
+        -Ju.topLeftCorner<2, 2>() * (u.head<2>() - dt * dvl_velocity_error()) *
+        (k * k);
+  if (dvl_velocity_index_ >= 0)
+    F->block<2, 2>(0, dvl_velocity_index_) =
+        -Ju.topLeftCorner<2, 2>() * (dt * k);
   G->topRows<4>() = Ju;
   G->block<4, 2>(0, 0) *= k;
 }
@@ -290,19 +380,29 @@ KalmanUpdateResult PlanarPoseEkf::UpdateFix(const PositionFixRecord& f,
 KalmanUpdateResult PlanarPoseEkf::UpdateRange(const LblRangeRecord& rec,
                                               const Eigen::Vector3d& b,
                                               bool planar, double gate,
-                                              double huber_nis) {
+                                              double huber_nis,
+                                              int beacon_slot) {
+  const int slot = beacon_slot < num_beacons_ ? beacon_slot : -1;
   Eigen::Vector3d d = x_.head<3>() - b;
+  d.head<2>() -= beacon_position_error(slot);
   if (planar) d.z() = 0;
   const double range = d.norm();
   if (range < 1e-6) return {};
-  // h = s |p - b| + c (s = 1, c = 0 without the range-model states).
+  // h = s |p - (b + d_k)| + c + e_k (s = 1, c = d_k = e_k = 0 without the
+  // range-model and beacon states).
   const double scale = range_scale();
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(1, x_.size());
   H.block<1, 3>(0, 0) = scale * d.transpose() / range;
   if (scale_index_ >= 0) H(0, scale_index_) = range;
   if (bias_index_ >= 0) H(0, bias_index_) = 1.0;
+  if (slot >= 0 && beacon_position_index_ >= 0)
+    H.block<1, 2>(0, beacon_position_index_ + 2 * slot) =
+        -H.block<1, 2>(0, 0);
+  if (slot >= 0 && beacon_range_index_ >= 0)
+    H(0, beacon_range_index_ + slot) = 1.0;
   Eigen::VectorXd y(1);
-  y(0) = rec.range_m - scale * range - range_bias();
+  y(0) = rec.range_m - scale * range - range_bias() -
+         beacon_range_error(slot);
   const double s = std::max(rec.std_m, 1e-3);
   double var = s * s;
   const double S0 = (H * P_ * H.transpose())(0, 0) + var;

@@ -67,6 +67,37 @@ class PlanarPoseEkf {
   double dvl_scale_error() const {
     return dvl_scale_index_ >= 0 ? x_(dvl_scale_index_) : 0.0;
   }
+  // Appends the DVL's slowly varying velocity error v (body frame, x and y;
+  // m/s), a first-order Gauss-Markov process per axis with stationary std
+  // `std_mps` and correlation time `tau_s` (prior 0): the measured
+  // displacement of an increment over dt is (1 + s) x true + dt v, so each
+  // prediction subtracts dt v before the scale, and fixes and ranges
+  // estimate v. Predict only (not PredictUnscented). Call after Initialize
+  // and AddNavigationErrors, before any clone, once.
+  void AddDvlVelocityError(double std_mps, double tau_s);
+  Eigen::Vector2d dvl_velocity_error() const {
+    return dvl_velocity_index_ >= 0 ? Eigen::Vector2d(x_.segment<2>(dvl_velocity_index_))
+                                    : Eigen::Vector2d::Zero();
+  }
+  int dvl_velocity_index() const { return dvl_velocity_index_; }
+  // Appends the errors of `num_beacons` LBL beacons (slots 0 .. num_beacons
+  // - 1, numbered by the caller): each beacon's horizontal survey error d_k
+  // (the beacon stands at its surveyed position + d_k; constant, prior
+  // N(0, position_std_m^2) on each axis) and its slowly varying range error
+  // e_k (a first-order Gauss-Markov process with stationary std `gm_std_m`
+  // and correlation time `gm_tau_s`, decayed by Predict). A std of 0 leaves
+  // those states out. A range to slot k then reads h = s |p - (b + d_k)| +
+  // c + e_k (UpdateRange's `beacon_slot`): the errors a beacon's ranges
+  // share, which white range noise cannot represent, so that the fixes'
+  // pull on the pose is weighed against them. Predict only (not
+  // PredictUnscented). Call after Initialize, before any clone, once.
+  void AddBeaconErrors(int num_beacons, double position_std_m,
+                       double gm_std_m, double gm_tau_s);
+  // Beacon slot k's estimated survey error [dx, dy], m, and slowly varying
+  // range error, m (0 without the states).
+  Eigen::Vector2d beacon_position_error(int k) const;
+  double beacon_range_error(int k) const;
+  int num_beacon_slots() const { return num_beacons_; }
   // The full state's covariance (pose, then the optional states, then the
   // clones).
   const Eigen::MatrixXd& full_covariance() const { return P_; }
@@ -118,9 +149,12 @@ class PlanarPoseEkf {
   // trusted; `gate` > 0 rejects beyond it. The result's log_likelihood is
   // then Huber's: -(rho(NIS) + log 2 pi S) / 2 under the uninflated S, with
   // rho(u) = u up to huber_nis and 2 sqrt(huber_nis u) - huber_nis beyond.
+  // `beacon_slot` >= 0 (with AddBeaconErrors) adds that beacon's survey and
+  // range errors to h.
   KalmanUpdateResult UpdateRange(const LblRangeRecord& r,
                                  const Eigen::Vector3d& beacon, bool planar,
-                                 double gate, double huber_nis = 0.0);
+                                 double gate, double huber_nis = 0.0,
+                                 int beacon_slot = -1);
   // A generic update y = z - h(x) with Jacobian H over the pose [x, y, z,
   // yaw]; angles in y must be wrapped by the caller.
   KalmanUpdateResult UpdatePose(const Eigen::VectorXd& y,
@@ -134,7 +168,7 @@ class PlanarPoseEkf {
   // The gyro bias's Gauss-Markov factor exp(-dt / tau) over dt seconds (1
   // without the state).
   double GyroBiasDecay(double dt) const;
-  void PredictWithNavigationErrors(const Eigen::Vector4d& u,
+  void PredictWithNavigationErrors(const Eigen::Vector4d& u, double dt,
                                    Eigen::Vector4d* out, Eigen::MatrixXd* F,
                                    Eigen::MatrixXd* G) const;
   // The heading-error basis h(psi): term k of
@@ -147,6 +181,12 @@ class PlanarPoseEkf {
   int heading_index_ = -1, dvl_scale_index_ = -1;
   std::vector<int> heading_terms_;
   int slow_index_ = -1;  // the slow heading error g (a heading state)
+  int dvl_velocity_index_ = -1;  // [vx, vy], the DVL's slow velocity error
+  double dvl_gm_std_mps_ = 0, dvl_gm_tau_s_ = 0;
+  // Beacon errors: [dx, dy] of slot k at beacon_position_index_ + 2k, e_k
+  // at beacon_range_index_ + k; -1: not states.
+  int num_beacons_ = 0, beacon_position_index_ = -1, beacon_range_index_ = -1;
+  double beacon_gm_std_m_ = 0, beacon_gm_tau_s_ = 0;
   // The first clone's index (clones are the last states, [x, y, yaw]
   // each); -1: none.
   int clones_begin_ = -1;

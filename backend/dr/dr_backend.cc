@@ -29,6 +29,7 @@ struct DrOptions {
   void Bind(B& b) {
     b.OneOf("heading", &heading, {"absolute", "increments"});
     errors.Bind(b);
+    errors.BindDvlVelocity(b);
   }
 };
 
@@ -69,6 +70,14 @@ struct FusedDrOptions {
   // Prior std of a constant range offset (transponder turn-around delay,
   // antenna offsets), m; estimated when > 0.
   double range_bias_std = 2.0;
+  // The LBL beacons' own errors as states, one set per beacon of the
+  // manifest (PlanarPoseEkf::AddBeaconErrors; 0: not modelled): the prior
+  // std of each horizontal axis of a beacon's survey error, m, and the
+  // stationary std (m) and correlation time (s) of its slowly varying range
+  // error (multipath, sound-speed layers along that beacon's path).
+  double beacon_position_std_m = 0;
+  double beacon_range_gm_std_m = 0;
+  double beacon_range_gm_tau_s = 600;
   // Multiplies the frontend's increment covariance (1: trust it as given).
   double odometry_cov_scale = 1.0;
   // Noise identification by multiple-model adaptive estimation (Magill
@@ -100,6 +109,7 @@ struct FusedDrOptions {
   void Bind(B& b) {
     b.OneOf("heading", &heading, {"absolute", "increments"});
     errors.Bind(b);
+    errors.BindDvlVelocity(b);
     b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("adapt_noise", &adapt_noise);
     b.Field("adapt_odometry_min", &adapt_odometry_min);
@@ -110,6 +120,14 @@ struct FusedDrOptions {
     b.Field("adapt_switch_bayes_factor", &adapt_switch_bayes_factor);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("range_bias_std", &range_bias_std);
+    b.Field("beacon_position_std_m", &beacon_position_std_m);
+    b.Field("beacon_range_gm_std_m", &beacon_range_gm_std_m);
+    b.Field("beacon_range_gm_tau_s", &beacon_range_gm_tau_s);
+    b.Check(beacon_position_std_m >= 0, "beacon_position_std_m",
+            "must be >= 0");
+    b.Check(beacon_range_gm_std_m >= 0, "beacon_range_gm_std_m",
+            "must be >= 0");
+    b.Check(beacon_range_gm_tau_s > 0, "beacon_range_gm_tau_s", "must be > 0");
     b.Field("huber_prob", &huber_prob);
     b.Field("use_gps", &use_gps);
     b.Field("use_usbl", &use_usbl);
@@ -219,6 +237,11 @@ class FusedDrBackend : public Backend {
         StartDeadReckoning(c.start, scale ? options_.range_scale_std : 0.0,
                            scale ? options_.range_bias_std : 0.0, &m.filter);
         options_.errors.AddTo(&m.filter);
+        if (scale)
+          m.filter.AddBeaconErrors(
+              static_cast<int>(c.manifest().beacons.size()),
+              options_.beacon_position_std_m, options_.beacon_range_gm_std_m,
+              options_.beacon_range_gm_tau_s);
         bank_.push_back(std::move(m));
       }
     leader_ = BestModel();
@@ -242,6 +265,12 @@ class FusedDrBackend : public Backend {
     if (ranges_used_ > 0) {
       result->summary.counters["range_scale"] = lead.filter.range_scale();
       result->summary.counters["range_bias_m"] = lead.filter.range_bias();
+      // The largest estimated beacon survey error, m (with the states).
+      double worst = 0;
+      for (int k = 0; k < lead.filter.num_beacon_slots(); ++k)
+        worst = std::max(worst, lead.filter.beacon_position_error(k).norm());
+      if (options_.beacon_position_std_m > 0)
+        result->summary.counters["beacon_position_error_max_m"] = worst;
     }
     if (bank_.size() > 1) {
       // The leading model's multipliers: the noise levels the data support.
@@ -313,6 +342,7 @@ class FusedDrBackend : public Backend {
     if (!options_.use_lbl) return;
     const Beacon* b = manifest_->FindBeacon(rec.beacon_id);
     if (!b) return;
+    const int slot = static_cast<int>(b - manifest_->beacons.data());
     const double gate =
         options_.gate_prob > 0 ? ChiSquareQuantile(1, options_.gate_prob) : 0.0;
     const double huber = options_.huber_prob > 0
@@ -322,7 +352,8 @@ class FusedDrBackend : public Backend {
         [&](Model& m) {
           LblRangeRecord r = rec;
           r.std_m *= std::sqrt(m.measurement_cov_scale);
-          return m.filter.UpdateRange(r, b->position_m, planar_, gate, huber);
+          return m.filter.UpdateRange(r, b->position_m, planar_, gate, huber,
+                                      slot);
         },
         &ranges_used_, &ranges_rejected_, rec.t);
   }

@@ -120,6 +120,7 @@ struct EkfSlamOptions {
         "must be 0 or >= 300 (its covariance alone takes 245)");
     b.OneOf("filter", &filter, {"ekf", "ukf"});
     errors.Bind(b);
+    errors.BindDvlVelocity(b);
     b.Check(filter == "ekf" || !errors.any(), "filter",
             "the navigation-error states need filter: ekf");
     BindHeadingAndGyroBias(b, &heading, &gyro_bias_std_degph, &gyro_bias_tau_s);
