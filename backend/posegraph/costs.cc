@@ -565,6 +565,72 @@ ceres::CostFunction* NewRangeModelPrior(double sigma_scale, double sigma_bias) {
   return new RangeModelPrior(sigma_scale, sigma_bias);
 }
 
+namespace {
+class RangeWithBeaconErrors2dCost
+    : public ceres::SizedCostFunction<1, 3, 2, 2, 1> {
+ public:
+  RangeWithBeaconErrors2dCost(const Eigen::Vector2d& b, double dz,
+                              double range, double sigma)
+      : b_(b), dz2_(dz * dz), range_(range), w_(1.0 / sigma) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    const Eigen::Vector2d d(p[0][0] - b_.x() - p[2][0],
+                            p[0][1] - b_.y() - p[2][1]);
+    const double h = std::sqrt(d.squaredNorm() + dz2_);
+    const double s = p[1][0], c = p[1][1];
+    r[0] = w_ * (s * h + c + p[3][0] - range_);
+    const double inv = h > 1e-9 ? 1.0 / h : 0.0;
+    if (J && J[0]) {
+      J[0][0] = w_ * s * d.x() * inv;
+      J[0][1] = w_ * s * d.y() * inv;
+      J[0][2] = 0;
+    }
+    if (J && J[1]) {
+      J[1][0] = w_ * h;
+      J[1][1] = w_;
+    }
+    if (J && J[2]) {
+      J[2][0] = -w_ * s * d.x() * inv;
+      J[2][1] = -w_ * s * d.y() * inv;
+    }
+    if (J && J[3]) J[3][0] = w_;
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d b_;
+  double dz2_, range_, w_;
+};
+}  // namespace
+
+ceres::CostFunction* NewZeroMeanPrior2Cost(double sigma) {
+  class Prior : public ceres::SizedCostFunction<2, 2> {
+   public:
+    explicit Prior(double w) : w_(w) {}
+    bool Evaluate(double const* const* p, double* r,
+                  double** J) const override {
+      r[0] = w_ * p[0][0];
+      r[1] = w_ * p[0][1];
+      if (J && J[0]) {
+        J[0][0] = w_;
+        J[0][1] = 0;
+        J[0][2] = 0;
+        J[0][3] = w_;
+      }
+      return true;
+    }
+
+   private:
+    double w_;
+  };
+  return new Prior(1 / sigma);
+}
+
+ceres::CostFunction* NewRangeWithBeaconErrors2dCost(const Eigen::Vector2d& b,
+                                                    double dz, double range,
+                                                    double sigma) {
+  return new RangeWithBeaconErrors2dCost(b, dz, range, sigma);
+}
+
 Eigen::Vector3d Geodesic2dError(const Eigen::Vector3d& pi,
                                 const Eigen::Vector3d& pj,
                                 const Eigen::Vector3d& m) {

@@ -98,6 +98,14 @@ ceres::CostFunction* NewLandmark2dCost(const Eigen::Vector2d& z,
 // Absolute heading of a [x, y, yaw] pose (attitude sensors observe it).
 ceres::CostFunction* NewHeadingPrior2dCost(double yaw_rad, double sigma_rad);
 ceres::CostFunction* NewRangeModelPrior(double sigma_scale, double sigma_bias);
+// The same range with the beacon's own errors: the beacon stands at
+// beacon_xy + d (d its survey error) and the range reads s h + c + e (e its
+// slowly varying range error at this range's time); parameters pose [x, y,
+// theta], range model [s, c], d (2), e (1).
+// v / sigma on a 2-vector v: the prior N(0, sigma^2 I).
+ceres::CostFunction* NewZeroMeanPrior2Cost(double sigma);
+ceres::CostFunction* NewRangeWithBeaconErrors2dCost(
+    const Eigen::Vector2d& beacon_xy, double dz, double range, double sigma);
 
 // The navigation errors of frontend/navigation_errors.h in a graph whose
 // nodes carry the true heading: the shared block e = [A, B, C, D, E, s]

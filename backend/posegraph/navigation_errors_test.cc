@@ -278,5 +278,112 @@ TEST(NavigationErrorCosts, SmootherRecoversBiasDeviationAndScale) {
       << with.ate_m << " vs " << without.ate_m;
 }
 
+// The range factor with the beacon's errors: Jacobians against numeric
+// differentiation (pose, range model, survey error, range error), and the
+// 2-vector prior's.
+TEST(BeaconErrorCosts, JacobiansMatchNumericDifferentiation) {
+  Rng rng(21);
+  for (int trial = 0; trial < 30; ++trial) {
+    const Eigen::Vector2d b(rng.Gaussian(0, 5), rng.Gaussian(0, 5));
+    std::vector<std::vector<double>> p = {
+        {b.x() + rng.Gaussian(0, 20), b.y() + rng.Gaussian(0, 20),
+         rng.Uniform(-3, 3)},
+        {1 + rng.Gaussian(0, 0.02), rng.Gaussian(0, 1)},
+        {rng.Gaussian(0, 2), rng.Gaussian(0, 2)},
+        {rng.Gaussian(0, 1)}};
+    EXPECT_TRUE(Check(NewRangeWithBeaconErrors2dCost(
+                          b, rng.Uniform(0, 10), rng.Uniform(10, 40),
+                          rng.Uniform(0.1, 2)),
+                      p));
+    std::vector<std::vector<double>> q = {{rng.Gaussian(), rng.Gaussian()}};
+    EXPECT_TRUE(Check(NewZeroMeanPrior2Cost(rng.Uniform(0.5, 3)), q));
+  }
+}
+
+// A survey with good odometry and heading, no fixes, and ranges every 10 s
+// to three beacons that stand 1.5-3 m from their surveyed positions: the
+// smoother with the survey errors as variables (prior 2 m) recovers each
+// within 3 sigma, where sigma is well below the prior, and its ATE is less
+// than half that of the smoother that takes the surveyed positions as
+// true.
+TEST(BeaconErrorCosts, SmootherRecoversBeaconSurveyErrors) {
+  Rng rng(23);
+  const Survey s = MakeSurvey(NavigationErrorDraw{}, &rng);
+  const Eigen::Vector2d surveyed[3] = {{-150, 200}, {600, -150}, {1100, 250}};
+  const Eigen::Vector2d offset[3] = {{2.0, -1.5}, {-2.5, 1.0}, {1.0, 2.5}};
+  const double sr = 0.3, sb = 2.0, sread = 0.05 * kDeg;
+  std::vector<std::pair<int, std::array<double, 2>>> ranges;  // node, (beacon, r)
+  for (size_t k = 10; k < s.truth.size(); k += 10)
+    for (int j = 0; j < 3; ++j)
+      ranges.push_back(
+          {static_cast<int>(k),
+           {static_cast<double>(j),
+            (s.truth[k].head<2>() - surveyed[j] - offset[j]).norm() +
+                rng.Gaussian(0, sr)}});
+  auto fit = [&](bool with, std::array<std::array<double, 2>, 3>* d,
+                 Eigen::Matrix2d* cov0) {
+    std::vector<std::array<double, 3>> x = {{0, 0, s.psi[0]}};
+    for (const Eigen::Vector3d& o : s.odo) {
+      const auto& a = x.back();
+      const SE2 b = SE2(a[0], a[1], a[2]) * SE2(o(0), o(1), o(2));
+      x.push_back({b.x(), b.y(), b.yaw()});
+    }
+    std::array<double, 2> model = {1.0, 0.0};
+    double zero = 0;
+    *d = {};
+    FactorGraph g;
+    const Eigen::Matrix3d info = Eigen::Vector3d(1e4, 1e4, 1e6).asDiagonal();
+    for (size_t k = 0; k < s.odo.size(); ++k)
+      g.Add(NewGeodesic2dCost(s.odo[k], info), nullptr,
+            {x[k].data(), x[k + 1].data()});
+    for (size_t k = 1; k < x.size(); ++k)
+      g.Add(NewHeadingPrior2dCost(s.psi[k], sread), nullptr, {x[k].data()});
+    for (const auto& [k, br] : ranges) {
+      const int j = static_cast<int>(br[0]);
+      if (with)
+        g.Add(NewRangeWithBeaconErrors2dCost(surveyed[j], 0, br[1], sr),
+              nullptr, {x[k].data(), model.data(), (*d)[j].data(), &zero});
+      else
+        g.Add(NewRange2dCost(surveyed[j], 0, br[1], sr), nullptr,
+              {x[k].data(), model.data()});
+    }
+    g.SetConstant(model.data());
+    if (with) {
+      g.SetConstant(&zero);
+      for (auto& dj : *d) g.Add(NewZeroMeanPrior2Cost(sb), nullptr, {dj.data()});
+    }
+    g.SetConstant(x[0].data());
+    PoseGraphSolver::Options o;
+    o.max_iterations = 100;
+    PoseGraphSolver::Summary summary;
+    PoseGraphSolver(o).Solve(&g, &summary);
+    if (with) {
+      ceres::Covariance::Options co;
+      ceres::Covariance cov(co);
+      std::vector<std::pair<const double*, const double*>> b;
+      for (auto& dj : *d) b.push_back({dj.data(), dj.data()});
+      EXPECT_TRUE(cov.Compute(b, g.problem()));
+      for (int j = 0; j < 3; ++j)
+        cov.GetCovarianceBlock((*d)[j].data(), (*d)[j].data(),
+                               cov0[j].data());
+    }
+    double sum = 0;
+    for (size_t k = 0; k < x.size(); ++k)
+      sum += (Eigen::Vector2d(x[k][0], x[k][1]) - s.truth[k].head<2>())
+                 .squaredNorm();
+    return std::sqrt(sum / x.size());
+  };
+  std::array<std::array<double, 2>, 3> d, unused;
+  Eigen::Matrix2d cov[3], cov_unused[3];
+  const double ate_with = fit(true, &d, cov),
+               ate_without = fit(false, &unused, cov_unused);
+  for (int j = 0; j < 3; ++j) {
+    const Eigen::Vector2d e = Eigen::Vector2d(d[j][0], d[j][1]) - offset[j];
+    EXPECT_LT(e.dot(cov[j].ldlt().solve(e)), 11.8) << j;  // chi2_0.997(2)
+    EXPECT_LT(std::sqrt(cov[j].trace() / 2), 0.5 * sb) << j;
+  }
+  EXPECT_LT(ate_with, 0.5 * ate_without) << ate_with << " vs " << ate_without;
+}
+
 }  // namespace
 }  // namespace auvslam

@@ -94,6 +94,14 @@ struct PoseGraphBackendOptions {
       500;  // Levenberg-Marquardt iterations of the batch solve
   double range_scale_std = 0.02;  // prior std of the shared range scale
   double range_bias_std_m = 2.0;  // prior std of the shared range offset
+  // The LBL beacons' own errors as graph variables (batch mode; 0: not
+  // modelled), as fused-dr's: each beacon's horizontal survey error (one
+  // 2-vector per beacon, prior N(0, std^2) per axis, m) and its slowly
+  // varying range error (one value per range, a first-order Gauss-Markov
+  // chain over that beacon's ranges: stationary std m, correlation time s).
+  double beacon_position_std_m = 0;
+  double beacon_range_gm_std_m = 0;
+  double beacon_range_gm_tau_s = 600;
   // Multiplies the odometry increments' covariance (1: as stated; for logs
   // whose stated odometry noise is a placeholder, e.g. GOATS's converter).
   double odometry_cov_scale = 1.0;
@@ -180,6 +188,14 @@ struct PoseGraphBackendOptions {
     b.Field("max_iterations", &max_iterations);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("range_bias_std_m", &range_bias_std_m);
+    b.Field("beacon_position_std_m", &beacon_position_std_m);
+    b.Field("beacon_range_gm_std_m", &beacon_range_gm_std_m);
+    b.Field("beacon_range_gm_tau_s", &beacon_range_gm_tau_s);
+    b.Check(beacon_position_std_m >= 0, "beacon_position_std_m",
+            "must be >= 0");
+    b.Check(beacon_range_gm_std_m >= 0, "beacon_range_gm_std_m",
+            "must be >= 0");
+    b.Check(beacon_range_gm_tau_s > 0, "beacon_range_gm_tau_s", "must be > 0");
     b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("covariances", &covariances);
     b.Field("covariance_algorithm", &covariance_algorithm);
@@ -221,6 +237,11 @@ struct PoseGraphBackendOptions {
     b.Check(init == "dr" || window_s <= 0, "init",
             "window mode (window_s > 0) starts each window from the "
             "previous one");
+    b.Check(window_s <= 0 ||
+                (beacon_position_std_m == 0 && beacon_range_gm_std_m == 0),
+            "window_s",
+            "window mode has no beacon-error states (beacon_position_std_m, "
+            "beacon_range_gm_std_m); set them to 0");
     b.Check(export_graph.empty() || window_s <= 0, "export_graph",
             "window mode (window_s > 0) has no one solved graph to export");
     b.Check(export_graph.empty() || !errors.any(), "export_graph",
@@ -839,6 +860,7 @@ class PoseGraphBackend : public Backend {
   // Ranges with a Huber kernel at sqrt(chi2_0.95(1)), and the prior on the
   // shared range model.
   void AddRanges(int lo, FactorGraph* factors) {
+    if (BeaconErrors()) return AddRangesWithBeaconErrors(factors);
     for (const auto& [k, r] : ranges_) {
       if (k < lo) continue;
       AddRange(k, r, factors);
@@ -854,6 +876,62 @@ class PoseGraphBackend : public Backend {
                  factors->Kernel("huber", 0, 1),
                  {nodes_[k].x.data(), range_model_.data()});
     ++stats_.ranges;
+  }
+  bool BeaconErrors() const {
+    return o_.beacon_position_std_m > 0 || o_.beacon_range_gm_std_m > 0;
+  }
+  // Batch mode: every range with its beacon's survey error d (one block per
+  // beacon, prior N(0, std^2 I)) and its own slowly varying error e (one
+  // value per range, e_first ~ N(0, sigma^2), then e_k - phi e_prev ~
+  // N(0, sigma^2 (1 - phi^2)) along each beacon's ranges); an error that is
+  // not modelled is a constant 0 block.
+  void AddRangesWithBeaconErrors(FactorGraph* factors) {
+    const std::vector<Beacon>& beacons = manifest_->beacons;
+    beacon_offset_.assign(beacons.size(), {0.0, 0.0});
+    range_error_.assign(ranges_.size(), 0.0);
+    const bool position = o_.beacon_position_std_m > 0,
+               gm = o_.beacon_range_gm_std_m > 0;
+    std::vector<int> previous(beacons.size(), -1);  // range index per beacon
+    for (size_t i = 0; i < ranges_.size(); ++i) {
+      const auto& [k, r] = ranges_[i];
+      const Beacon* b = manifest_->FindBeacon(r.beacon_id);
+      if (!b) continue;
+      const size_t slot = static_cast<size_t>(b - beacons.data());
+      const double dz = planar_ ? 0.0 : nodes_[k].z - b->position_m.z();
+      double* d = beacon_offset_[slot].data();
+      double* e = gm ? &range_error_[i] : &zero_;
+      factors->Add(NewRangeWithBeaconErrors2dCost(
+                       b->position_m.head<2>(), dz, r.range_m,
+                       std::max(r.std_m, 1e-3)),
+                   factors->Kernel("huber", 0, 1),
+                   {nodes_[k].x.data(), range_model_.data(), d, e});
+      ++stats_.ranges;
+      if (!gm) continue;
+      const double sg = o_.beacon_range_gm_std_m;
+      const int prev = previous[slot];
+      if (prev < 0) {
+        factors->Add(NewScalarPrior(sg), nullptr, {e});
+      } else {
+        const double dt = (r.t - ranges_[prev].second.t).seconds();
+        factors->Add(NewGaussMarkovCost(
+                         std::exp(-std::max(dt, 0.0) / o_.beacon_range_gm_tau_s),
+                         sg),
+                     nullptr, {&range_error_[prev], e});
+      }
+      previous[slot] = static_cast<int>(i);
+    }
+    if (stats_.ranges == 0) return;
+    AddRangeModelPrior(factors);
+    if (!gm) factors->SetConstant(&zero_);
+    for (auto& d : beacon_offset_) {
+      if (!factors->HasBlock(d.data())) continue;
+      if (!position) {
+        factors->SetConstant(d.data());
+        continue;
+      }
+      factors->Add(NewZeroMeanPrior2Cost(o_.beacon_position_std_m), nullptr,
+                   {d.data()});
+    }
   }
   void AddRangeModelPrior(FactorGraph* factors) {
     factors->Add(NewRangeModelPrior(std::max(o_.range_scale_std, 1e-9),
@@ -940,6 +1018,13 @@ class PoseGraphBackend : public Backend {
     if (stats_.ranges > 0) {
       c["range_scale"] = range_model_[0];
       c["range_bias_m"] = range_model_[1];
+    }
+    if (stats_.ranges > 0 && o_.beacon_position_std_m > 0) {
+      // The largest estimated beacon survey error, m.
+      double worst = 0;
+      for (const auto& d : beacon_offset_)
+        worst = std::max(worst, std::hypot(d[0], d[1]));
+      c["beacon_position_error_max_m"] = worst;
     }
     ReportNavigationErrors(summary);
   }
@@ -1271,6 +1356,12 @@ class PoseGraphBackend : public Backend {
   std::map<int64_t, Landmark> landmarks_;
   std::vector<LandmarkObs> landmark_obs_;
   std::array<double, 2> range_model_ = {1.0, 0.0};  // s, c
+  // Beacon errors (batch mode): each beacon's survey error [dx, dy] (m), in
+  // the manifest's order, and each range's slowly varying error (m), in
+  // ranges_' order; zero_ is the constant 0 of an error not modelled.
+  std::vector<std::array<double, 2>> beacon_offset_;
+  std::vector<double> range_error_;
+  double zero_ = 0;
   std::array<double, 6> nav_ = {};                  // A, B, C, D, E (rad), s
   Stats stats_;
   long unassociated_ = 0;

@@ -3,8 +3,15 @@
 # (datasets/sim/configs/nav-fog.yaml): the constant heading error
 # (the sensor bias and the DVL yaw misalignment together: their RSS), the
 # compass-deviation coefficients and the DVL scale factor, each with the
-# preset's std. dr and fused-dr leave the slowly varying heading error out;
-# ekf-delayed and posegraph carry it too (heading_gm_*: the preset's std and
+# preset's std, and the DVL's slowly varying velocity error (dvl_gm_*: the
+# preset's 3 mm/s per axis, 300 s). dr and fused-dr leave the slowly varying
+# heading error out. fused-dr carries each LBL beacon's survey error and
+# slowly varying range error as well (beacon_*: 2 m per axis; 1 m, 900 s:
+# assumed for an acoustic net surveyed from the surface, the values of
+# tag-survey's simulated net; they act only where the dataset has LBL), and
+# so does posegraph (one survey error per beacon, one range error per range);
+# ekf-delayed and posegraph carry the slowly varying heading error too
+# (heading_gm_*: the preset's std and
 # correlation time), ekf-delayed as a Gauss-Markov state read with every
 # heading (the loop closures estimate the scale and the heading-dependent
 # terms; the bias shifts every heading alike and keeps its prior), posegraph
@@ -16,12 +23,15 @@
 # its Gaussian kernels (fix_update: kernel, the slowly varying error too),
 # with the fixes and ranges and tempered bathymetric weights.
 backends:
-  dr: {heading_bias_std_deg: 0.11, compass_deviation_std_deg: 0, dvl_scale_std: 0.002}
-  fused-dr: {heading_bias_std_deg: 0.11, compass_deviation_std_deg: 0, dvl_scale_std: 0.002}
+  dr: {heading_bias_std_deg: 0.11, compass_deviation_std_deg: 0, dvl_scale_std: 0.002, dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300}
+  fused-dr: {heading_bias_std_deg: 0.11, compass_deviation_std_deg: 0, dvl_scale_std: 0.002,
+            dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
+            beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900}
   ekf-delayed: {heading_bias_std_deg: 0.11, compass_deviation_std_deg: 0, dvl_scale_std: 0.002,
                 heading_gm_std_deg: 0.05, heading_gm_tau_s: 3600}
   posegraph: {heading_bias_std_deg: 0.11, compass_deviation_std_deg: 0, dvl_scale_std: 0.002,
               heading_gm_std_deg: 0.05, heading_gm_tau_s: 3600,
+              beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900,
               covariance_max_nodes: 20000}
   rbpf-grid: {heading_bias_std_deg: 0.11, compass_deviation_std_deg: 0, dvl_scale_std: 0.002,
               heading_gm_std_deg: 0.05, heading_gm_tau_s: 3600,
