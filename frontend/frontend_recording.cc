@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -373,6 +374,42 @@ Status ParseRow(const std::string& path, long ln, const std::string& line,
 }
 
 }  // namespace
+
+Status CheckFrontendRecording(const Dataset& dataset,
+                              const FrontendOptions& options,
+                              const StartPose& start,
+                              const std::vector<LoopConstraint>& constraints,
+                              const std::string& path) {
+  FrontendRecordingKey key;
+  Status s =
+      MakeFrontendRecordingKey(dataset, options, start, constraints, &key);
+  if (!s.ok()) return s;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::InvalidInput(path + ": cannot open file");
+  long ln = 0;
+  auto next_line = [&](std::string* line) {
+    if (!std::getline(in, *line)) return false;
+    ++ln;
+    if (!line->empty() && line->back() == '\r') line->pop_back();
+    return true;
+  };
+  if (s = CheckHeader(path, key, dataset.dir(), next_line); !s.ok()) return s;
+  // The last line (a row is a few hundred bytes, the end line less).
+  in.clear();
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  const std::streamoff tail = std::min<std::streamoff>(size, 4096);
+  std::string text(static_cast<size_t>(tail), '\0');
+  in.seekg(size - tail);
+  in.read(text.data(), tail);
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\r'))
+    text.pop_back();
+  const size_t nl = text.rfind('\n');
+  const std::string last = nl == std::string::npos ? text : text.substr(nl + 1);
+  if (!in || last.rfind("# end:", 0) != 0)
+    return Status::InvalidInput(path + ": truncated: no '# end:' line");
+  return Status::Ok();
+}
 
 Status ReplayFrontend(const Dataset& dataset, const FrontendOptions& options,
                       const StartPose& start,

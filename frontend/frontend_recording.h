@@ -57,6 +57,17 @@ Status RecordFrontend(const Dataset& dataset, const FrontendOptions& options,
                       const std::vector<LoopConstraint>& constraints,
                       const std::string& path);
 
+// Ok when `path` is a whole recording (its end line present) for this
+// dataset, frontend options, start pose and constraints; otherwise the
+// refusal ReplayFrontend would give for its header (InvalidInput naming
+// the file, line and field), or that it is truncated. Reads the header and
+// the last line only: what sweep checks before trusting a recording.
+Status CheckFrontendRecording(const Dataset& dataset,
+                              const FrontendOptions& options,
+                              const StartPose& start,
+                              const std::vector<LoopConstraint>& constraints,
+                              const std::string& path);
+
 // Frontend::Run from a recording: refuses (InvalidInput naming the file,
 // line and field) a file of another format, dataset or frontend, or a
 // damaged one, before the first event when the header is at fault.

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -15,6 +16,8 @@
 
 #include "datasets/dataset.h"
 #include "tests/cli_runner.h"
+#include "tools/batch.h"
+#include "tools/sweep.h"
 
 namespace auvslam {
 namespace {
@@ -384,6 +387,175 @@ TEST(Cli, CompareAndSweepResumeAfterAnInterruption) {
     EXPECT_EQ(SummaryWithoutTimes(out), SummaryWithoutTimes(dir / "whole"))
         << args;
   }
+  fs::remove_all(dir);
+}
+
+std::string ReadText(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream b;
+  b << in.rdbuf();
+  return b.str();
+}
+
+// The files of a run directory (metrics.json less wall times and memory).
+std::map<std::string, std::string> RunFiles(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  std::error_code ec;
+  for (const auto& f : fs::recursive_directory_iterator(dir, ec)) {
+    if (!f.is_regular_file()) continue;
+    std::string text = ReadText(f.path());
+    if (f.path().filename() == "metrics.json")
+      text = MetricsWithoutTimesAndMemory(text);
+    files[fs::relative(f.path(), dir).string()] = text;
+  }
+  return files;
+}
+
+// The file without its last line.
+void DropLastLine(const fs::path& p) {
+  std::string text = ReadText(p);
+  text.pop_back();
+  text.erase(text.rfind('\n') + 1);
+  std::ofstream(p, std::ios::binary) << text;
+}
+
+// A sweep records each dataset's frontend once per distinct frontend
+// options, and its runs replay the recordings: locally, through the Slurm
+// path (emit, array tasks, merge) and resumed, every run directory holds
+// the bytes of `run` dead reckoning on its own (less wall times and
+// memory), and no recording is left in OUT. A stale recording is not
+// trusted: an array task dead reckons itself, a re-emitted or resumed
+// sweep makes it again. A task does replay its recording: one altered
+// increment changes its trajectory.
+TEST(Cli, SweepRunsReplayOneFrontendPerDatasetAndOptions) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("auvslam_sweep_fe_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string sample = Src("datasets/samples/mini-survey");
+  const std::string plan_path = (dir / "plan.yaml").string();
+  std::ofstream(plan_path)
+      << "dataset: " << sample
+      << "\nbackends: [dr, posegraph]\nseeds: [1, 2]\n"
+         "parameters:\n  frontend.navigation.accel_std_mps2: [0.05, 0.5]\n";
+  const std::string sweep = "sweep --plan " + plan_path + " --out ";
+
+  // Locally, against each run on its own.
+  const fs::path local = dir / "local";
+  RunResult r = RunCli(sweep + local.string() + " --jobs 2");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(fs::exists(local / "frontend"));
+  SweepPlan plan;
+  ASSERT_TRUE(LoadSweepPlan(plan_path, &plan).ok());
+  std::vector<PlannedRun> runs;
+  ASSERT_TRUE(PrepareSweep(plan, local.string(), &runs).ok());
+  ASSERT_EQ(runs.size(), 8u);
+  std::vector<std::map<std::string, std::string>> expected;
+  for (size_t k = 0; k < runs.size(); ++k) {
+    const PlannedRun& run = runs[k];
+    const fs::path own = dir / ("own-" + std::to_string(k));
+    r = RunCli("run --dataset " + sample + " --backend " + run.request.backend +
+               " --config " + run.request.config_path + " --seed " +
+               std::to_string(run.request.seed) + " --quiet --out " +
+               own.string());
+    ASSERT_EQ(r.code, 0) << r.out;
+    expected.push_back(RunFiles(own));
+    ASSERT_TRUE(expected.back().count("trajectory.tum")) << run.label;
+    EXPECT_TRUE(RunFiles(run.out_dir) == expected.back()) << run.label;
+  }
+  // The two points' frontends differ (else one recording could serve both).
+  EXPECT_TRUE(expected[0].at("trajectory.tum") !=
+              expected[4].at("trajectory.tum"));
+
+  // Slurm: the submitting process makes one recording per frontend
+  // options; p001's replaced by p000's is stale for p001's tasks.
+  const fs::path shared = dir / "shared";
+  r = RunCli(sweep + shared.string() + " --emit-slurm " +
+             (dir / "slurm").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::vector<SweepRecording> recordings;
+  ASSERT_TRUE(PrepareSweep(plan, shared.string(), &runs).ok());
+  ASSERT_TRUE(
+      PlanSweepRecordings(plan, shared.string(), &runs, &recordings).ok());
+  ASSERT_EQ(recordings.size(), 2u);
+  for (const SweepRecording& rec : recordings)
+    EXPECT_TRUE(fs::exists(rec.path)) << rec.path;
+  EXPECT_EQ(runs[0].request.frontend_path, recordings[0].path);
+  EXPECT_EQ(runs[7].request.frontend_path, recordings[1].path);
+  fs::copy_file(recordings[0].path, recordings[1].path,
+                fs::copy_options::overwrite_existing);
+  for (size_t k = 0; k < runs.size(); ++k) {
+    r = RunCli(sweep + shared.string() + " --task " + std::to_string(k));
+    ASSERT_EQ(r.code, 0) << r.out;
+    const bool stale = runs[k].request.frontend_path == recordings[1].path;
+    EXPECT_EQ(r.out.find("no current frontend recording") != std::string::npos,
+              stale)
+        << runs[k].label << ": " << r.out;
+    if (stale)
+      EXPECT_NE(r.out.find(":4: field 'frontend'"), std::string::npos) << r.out;
+  }
+  r = RunCli(sweep + shared.string() + " --merge");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(fs::exists(shared / "frontend"));
+  EXPECT_EQ(SummaryWithoutTimes(shared), SummaryWithoutTimes(local));
+  for (size_t k = 0; k < runs.size(); ++k)
+    EXPECT_TRUE(RunFiles(runs[k].out_dir) == expected[k]) << runs[k].label;
+
+  // Emitted again over a stale recording: made again.
+  r = RunCli(sweep + shared.string() + " --emit-slurm " +
+             (dir / "slurm").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out.find("making the frontend recording again"),
+            std::string::npos)
+      << r.out;  // the merge removed them: made afresh, nothing stale
+  fs::copy_file(recordings[0].path, recordings[1].path,
+                fs::copy_options::overwrite_existing);
+  r = RunCli(sweep + shared.string() + " --emit-slurm " +
+             (dir / "slurm").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("making the frontend recording again"),
+            std::string::npos)
+      << r.out;
+  EXPECT_TRUE(ReadText(recordings[0].path) != ReadText(recordings[1].path));
+
+  // A task replays: dx of one increment altered (line 20, field 3), a
+  // different trajectory.
+  {
+    const fs::path rec = recordings[0].path;
+    std::istringstream in(ReadText(rec));
+    std::string text, line;
+    for (int ln = 1; std::getline(in, line); ++ln) {
+      if (ln == 20) {
+        const size_t a = line.find(',', line.find(',') + 1) + 1;
+        line = line.substr(0, a) + "0.5" + line.substr(line.find(',', a));
+      }
+      text += line + "\n";
+    }
+    std::ofstream(rec, std::ios::binary) << text;
+  }
+  r = RunCli(sweep + shared.string() + " --task 0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out.find("no current frontend recording"), std::string::npos);
+  EXPECT_TRUE(RunFiles(runs[0].out_dir).at("trajectory.tum") !=
+              expected[0].at("trajectory.tum"));
+
+  // Resumed with a truncated recording: made again, the same runs.
+  const fs::path out = dir / "out", partial = dir / ".out.partial";
+  ASSERT_TRUE(InterruptAfterRuns(sweep + out.string() + " --jobs 1", partial, 2));
+  int truncated = 0;
+  for (const auto& f : fs::directory_iterator(partial / "frontend"))
+    DropLastLine(f.path()), ++truncated;
+  EXPECT_EQ(truncated, 2);
+  r = RunCli(sweep + out.string() + " --jobs 1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("making the frontend recording again"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("truncated"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(out / "frontend"));
+  ASSERT_TRUE(PrepareSweep(plan, out.string(), &runs).ok());
+  for (size_t k = 0; k < runs.size(); ++k)
+    EXPECT_TRUE(RunFiles(runs[k].out_dir) == expected[k]) << runs[k].label;
   fs::remove_all(dir);
 }
 

@@ -65,15 +65,22 @@ int RunSweep(const SweepRequest& req) {
           Status::InvalidInput("--task " + std::to_string(req.task) +
                                ": the plan has " +
                                std::to_string(plan.tasks()) + " tasks"));
+    std::vector<SweepRecording> recordings;
     if (s = PrepareSweep(plan, req.out, &runs); !s.ok())
+      return ReportStatus("sweep", s);
+    if (s = PlanSweepRecordings(plan, req.out, &runs, &recordings); !s.ok())
       return ReportStatus("sweep", s);
     SetMemoryBudget(req, &runs);
     std::cerr << "sweep task " << req.task << ": " << runs[req.task].label
               << "\n";
+    // The recording the submitting process made; a missing or stale one
+    // is not trusted (the run then dead reckons itself).
+    CheckSweepRunRecording(&runs[req.task], &std::cerr);
     return ExecuteRun(runs[req.task]);
   }
   if (req.merge) {
     if (s = MergeSweep(plan, req.out); !s.ok()) return ReportStatus("sweep", s);
+    RemoveSweepRecordings(req.out);
     std::cout << "summary: " << fs::absolute(req.out).string()
               << "/summary.csv\nreport: " << fs::absolute(req.out).string()
               << "/report.html\n";
@@ -87,7 +94,14 @@ int RunSweep(const SweepRequest& req) {
   if (s = SimulateSweepData(plan, jobs); !s.ok())
     return ReportStatus("sweep", s);
   if (!req.slurm_dir.empty()) {
+    // The frontend recordings, made here before any array task starts
+    // (in --out, which the tasks share).
+    std::vector<SweepRecording> recordings;
     if (s = PrepareSweep(plan, req.out, &runs); !s.ok())
+      return ReportStatus("sweep", s);
+    if (s = PlanSweepRecordings(plan, req.out, &runs, &recordings); !s.ok())
+      return ReportStatus("sweep", s);
+    if (s = MakeSweepRecordings(recordings, jobs, &std::cerr); !s.ok())
       return ReportStatus("sweep", s);
     if (s = EmitSlurm(plan, req.out, req.slurm_dir, SelfPath(),
                       req.max_memory_mb);
@@ -111,6 +125,23 @@ int RunSweep(const SweepRequest& req) {
   auto fail = [&](const Status& st) { return ReportStatus("sweep", st); };
   const bool resuming = ResumeStaging(staging, PlanFingerprint(plan));
   if (s = PrepareSweep(plan, staging.string(), &runs); !s.ok()) return fail(s);
+  // Each dataset's frontend once per distinct frontend options, for the
+  // runs still to do (a resumed sweep re-makes a stale recording).
+  std::vector<SweepRecording> recordings, needed;
+  if (s = PlanSweepRecordings(plan, staging.string(), &runs, &recordings);
+      !s.ok())
+    return fail(s);
+  for (const SweepRecording& r : recordings)
+    for (const PlannedRun& run : runs) {
+      std::error_code ec;
+      if (run.request.frontend_path == r.path &&
+          !fs::exists(fs::path(run.out_dir) / "metrics.json", ec)) {
+        needed.push_back(r);
+        break;
+      }
+    }
+  if (s = MakeSweepRecordings(needed, jobs, &std::cerr); !s.ok())
+    return fail(s);
   SetMemoryBudget(req, &runs);
   const std::vector<int> codes =
       ExecuteUnfinishedRuns(runs, jobs, "sweep", resuming ? req.out : "");
@@ -119,6 +150,8 @@ int RunSweep(const SweepRequest& req) {
       return fail(Status::RunFailed("run " + runs[k].label + " failed (exit " +
                                     std::to_string(codes[k]) + ")"));
   if (s = MergeSweep(plan, staging.string()); !s.ok()) return fail(s);
+  // The recordings served the runs; the output is what it was without them.
+  RemoveSweepRecordings(staging.string());
   FinishResumableStaging(staging);
   if (s = output->Commit(); !s.ok()) return fail(s);
   const fs::path target = output->target();

@@ -9,11 +9,15 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <set>
 #include <sstream>
 
 #include "datasets/dataset.h"
 #include "datasets/number_format.h"
+#include "datasets/parallel.h"
+#include "frontend/frontend_recording.h"
 #include "tools/dataset_cache.h"
 #include "tools/report.h"
 #include "tools/run_config.h"
@@ -290,6 +294,133 @@ Status PrepareSweep(const SweepPlan& plan, const std::string& out_dir,
     }
   }
   return Status::Ok();
+}
+
+Status PlanSweepRecordings(const SweepPlan& plan, const std::string& dir,
+                           std::vector<PlannedRun>* runs,
+                           std::vector<SweepRecording>* recordings) {
+  recordings->clear();
+  std::map<std::string, std::string> label;  // dataset dir -> label
+  for (const SweepPlan::Data& d : plan.datasets) label[d.dir] = d.label;
+  // Each dataset opened once (its start pose), each point config read once.
+  struct Opened {
+    std::unique_ptr<Dataset> dataset;
+    StartPose start;
+  };
+  std::map<std::string, Opened> datasets;
+  std::map<std::string, FrontendOptions> options;
+  std::set<std::string> made;
+  const fs::path fdir = fs::path(dir) / "frontend";
+  for (PlannedRun& r : *runs) {
+    const std::string& data = r.request.dataset_dir;
+    Status s;
+    if (!datasets.count(data)) {
+      Opened o;
+      if (!(o.dataset = Dataset::Open(data, &s))) return s;
+      if (s = FindStartPose(*o.dataset, &o.start); !s.ok()) return s;
+      datasets[data] = std::move(o);
+    }
+    if (!options.count(r.request.config_path)) {
+      RunConfig rc;
+      if (s = LoadRunConfig(r.request.config_path, &rc); !s.ok()) return s;
+      options[r.request.config_path] = rc.frontend;
+    }
+    // Sweep runs read no constraints: the recording's constraints are none.
+    const Opened& o = datasets[data];
+    FrontendRecordingKey key;
+    if (s = MakeFrontendRecordingKey(*o.dataset, options[r.request.config_path],
+                                     o.start, {}, &key);
+        !s.ok())
+      return s;
+    const std::string& l = label[data];
+    r.request.frontend_path =
+        (fdir / ((l.empty() ? "" : "dataset-" + l + "-") + key.frontend +
+                 ".csv"))
+            .string();
+    if (made.insert(r.request.frontend_path).second)
+      recordings->push_back(
+          {data, r.request.config_path, r.request.frontend_path});
+  }
+  return Status::Ok();
+}
+
+namespace {
+
+// The dataset, start pose and frontend options of a recording (an error
+// when the dataset or the config is at fault), and in `*current` whether
+// `path` is a whole, current recording of them (no constraints).
+Status CheckRecording(const std::string& dataset_dir,
+                      const std::string& config_path, const std::string& path,
+                      FrontendOptions* options, StartPose* start,
+                      std::unique_ptr<Dataset>* dataset, Status* current) {
+  Status s;
+  RunConfig rc;
+  if (s = LoadRunConfig(config_path, &rc); !s.ok()) return s;
+  *options = rc.frontend;
+  if (!(*dataset = Dataset::Open(dataset_dir, &s))) return s;
+  if (s = FindStartPose(**dataset, start); !s.ok()) return s;
+  *current = CheckFrontendRecording(**dataset, *options, *start, {}, path);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status MakeSweepRecordings(const std::vector<SweepRecording>& recordings,
+                           int jobs, std::ostream* log) {
+  if (recordings.empty()) return Status::Ok();
+  std::error_code ec;
+  fs::create_directories(fs::path(recordings.front().path).parent_path(), ec);
+  if (ec)
+    return Status::RunFailed(
+        fs::path(recordings.front().path).parent_path().string() +
+        ": cannot create: " + ec.message());
+  std::vector<Status> status(recordings.size());
+  std::mutex mu;
+  ParallelFor(static_cast<int>(recordings.size()), jobs, [&](int b, int e) {
+    for (int i = b; i < e; ++i) {
+      const SweepRecording& r = recordings[i];
+      FrontendOptions options;
+      StartPose start;
+      std::unique_ptr<Dataset> dataset;
+      Status check;
+      if (status[i] = CheckRecording(r.dataset_dir, r.config_path, r.path,
+                                     &options, &start, &dataset, &check);
+          !status[i].ok() || check.ok())
+        continue;
+      std::error_code exists_ec;
+      if (fs::exists(r.path, exists_ec)) {
+        std::lock_guard<std::mutex> lock(mu);
+        *log << "sweep: making the frontend recording again: "
+             << check.message() << "\n";
+      }
+      status[i] = RecordFrontend(*dataset, options, start, {}, r.path);
+    }
+  });
+  for (const Status& s : status)
+    if (!s.ok()) return s;
+  return Status::Ok();
+}
+
+void CheckSweepRunRecording(PlannedRun* run, std::ostream* log) {
+  if (run->request.frontend_path.empty()) return;
+  FrontendOptions options;
+  StartPose start;
+  std::unique_ptr<Dataset> dataset;
+  Status s;
+  const Status setup =
+      CheckRecording(run->request.dataset_dir, run->request.config_path,
+                     run->request.frontend_path, &options, &start, &dataset,
+                     &s);
+  if (!setup.ok()) return;  // the run fails on its own, saying why
+  if (s.ok()) return;
+  *log << "sweep: no current frontend recording (" << s.message()
+       << "); this run dead reckons itself\n";
+  run->request.frontend_path.clear();
+}
+
+void RemoveSweepRecordings(const std::string& dir) {
+  std::error_code ec;
+  fs::remove_all(fs::path(dir) / "frontend", ec);
 }
 
 namespace {

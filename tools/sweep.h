@@ -19,6 +19,7 @@
 #define AUVSLAM_TOOLS_SWEEP_H_
 
 #include <nlohmann/json.hpp>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,41 @@ Status PointConfigYaml(const SweepPlan& plan, size_t point, std::string* yaml);
 // every backend (strict keys), and returns the runs (task order).
 Status PrepareSweep(const SweepPlan& plan, const std::string& out_dir,
                     std::vector<PlannedRun>* runs);
+
+// The frontend recordings a sweep's runs replay instead of dead reckoning
+// each (frontend/frontend_recording.h): one per dataset and distinct
+// frontend options among the points (the parameters may set frontend.*),
+// in DIR/frontend/KEY.csv or, for a scenario's realisations,
+// DIR/frontend/dataset-D-KEY.csv (KEY: the recording's frontend
+// fingerprint). A local sweep makes them in its staging directory, the
+// Slurm path in the shared output directory from the submitting process,
+// before any run; the merge removes them, so OUT is what it was.
+struct SweepRecording {
+  std::string dataset_dir;  // the dataset recorded
+  std::string config_path;  // a point config with these frontend options
+  std::string path;         // the recording
+};
+
+// Sets every run's frontend_path to its recording under `dir` and returns
+// the recordings, each once, in the order the runs first use them.
+Status PlanSweepRecordings(const SweepPlan& plan, const std::string& dir,
+                           std::vector<PlannedRun>* runs,
+                           std::vector<SweepRecording>* recordings);
+
+// Makes the recordings that are missing or stale (CheckFrontendRecording:
+// made from another dataset, other frontend options or start pose, or
+// truncated), `jobs` at a time, and says on `log` why each stale one is
+// made again; a whole and current recording is kept as it is.
+Status MakeSweepRecordings(const std::vector<SweepRecording>& recordings,
+                           int jobs, std::ostream* log);
+
+// One run before it starts (a Slurm array task): keeps its frontend_path
+// when that recording is whole and current, otherwise clears it (the run
+// dead reckons itself, the same outputs) and says why on `log`.
+void CheckSweepRunRecording(PlannedRun* run, std::ostream* log);
+
+// Removes DIR/frontend (the recordings, once every run has finished).
+void RemoveSweepRecordings(const std::string& dir);
 
 // Reads every point's runs under OUT and writes OUT/summary.json,
 // OUT/summary.csv and OUT/report.html.
