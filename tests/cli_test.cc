@@ -491,8 +491,9 @@ TEST(Cli, SweepRunsReplayOneFrontendPerDatasetAndOptions) {
     EXPECT_EQ(r.out.find("no current frontend recording") != std::string::npos,
               stale)
         << runs[k].label << ": " << r.out;
-    if (stale)
+    if (stale) {
       EXPECT_NE(r.out.find(":4: field 'frontend'"), std::string::npos) << r.out;
+    }
   }
   r = RunCli(sweep + shared.string() + " --merge");
   ASSERT_EQ(r.code, 0) << r.out;

@@ -65,18 +65,18 @@ int RunSweep(const SweepRequest& req) {
           Status::InvalidInput("--task " + std::to_string(req.task) +
                                ": the plan has " +
                                std::to_string(plan.tasks()) + " tasks"));
-    std::vector<SweepRecording> recordings;
     if (s = PrepareSweep(plan, req.out, &runs); !s.ok())
       return ReportStatus("sweep", s);
-    if (s = PlanSweepRecordings(plan, req.out, &runs, &recordings); !s.ok())
+    std::vector<PlannedRun> task = {runs[req.task]};
+    std::vector<SweepRecording> recordings;
+    if (s = PlanSweepRecordings(plan, req.out, &task, &recordings); !s.ok())
       return ReportStatus("sweep", s);
-    SetMemoryBudget(req, &runs);
-    std::cerr << "sweep task " << req.task << ": " << runs[req.task].label
-              << "\n";
+    SetMemoryBudget(req, &task);
+    std::cerr << "sweep task " << req.task << ": " << task[0].label << "\n";
     // The recording the submitting process made; a missing or stale one
     // is not trusted (the run then dead reckons itself).
-    CheckSweepRunRecording(&runs[req.task], &std::cerr);
-    return ExecuteRun(runs[req.task]);
+    CheckSweepRunRecording(&task[0], &std::cerr);
+    return ExecuteRun(task[0]);
   }
   if (req.merge) {
     if (s = MergeSweep(plan, req.out); !s.ok()) return ReportStatus("sweep", s);
@@ -200,7 +200,11 @@ RunFunction AddSweepCommand(CLI::App* sub) {
       "  parameters:\n"
       "    backends.rbpf-grid.particles: [10, 20, 40]\n"
       "Every combination of parameter values is a point; each point runs every "
-      "backend over every seed. A local sweep that fails or is interrupted "
+      "backend over every seed. Each dataset's frontend is recorded once per "
+      "distinct frontend options (locally in the staging directory, with "
+      "--emit-slurm in OUT/frontend before the scripts are written) and "
+      "every run replays it; the merge removes the recordings. A local sweep "
+      "that fails or is interrupted "
       "keeps its runs in .OUT.partial beside OUT: the same command again "
       "resumes, rerunning only the runs that did not finish.");
   return [req]() { return RunSweep(*req); };

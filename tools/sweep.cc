@@ -2,6 +2,9 @@
 
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <array>
@@ -398,6 +401,11 @@ Status MakeSweepRecordings(const std::vector<SweepRecording>& recordings,
   });
   for (const Status& s : status)
     if (!s.ok()) return s;
+#ifdef __GLIBC__
+  // The recording's buffers back to the system before the runs are forked
+  // (a forked run's peak memory starts from this process's resident pages).
+  malloc_trim(0);
+#endif
   return Status::Ok();
 }
 

@@ -2,7 +2,9 @@
 // with lists of values; every combination of values is a point, and every
 // point runs every backend over every seed. Points run locally (forked, all
 // cores) or as a Slurm job array (one task per run plus a merge job); both
-// write the same run directories and merge into the same summary.
+// write the same run directories and merge into the same summary. The
+// runs replay one frontend recording per dataset and distinct frontend
+// options (PlanSweepRecordings) instead of dead reckoning each.
 //
 // Plan (YAML, strict; paths relative to the plan file):
 //   dataset: ../data/bathy-survey   # dataset directory, or instead:
