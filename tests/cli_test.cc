@@ -473,6 +473,10 @@ TEST(Cli, SweepRunsReplayOneFrontendPerDatasetAndOptions) {
   r = RunCli(sweep + shared.string() + " --emit-slurm " +
              (dir / "slurm").string());
   ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("2 frontend recording(s) in " +
+                       (shared / "frontend").string()),
+            std::string::npos)
+      << r.out;
   std::vector<SweepRecording> recordings;
   ASSERT_TRUE(PrepareSweep(plan, shared.string(), &runs).ok());
   ASSERT_TRUE(

@@ -110,8 +110,12 @@ int RunSweep(const SweepRequest& req) {
     std::cout << plan.tasks() << " array tasks (" << plan.points()
               << " points x " << plan.backends.size() << " backends x "
               << plan.datasets.size() << " datasets x " << plan.seeds.size()
-              << " seeds) and a merge job.\nsubmit: bash "
-              << fs::absolute(req.slurm_dir).string() << "/submit.sh\n";
+              << " seeds) and a merge job; " << recordings.size()
+              << " frontend recording(s) in "
+              << (fs::absolute(req.out) / "frontend").string()
+              << " (the tasks replay them, the merge removes them).\n"
+              << "submit: bash " << fs::absolute(req.slurm_dir).string()
+              << "/submit.sh\n";
     return 0;
   }
   // Local: a staging directory, moved into place when everything worked;
