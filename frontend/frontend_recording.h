@@ -1,6 +1,7 @@
 // The frontend's output recorded once and replayed by every run of a
 // comparison (compare: one recording per dataset realisation, in its
-// staging directory), so the dead reckoning runs once instead of once per
+// staging directory; sweep: one per dataset and distinct frontend options,
+// tools/sweep.h), so the dead reckoning runs once instead of once per
 // backend and seed. A recording holds the dead-reckoning increments and
 // where the other events fall between them; a replay reads the dataset's
 // observation streams (pings, scans, fixes, ranges, landmarks) and merges

@@ -343,5 +343,55 @@ TEST(FrontendRecording, MismatchedOrDamagedRecordingIsRefused) {
   }
 }
 
+// CheckFrontendRecording (what sweep asks before trusting a recording):
+// Ok for the recording of this dataset, options, start and constraints;
+// the header's refusal for another dataset, other options or constraints;
+// a file without its end line (cut short) or none at all refused too.
+TEST(FrontendRecording, CheckAcceptsOnlyAWholeCurrentRecording) {
+  const Scratch scratch("auvslam_fe_check");
+  Status s;
+  const std::unique_ptr<Dataset> dataset = Dataset::Open(kSample, &s);
+  ASSERT_TRUE(dataset) << s.message();
+  const std::unique_ptr<Dataset> odometry =
+      Dataset::Open(OdometryOnlySample(scratch).string(), &s);
+  ASSERT_TRUE(odometry) << s.message();
+  StartPose start;
+  ASSERT_TRUE(FindStartPose(*dataset, &start).ok());
+  const std::string rec = (scratch / "frontend.csv").string();
+  ASSERT_TRUE(RecordFrontend(*dataset, FrontendOptions(), start, {}, rec).ok());
+  EXPECT_TRUE(
+      CheckFrontendRecording(*dataset, FrontendOptions(), start, {}, rec).ok());
+  FrontendOptions other;
+  other.keyframe_interval_s = 2;
+  auto refusal = [&](const Dataset& d, const FrontendOptions& o,
+                     const std::vector<LoopConstraint>& c,
+                     const std::string& path) {
+    const Status st = CheckFrontendRecording(d, o, start, c, path);
+    EXPECT_EQ(st.code(), Status::Code::kInvalidInput) << path;
+    return st.message();
+  };
+  EXPECT_NE(refusal(*odometry, FrontendOptions(), {}, rec)
+                .find(rec + ":3: field 'dataset'"),
+            std::string::npos);
+  EXPECT_NE(refusal(*dataset, other, {}, rec).find(rec + ":4: field 'frontend'"),
+            std::string::npos);
+  EXPECT_NE(refusal(*dataset, FrontendOptions(), SomeConstraints(), rec)
+                .find(rec + ":4: field 'frontend'"),
+            std::string::npos);
+  // Cut short: every row but without the end line, or half of the file.
+  const std::string text = ReadAll(rec);
+  const std::string no_end = text.substr(0, text.rfind("# end:"));
+  const std::string cut = (scratch / "cut.csv").string();
+  for (const std::string& t : {no_end, text.substr(0, text.size() / 2)}) {
+    std::ofstream(cut, std::ios::binary) << t;
+    EXPECT_NE(refusal(*dataset, FrontendOptions(), {}, cut).find("truncated"),
+              std::string::npos);
+  }
+  EXPECT_NE(refusal(*dataset, FrontendOptions(), {},
+                    (scratch / "missing.csv").string())
+                .find("cannot open"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace auvslam

@@ -22,7 +22,8 @@ struct RunRequest {
   int64_t seed = 1;
   std::string constraints_path;
   // A recording of this run's frontend (frontend/frontend_recording.h,
-  // made by compare once per dataset): replayed instead of dead reckoning
+  // made by compare once per dataset, by sweep once per dataset and
+  // frontend options): replayed instead of dead reckoning
   // again; refused unless made from the same dataset, frontend options and
   // constraints. Empty: the run computes its own frontend.
   std::string frontend_path;
