@@ -1,6 +1,7 @@
 // The frontend's output recorded once and replayed by every run of a
 // comparison (compare: one recording per dataset realisation, in its
-// staging directory), so the dead reckoning runs once instead of once per
+// staging directory; sweep: one per dataset and distinct frontend options,
+// tools/sweep.h), so the dead reckoning runs once instead of once per
 // backend and seed. A recording holds the dead-reckoning increments and
 // where the other events fall between them; a replay reads the dataset's
 // observation streams (pings, scans, fixes, ranges, landmarks) and merges
@@ -56,6 +57,17 @@ Status RecordFrontend(const Dataset& dataset, const FrontendOptions& options,
                       const StartPose& start,
                       const std::vector<LoopConstraint>& constraints,
                       const std::string& path);
+
+// Ok when `path` is a whole recording (its end line present) for this
+// dataset, frontend options, start pose and constraints; otherwise the
+// refusal ReplayFrontend would give for its header (InvalidInput naming
+// the file, line and field), or that it is truncated. Reads the header and
+// the last line only: what sweep checks before trusting a recording.
+Status CheckFrontendRecording(const Dataset& dataset,
+                              const FrontendOptions& options,
+                              const StartPose& start,
+                              const std::vector<LoopConstraint>& constraints,
+                              const std::string& path);
 
 // Frontend::Run from a recording: refuses (InvalidInput naming the file,
 // line and field) a file of another format, dataset or frontend, or a

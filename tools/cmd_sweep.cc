@@ -67,13 +67,20 @@ int RunSweep(const SweepRequest& req) {
                                std::to_string(plan.tasks()) + " tasks"));
     if (s = PrepareSweep(plan, req.out, &runs); !s.ok())
       return ReportStatus("sweep", s);
-    SetMemoryBudget(req, &runs);
-    std::cerr << "sweep task " << req.task << ": " << runs[req.task].label
-              << "\n";
-    return ExecuteRun(runs[req.task]);
+    std::vector<PlannedRun> task = {runs[req.task]};
+    std::vector<SweepRecording> recordings;
+    if (s = PlanSweepRecordings(plan, req.out, &task, &recordings); !s.ok())
+      return ReportStatus("sweep", s);
+    SetMemoryBudget(req, &task);
+    std::cerr << "sweep task " << req.task << ": " << task[0].label << "\n";
+    // The recording the submitting process made; a missing or stale one
+    // is not trusted (the run then dead reckons itself).
+    CheckSweepRunRecording(&task[0], &std::cerr);
+    return ExecuteRun(task[0]);
   }
   if (req.merge) {
     if (s = MergeSweep(plan, req.out); !s.ok()) return ReportStatus("sweep", s);
+    RemoveSweepRecordings(req.out);
     std::cout << "summary: " << fs::absolute(req.out).string()
               << "/summary.csv\nreport: " << fs::absolute(req.out).string()
               << "/report.html\n";
@@ -87,7 +94,14 @@ int RunSweep(const SweepRequest& req) {
   if (s = SimulateSweepData(plan, jobs); !s.ok())
     return ReportStatus("sweep", s);
   if (!req.slurm_dir.empty()) {
+    // The frontend recordings, made here before any array task starts
+    // (in --out, which the tasks share).
+    std::vector<SweepRecording> recordings;
     if (s = PrepareSweep(plan, req.out, &runs); !s.ok())
+      return ReportStatus("sweep", s);
+    if (s = PlanSweepRecordings(plan, req.out, &runs, &recordings); !s.ok())
+      return ReportStatus("sweep", s);
+    if (s = MakeSweepRecordings(recordings, jobs, &std::cerr); !s.ok())
       return ReportStatus("sweep", s);
     if (s = EmitSlurm(plan, req.out, req.slurm_dir, SelfPath(),
                       req.max_memory_mb);
@@ -96,8 +110,12 @@ int RunSweep(const SweepRequest& req) {
     std::cout << plan.tasks() << " array tasks (" << plan.points()
               << " points x " << plan.backends.size() << " backends x "
               << plan.datasets.size() << " datasets x " << plan.seeds.size()
-              << " seeds) and a merge job.\nsubmit: bash "
-              << fs::absolute(req.slurm_dir).string() << "/submit.sh\n";
+              << " seeds) and a merge job; " << recordings.size()
+              << " frontend recording(s) in "
+              << (fs::absolute(req.out) / "frontend").string()
+              << " (the tasks replay them, the merge removes them).\n"
+              << "submit: bash " << fs::absolute(req.slurm_dir).string()
+              << "/submit.sh\n";
     return 0;
   }
   // Local: a staging directory, moved into place when everything worked;
@@ -111,6 +129,23 @@ int RunSweep(const SweepRequest& req) {
   auto fail = [&](const Status& st) { return ReportStatus("sweep", st); };
   const bool resuming = ResumeStaging(staging, PlanFingerprint(plan));
   if (s = PrepareSweep(plan, staging.string(), &runs); !s.ok()) return fail(s);
+  // Each dataset's frontend once per distinct frontend options, for the
+  // runs still to do (a resumed sweep re-makes a stale recording).
+  std::vector<SweepRecording> recordings, needed;
+  if (s = PlanSweepRecordings(plan, staging.string(), &runs, &recordings);
+      !s.ok())
+    return fail(s);
+  for (const SweepRecording& r : recordings)
+    for (const PlannedRun& run : runs) {
+      std::error_code ec;
+      if (run.request.frontend_path == r.path &&
+          !fs::exists(fs::path(run.out_dir) / "metrics.json", ec)) {
+        needed.push_back(r);
+        break;
+      }
+    }
+  if (s = MakeSweepRecordings(needed, jobs, &std::cerr); !s.ok())
+    return fail(s);
   SetMemoryBudget(req, &runs);
   const std::vector<int> codes =
       ExecuteUnfinishedRuns(runs, jobs, "sweep", resuming ? req.out : "");
@@ -119,6 +154,8 @@ int RunSweep(const SweepRequest& req) {
       return fail(Status::RunFailed("run " + runs[k].label + " failed (exit " +
                                     std::to_string(codes[k]) + ")"));
   if (s = MergeSweep(plan, staging.string()); !s.ok()) return fail(s);
+  // The recordings served the runs; the output is what it was without them.
+  RemoveSweepRecordings(staging.string());
   FinishResumableStaging(staging);
   if (s = output->Commit(); !s.ok()) return fail(s);
   const fs::path target = output->target();
@@ -167,7 +204,11 @@ RunFunction AddSweepCommand(CLI::App* sub) {
       "  parameters:\n"
       "    backends.rbpf-grid.particles: [10, 20, 40]\n"
       "Every combination of parameter values is a point; each point runs every "
-      "backend over every seed. A local sweep that fails or is interrupted "
+      "backend over every seed. Each dataset's frontend is recorded once per "
+      "distinct frontend options (locally in the staging directory, with "
+      "--emit-slurm in OUT/frontend before the scripts are written) and "
+      "every run replays it; the merge removes the recordings. A local sweep "
+      "that fails or is interrupted "
       "keeps its runs in .OUT.partial beside OUT: the same command again "
       "resumes, rerunning only the runs that did not finish.");
   return [req]() { return RunSweep(*req); };
