@@ -704,17 +704,26 @@ T ConstantHeadingError(const std::array<double, 5>& h, const T* e) {
 }
 
 // The odometry edge of the error model (see NewNavigationOdometry2dCost);
-// kSlow: with the per-node slow errors g_i, g_j as two more blocks.
-template <bool kSlow>
+// kSlow: with the per-node slow errors g_i, g_j as two more blocks; kVel:
+// with the DVL's slow velocity error v_i (2) as the last block, over dt.
+template <bool kSlow, bool kVel>
 struct NavigationOdometry2d {
   Eigen::Vector3d delta;
   Eigen::Matrix3d U;
   std::array<double, 5> hi, hj;
+  double dt = 0;
   template <typename T>
-  bool Residual(const T* pi, const T* pj, const T* e, const T& dg, T* r) const {
+  bool Residual(const T* pi, const T* pj, const T* e, const T& dg,
+                const T* v, T* r) const {
     using std::cos, std::sin;
     const T k = T(1) / (T(1) + e[5]);
-    const T mx = delta(0) * k, my = delta(1) * k;
+    T mx = T(delta(0)), my = T(delta(1));
+    if (v) {
+      mx -= dt * v[0];
+      my -= dt * v[1];
+    }
+    mx *= k;
+    my *= k;
     const T mth = delta(2) - (ConstantHeadingError(hj, e) -
                               ConstantHeadingError(hi, e) + dg);
     // g2o's SE(2) error, as Geodesic2dError.
@@ -731,12 +740,23 @@ struct NavigationOdometry2d {
   }
   template <typename T>
   bool operator()(const T* pi, const T* pj, const T* e, T* r) const {
-    return Residual(pi, pj, e, T(0), r);
+    return Residual(pi, pj, e, T(0), static_cast<const T*>(nullptr), r);
   }
   template <typename T>
   bool operator()(const T* pi, const T* pj, const T* e, const T* gi,
                   const T* gj, T* r) const {
-    return Residual(pi, pj, e, T(gj[0] - gi[0]), r);
+    return Residual(pi, pj, e, T(gj[0] - gi[0]),
+                    static_cast<const T*>(nullptr), r);
+  }
+  template <typename T>
+  bool operator()(const T* pi, const T* pj, const T* e, const T* v,
+                  T* r) const {
+    return Residual(pi, pj, e, T(0), v, r);
+  }
+  template <typename T>
+  bool operator()(const T* pi, const T* pj, const T* e, const T* gi,
+                  const T* gj, const T* v, T* r) const {
+    return Residual(pi, pj, e, T(gj[0] - gi[0]), v, r);
   }
 };
 
@@ -808,15 +828,50 @@ class ScalarPrior : public ceres::SizedCostFunction<1, 1> {
 ceres::CostFunction* NewNavigationOdometry2dCost(
     const Eigen::Vector3d& delta, const Eigen::Matrix3d& information,
     const std::array<double, 5>& basis_i, const std::array<double, 5>& basis_j,
-    bool slow) {
+    bool slow, double velocity_dt_s) {
   const Eigen::Matrix3d U = UpperCholesky(information);
+  const bool vel = velocity_dt_s >= 0;
+  const double dt = vel ? velocity_dt_s : 0.0;
+  if (slow && vel)
+    return new ceres::AutoDiffCostFunction<NavigationOdometry2d<true, true>, 3,
+                                           3, 3, 6, 1, 1, 2>(
+        new NavigationOdometry2d<true, true>{delta, U, basis_i, basis_j, dt});
+  if (vel)
+    return new ceres::AutoDiffCostFunction<NavigationOdometry2d<false, true>,
+                                           3, 3, 3, 6, 2>(
+        new NavigationOdometry2d<false, true>{delta, U, basis_i, basis_j, dt});
   if (slow)
-    return new ceres::AutoDiffCostFunction<NavigationOdometry2d<true>, 3, 3, 3,
-                                           6, 1, 1>(
-        new NavigationOdometry2d<true>{delta, U, basis_i, basis_j});
-  return new ceres::AutoDiffCostFunction<NavigationOdometry2d<false>, 3, 3, 3,
-                                         6>(
-      new NavigationOdometry2d<false>{delta, U, basis_i, basis_j});
+    return new ceres::AutoDiffCostFunction<NavigationOdometry2d<true, false>, 3,
+                                           3, 3, 6, 1, 1>(
+        new NavigationOdometry2d<true, false>{delta, U, basis_i, basis_j});
+  return new ceres::AutoDiffCostFunction<NavigationOdometry2d<false, false>, 3,
+                                         3, 3, 6>(
+      new NavigationOdometry2d<false, false>{delta, U, basis_i, basis_j});
+}
+
+ceres::CostFunction* NewGaussMarkov2Cost(double phi, double sigma) {
+  class Step : public ceres::SizedCostFunction<2, 2, 2> {
+   public:
+    Step(double phi, double sigma)
+        : phi_(phi), w_(1 / (sigma * std::sqrt(1 - phi * phi))) {}
+    bool Evaluate(double const* const* p, double* r,
+                  double** J) const override {
+      for (int i = 0; i < 2; ++i) r[i] = w_ * (p[1][i] - phi_ * p[0][i]);
+      if (J && J[0]) {
+        J[0][0] = J[0][3] = -w_ * phi_;
+        J[0][1] = J[0][2] = 0;
+      }
+      if (J && J[1]) {
+        J[1][0] = J[1][3] = w_;
+        J[1][1] = J[1][2] = 0;
+      }
+      return true;
+    }
+
+   private:
+    double phi_, w_;
+  };
+  return new Step(phi, sigma);
 }
 
 ceres::CostFunction* NewNavigationHeading2dCost(

@@ -119,11 +119,17 @@ ceres::CostFunction* NewRangeWithBeaconErrors2dCost(
 // A DR increment delta = [dx, dy, dyaw] from node i (sensor heading psi_i,
 // basis h_i) to node j: the residual of NewGeodesic2dCost with the
 // measurement [dx / (1 + s), dy / (1 + s), dyaw - (b(psi_j) - b(psi_i))].
-// Parameters pose_i, pose_j, e, and with `slow` g_i, g_j.
+// Parameters pose_i, pose_j, e, and with `slow` g_i, g_j. With
+// `velocity_dt_s` >= 0 the DVL's slow velocity error v_i (body frame, m/s)
+// at node i is one more block (last), and the displacement is [dx, dy] -
+// dt v_i before the scale (PlanarPoseEkf::AddDvlVelocityError's model).
 ceres::CostFunction* NewNavigationOdometry2dCost(
     const Eigen::Vector3d& delta, const Eigen::Matrix3d& information,
     const std::array<double, 5>& basis_i, const std::array<double, 5>& basis_j,
-    bool slow);
+    bool slow, double velocity_dt_s = -1);
+// The first-order Gauss-Markov step of a 2-vector, per axis:
+// (v_j - phi v_i) / (sigma sqrt(1 - phi^2)); parameters v_i, v_j (2 each).
+ceres::CostFunction* NewGaussMarkov2Cost(double phi, double sigma);
 // A heading reading psi of a [x, y, yaw] node: wrap(yaw + b(psi) - psi) /
 // sigma. Parameters pose, e, and with `slow` g.
 ceres::CostFunction* NewNavigationHeading2dCost(

@@ -300,6 +300,53 @@ TEST(BeaconErrorCosts, JacobiansMatchNumericDifferentiation) {
   }
 }
 
+// The odometry edge with the DVL's slow velocity error (with and without
+// the slow heading error): Jacobians against numeric differentiation, and
+// its zero where the increment is the true displacement plus dt v over
+// (1 + s); the 2-vector Gauss-Markov step's Jacobians.
+TEST(DvlVelocityErrorCosts, JacobiansMatchNumericDifferentiationAndZeroAtTruth) {
+  Rng rng(31);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<double> pi = {rng.Gaussian(0, 5), rng.Gaussian(0, 5),
+                              rng.Uniform(-3, 3)};
+    std::vector<double> pj = {pi[0] + rng.Gaussian(0, 2),
+                              pi[1] + rng.Gaussian(0, 2),
+                              WrapAngle(pi[2] + rng.Gaussian(0, 0.3))};
+    std::vector<double> e = {0, 0, 0, 0, 0, rng.Gaussian(0, 0.01)};
+    std::vector<double> v = {rng.Gaussian(0, 0.01), rng.Gaussian(0, 0.01)};
+    const double dt = rng.Uniform(0.5, 5);
+    const SE2 rel =
+        SE2(pi[0], pi[1], pi[2]).inverse() * SE2(pj[0], pj[1], pj[2]);
+    // The increment a DVL with these errors measures (no heading error).
+    const Eigen::Vector3d exact((1 + e[5]) * rel.x() + dt * v[0],
+                                (1 + e[5]) * rel.y() + dt * v[1], rel.yaw());
+    const auto h = NavigationErrorDraw::Basis(0);
+    std::unique_ptr<ceres::CostFunction> at_truth(NewNavigationOdometry2dCost(
+        exact, Eigen::Matrix3d::Identity(), h, h, false, dt));
+    const double* params[] = {pi.data(), pj.data(), e.data(), v.data()};
+    double r[3];
+    ASSERT_TRUE(at_truth->Evaluate(params, r, nullptr));
+    EXPECT_LT(Eigen::Vector3d(r[0], r[1], r[2]).norm(), 1e-9);
+    const Eigen::Vector3d delta = exact + Eigen::Vector3d(rng.Gaussian(0, 0.1),
+                                                         rng.Gaussian(0, 0.1),
+                                                         rng.Gaussian(0, 0.05));
+    const auto hi = NavigationErrorDraw::Basis(rng.Uniform(-3, 3)),
+               hj = NavigationErrorDraw::Basis(rng.Uniform(-3, 3));
+    std::vector<std::vector<double>> p = {pi, pj, e, v};
+    EXPECT_TRUE(Check(NewNavigationOdometry2dCost(
+                          delta, RandomInformation(&rng), hi, hj, false, dt),
+                      p));
+    std::vector<std::vector<double>> ps = {
+        pi, pj, e, {rng.Gaussian(0, 0.01)}, {rng.Gaussian(0, 0.01)}, v};
+    EXPECT_TRUE(Check(NewNavigationOdometry2dCost(
+                          delta, RandomInformation(&rng), hi, hj, true, dt),
+                      ps));
+    std::vector<std::vector<double>> q = {v, {rng.Gaussian(0, 0.01),
+                                              rng.Gaussian(0, 0.01)}};
+    EXPECT_TRUE(Check(NewGaussMarkov2Cost(rng.Uniform(0.5, 0.99), 0.003), q));
+  }
+}
+
 // A survey with good odometry and heading, no fixes, and ranges every 10 s
 // to three beacons that stand 1.5-3 m from their surveyed positions: the
 // smoother with the survey errors as variables (prior 2 m) recovers each

@@ -207,6 +207,10 @@ struct PoseGraphBackendOptions {
     b.Field("window_report", &window_report);
     b.Field("landmark_revisit_solve_s", &landmark_revisit_solve_s);
     errors.Bind(b);
+    errors.BindDvlVelocity(b);
+    b.Check(window_s <= 0 || errors.dvl_gm_std_mps == 0, "window_s",
+            "window mode has no DVL velocity-error states (dvl_gm_std_mps); "
+            "set it to 0");
     b.Field("init", &init);
     b.Field("export_graph", &export_graph);
     b.Field("dof", &dof);
@@ -347,6 +351,9 @@ class PoseGraphBackend : public Backend {
     // The sensor heading (the reading, else chained from the increments)
     // and the slow heading error g there (optimised, with heading_gm_*).
     double psi = 0, g = 0;
+    // The DVL's slow velocity error at the node (body frame, m/s;
+    // optimised, with dvl_gm_*).
+    std::array<double, 2> v = {0, 0};
   };
   struct Odo {
     int from, to;
@@ -739,12 +746,15 @@ class PoseGraphBackend : public Backend {
                    {a.x.data(), b.x.data()});
       return;
     }
+    const bool velocity = o_.errors.dvl_gm_std_mps > 0;
     std::vector<double*> blocks = {a.x.data(), b.x.data(), nav_.data()};
     if (slow) blocks.insert(blocks.end(), {&a.g, &b.g});
+    if (velocity) blocks.push_back(a.v.data());
     factors->Add(
-        NewNavigationOdometry2dCost(od.delta, od.cov.inverse(),
-                                    NavigationErrorDraw::Basis(a.psi),
-                                    NavigationErrorDraw::Basis(b.psi), slow),
+        NewNavigationOdometry2dCost(
+            od.delta, od.cov.inverse(), NavigationErrorDraw::Basis(a.psi),
+            NavigationErrorDraw::Basis(b.psi), slow,
+            velocity ? std::max((b.t - a.t).seconds(), 0.0) : -1.0),
         nullptr, blocks);
   }
 
@@ -755,6 +765,19 @@ class PoseGraphBackend : public Backend {
     const NavigationErrorOptions& e = o_.errors;
     const double deg = M_PI / 180;
     if (!AddNavigationErrorPrior(factors)) return;
+    if (e.dvl_gm_std_mps > 0 && lo == 0) {
+      // v_0 ~ N(0, sigma^2 I), then v_{k+1} - phi v_k ~ N(0, sigma^2 (1 -
+      // phi^2) I) (batch mode only: refused with window_s).
+      const double sv = e.dvl_gm_std_mps;
+      factors->Add(NewZeroMeanPrior2Cost(sv), nullptr, {nodes_[0].v.data()});
+      for (size_t k = 1; k < nodes_.size(); ++k) {
+        const double dt = (nodes_[k].t - nodes_[k - 1].t).seconds();
+        factors->Add(
+            NewGaussMarkov2Cost(std::exp(-std::max(dt, 0.0) / e.dvl_gm_tau_s),
+                                sv),
+            nullptr, {nodes_[k - 1].v.data(), nodes_[k].v.data()});
+      }
+    }
     if (!(e.heading_gm_std_deg > 0)) return;
     const double sg = e.heading_gm_std_deg * deg;
     if (lo == 0) factors->Add(NewScalarPrior(sg), nullptr, {&nodes_[0].g});
@@ -1044,6 +1067,8 @@ class PoseGraphBackend : public Backend {
     if (e.dvl_scale_std > 0) c["dvl_scale_error"] = nav_[5];
     if (e.heading_gm_std_deg > 0)
       c["heading_gm_final_deg"] = nodes_.back().g * deg;
+    if (e.dvl_gm_std_mps > 0)
+      c["dvl_gm_final_mps"] = std::hypot(nodes_.back().v[0], nodes_.back().v[1]);
   }
 
   // The shared solver with Ceres' default stopping rules (looser than
