@@ -14,6 +14,7 @@ add_library(auvslam_backend STATIC
   posegraph/marginalization.cc
   posegraph/marginals.cc
   posegraph/certificate.cc
+  posegraph/chordal_newton.cc
   posegraph/posegraph_backend.cc
   posegraph/pose_graph.cc
   posegraph/pose_graph_solver.cc

@@ -180,6 +180,11 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
          "--cost", o.cost,
          "geodesic (g2o chi^2, default) or chordal (the SE-Sync objective)")
       ->check(CLI::IsMember({"geodesic", "chordal"}));
+  sub->add_option("--chordal-solver", o.chordal_solver,
+                  "Solver of the chordal cost without a kernel: newton "
+                  "(default; exact Hessian, CHOLMOD)\n"
+                  "or lm (Ceres' Levenberg-Marquardt, Gauss-Newton steps)")
+      ->check(CLI::IsMember({"newton", "lm"}));
   sub->add_option("--robust", o.robust,
                   "Kernel on loop closures: none (default), huber, cauchy, dcs")
       ->check(CLI::IsMember(RobustKernelNames()));

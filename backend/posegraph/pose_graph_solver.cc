@@ -5,8 +5,10 @@
 #include <Eigen/Cholesky>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
+#include "backend/posegraph/chordal_newton.h"
 #include "backend/posegraph/costs.h"
 #include "backend/posegraph/initialization.h"
 #include "backend/posegraph/marginals.h"
@@ -289,12 +291,35 @@ Status PoseGraphSolver::Solve(PoseGraph* g, Summary* sum) const {
   if (!g->priors.empty() && o.init != "input")
     for (SE3& p : g->poses) p = anchor * p;
   sum->initial_cost = Objective(*g, o.cost);
-  PoseBlocks x(*g, chordal);
-  FactorGraph factors;
-  AddEdgeFactors(*g, o, &x, &factors);
-  SetManifoldsAndGauge(d, chordal, &x, &factors);
-  Solve(&factors, sum);
-  x.Store(chordal, g);
+  if (chordal && o.robust == "none" && o.chordal_solver == "newton") {
+    ChordalNewtonOptions no;
+    no.max_iterations = o.max_iterations;
+    no.function_tolerance = o.function_tolerance;
+    no.gradient_tolerance = o.gradient_tolerance;
+    no.parameter_tolerance = o.parameter_tolerance;
+    ChordalNewtonSummary ns;
+    SolveChordalNewton(no, g, &ns);
+    sum->solver = "newton";
+    sum->solver_initial_cost = 0.5 * ns.initial_cost;  // Ceres' 1/2 sum r^2
+    sum->solver_final_cost = 0.5 * ns.final_cost;
+    sum->iterations = ns.iterations;
+    sum->termination = ns.termination;
+    sum->message = ns.message;
+    char brief[160];
+    std::snprintf(brief, sizeof brief,
+                  "Newton: %d iterations (%d factorisations), f %.6e -> %.6e, "
+                  "%s",
+                  ns.iterations, ns.factorizations, ns.initial_cost,
+                  ns.final_cost, ns.termination.c_str());
+    sum->brief_report = brief;
+  } else {
+    PoseBlocks x(*g, chordal);
+    FactorGraph factors;
+    AddEdgeFactors(*g, o, &x, &factors);
+    SetManifoldsAndGauge(d, chordal, &x, &factors);
+    Solve(&factors, sum);
+    x.Store(chordal, g);
+  }
   sum->solve_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
           .count();
@@ -321,6 +346,7 @@ void PoseGraphSolver::Solve(FactorGraph* factors, Summary* sum) const {
           .count();
   sum->solver_initial_cost = cs.initial_cost;
   sum->solver_final_cost = cs.final_cost;
+  sum->solver = "ceres-lm";
   sum->iterations = static_cast<int>(cs.iterations.size()) - 1;
   sum->termination = TerminationName(cs.termination_type);
   sum->message = cs.message;

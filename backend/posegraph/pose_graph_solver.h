@@ -161,6 +161,12 @@ class PoseGraphSolver {
     std::string cost = "geodesic";
     // Kernel on a PoseGraph's loop closures (odometry edges never get one).
     std::string robust = "none";
+    // Solver of a PoseGraph's chordal cost without a kernel: newton (the
+    // exact Hessian on SO(d)^n x R^(dn), Levenberg-Marquardt damped, one
+    // CHOLMOD factorisation per iteration) or lm (Ceres' Levenberg-Marquardt,
+    // Gauss-Newton steps over 9-parameter rotation blocks). With a kernel,
+    // or on a factor list, the solve is always Ceres'.
+    std::string chordal_solver = "newton";
     // Kernel scale; 0 = default: Huber/Cauchy sqrt(chi2_0.95(dof)) of the
     // residual's dimension, DCS phi = 1.
     double robust_scale = 0;
@@ -178,6 +184,7 @@ class PoseGraphSolver {
       b.Field("init", &init);
       b.Field("cost", &cost);
       b.Field("robust", &robust);
+      b.Field("chordal_solver", &chordal_solver);
       b.Field("robust_scale", &robust_scale);
       b.Field("max_iterations", &max_iterations);
       b.Field("threads", &threads);
@@ -189,6 +196,8 @@ class PoseGraphSolver {
       b.Check(cost == "geodesic" || cost == "chordal", "cost",
               "expected geodesic or chordal");
       CheckRobustKernel(b, robust, "robust");
+      b.Check(chordal_solver == "newton" || chordal_solver == "lm",
+              "chordal_solver", "expected newton or lm");
       b.Check(robust_scale >= 0, "robust_scale", "must be >= 0");
       b.Check(max_iterations >= 1, "max_iterations", "must be >= 1");
       b.Check(threads >= 1, "threads", "must be >= 1");
@@ -209,6 +218,7 @@ class PoseGraphSolver {
     // Ceres' minimised cost 1/2 sum rho(|r|^2), before and after.
     double solver_initial_cost = 0, solver_final_cost = 0;
     int iterations = 0;  // Levenberg-Marquardt iterations (0: none)
+    std::string solver;  // ceres-lm or newton (chordal_solver's)
     double solve_seconds = 0;
     std::string termination =
         "FAILURE";             // CONVERGENCE | NO_CONVERGENCE | FAILURE

@@ -392,6 +392,57 @@ TEST(PoseGraphSolver, ReachesAtLeastTheTruthsCostFromChordalInit) {
   }
 }
 
+// The chordal cost's Newton solver (chordal_solver newton, the default)
+// reaches the optimum Ceres' Levenberg-Marquardt reaches with tight
+// tolerances, to 1e-9 relative, in fewer iterations (its Hessian has the
+// rotations' second-order term, Gauss-Newton's does not), and the result is
+// certified; also with loop closures stated from the later pose (i > j,
+// the Hessian's blocks above the diagonal).
+TEST(PoseGraphSolver, ChordalNewtonReachesTheLevenbergMarquardtOptimum) {
+  for (int d : {2, 3}) {
+    for (bool reversed : {false, true}) {
+      PoseGraph truth;
+      PoseGraph g = SyntheticGraph(d, 80, 0.2, 30 + d, &truth);
+      if (reversed)
+        for (PoseGraphEdge& e : g.edges)
+          if (!e.is_odometry()) {
+            std::swap(e.i, e.j);
+            e.measurement = e.measurement.inverse();
+          }
+      PoseGraphSolver::Options o;
+      o.init = "chordal";
+      o.cost = "chordal";
+      o.chordal_solver = "lm";
+      o.function_tolerance = 1e-15;
+      o.max_iterations = 2000;
+      PoseGraph lm = g, newton = g;
+      PoseGraphSolver::Summary lm_sum, newton_sum;
+      ASSERT_TRUE(PoseGraphSolver(o).Solve(&lm, &lm_sum).ok());
+      EXPECT_EQ(lm_sum.solver, "ceres-lm");
+      o = PoseGraphSolver::Options();
+      o.init = "chordal";
+      o.cost = "chordal";
+      ASSERT_TRUE(PoseGraphSolver(o).Solve(&newton, &newton_sum).ok());
+      EXPECT_EQ(newton_sum.solver, "newton");
+      EXPECT_EQ(newton_sum.termination, "CONVERGENCE") << newton_sum.message;
+      EXPECT_NEAR(newton_sum.sesync_cost, lm_sum.sesync_cost,
+                  1e-9 * lm_sum.sesync_cost)
+          << d << "D reversed " << reversed;
+      EXPECT_LT(newton_sum.sesync_cost, 0.99 * newton_sum.initial_cost);
+      EXPECT_LT(newton_sum.iterations, lm_sum.iterations)
+          << d << "D reversed " << reversed;
+      for (int k = 0; k < g.num_poses(); ++k)
+        EXPECT_LT((newton.poses[k].translation() - lm.poses[k].translation())
+                      .norm(),
+                  1e-5)
+            << d << "D pose " << k;
+      OptimalityCertificate c;
+      ASSERT_TRUE(CertifyGlobalOptimum(newton, {}, &c).ok());
+      EXPECT_TRUE(c.certified) << d << "D bound " << c.suboptimality_bound;
+    }
+  }
+}
+
 // Rosen et al. 2019's certificate: the data matrix gives the SE-Sync
 // objective exactly; a chordal optimum (a noisy graph solved from the
 // chordal start) is certified; the same graph moved off the optimum is
@@ -527,6 +578,9 @@ TEST(PoseGraphSolver, RefusesOptionsThatFailTheirChecksNamingTheKey) {
   EXPECT_EQ(s.message(), "max_iterations: must be >= 1");
   o.max_iterations = 10;
   EXPECT_TRUE(PoseGraphSolver(o).Solve(&g, &sum).ok());
+  o.chordal_solver = "gauss-newton";
+  s = PoseGraphSolver(o).Solve(&g, &sum);
+  EXPECT_EQ(s.message(), "chordal_solver: expected newton or lm");
 }
 
 TEST(PoseGraphIo, G2oRoundTripAndEdgesOnlyFiles) {
