@@ -191,7 +191,7 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
   sub->add_option("--robust-scale", o.robust_scale,
                   "Kernel scale (0: default, see docs)");
   sub->add_option("--max-iterations", o.max_iterations,
-                  "Levenberg-Marquardt iterations (default 200)");
+                  "Solver iterations, Levenberg-Marquardt or Newton (default 200)");
   sub->add_option("--threads", o.threads,
                   "Threads (default 2; results do not depend on it)");
   sub->add_flag("--score-only", a->score_only,

@@ -149,7 +149,8 @@ class FactorGraph;  // the factor list (engine-internal, costs.h)
 // factor list: either a g2o/TORO PoseGraph, initialised by odometry
 // chaining or the chordal relaxation (Carlone et al., ICRA 2015) and solved
 // for the geodesic (g2o chi^2) or chordal (SE-Sync) objective, or a factor
-// list a backend built.
+// list a backend built. The chordal objective without a kernel goes to a
+// Newton solver with the exact Hessian instead (chordal_solver).
 class PoseGraphSolver {
  public:
   struct Options {
@@ -170,7 +171,7 @@ class PoseGraphSolver {
     // Kernel scale; 0 = default: Huber/Cauchy sqrt(chi2_0.95(dof)) of the
     // residual's dimension, DCS phi = 1.
     double robust_scale = 0;
-    int max_iterations = 200;  // Levenberg-Marquardt iterations
+    int max_iterations = 200;  // Levenberg-Marquardt (or Newton) iterations
     int threads = 2;  // Ceres threads (the cost sum, split over them, may
                       // differ in its last digits)
     // Ceres' stopping rules: relative cost change, max-norm of the
