@@ -394,9 +394,9 @@ TEST(PoseGraphSolver, ReachesAtLeastTheTruthsCostFromChordalInit) {
 
 // The chordal cost's Newton solver (chordal_solver newton, the default)
 // reaches the optimum Ceres' Levenberg-Marquardt reaches with tight
-// tolerances, to 1e-9 relative, in fewer iterations (its Hessian has the
-// rotations' second-order term, Gauss-Newton's does not), and the result is
-// certified; also with loop closures stated from the later pose (i > j,
+// tolerances, to 1e-9 relative, in fewer iterations, converging
+// quadratically (its Hessian has the rotations' second-order term,
+// Gauss-Newton's does not), and the result is certified; also with loop closures stated from the later pose (i > j,
 // the Hessian's blocks above the diagonal).
 TEST(PoseGraphSolver, ChordalNewtonReachesTheLevenbergMarquardtOptimum) {
   for (int d : {2, 3}) {
@@ -424,6 +424,15 @@ TEST(PoseGraphSolver, ChordalNewtonReachesTheLevenbergMarquardtOptimum) {
       o.cost = "chordal";
       ASSERT_TRUE(PoseGraphSolver(o).Solve(&newton, &newton_sum).ok());
       EXPECT_EQ(newton_sum.solver, "newton");
+      // Quadratic convergence: six more digits of the cost take at most two
+      // more iterations (Gauss-Newton's linear rate takes many more).
+      PoseGraph tight = g;
+      PoseGraphSolver::Summary tight_sum;
+      o.function_tolerance = 1e-15;
+      ASSERT_TRUE(PoseGraphSolver(o).Solve(&tight, &tight_sum).ok());
+      EXPECT_EQ(tight_sum.termination, "CONVERGENCE") << tight_sum.message;
+      EXPECT_LE(tight_sum.iterations, newton_sum.iterations + 2)
+          << d << "D reversed " << reversed;
       EXPECT_EQ(newton_sum.termination, "CONVERGENCE") << newton_sum.message;
       EXPECT_NEAR(newton_sum.sesync_cost, lm_sum.sesync_cost,
                   1e-9 * lm_sum.sesync_cost)
