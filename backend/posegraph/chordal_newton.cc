@@ -66,7 +66,7 @@ class ChordalNewton {
     Assemble(&g, &gn_diag);
     base.assign(H_.valuePtr(), H_.valuePtr() + H_.nonZeros());
     // Levenberg-Marquardt damping lambda D, D the Gauss-Newton diagonal,
-    // with Nielsen's update (Madsen et al. 2004 §3.2, eq. 3.16) but down
+    // with Nielsen's update (Madsen et al. 2004 §3.2) but down
     // to lambda / 10 per accepted step rather than / 3: from the chordal
     // start the undamped Newton step is nearly always right (torus3D: 5
     // iterations, 8 with / 3 and lambda_0 = 1e-4).
