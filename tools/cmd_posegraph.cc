@@ -180,13 +180,18 @@ void AddPoseGraphOptions(CLI::App* sub, PoseGraphArgs* a) {
          "--cost", o.cost,
          "geodesic (g2o chi^2, default) or chordal (the SE-Sync objective)")
       ->check(CLI::IsMember({"geodesic", "chordal"}));
+  sub->add_option("--chordal-solver", o.chordal_solver,
+                  "Solver of the chordal cost without a kernel: newton "
+                  "(default; exact Hessian, CHOLMOD)\n"
+                  "or lm (Ceres' Levenberg-Marquardt, Gauss-Newton steps)")
+      ->check(CLI::IsMember({"newton", "lm"}));
   sub->add_option("--robust", o.robust,
                   "Kernel on loop closures: none (default), huber, cauchy, dcs")
       ->check(CLI::IsMember(RobustKernelNames()));
   sub->add_option("--robust-scale", o.robust_scale,
                   "Kernel scale (0: default, see docs)");
   sub->add_option("--max-iterations", o.max_iterations,
-                  "Levenberg-Marquardt iterations (default 200)");
+                  "Solver iterations, Levenberg-Marquardt or Newton (default 200)");
   sub->add_option("--threads", o.threads,
                   "Threads (default 2; results do not depend on it)");
   sub->add_flag("--score-only", a->score_only,
