@@ -9,7 +9,8 @@
 # slowly varying range error as well (beacon_*: 2 m per axis; 1 m, 900 s:
 # assumed for an acoustic net surveyed from the surface, the values of
 # tag-survey's simulated net; they act only where the dataset has LBL), and
-# so does posegraph (one survey error per beacon, one range error per range);
+# so does posegraph (one survey error per beacon, one range error per range;
+# and the DVL velocity error as one value per node);
 # ekf-delayed and posegraph carry the slowly varying heading error too
 # (heading_gm_*: the preset's std and
 # correlation time), ekf-delayed as a Gauss-Markov state read with every
@@ -31,6 +32,7 @@ backends:
                 heading_gm_std_deg: 0.3, heading_gm_tau_s: 600}
   posegraph: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004,
               heading_gm_std_deg: 0.3, heading_gm_tau_s: 600,
+              dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
               beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900,
               covariance_max_nodes: 20000}
   rbpf-grid: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004,
