@@ -70,25 +70,40 @@ Status GaussianProcess2d::Fit(const std::vector<Eigen::Vector2d>& X,
   impl_->y = z.array() - mean_;
   impl_->solver = solver;
   const double noise = h.noise_std_m * h.noise_std_m;
-  std::vector<Eigen::Triplet<double>> trip;
-  for (int i = 0; i < n; ++i)
-    for (int j = i; j < n; ++j) {
-      const double k =
-          K((X[i] - X[j]).norm()) + (i == j ? noise + var_(i) : 0.0);
-      if (k == 0.0) continue;
-      trip.emplace_back(i, j, k);
-      if (i != j) trip.emplace_back(j, i, k);
-    }
-  nonzeros_ = trip.size();
+  const double cut2 = CutoffSquared();
+  // Each pair once, (i, j) with j >= i; pairs beyond the support are zero.
+  auto entry = [&](int i, int j) {
+    const double d2 = (X[i] - X[j]).squaredNorm();
+    if (i != j && d2 >= cut2) return 0.0;
+    return K(std::sqrt(d2)) + (i == j ? noise + var_(i) : 0.0);
+  };
   if (solver == Solver::kDense) {
+    // Filled in place (no triplet list): the same entries.
     impl_->K = Eigen::MatrixXd::Zero(n, n);
-    for (const auto& t : trip) impl_->K(t.row(), t.col()) = t.value();
+    size_t nonzeros = 0;
+    for (int i = 0; i < n; ++i)
+      for (int j = i; j < n; ++j) {
+        const double k = entry(i, j);
+        if (k == 0.0) continue;
+        impl_->K(i, j) = impl_->K(j, i) = k;
+        nonzeros += i == j ? 1 : 2;
+      }
+    nonzeros_ = nonzeros;
     impl_->dense.compute(impl_->K);
     if (impl_->dense.info() != Eigen::Success)
       return Status::InvalidInput("GP: K + W is not positive definite");
-    const Eigen::MatrixXd L = impl_->dense.matrixL();
-    impl_->logdet = 2 * L.diagonal().array().log().sum();
+    impl_->logdet =
+        2 * impl_->dense.matrixLLT().diagonal().array().log().sum();
   } else {
+    std::vector<Eigen::Triplet<double>> trip;
+    for (int i = 0; i < n; ++i)
+      for (int j = i; j < n; ++j) {
+        const double k = entry(i, j);
+        if (k == 0.0) continue;
+        trip.emplace_back(i, j, k);
+        if (i != j) trip.emplace_back(j, i, k);
+      }
+    nonzeros_ = trip.size();
     impl_->Ks.resize(n, n);
     impl_->Ks.setFromTriplets(trip.begin(), trip.end());
     impl_->sparse.compute(impl_->Ks);
@@ -115,8 +130,12 @@ void GaussianProcess2d::PredictMany(const std::vector<Eigen::Vector2d>& x,
                                     Eigen::VectorXd* variance) const {
   const int n = static_cast<int>(X_.size()), m = static_cast<int>(x.size());
   Eigen::MatrixXd Ks(n, m);
+  const double cut2 = CutoffSquared();
   for (int j = 0; j < m; ++j)
-    for (int i = 0; i < n; ++i) Ks(i, j) = K((X_[i] - x[j]).norm());
+    for (int i = 0; i < n; ++i) {
+      const double d2 = (X_[i] - x[j]).squaredNorm();
+      Ks(i, j) = d2 >= cut2 ? 0.0 : K(std::sqrt(d2));
+    }
   if (mean) *mean = (Ks.transpose() * alpha_).array() + mean_;
   const double k0 = SparseKernel(0, h_.length_m, h_.sigma0);
   variance->resize(m);

@@ -76,6 +76,12 @@ class GaussianProcess2d {
   GpHyperparameters h_;
   size_t nonzeros_ = 0;
   bool tabulated_ = false;
+  // A squared distance beyond which K(d) is exactly 0 (d >= l, and d / l
+  // * 4096 >= 4096 for the table, with margin for rounding): pairs past it
+  // skip the square root and the kernel.
+  double CutoffSquared() const {
+    return h_.length_m * h_.length_m * (1 + 1e-9);
+  }
   double K(double d) const {
     return tabulated_ ? SparseKernelTabulated(d, h_.length_m, h_.sigma0)
                       : SparseKernel(d, h_.length_m, h_.sigma0);

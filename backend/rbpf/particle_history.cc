@@ -106,6 +106,16 @@ void ParticleHistory::PositionsAt(const AncestryTree& tree, Node leaf,
   }
 }
 
+ParticleHistory::Node ParticleHistory::SettledAncestor(const AncestryTree& tree,
+                                                       Node n,
+                                                       uint32_t step) const {
+  for (; n != AncestryTree::kNone; n = tree.parent(n))
+    if (static_cast<size_t>(n) < seg_.size() && !seg_[n].xy.empty() &&
+        seg_[n].first_step <= step)
+      return n;
+  return AncestryTree::kNone;
+}
+
 template <class T>
 std::vector<T> ParticleHistory::Concatenate(const AncestryTree& tree, Node leaf,
                                             std::vector<T> Segment::*channel,

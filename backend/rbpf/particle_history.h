@@ -86,6 +86,11 @@ class ParticleHistory {
   void PositionsAt(const AncestryTree& tree, Node leaf,
                    const std::vector<uint32_t>& steps,
                    Eigen::Vector2f* out) const;
+  // The deepest node of `leaf`'s lineage with a segment starting at or
+  // before `step` (kNone if none): lineages through the same such node
+  // have the same PositionsAt at every step up to `step`.
+  Node SettledAncestor(const AncestryTree& tree, Node leaf,
+                       uint32_t step) const;
   // Position at every step of the particle with leaf `leaf`.
   std::vector<Eigen::Vector2f> Path(const AncestryTree& tree, Node leaf) const;
   // Heading at every step (runs recorded with headings).

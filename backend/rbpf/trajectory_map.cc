@@ -155,7 +155,16 @@ struct TrajectoryMap::Fit {
     std::vector<int> vv;
     std::vector<double> zz;
     for (size_t k = 0; k < grid.size(); ++k) grid[k] = covered[k] ? 0.0 : 1e20;
+    // A row without a covered cell comes out as it went in: every value
+    // is 1e20 + (q - p)^2, which rounds to 1e20 while (dn - 1)^2 is below
+    // half its ulp (8192).
+    const bool skip_empty = (dn - 1) * (dn - 1) < 8192;
     for (int j = 0; j < dn; ++j) {
+      if (skip_empty &&
+          std::none_of(covered.begin() + static_cast<size_t>(j) * dn,
+                       covered.begin() + static_cast<size_t>(j + 1) * dn,
+                       [](char c) { return c != 0; }))
+        continue;
       for (int i = 0; i < dn; ++i) f[i] = grid[static_cast<size_t>(j) * dn + i];
       Edt1d(f, &d, &vv, &zz);
       for (int i = 0; i < dn; ++i) grid[static_cast<size_t>(j) * dn + i] = d[i];
@@ -540,8 +549,26 @@ void TrajectoryMap::PositionsAtOldPings(const AncestryTree& tree, int n,
   o->pos.resize(static_cast<size_t>(n) * K);
   o->apos.resize(static_cast<size_t>(n) * C);
   o->exact.resize(n);
-  ParallelFor(n, threads, [&](int b, int e) {
-    for (int i = b; i < e; ++i) {
+  // Particles whose lineages meet after the newest of these steps have the
+  // same positions there: walk one lineage per meeting node, copy the rest.
+  uint32_t last = 0;
+  for (uint32_t s : o->steps) last = std::max(last, s);
+  for (uint32_t s : o->anchor_steps) last = std::max(last, s);
+  std::vector<int> first(n);  // per particle: the first with its node
+  std::vector<int> walk;      // the particles whose lineages are walked
+  {
+    std::unordered_map<AncestryTree::Node, int> first_of;
+    for (int i = 0; i < n; ++i) {
+      const AncestryTree::Node a =
+          history_->SettledAncestor(tree, tree.leaf(i), last);
+      const auto [it, added] = first_of.emplace(a, i);
+      first[i] = it->second;
+      if (added) walk.push_back(i);
+    }
+  }
+  ParallelFor(static_cast<int>(walk.size()), threads, [&](int b, int e) {
+    for (int w = b; w < e; ++w) {
+      const int i = walk[w];
       Eigen::Vector2f* p = &o->pos[static_cast<size_t>(i) * K];
       Eigen::Vector2f* a = &o->apos[static_cast<size_t>(i) * C];
       history_->PositionsAt(tree, tree.leaf(i), o->steps, p);
@@ -558,6 +585,15 @@ void TrajectoryMap::PositionsAtOldPings(const AncestryTree& tree, int n,
       o->exact[i] = h;
     }
   });
+  for (int i = 0; i < n; ++i) {
+    const int f = first[i];
+    if (f == i) continue;
+    std::copy_n(&o->pos[static_cast<size_t>(f) * K], K,
+                &o->pos[static_cast<size_t>(i) * K]);
+    std::copy_n(&o->apos[static_cast<size_t>(f) * C], C,
+                &o->apos[static_cast<size_t>(i) * C]);
+    o->exact[i] = o->exact[f];
+  }
 }
 
 // Particles with identical positions form exact groups; an exact group
@@ -640,8 +676,11 @@ std::vector<TrajectoryMap::Need> TrajectoryMap::TilesNeeded(
       for (size_t b = 0; b < ping.size(); ++b) {
         const Eigen::Vector2d x =
             xy[i] + ping.offset[b].cast<double>() - shift_[i];
-        tiles.push_back(CellKey(static_cast<int64_t>(std::floor(x.x() / l)),
-                                static_cast<int64_t>(std::floor(x.y() / l))));
+        const uint64_t tk =
+            CellKey(static_cast<int64_t>(std::floor(x.x() / l)),
+                    static_cast<int64_t>(std::floor(x.y() / l)));
+        // Neighbouring beams mostly share a tile: fewer keys to sort.
+        if (tiles.empty() || tiles.back() != tk) tiles.push_back(tk);
       }
     }
     std::sort(tiles.begin(), tiles.end());
@@ -775,15 +814,24 @@ int TrajectoryMap::Score(const AncestryTree&, AncestryTree::Node leaf,
       h_.noise_std_m * h_.noise_std_m + o_.model_std_m * o_.model_std_m;
   const double uniform = o_.outlier_prob / o_.outlier_window_m;
   int n = 0;
+  // Neighbouring beams mostly fall in the same tile: the last look-up.
+  uint64_t last_key = 0;
+  const TileFit* tile = nullptr;
+  bool looked_up = false;
   for (int b = 0; b < B; ++b) {
     if (active && !active[b]) continue;
     const Eigen::Vector2d xg =
         xy + ping.offset[b].cast<double>() - shift_[i];  // group frame
     const int64_t tx = static_cast<int64_t>(std::floor(xg.x() / l)),
                   ty = static_cast<int64_t>(std::floor(xg.y() / l));
-    const auto t = g.tiles.find(CellKey(tx, ty));
-    if (t == g.tiles.end() || t->second.fit->empty()) continue;
-    const Eigen::Vector2d x = xg - t->second.offset;  // tile frame
+    const uint64_t key = CellKey(tx, ty);
+    if (!looked_up || key != last_key) {
+      const auto t = g.tiles.find(key);
+      tile = t == g.tiles.end() ? nullptr : &t->second;
+      last_key = key, looked_up = true;
+    }
+    if (!tile || tile->fit->empty()) continue;
+    const Eigen::Vector2d x = xg - tile->offset;  // tile frame
     // Far from the tile (old runs translated differently): outside the
     // window's guaranteed training coverage.
     if (x.x() < (tx - 0.5 * o_.tau_train) * l ||
@@ -791,7 +839,7 @@ int TrajectoryMap::Score(const AncestryTree&, AncestryTree::Node leaf,
         x.y() < (ty - 0.5 * o_.tau_train) * l ||
         x.y() > (ty + 1 + 0.5 * o_.tau_train) * l)
       continue;
-    const Fit& fit = *t->second.fit;
+    const Fit& fit = *tile->fit;
     if (fit.Distance(x) > prox) continue;  // Algorithm 3 line 9
     const double mean = fit.Mean(x);
     const double s2 = ping.var[b] + noise2 + fit.Variance(x);
