@@ -92,8 +92,7 @@ Status GaussianProcess2d::Fit(const std::vector<Eigen::Vector2d>& X,
     impl_->dense.compute(impl_->K);
     if (impl_->dense.info() != Eigen::Success)
       return Status::InvalidInput("GP: K + W is not positive definite");
-    impl_->logdet =
-        2 * impl_->dense.matrixLLT().diagonal().array().log().sum();
+    impl_->logdet = 2 * impl_->dense.matrixLLT().diagonal().array().log().sum();
   } else {
     std::vector<Eigen::Triplet<double>> trip;
     for (int i = 0; i < n; ++i)

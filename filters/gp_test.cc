@@ -240,5 +240,49 @@ TEST(GaussianProcess2d, PredictManyEqualsPredict) {
   }
 }
 
+// Fit and PredictMany skip pairs beyond the support before the kernel:
+// pairs a rounding error either side of d = l keep exactly the entries the
+// kernel gives them (formula and table), in K and in the predictions.
+TEST(GaussianProcess2d, PairsAtTheSupportEdgeKeepTheKernelsValue) {
+  const double l = 3.0;
+  std::vector<Eigen::Vector2d> X;
+  for (double f : {1 - 1e-6, 1 - 1e-12, 1.0, 1 + 1e-15, 1 + 1e-12, 1.1})
+    X.emplace_back(0.37 + 7 * X.size(), 1.3),
+        X.emplace_back(X.back().x() + l * f, 1.3);
+  const int n = static_cast<int>(X.size());
+  Eigen::VectorXd z(n), var = Eigen::VectorXd::Constant(n, 0.01);
+  for (int i = 0; i < n; ++i) z(i) = std::sin(X[i].x());
+  GpHyperparameters h;
+  h.length_m = l;
+  for (bool tabulated : {false, true}) {
+    auto k = [&](double d) {
+      return tabulated ? SparseKernelTabulated(d, l, h.sigma0)
+                       : SparseKernel(d, l, h.sigma0);
+    };
+    size_t nonzeros = n;
+    for (int i = 0; i < n; ++i)
+      for (int j = i + 1; j < n; ++j)
+        nonzeros += 2 * (k((X[i] - X[j]).norm()) != 0);
+    EXPECT_GT(nonzeros, static_cast<size_t>(n) + 2);  // some edge pairs count
+    for (auto solver : {GaussianProcess2d::Solver::kDense,
+                        GaussianProcess2d::Solver::kSparseCholmod}) {
+      GaussianProcess2d gp;
+      gp.set_tabulated_kernel(tabulated);
+      ASSERT_TRUE(gp.Fit(X, z, var, h, solver).ok());
+      EXPECT_EQ(gp.nonzeros(), nonzeros);
+      // The mean from the kernel values directly, at test points on the
+      // same edges.
+      Eigen::VectorXd m, v;
+      gp.PredictMany(X, &m, &v);
+      for (int j = 0; j < n; ++j) {
+        double expect = gp.training_mean();
+        for (int i = 0; i < n; ++i)
+          expect += k((X[i] - X[j]).norm()) * gp.alpha()(i);
+        EXPECT_NEAR(m(j), expect, 1e-12);
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace auvslam

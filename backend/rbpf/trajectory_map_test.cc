@@ -75,6 +75,70 @@ TEST(TrajectoryMap, ReconstructedTrajectoryEqualsStoredPoses) {
   }
 }
 
+// Lineages through the same settled ancestor at a step have the same
+// positions at every step up to it (PositionsAt, and the poses stored brute
+// force), including when a resampled child records its parent's last step
+// again.
+TEST(TrajectoryMap, SettledAncestorsShareTheirPositions) {
+  const int n = 8;
+  ParticleHistory history;
+  AncestryTree tree(n);
+  Forward forward(&history);
+  std::vector<std::vector<Eigen::Vector2f>> brute(n);
+  Rng rng(11);
+  for (int step = 0; step < 600; ++step) {
+    history.AddStep();
+    for (int k = 0; k < n; ++k) {
+      const Eigen::Vector2f xy(rng.Uniform(-50, 50), rng.Uniform(-50, 50));
+      history.Record(tree.leaf(k), xy);
+      brute[k].push_back(xy);
+    }
+    if (step % 5 == 2) {
+      std::vector<double> w(n, 1.0 / n);
+      w[step % n] = 4.0 / n;  // some lineages die
+      double s = 0;
+      for (double x : w) s += x;
+      for (double& x : w) x /= s;
+      const std::vector<int> parents =
+          Resample(w, n, ResamplingScheme::kMultinomial, &rng);
+      std::vector<std::vector<Eigen::Vector2f>> copy(n);
+      for (int k = 0; k < n; ++k) copy[k] = brute[parents[k]];
+      brute = std::move(copy);
+      tree.Resample(parents, &forward);
+      if (step % 10 == 2)  // the same step recorded anew after resampling
+        for (int k = 0; k < n; ++k) {
+          const Eigen::Vector2f xy(rng.Uniform(-50, 50), rng.Uniform(-50, 50));
+          history.Record(tree.leaf(k), xy);
+          brute[k].back() = xy;
+        }
+    }
+  }
+  int shared = 0, apart = 0;
+  for (uint32_t last : {3u, 150u, 302u, 447u, 560u, 597u}) {
+    std::vector<uint32_t> steps;
+    for (uint32_t s = 0; s <= last; s += 3) steps.push_back(s);
+    steps.push_back(last);
+    std::vector<std::vector<Eigen::Vector2f>> at(
+        n, std::vector<Eigen::Vector2f>(steps.size()));
+    for (int k = 0; k < n; ++k)
+      history.PositionsAt(tree, tree.leaf(k), steps, at[k].data());
+    for (int a = 0; a < n; ++a)
+      for (int b = a + 1; b < n; ++b) {
+        if (history.SettledAncestor(tree, tree.leaf(a), last) !=
+            history.SettledAncestor(tree, tree.leaf(b), last)) {
+          ++apart;
+          continue;
+        }
+        ++shared;
+        EXPECT_EQ(at[a], at[b]) << "particles " << a << ", " << b;
+        for (size_t j = 0; j < steps.size(); ++j)
+          ASSERT_EQ(brute[a][steps[j]], brute[b][steps[j]]);
+      }
+  }
+  EXPECT_GT(shared, 0);
+  EXPECT_GT(apart, 0);
+}
+
 double Terrain(double x, double y) {
   return 50 + 2 * std::sin(x / 6) + 1.5 * std::cos(y / 5) +
          0.3 * std::sin((x + y) / 3);
