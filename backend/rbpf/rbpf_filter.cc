@@ -1,5 +1,8 @@
 #include "backend/rbpf/rbpf_filter.h"
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -207,6 +210,10 @@ void BathymetricRbpf::Process(const FrontendEvent& e) {
 void BathymetricRbpf::BeforeSelection() {
   while (history().inserted() < history().pings())
     InsertPing(history().inserted());
+  ReleaseWeightingData();
+#ifdef __GLIBC__
+  malloc_trim(0);  // the pages back, whichever thread's arena held them
+#endif
 }
 
 void BathymetricRbpf::AddCounters(
@@ -654,18 +661,26 @@ int BathymetricRbpf::ChooseParticle() {
     const std::vector<float> yaw =
         heading_errors_ ? history().YawPath(tree(), tree().leaf(order[c]))
                         : std::vector<float>();
-    std::vector<GeoPing> pings(history().pings());
-    for (int p = 0; p < history().pings(); ++p) {
-      const PingGeometry& g = history().ping(p);
-      const uint32_t step = history().ping_step(p);
-      const Eigen::Vector2f x = path[step];
-      const Eigen::Rotation2Df R(yaw.empty() ? 0.f : yaw[step] - g.heading_rad);
-      pings[p].t = g.t;
-      for (size_t b = 0; b < g.size(); ++b) {
-        const Eigen::Vector2f o = R * g.offset[b];
-        pings[p].points.emplace_back(x.x() + o.x(), x.y() + o.y(), g.depth[b]);
+    // The candidate's soundings georeferenced one ping at a time, on each
+    // of the registration error's passes (not all held at once).
+    GeoPing ping;
+    const GeoPingSource pings = [&](const GeoPingVisitor& visit) {
+      for (int p = 0; p < history().pings(); ++p) {
+        const PingGeometry& g = history().ping(p);
+        const uint32_t step = history().ping_step(p);
+        const Eigen::Vector2f x = path[step];
+        const Eigen::Rotation2Df R(yaw.empty() ? 0.f
+                                               : yaw[step] - g.heading_rad);
+        ping.t = g.t;
+        ping.points.clear();
+        for (size_t b = 0; b < g.size(); ++b) {
+          const Eigen::Vector2f o = R * g.offset[b];
+          ping.points.emplace_back(x.x() + o.x(), x.y() + o.y(), g.depth[b]);
+        }
+        visit(ping);
       }
-    }
+      return Status::Ok();
+    };
     RegistrationErrorResult r;
     ComputeRegistrationError(pings, ro, &r);
     errors[c] = std::move(r.errors_m);

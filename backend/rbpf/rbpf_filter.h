@@ -130,6 +130,10 @@ class BathymetricRbpf : public LineageParticleFilter {
   virtual PingGeometry Geometry(const MultibeamPing& ping) const;
   // Grid cell of the offline final selection's registration error, m.
   virtual double SelectionCellM() const = 0;
+  // After the last weighting, before the final selection: the map may free
+  // what only weighting uses (its caches), so that the selection's
+  // registration grids reuse that memory.
+  virtual void ReleaseWeightingData() {}
   // Extra counters for the summary.
   virtual void AddMapCounters(std::map<std::string, double>* counters) const {
     (void)counters;

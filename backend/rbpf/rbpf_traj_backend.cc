@@ -92,6 +92,8 @@ class RbpfTrajBackend : public BathymetricRbpf {
     return g;
   }
 
+  void ReleaseWeightingData() override { map_->ReleaseFits(); }
+
   void AddMapCounters(std::map<std::string, double>* c) const override {
     const auto& k = map_->counters();
     (*c)["gp_length_m"] = map_->hyperparameters().length_m;

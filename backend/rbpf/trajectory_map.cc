@@ -796,6 +796,13 @@ void TrajectoryMap::EvictFits() {
   }
 }
 
+void TrajectoryMap::ReleaseFits() {
+  std::unordered_map<uint64_t, Cached>().swap(cache_);
+  cache_bytes_ = 0;
+  std::vector<Group>().swap(groups_);
+  have_training_ = false;
+}
+
 int TrajectoryMap::Score(const AncestryTree&, AncestryTree::Node leaf,
                          const Eigen::Vector2d& xy, const PingGeometry& ping,
                          float* loglik, float* diff, const char* active) const {

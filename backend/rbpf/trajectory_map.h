@@ -163,6 +163,10 @@ class TrajectoryMap : public ParticleMap {
   void Remove(AncestryTree::Node) override {}
   void Relabel(const std::vector<AncestryTree::Node>&) override {}
 
+  // Frees the fit cache and the current ping's fits (weighting only; the
+  // map's peak stays recorded by its owner). The next Prepare rebuilds.
+  void ReleaseFits();
+
   const GpHyperparameters& hyperparameters() const { return h_; }
   bool learned() const { return learned_; }
   struct Counters {
