@@ -29,6 +29,16 @@ parameters:
 PLAN
 "$A" sweep --plan "$W/particles.yaml" --out "$W/particles" --jobs 1
 grep -E '^p[0-9]+,[0-9]+,rbpf-grid,(runtime_s|peak_rss_mb|ate_rmse_m|registration_error_m),' "$W/particles/summary.csv"
+# rbpf-traj against N on the same survey (its defaults).
+cat > "$W/particles-traj.yaml" <<PLAN
+dataset: survey-1h
+backends: [rbpf-traj]
+seeds: [1]
+parameters:
+  backends.rbpf-traj.particles: [10, 20, 40, 80, 160, 320, 640]
+PLAN
+"$A" sweep --plan "$W/particles-traj.yaml" --out "$W/particles-traj" --jobs 1
+grep -E '^p[0-9]+,[0-9]+,rbpf-traj,(runtime_s|peak_rss_mb|ate_rmse_m|registration_error_m),' "$W/particles-traj/summary.csv"
 printf "backends:\n  rbpf-grid: {particles: 640, cell_m: 2}\n" > "$W/n640.yaml"
 /usr/bin/time -v "$A" run --dataset "$W/survey-11h" --backend rbpf-grid --threads 2 --config "$W/n640.yaml" \
   --out "$W/run-11h" > "$W/run-11h.json" 2> "$W/run-11h.time"
@@ -45,8 +55,6 @@ for L in 5 10; do
   "$A" run --dataset "$W/survey-L$L" --backend rbpf-grid --threads 2 --config "$W/n640.yaml" --out "$W/run-L$L" > /dev/null 2>&1
   echo "lines $L: $(grep -E '"(pings|runtime_s|peak_rss_run_mb|map_peak_mb|ate_rmse_m)"' "$W/run-L$L/metrics.json" | tr -d '\n ')"
 done
-# Runtime and memory against mission length and against N (docs/img/rbpf_grid_scaling.svg).
-python3 "$ROOT/tools/bench/plot_rbpf_scaling.py" "$W" "$ROOT/docs/img/rbpf_grid_scaling.svg"
 # rbpf-traj (trajectory maps + GP regression, Barkby et al. 2012) on the same 11-hour
 # survey, N = 640, beside rbpf-grid (memory against time, Fig. 9b).
 printf "backends:\n  rbpf-traj: {particles: 640}\n" > "$W/traj640.yaml"
@@ -55,3 +63,6 @@ printf "backends:\n  rbpf-traj: {particles: 640}\n" > "$W/traj640.yaml"
 grep -E '"(ate_rmse_m|registration_error_m|runtime_s|peak_rss_mb|peak_rss_run_mb|map_peak_mb|history_mb|resamplings|gp_fits|gp_fit_cache_hits)"' \
   "$W/run-traj-11h.json"
 grep -E 'Elapsed|Maximum resident' "$W/run-traj-11h.time"
+# Runtime and memory against mission length and against N, rbpf-grid and
+# rbpf-traj (docs/img/rbpf_grid_scaling.svg).
+python3 "$ROOT/tools/bench/plot_rbpf_scaling.py" "$W" "$ROOT/docs/img/rbpf_grid_scaling.svg"
