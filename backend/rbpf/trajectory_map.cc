@@ -884,8 +884,12 @@ GridMap TrajectoryMap::Render(const AncestryTree& tree,
   m.x0_m = std::floor(x0), m.y0_m = std::floor(y0);
   m.nx = static_cast<int>(std::floor(x1 - m.x0_m)) + 1;
   m.ny = static_cast<int>(std::floor(y1 - m.y0_m)) + 1;
+  // Per cell: depth sum, sum of squares and count; the first two become
+  // the mean and its standard error in place (the map of a long mission
+  // has millions of cells).
   std::vector<double> sum(static_cast<size_t>(m.nx) * m.ny, 0.0),
-      sum2(sum.size(), 0.0), cnt(sum.size(), 0.0);
+      sum2(sum.size(), 0.0);
+  std::vector<uint32_t> cnt(sum.size(), 0);
   for (int p = 0; p < history_->pings(); ++p) {
     const PingGeometry& g = history_->ping(p);
     const Eigen::Vector2f v = path[history_->ping_step(p)];
@@ -901,18 +905,19 @@ GridMap TrajectoryMap::Render(const AncestryTree& tree,
     }
   }
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  m.values.resize(sum.size());
-  m.std_m.resize(sum.size());
   for (size_t k = 0; k < sum.size(); ++k) {
-    m.values[k] = cnt[k] > 0 ? sum[k] / cnt[k] : kNaN;
+    const double n = cnt[k];
+    const double mean = n > 0 ? sum[k] / n : kNaN;
     // The standard error of the cell's mean: the soundings' sample spread
     // over sqrt(n); unknown for fewer than two soundings.
     const double var =
-        cnt[k] > 1
-            ? std::max(0.0, (sum2[k] - sum[k] * m.values[k]) / (cnt[k] - 1))
-            : kNaN;
-    m.std_m[k] = std::sqrt(var / cnt[k]);
+        n > 1 ? std::max(0.0, (sum2[k] - sum[k] * mean) / (n - 1)) : kNaN;
+    sum2[k] = std::sqrt(var / n);
+    sum[k] = mean;
   }
+  std::vector<uint32_t>().swap(cnt);
+  m.values = std::move(sum);
+  m.std_m = std::move(sum2);
   return m;
 }
 
