@@ -62,6 +62,32 @@ struct NavigationErrorOptions {
   void AddTo(PlanarPoseEkf* filter) const;
 };
 
+// The LBL beacons' own errors, as states of fused-dr
+// (PlanarPoseEkf::AddBeaconErrors) and variables of posegraph (0: not
+// modelled): the prior std of each horizontal axis of a beacon's survey
+// error, m, and the stationary std (m) and correlation time (s) of its
+// slowly varying range error (multipath, sound-speed layers along that
+// beacon's path). Config keys of both.
+struct BeaconErrorOptions {
+  double beacon_position_std_m = 0;
+  double beacon_range_gm_std_m = 0;
+  double beacon_range_gm_tau_s = 600;
+  template <class B>
+  void Bind(B& b) {
+    b.Field("beacon_position_std_m", &beacon_position_std_m);
+    b.Field("beacon_range_gm_std_m", &beacon_range_gm_std_m);
+    b.Field("beacon_range_gm_tau_s", &beacon_range_gm_tau_s);
+    b.Check(beacon_position_std_m >= 0, "beacon_position_std_m",
+            "must be >= 0");
+    b.Check(beacon_range_gm_std_m >= 0, "beacon_range_gm_std_m",
+            "must be >= 0");
+    b.Check(beacon_range_gm_tau_s > 0, "beacon_range_gm_tau_s", "must be > 0");
+  }
+  bool any() const {
+    return beacon_position_std_m > 0 || beacon_range_gm_std_m > 0;
+  }
+};
+
 // One particle's navigation errors: heading terms [A, B, C, D, E] and g in
 // rad, the scale factor s.
 struct NavigationErrorDraw {

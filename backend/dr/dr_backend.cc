@@ -71,13 +71,8 @@ struct FusedDrOptions {
   // antenna offsets), m; estimated when > 0.
   double range_bias_std = 2.0;
   // The LBL beacons' own errors as states, one set per beacon of the
-  // manifest (PlanarPoseEkf::AddBeaconErrors; 0: not modelled): the prior
-  // std of each horizontal axis of a beacon's survey error, m, and the
-  // stationary std (m) and correlation time (s) of its slowly varying range
-  // error (multipath, sound-speed layers along that beacon's path).
-  double beacon_position_std_m = 0;
-  double beacon_range_gm_std_m = 0;
-  double beacon_range_gm_tau_s = 600;
+  // manifest (PlanarPoseEkf::AddBeaconErrors; 0: not modelled).
+  BeaconErrorOptions beacons;
   // Multiplies the frontend's increment covariance (1: trust it as given).
   double odometry_cov_scale = 1.0;
   // Noise identification by multiple-model adaptive estimation (Magill
@@ -120,14 +115,7 @@ struct FusedDrOptions {
     b.Field("adapt_switch_bayes_factor", &adapt_switch_bayes_factor);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("range_bias_std", &range_bias_std);
-    b.Field("beacon_position_std_m", &beacon_position_std_m);
-    b.Field("beacon_range_gm_std_m", &beacon_range_gm_std_m);
-    b.Field("beacon_range_gm_tau_s", &beacon_range_gm_tau_s);
-    b.Check(beacon_position_std_m >= 0, "beacon_position_std_m",
-            "must be >= 0");
-    b.Check(beacon_range_gm_std_m >= 0, "beacon_range_gm_std_m",
-            "must be >= 0");
-    b.Check(beacon_range_gm_tau_s > 0, "beacon_range_gm_tau_s", "must be > 0");
+    beacons.Bind(b);
     b.Field("huber_prob", &huber_prob);
     b.Field("use_gps", &use_gps);
     b.Field("use_usbl", &use_usbl);
@@ -240,8 +228,9 @@ class FusedDrBackend : public Backend {
         if (scale)
           m.filter.AddBeaconErrors(
               static_cast<int>(c.manifest().beacons.size()),
-              options_.beacon_position_std_m, options_.beacon_range_gm_std_m,
-              options_.beacon_range_gm_tau_s);
+              options_.beacons.beacon_position_std_m,
+              options_.beacons.beacon_range_gm_std_m,
+              options_.beacons.beacon_range_gm_tau_s);
         bank_.push_back(std::move(m));
       }
     leader_ = BestModel();
@@ -269,7 +258,7 @@ class FusedDrBackend : public Backend {
       double worst = 0;
       for (int k = 0; k < lead.filter.num_beacon_slots(); ++k)
         worst = std::max(worst, lead.filter.beacon_position_error(k).norm());
-      if (options_.beacon_position_std_m > 0)
+      if (options_.beacons.beacon_position_std_m > 0)
         result->summary.counters["beacon_position_error_max_m"] = worst;
     }
     if (bank_.size() > 1) {

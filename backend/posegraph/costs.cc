@@ -345,25 +345,44 @@ class PositionPrior2dCost : public ceres::SizedCostFunction<2, 3> {
   Eigen::Matrix2d U_;
 };
 
+// The range residual w (s h + c [+ e] - range), h = sqrt(|p - b [- d]|^2 +
+// dz^2), and its Jacobians (any of J_* may be null), shared by the range
+// factors with and without the beacon's errors (d, e null: none).
+void EvaluateRange(const Eigen::Vector2d& b, double dz2, double range,
+                   double w, const double* pose, const double* model,
+                   const double* d, const double* e, double* r,
+                   double* J_pose, double* J_model, double* J_d,
+                   double* J_e) {
+  const Eigen::Vector2d v = d ? Eigen::Vector2d(pose[0] - b.x() - d[0],
+                                                pose[1] - b.y() - d[1])
+                              : Eigen::Vector2d(pose[0] - b.x(), pose[1] - b.y());
+  const double h = std::sqrt(v.squaredNorm() + dz2);
+  const double s = model[0], c = model[1];
+  r[0] = e ? w * (s * h + c + e[0] - range) : w * (s * h + c - range);
+  const double inv = h > 1e-9 ? 1.0 / h : 0.0;
+  if (J_pose) {
+    J_pose[0] = w * s * v.x() * inv;
+    J_pose[1] = w * s * v.y() * inv;
+    J_pose[2] = 0;
+  }
+  if (J_model) {
+    J_model[0] = w * h;
+    J_model[1] = w;
+  }
+  if (J_d) {
+    J_d[0] = -w * s * v.x() * inv;
+    J_d[1] = -w * s * v.y() * inv;
+  }
+  if (J_e) J_e[0] = w;
+}
+
 class Range2dCost : public ceres::SizedCostFunction<1, 3, 2> {
  public:
   Range2dCost(const Eigen::Vector2d& b, double dz, double range, double sigma)
       : b_(b), dz2_(dz * dz), range_(range), w_(1.0 / sigma) {}
   bool Evaluate(double const* const* p, double* r, double** J) const override {
-    const Eigen::Vector2d d(p[0][0] - b_.x(), p[0][1] - b_.y());
-    const double h = std::sqrt(d.squaredNorm() + dz2_);
-    const double s = p[1][0], c = p[1][1];
-    r[0] = w_ * (s * h + c - range_);
-    if (J && J[0]) {
-      const double inv = h > 1e-9 ? 1.0 / h : 0.0;
-      J[0][0] = w_ * s * d.x() * inv;
-      J[0][1] = w_ * s * d.y() * inv;
-      J[0][2] = 0;
-    }
-    if (J && J[1]) {
-      J[1][0] = w_ * h;
-      J[1][1] = w_;
-    }
+    EvaluateRange(b_, dz2_, range_, w_, p[0], p[1], nullptr, nullptr, r,
+                  J ? J[0] : nullptr, J ? J[1] : nullptr, nullptr, nullptr);
     return true;
   }
 
@@ -573,26 +592,9 @@ class RangeWithBeaconErrors2dCost
                               double range, double sigma)
       : b_(b), dz2_(dz * dz), range_(range), w_(1.0 / sigma) {}
   bool Evaluate(double const* const* p, double* r, double** J) const override {
-    const Eigen::Vector2d d(p[0][0] - b_.x() - p[2][0],
-                            p[0][1] - b_.y() - p[2][1]);
-    const double h = std::sqrt(d.squaredNorm() + dz2_);
-    const double s = p[1][0], c = p[1][1];
-    r[0] = w_ * (s * h + c + p[3][0] - range_);
-    const double inv = h > 1e-9 ? 1.0 / h : 0.0;
-    if (J && J[0]) {
-      J[0][0] = w_ * s * d.x() * inv;
-      J[0][1] = w_ * s * d.y() * inv;
-      J[0][2] = 0;
-    }
-    if (J && J[1]) {
-      J[1][0] = w_ * h;
-      J[1][1] = w_;
-    }
-    if (J && J[2]) {
-      J[2][0] = -w_ * s * d.x() * inv;
-      J[2][1] = -w_ * s * d.y() * inv;
-    }
-    if (J && J[3]) J[3][0] = w_;
+    EvaluateRange(b_, dz2_, range_, w_, p[0], p[1], p[2], p[3], r,
+                  J ? J[0] : nullptr, J ? J[1] : nullptr, J ? J[2] : nullptr,
+                  J ? J[3] : nullptr);
     return true;
   }
 

@@ -95,13 +95,10 @@ struct PoseGraphBackendOptions {
   double range_scale_std = 0.02;  // prior std of the shared range scale
   double range_bias_std_m = 2.0;  // prior std of the shared range offset
   // The LBL beacons' own errors as graph variables (batch mode; 0: not
-  // modelled), as fused-dr's: each beacon's horizontal survey error (one
-  // 2-vector per beacon, prior N(0, std^2) per axis, m) and its slowly
-  // varying range error (one value per range, a first-order Gauss-Markov
-  // chain over that beacon's ranges: stationary std m, correlation time s).
-  double beacon_position_std_m = 0;
-  double beacon_range_gm_std_m = 0;
-  double beacon_range_gm_tau_s = 600;
+  // modelled), as fused-dr's: each beacon's survey error one 2-vector, its
+  // slowly varying range error one value per range (a Gauss-Markov chain
+  // over that beacon's ranges).
+  BeaconErrorOptions beacons;
   // Multiplies the odometry increments' covariance (1: as stated; for logs
   // whose stated odometry noise is a placeholder, e.g. GOATS's converter).
   double odometry_cov_scale = 1.0;
@@ -188,14 +185,7 @@ struct PoseGraphBackendOptions {
     b.Field("max_iterations", &max_iterations);
     b.Field("range_scale_std", &range_scale_std);
     b.Field("range_bias_std_m", &range_bias_std_m);
-    b.Field("beacon_position_std_m", &beacon_position_std_m);
-    b.Field("beacon_range_gm_std_m", &beacon_range_gm_std_m);
-    b.Field("beacon_range_gm_tau_s", &beacon_range_gm_tau_s);
-    b.Check(beacon_position_std_m >= 0, "beacon_position_std_m",
-            "must be >= 0");
-    b.Check(beacon_range_gm_std_m >= 0, "beacon_range_gm_std_m",
-            "must be >= 0");
-    b.Check(beacon_range_gm_tau_s > 0, "beacon_range_gm_tau_s", "must be > 0");
+    beacons.Bind(b);
     b.Field("odometry_cov_scale", &odometry_cov_scale);
     b.Field("covariances", &covariances);
     b.Field("covariance_algorithm", &covariance_algorithm);
@@ -241,8 +231,7 @@ struct PoseGraphBackendOptions {
     b.Check(init == "dr" || window_s <= 0, "init",
             "window mode (window_s > 0) starts each window from the "
             "previous one");
-    b.Check(window_s <= 0 ||
-                (beacon_position_std_m == 0 && beacon_range_gm_std_m == 0),
+    b.Check(window_s <= 0 || !beacons.any(),
             "window_s",
             "window mode has no beacon-error states (beacon_position_std_m, "
             "beacon_range_gm_std_m); set them to 0");
@@ -883,7 +872,7 @@ class PoseGraphBackend : public Backend {
   // Ranges with a Huber kernel at sqrt(chi2_0.95(1)), and the prior on the
   // shared range model.
   void AddRanges(int lo, FactorGraph* factors) {
-    if (BeaconErrors()) return AddRangesWithBeaconErrors(factors);
+    if (o_.beacons.any()) return AddRangesWithBeaconErrors(factors);
     for (const auto& [k, r] : ranges_) {
       if (k < lo) continue;
       AddRange(k, r, factors);
@@ -900,9 +889,6 @@ class PoseGraphBackend : public Backend {
                  {nodes_[k].x.data(), range_model_.data()});
     ++stats_.ranges;
   }
-  bool BeaconErrors() const {
-    return o_.beacon_position_std_m > 0 || o_.beacon_range_gm_std_m > 0;
-  }
   // Batch mode: every range with its beacon's survey error d (one block per
   // beacon, prior N(0, std^2 I)) and its own slowly varying error e (one
   // value per range, e_first ~ N(0, sigma^2), then e_k - phi e_prev ~
@@ -912,8 +898,8 @@ class PoseGraphBackend : public Backend {
     const std::vector<Beacon>& beacons = manifest_->beacons;
     beacon_offset_.assign(beacons.size(), {0.0, 0.0});
     range_error_.assign(ranges_.size(), 0.0);
-    const bool position = o_.beacon_position_std_m > 0,
-               gm = o_.beacon_range_gm_std_m > 0;
+    const bool position = o_.beacons.beacon_position_std_m > 0,
+               gm = o_.beacons.beacon_range_gm_std_m > 0;
     std::vector<int> previous(beacons.size(), -1);  // range index per beacon
     for (size_t i = 0; i < ranges_.size(); ++i) {
       const auto& [k, r] = ranges_[i];
@@ -930,14 +916,14 @@ class PoseGraphBackend : public Backend {
                    {nodes_[k].x.data(), range_model_.data(), d, e});
       ++stats_.ranges;
       if (!gm) continue;
-      const double sg = o_.beacon_range_gm_std_m;
+      const double sg = o_.beacons.beacon_range_gm_std_m;
       const int prev = previous[slot];
       if (prev < 0) {
         factors->Add(NewScalarPrior(sg), nullptr, {e});
       } else {
         const double dt = (r.t - ranges_[prev].second.t).seconds();
         factors->Add(NewGaussMarkovCost(
-                         std::exp(-std::max(dt, 0.0) / o_.beacon_range_gm_tau_s),
+                         std::exp(-std::max(dt, 0.0) / o_.beacons.beacon_range_gm_tau_s),
                          sg),
                      nullptr, {&range_error_[prev], e});
       }
@@ -952,7 +938,7 @@ class PoseGraphBackend : public Backend {
         factors->SetConstant(d.data());
         continue;
       }
-      factors->Add(NewZeroMeanPrior2Cost(o_.beacon_position_std_m), nullptr,
+      factors->Add(NewZeroMeanPrior2Cost(o_.beacons.beacon_position_std_m), nullptr,
                    {d.data()});
     }
   }
@@ -1042,7 +1028,7 @@ class PoseGraphBackend : public Backend {
       c["range_scale"] = range_model_[0];
       c["range_bias_m"] = range_model_[1];
     }
-    if (stats_.ranges > 0 && o_.beacon_position_std_m > 0) {
+    if (stats_.ranges > 0 && o_.beacons.beacon_position_std_m > 0) {
       // The largest estimated beacon survey error, m.
       double worst = 0;
       for (const auto& d : beacon_offset_)
