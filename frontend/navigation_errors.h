@@ -28,7 +28,8 @@ struct NavigationErrorOptions {
   // The DVL's slowly varying velocity error (PlanarPoseEkf::
   // AddDvlVelocityError): stationary std per body axis, m/s, and
   // correlation time, s. Only the backends that call BindDvlVelocity take
-  // these keys (dr, fused-dr, ekf); elsewhere they are unknown keys.
+  // these keys (dr, fused-dr, ekf, posegraph); elsewhere they are unknown
+  // keys.
   double dvl_gm_std_mps = 0;
   double dvl_gm_tau_s = 300;
   template <class B>
