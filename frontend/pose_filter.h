@@ -98,6 +98,18 @@ class PlanarPoseEkf {
   Eigen::Vector2d beacon_position_error(int k) const;
   double beacon_range_error(int k) const;
   int num_beacon_slots() const { return num_beacons_; }
+  // The state indices of slot k's survey error (its x; y follows) and of
+  // its range error; -1 when not states.
+  int beacon_position_index(int k) const {
+    return beacon_position_index_ >= 0 && k >= 0 && k < num_beacons_
+               ? beacon_position_index_ + 2 * k
+               : -1;
+  }
+  int beacon_range_index(int k) const {
+    return beacon_range_index_ >= 0 && k >= 0 && k < num_beacons_
+               ? beacon_range_index_ + k
+               : -1;
+  }
   // The full state's covariance (pose, then the optional states, then the
   // clones).
   const Eigen::MatrixXd& full_covariance() const { return P_; }

@@ -1212,6 +1212,43 @@ TEST(RunCommand, RbpfGridKernelsEstimateAHeadingBiasFromFixes) {
   EXPECT_FALSE(fs::exists(survey.Out("bad")));
 }
 
+// rbpf-grid's kernels with the LBL beacons' errors as shared states (their
+// means per particle) on a 20-minute tag-survey, whose beacons stand 2 m
+// (per axis) from their surveyed positions and whose ranges carry a
+// slowly varying error: the kernels stay consistent (NEES below the band's
+// top for 2 dof over the run) where the kernels that take the ranges as
+// white are overconfident, and track the truth more closely. The beacon
+// and DVL velocity states are kernel states: without fix_update: kernel
+// they are refused with the key, nothing written.
+TEST(RunCommand, RbpfGridKernelBeaconStatesKeepBiasedRangesConsistent) {
+  const OverlaySurvey survey("auvslam_kernel_lbl", "tag-survey",
+                             "mission: {duration_s: 1200}\n");
+  ASSERT_TRUE(survey.ok());
+  const std::string kernel =
+      "particles: 30, heading_bias_std_deg: 0.58, "
+      "compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004, "
+      "use_fixes: true, fix_update: kernel, likelihood_exponent: 0.02";
+  const nlohmann::json white = survey.Run("white", "rbpf-grid", kernel);
+  const nlohmann::json states = survey.Run(
+      "states", "rbpf-grid",
+      kernel + ", beacon_position_std_m: 2, beacon_range_gm_std_m: 1, "
+               "beacon_range_gm_tau_s: 900");
+  EXPECT_LT(states["nees_mean"].get<double>(), 6.0);
+  EXPECT_GT(white["nees_mean"].get<double>(),
+            3 * states["nees_mean"].get<double>());
+  EXPECT_LT(states["ate_rmse_m"].get<double>(),
+            white["ate_rmse_m"].get<double>());
+  std::ofstream(survey.dir() / "bad.yaml")
+      << "backends: {rbpf-grid: {heading_bias_std_deg: 1, dvl_gm_std_mps: "
+         "0.003}}\n";
+  const Ran bad =
+      Sh("run --dataset " + survey.data() + " --backend rbpf-grid --config " +
+         (survey.dir() / "bad.yaml").string() + " --out " + survey.Out("bad"));
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("fix_update"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(survey.Out("bad")));
+}
+
 // Loop-closure constraints weight rbpf-grid's particles by their own
 // displacement between the constraint's times: on a survey whose DVL reads
 // 2 % long, exact constraints (60 s apart, from the ground truth, in the

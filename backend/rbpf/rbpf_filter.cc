@@ -76,6 +76,17 @@ Status BathymetricRbpf::StartFilter(const std::string& name,
     for (int k = 0; k < 7; ++k)
       kernel_index_[k] = kernel_filter_.navigation_error_index(k);
     err_.assign(n, NavigationErrorDraw{});
+    const int v = kernel_filter_.dvl_velocity_index();
+    velocity_index_ = {v, v >= 0 ? v + 1 : -1};
+    vel_.assign(v >= 0 ? n : 0, Eigen::Vector2d::Zero());
+    const int nb = static_cast<int>(c.manifest().beacons.size());
+    beacon_.clear();
+    if (o_.beacons.any() && nb > 0 && c.manifest().Has(StreamKind::kLbl)) {
+      kernel_filter_.AddBeaconErrors(nb, o_.beacons.beacon_position_std_m,
+                                     o_.beacons.beacon_range_gm_std_m,
+                                     o_.beacons.beacon_range_gm_tau_s);
+      beacon_.assign(n, std::vector<double>(3 * nb, 0.0));
+    }
   } else if (errors_.enabled()) {
     for (int i = 0; i < n; ++i) err_.push_back(errors_.Draw(rng()));
   }
@@ -271,11 +282,25 @@ void BathymetricRbpf::Handle(const OdometryIncrement& inc) {
   } else {
     const double dt = (p.t_to - p.t_from).seconds();
     const std::array<double, 5> basis = NavigationErrorDraw::Basis(yaw);
+    const double phi_v = std::exp(-dt / o_.errors.dvl_gm_tau_s),
+                 phi_b = std::exp(-dt / o_.beacons.beacon_range_gm_tau_s);
     for (size_t i = 0; i < xy_.size(); ++i) {
       NavigationErrorDraw& e = err_[i];
       const Eigen::Vector2d n = GaussianVector<2>(rng());
-      xy_[i] += Eigen::Rotation2Dd(yaw - e.HeadingError(basis)) *
-                (mean + L * n) / (1 + e.scale);
+      if (vel_.empty()) {
+        xy_[i] += Eigen::Rotation2Dd(yaw - e.HeadingError(basis)) *
+                  (mean + L * n) / (1 + e.scale);
+      } else {
+        // The kernel's DVL velocity error comes off the displacement
+        // (PlanarPoseEkf::AddDvlVelocityError's model), then decays.
+        xy_[i] += Eigen::Rotation2Dd(yaw - e.HeadingError(basis)) *
+                  (mean + L * n - dt * vel_[i]) / (1 + e.scale);
+        vel_[i] *= phi_v;
+      }
+      if (!beacon_.empty()) {
+        std::vector<double>& bk = beacon_[i];
+        for (size_t k = 2; k < bk.size(); k += 3) bk[k] *= phi_b;
+      }
       // A kernel's g decays to 0 (its spread is the kernel's); a point
       // particle draws its own.
       if (kernel())
@@ -350,6 +375,18 @@ void BathymetricRbpf::MoveKernel(size_t i, const Eigen::VectorXd& delta) {
     if (kernel_index_[k] >= 0) e.heading[k] += delta(kernel_index_[k]);
   if (kernel_index_[5] >= 0) e.slow += delta(kernel_index_[5]);
   if (kernel_index_[6] >= 0) e.scale += delta(kernel_index_[6]);
+  if (!vel_.empty())
+    vel_[i] += Eigen::Vector2d(delta(velocity_index_[0]),
+                               delta(velocity_index_[1]));
+  if (!beacon_.empty()) {
+    std::vector<double>& bk = beacon_[i];
+    for (int k = 0; 3 * k < static_cast<int>(bk.size()); ++k) {
+      const int p = kernel_filter_.beacon_position_index(k),
+                q = kernel_filter_.beacon_range_index(k);
+      if (p >= 0) bk[3 * k] += delta(p), bk[3 * k + 1] += delta(p + 1);
+      if (q >= 0) bk[3 * k + 2] += delta(q);
+    }
+  }
 }
 
 // Point particles: the fix's density at each particle. Kernels: the
@@ -404,15 +441,38 @@ void BathymetricRbpf::Handle(const LblRangeRecord& r) {
     Eigen::Vector2d h;
     double var, innovation;
   };
+  // With the beacon states: this beacon's slot and state indices, and the
+  // range's gradient over the whole shared state (position, the survey
+  // error -h, the range error 1) per particle.
+  const int slot = static_cast<int>(b - manifest_->beacons.data());
+  const bool beacons = !beacon_.empty();
+  const int ip = beacons ? kernel_filter_.beacon_position_index(slot) : -1,
+            ir = beacons ? kernel_filter_.beacon_range_index(slot) : -1;
   std::vector<Linearised> lin(xy_.size());
+  std::vector<Eigen::VectorXd> gain(beacons ? xy_.size() : 0);
   for (size_t i = 0; i < xy_.size(); ++i) {
-    const Eigen::Vector3d d =
+    Eigen::Vector3d d =
         Eigen::Vector3d(xy_[i].x(), xy_[i].y(), depth) - b->position_m;
+    double e = 0;
+    if (beacons) {
+      const std::vector<double>& bk = beacon_[i];
+      if (ip >= 0) d.head<2>() -= Eigen::Vector2d(bk[3 * slot], bk[3 * slot + 1]);
+      if (ir >= 0) e = bk[3 * slot + 2];
+    }
     const double range = std::max(d.norm(), 1e-6);
     lin[i].h = d.head<2>() / range;
-    lin[i].var =
-        var + (kernel() ? lin[i].h.dot(P.topLeftCorner<2, 2>() * lin[i].h) : 0);
-    lin[i].innovation = r.range_m - range;
+    lin[i].innovation = r.range_m - range - e;
+    if (!beacons) {
+      lin[i].var =
+          var + (kernel() ? lin[i].h.dot(P.topLeftCorner<2, 2>() * lin[i].h) : 0);
+      continue;
+    }
+    Eigen::VectorXd H = Eigen::VectorXd::Zero(P.rows());
+    H.head<2>() = lin[i].h;
+    if (ip >= 0) H.segment<2>(ip) = -lin[i].h;
+    if (ir >= 0) H(ir) = 1;
+    gain[i] = P * H;  // P H', the kernel's move per unit of innovation / var
+    lin[i].var = var + H.dot(gain[i]);
   }
   const double log_norm = -0.5 * std::log(2 * M_PI) - std::log(r.std_m);
   double inlier = 0;
@@ -431,11 +491,15 @@ void BathymetricRbpf::Handle(const LblRangeRecord& r) {
         if (!kernel()) return;
         inlier += rho;
         const Linearised& l = lin[i];
-        MoveKernel(i, (rho * l.innovation / l.var) * (P.leftCols<2>() * l.h));
+        if (beacons)
+          MoveKernel(i, (rho * l.innovation / l.var) * gain[i]);
+        else
+          MoveKernel(i, (rho * l.innovation / l.var) * (P.leftCols<2>() * l.h));
       },
       o_.fix_outlier_prob);
   if (kernel() && inlier >= 0.5 * xy_.size())
-    kernel_filter_.UpdateRange(r, b->position_m, /*planar=*/false, 0.0);
+    kernel_filter_.UpdateRange(r, b->position_m, /*planar=*/false, 0.0, 0.0,
+                               beacons ? slot : -1);
   if (kernel()) UpdateHeadings();
   ++ranges_used_;
 }
@@ -567,6 +631,8 @@ void BathymetricRbpf::Resample() {
   if (!ResampleIfDegenerate(&parents)) return;
   CopyParents(parents, &xy_);
   if (!err_.empty()) CopyParents(parents, &err_);
+  if (!vel_.empty()) CopyParents(parents, &vel_);
+  if (!beacon_.empty()) CopyParents(parents, &beacon_);
   if (!yaw_.empty()) CopyParents(parents, &yaw_);
   std::vector<uint32_t> hist(hist_.size());
   for (size_t k = 0; k < parents.size(); ++k)

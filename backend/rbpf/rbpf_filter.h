@@ -58,6 +58,10 @@ struct BathymetricRbpfOptions : PingWeightingOptions {
   // Alspach & Sorenson 1972; the bathymetric weights score the kernel
   // means). The reported covariance is the cloud's plus the kernel's.
   std::string fix_update = "weight";
+  // Kernel mode: the LBL beacons' survey and slowly varying range errors as
+  // states of the shared filter too (PlanarPoseEkf::AddBeaconErrors), their
+  // means per particle.
+  BeaconErrorOptions beacons;
   double fix_outlier_prob = 0.05;     // prior probability of an outlier
   double fix_outlier_window_m = 100;  // width of the uniform outlier density
   // Loop-closure constraints (lineage_filter.h).
@@ -83,8 +87,16 @@ struct BathymetricRbpfOptions : PingWeightingOptions {
     lineage.Bind(b, [&] {
       PingWeightingOptions::Bind(b);
       errors.Bind(b);
+      errors.BindDvlVelocity(b);
+      beacons.Bind(b);
       b.Field("use_fixes", &use_fixes);
       b.Field("fix_update", &fix_update);
+      b.Check((errors.dvl_gm_std_mps == 0 && !beacons.any()) ||
+                  (use_fixes && fix_update == "kernel"),
+              "fix_update",
+              "the DVL velocity error (dvl_gm_std_mps) and the beacon errors "
+              "(beacon_*) are kernel states: they need use_fixes: true and "
+              "fix_update: kernel");
       b.Check(fix_update == "weight" || fix_update == "kernel", "fix_update",
               "must be weight or kernel");
       b.Check(fix_update != "kernel" || errors.any(), "fix_update",
@@ -185,6 +197,12 @@ class BathymetricRbpf : public LineageParticleFilter {
   PlanarPoseEkf kernel_filter_;           // kernel mode: the shared covariance
   std::array<int, 7> kernel_index_{};     // state of each error term, or -1
   std::vector<NavigationErrorDraw> err_;  // per particle, when modelled
+  // Kernel mode: the shared filter's indices of the DVL velocity error
+  // (x, y; -1: none), and per particle the means of it and of each
+  // beacon's survey error [dx, dy] and range error (beacon_ stride 3).
+  std::array<int, 2> velocity_index_{{-1, -1}};
+  std::vector<Eigen::Vector2d> vel_;
+  std::vector<std::vector<double>> beacon_;
   // With heading errors modelled: each particle's corrected heading, rad
   // (recorded with its positions; its soundings rotate with it).
   bool heading_errors_ = false;

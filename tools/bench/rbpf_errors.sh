@@ -30,6 +30,9 @@ case "$grade" in
   compass) errors="heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004, heading_gm_std_deg: 0.3, heading_gm_tau_s: 600" ;;
   *) echo "grade must be fog, ahrs or compass" >&2; exit 2 ;;
 esac
+# The DVL's slowly varying velocity error (the presets' 3 mm/s, 300 s) and the
+# LBL beacons' survey and range errors, as tools/configs/errors-GRADE.yaml.
+dvl_beacons="dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300, beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900"
 variants=(
   "defaults|"
   "tempered|likelihood_exponent: 0.02"
@@ -39,6 +42,7 @@ variants=(
   "fixes+tempered|use_fixes: true, likelihood_exponent: 0.02"
   "errors+fixes+tempered|$errors, use_fixes: true, likelihood_exponent: 0.02"
   "kernels+fixes+tempered|$errors, use_fixes: true, fix_update: kernel, likelihood_exponent: 0.02"
+  "kernels+dvl+beacons+fixes+tempered|$errors, $dvl_beacons, use_fixes: true, fix_update: kernel, likelihood_exponent: 0.02"
 )
 export out w sc grade
 one() {  # variant seed
