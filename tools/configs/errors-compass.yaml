@@ -21,7 +21,8 @@
 # with marginal covariances on graphs of up to 20 000 nodes (for its NEES;
 # about 40 s on butts-survey). The same runs without the states:
 # errors-none.yaml. rbpf-grid carries them as the shared covariance of
-# its Gaussian kernels (fix_update: kernel, the slowly varying error too),
+# its Gaussian kernels (fix_update: kernel, the slowly varying errors, the
+# DVL velocity error and the beacons' errors too),
 # with the fixes and ranges and tempered bathymetric weights.
 backends:
   dr: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004, dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300}
@@ -37,4 +38,6 @@ backends:
               covariance_max_nodes: 20000}
   rbpf-grid: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004,
               heading_gm_std_deg: 0.3, heading_gm_tau_s: 600,
+              dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
+              beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900,
               use_fixes: true, fix_update: kernel, likelihood_exponent: 0.02}
