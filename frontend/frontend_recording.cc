@@ -375,25 +375,48 @@ Status ParseRow(const std::string& path, long ln, const std::string& line,
 
 }  // namespace
 
+namespace {
+
+// A recording's lines, numbered from 1 for the error messages, without a
+// trailing CR.
+struct RecordingLines {
+  std::ifstream in;
+  long ln = 0;
+  bool Next(std::string* line) {
+    if (!std::getline(in, *line)) return false;
+    ++ln;
+    if (!line->empty() && line->back() == '\r') line->pop_back();
+    return true;
+  }
+};
+
+// Opens `path` and reads its header, which must name this dataset and
+// frontend (MakeFrontendRecordingKey); `r` is then at the first row.
+Status OpenRecording(const Dataset& dataset, const FrontendOptions& options,
+                     const StartPose& start,
+                     const std::vector<LoopConstraint>& constraints,
+                     const std::string& path, RecordingLines* r) {
+  FrontendRecordingKey key;
+  Status s =
+      MakeFrontendRecordingKey(dataset, options, start, constraints, &key);
+  if (!s.ok()) return s;
+  r->in.open(path, std::ios::binary);
+  if (!r->in) return Status::InvalidInput(path + ": cannot open file");
+  return CheckHeader(path, key, dataset.dir(),
+                     [r](std::string* line) { return r->Next(line); });
+}
+
+}  // namespace
+
 Status CheckFrontendRecording(const Dataset& dataset,
                               const FrontendOptions& options,
                               const StartPose& start,
                               const std::vector<LoopConstraint>& constraints,
                               const std::string& path) {
-  FrontendRecordingKey key;
-  Status s =
-      MakeFrontendRecordingKey(dataset, options, start, constraints, &key);
+  RecordingLines r;
+  Status s = OpenRecording(dataset, options, start, constraints, path, &r);
   if (!s.ok()) return s;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::InvalidInput(path + ": cannot open file");
-  long ln = 0;
-  auto next_line = [&](std::string* line) {
-    if (!std::getline(in, *line)) return false;
-    ++ln;
-    if (!line->empty() && line->back() == '\r') line->pop_back();
-    return true;
-  };
-  if (s = CheckHeader(path, key, dataset.dir(), next_line); !s.ok()) return s;
+  std::ifstream& in = r.in;
   // The last line (a row is a few hundred bytes, the end line less).
   in.clear();
   in.seekg(0, std::ios::end);
@@ -416,22 +439,13 @@ Status ReplayFrontend(const Dataset& dataset, const FrontendOptions& options,
                       const std::vector<LoopConstraint>& constraints,
                       const std::string& path, const Frontend::Sink& sink,
                       FrontendSummary* summary) {
-  FrontendRecordingKey key;
-  Status s =
-      MakeFrontendRecordingKey(dataset, options, start, constraints, &key);
+  RecordingLines r;
+  Status s = OpenRecording(dataset, options, start, constraints, path, &r);
   if (!s.ok()) return s;
   const Frontend frontend(options, start, constraints);
   const std::vector<LoopConstraint>& sorted = frontend.constraints();
-  std::ifstream in(path);
-  if (!in) return Status::InvalidInput(path + ": cannot open file");
-  long ln = 0;
-  auto next_line = [&](std::string* line) {
-    if (!std::getline(in, *line)) return false;
-    ++ln;
-    if (!line->empty() && line->back() == '\r') line->pop_back();
-    return true;
-  };
-  if (s = CheckHeader(path, key, dataset.dir(), next_line); !s.ok()) return s;
+  const long& ln = r.ln;
+  auto next_line = [&r](std::string* line) { return r.Next(line); };
 
   // The observations, in the order Frontend::Run passes them through.
   std::vector<StreamKind> kinds;
