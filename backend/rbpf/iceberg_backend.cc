@@ -27,6 +27,7 @@
 #include "backend/rbpf/ice_motion.h"
 #include "backend/rbpf/lineage_filter.h"
 #include "datasets/config_binder.h"
+#include "datasets/pose_layout.h"
 #include "datasets/se2.h"
 #include "datasets/se3.h"
 #include "frontend/backend_common.h"
@@ -166,6 +167,13 @@ class IcebergFilter : public LineageParticleFilter {
   }
   // The weighted mean of the ice's state at every step.
   const std::vector<IceEstimateSample>& samples() const { return samples_; }
+  // The earth-frame trajectory of `particle` (after Finish: the selected
+  // one): at each step of `in_ice` (Finish's ice-frame trajectory), the
+  // particle's own ice origin plus its rotated ice-frame position (its
+  // filter's mean), the navigation's world heading, and the cloud's
+  // earth-frame position covariance at that step.
+  std::vector<StampedPose> EarthTrajectory(
+      int particle, const std::vector<StampedPose>& in_ice) const;
 
  private:
   void Handle(const OdometryIncrement& inc);
@@ -197,6 +205,10 @@ class IcebergFilter : public LineageParticleFilter {
   std::vector<IceYawState> ice_yaw_;
   std::vector<IceTranslationFilter> ice_xy_;
   std::vector<IceEstimateSample> samples_;
+  // Per step (as samples_): the cloud's earth-frame position covariance,
+  // m^2: the mixture of the particles' ice-origin filters and the spread of
+  // their earth positions.
+  std::vector<Eigen::Matrix2d> earth_cov_;
   std::vector<float> loglik_, diff_;
   std::vector<int> counts_;
   std::vector<std::pair<AncestryTree::Node, Eigen::Vector2d>> placed_;
@@ -237,12 +249,27 @@ void IcebergFilter::UpdateHeadings() {
     yaw_[i] = WrapAngle(nav().rpy_rad(2) - ice_yaw_[i].yaw_rad);
 }
 
-// A step of every particle's lineage and the cloud's ice estimate: the
-// weighted mean and spread (velocity: the mixture of the particles'
-// filters).
+// A step of every particle's lineage (its ice-frame position and heading,
+// and its earth-frame position: ice origin + R(psi) * ice-frame position)
+// and the cloud's ice estimate: the weighted mean and spread (velocity and
+// earth position: the mixture of the particles' filters).
 void IcebergFilter::Record(Time t) {
   RecordStep(t, xy_, yaw_);
   const std::vector<double> w = NormalizeLogWeights(log_weights());
+  std::vector<Eigen::Vector2d> earth(xy_.size());
+  Eigen::Vector2d earth_mean = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < xy_.size(); ++i) {
+    earth[i] = ice_xy_[i].mean.head<2>() +
+               SE2(0, 0, ice_yaw_[i].yaw_rad).rotation() * xy_[i];
+    history().RecordAux(tree().leaf(static_cast<int>(i)),
+                        earth[i].cast<float>());
+    earth_mean += w[i] * earth[i];
+  }
+  Eigen::Matrix2d earth_cov = Eigen::Matrix2d::Zero();
+  for (size_t i = 0; i < xy_.size(); ++i) {
+    const Eigen::Vector2d d = earth[i] - earth_mean;
+    earth_cov += w[i] * (ice_xy_[i].cov.topLeftCorner<2, 2>() + d * d.transpose());
+  }
   IceEstimateSample s;
   s.t = t;
   double c = 0, sn = 0;
@@ -263,10 +290,33 @@ void IcebergFilter::Record(Time t) {
     var(2) += w[i] * dr * dr;
   }
   s.velocity_std = var.cwiseSqrt();
-  if (!samples_.empty() && samples_.back().t == t)
+  if (!samples_.empty() && samples_.back().t == t) {
     samples_.back() = s;
-  else
+    earth_cov_.back() = earth_cov;
+  } else {
     samples_.push_back(s);
+    earth_cov_.push_back(earth_cov);
+  }
+}
+
+std::vector<StampedPose> IcebergFilter::EarthTrajectory(
+    int particle, const std::vector<StampedPose>& in_ice) const {
+  const std::vector<Eigen::Vector2f> earth =
+      history().AuxPath(tree(), tree().leaf(particle));
+  std::vector<StampedPose> out;
+  out.reserve(in_ice.size());
+  size_t k = 0;
+  for (const StampedPose& p : in_ice) {
+    // Steps and samples share their times (one sample per recorded step).
+    while (k + 1 < samples_.size() && samples_[k].t < p.t) ++k;
+    const Eigen::Vector3d rpy = RollPitchYawFromQuaternion(p.pose.quaternion());
+    const Eigen::Vector3d xyz(earth[k].x(), earth[k].y(),
+                              p.pose.translation().z());
+    out.push_back(PlanarTrajectoryPose(p.t, xyz, rpy(0), rpy(1),
+                                       StepYaw(static_cast<uint32_t>(k)),
+                                       earth_cov_[k], kPose6Xy));
+  }
+  return out;
 }
 
 // Propagate (NTNU SAMCoT 2016, slide "Propagate"): the ice's yaw and rate
@@ -499,9 +549,10 @@ void IcebergFilter::AddCounters(std::map<std::string, double>* counters) const {
 }
 
 // The backend: the filter's result (in the ice frame) becomes the ice-frame
-// trajectory; the world trajectory composes it with the estimated ice pose
-// at each step (the cloud's weighted mean), and the cloud snapshots are
-// carried into the world the same way.
+// trajectory; the world trajectory is the selected particle's earth-frame
+// path (its own ice pose composed with its ice-frame position) with the
+// cloud's earth-frame covariance; the cloud snapshots are carried into the
+// world by the cloud's weighted mean ice pose at their time.
 class IcebergBackend : public Backend {
  public:
   Status DescribeConfig(const YamlMap& c, std::string* yaml) const override {
@@ -540,18 +591,9 @@ Status IcebergBackend::Finish(BackendResult* result) {
   IceEstimate ice;
   ice.trajectory_ice = std::move(result->trajectory);
   ice.samples = samples;
-  result->trajectory.clear();
-  for (const StampedPose& p : ice.trajectory_ice) {
-    const SE2 ice_pose = IcePoseAt(samples, p.t);
-    const Eigen::Vector3d& x = p.pose.translation();
-    const Eigen::Vector3d rpy = RollPitchYawFromQuaternion(p.pose.quaternion());
-    const SE2 world = ice_pose * SE2(x.x(), x.y(), rpy(2));
-    StampedPose w;
-    w.t = p.t;
-    w.pose = SE3::FromRollPitchYaw(Eigen::Vector3d(world.x(), world.y(), x.z()),
-                                   rpy(0), rpy(1), world.yaw());
-    result->trajectory.push_back(w);
-  }
+  result->trajectory = filter_.EarthTrajectory(
+      static_cast<int>(result->summary.counters.at("selected_particle")),
+      ice.trajectory_ice);
   for (CloudSnapshot& snap : result->clouds) {
     const SE2 ice_pose = IcePoseAt(samples, snap.t);
     for (Eigen::Vector2f& x : snap.xy)

@@ -23,6 +23,12 @@ void ParticleHistory::Record(Node leaf, const Eigen::Vector2f& xy,
   s.yaw.back() = yaw_rad;
 }
 
+void ParticleHistory::RecordAux(Node leaf, const Eigen::Vector2f& v) {
+  Segment& s = seg_[leaf];
+  s.aux.resize(s.xy.size());
+  s.aux.back() = v;
+}
+
 int ParticleHistory::AddPing(std::shared_ptr<const PingGeometry> ping,
                              const PingPlace& place) {
   pings_.push_back(std::move(ping));
@@ -58,11 +64,14 @@ void ParticleHistory::Merge(Node child, Node into) {
         c.first_step > p.first_step ? c.first_step - p.first_step : 0;
     p.xy.resize(keep);
     if (!p.yaw.empty()) p.yaw.resize(keep);
+    if (!p.aux.empty()) p.aux.resize(keep);
   }
   p.xy.insert(p.xy.end(), c.xy.begin(), c.xy.end());
   p.yaw.insert(p.yaw.end(), c.yaw.begin(), c.yaw.end());
+  p.aux.insert(p.aux.end(), c.aux.begin(), c.aux.end());
   std::vector<Eigen::Vector2f>().swap(c.xy);
   std::vector<float>().swap(c.yaw);
+  std::vector<Eigen::Vector2f>().swap(c.aux);
   c.first_step = 0;
 }
 
@@ -70,6 +79,7 @@ void ParticleHistory::Remove(Node node) {
   Segment& s = At(node);
   std::vector<Eigen::Vector2f>().swap(s.xy);
   std::vector<float>().swap(s.yaw);
+  std::vector<Eigen::Vector2f>().swap(s.aux);
   s.first_step = 0;
 }
 
@@ -147,12 +157,18 @@ std::vector<float> ParticleHistory::YawPath(const AncestryTree& tree,
   return Concatenate(tree, leaf, &Segment::yaw, 0.0f);
 }
 
+std::vector<Eigen::Vector2f> ParticleHistory::AuxPath(const AncestryTree& tree,
+                                                      Node leaf) const {
+  return Concatenate(tree, leaf, &Segment::aux, Eigen::Vector2f::Zero().eval());
+}
+
 size_t ParticleHistory::MemoryBytes() const {
   size_t b = seg_.capacity() * sizeof(Segment) + step_ping_.capacity() * 4 +
              ping_step_.capacity() * 4 + place_.capacity() * sizeof(PingPlace);
   for (const Segment& s : seg_)
     b += s.xy.capacity() * sizeof(Eigen::Vector2f) +
-         s.yaw.capacity() * sizeof(float);
+         s.yaw.capacity() * sizeof(float) +
+         s.aux.capacity() * sizeof(Eigen::Vector2f);
   for (const auto& p : pings_) b += p->size() * 16 + sizeof(PingGeometry);
   return b;
 }

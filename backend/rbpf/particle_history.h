@@ -45,6 +45,10 @@ class ParticleHistory {
   // The same with a heading (filters whose particles hold [x, y, psi]; use
   // one form or the other for a whole run).
   void Record(Node leaf, const Eigen::Vector2f& xy, float yaw_rad);
+  // A second planar vector of `leaf` at the current step, after its Record
+  // there (e.g. iceberg's earth-frame position beside the ice-frame one);
+  // a filter that uses it records it for every particle at every step.
+  void RecordAux(Node leaf, const Eigen::Vector2f& v);
   // Logs a ping taken at the current step; returns its index.
   int AddPing(std::shared_ptr<const PingGeometry> ping,
               const PingPlace& place = PingPlace());
@@ -95,6 +99,9 @@ class ParticleHistory {
   std::vector<Eigen::Vector2f> Path(const AncestryTree& tree, Node leaf) const;
   // Heading at every step (runs recorded with headings).
   std::vector<float> YawPath(const AncestryTree& tree, Node leaf) const;
+  // RecordAux's vector at every step (runs that record it).
+  std::vector<Eigen::Vector2f> AuxPath(const AncestryTree& tree,
+                                       Node leaf) const;
   size_t MemoryBytes() const;
 
  private:
@@ -102,6 +109,7 @@ class ParticleHistory {
     uint32_t first_step = 0;
     std::vector<Eigen::Vector2f> xy;
     std::vector<float> yaw;  // empty unless recorded with headings
+    std::vector<Eigen::Vector2f> aux;  // empty unless RecordAux is used
   };
   // One channel of the segments along `leaf`'s lineage, root first.
   template <class T>
