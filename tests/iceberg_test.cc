@@ -100,6 +100,13 @@ TEST_F(IcebergRun, RecoversAConstantDriftAndRotation) {
   // The rotation is seen only through the keel map (docs/BENCHMARKS.md,
   // "Iceberg"): within half of the rate.
   EXPECT_LT(m["ice_yaw_rate_rmse_degph"].get<double>(), 0.5 * rate_degph);
+  // The earth-frame trajectory is the selected particle's with the cloud's
+  // earth-frame covariance (ice-origin filters and spread): it covers the
+  // error, horizontal NEES near 2 (measured 2.2).
+  EXPECT_TRUE(fs::exists(out / "covariance.csv"));
+  ASSERT_TRUE(m.contains("nees_mean"));
+  EXPECT_LT(m["nees_mean"].get<double>(), 6.0);
+  EXPECT_GT(m["nees_mean"].get<double>(), 0.3);
   // The keel is consistent in the ice frame, warped in the earth's.
   EXPECT_LT(m["keel_registration_error_m"].get<double>(),
             0.5 * m["keel_registration_error_earth_m"].get<double>());

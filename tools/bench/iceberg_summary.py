@@ -48,7 +48,7 @@ def main():
                   "ice_yaw_rate_rmse_degph", "ice_yaw_rate_mean_abs_degph",
                   "keel_registration_error_m",
                   "keel_registration_error_earth_m", "ice_frame_ate_rmse_m",
-                  "ate_rmse_m", "runtime_s"):
+                  "ate_rmse_m", "nees_mean", "runtime_s"):
             row(k, get(k))
         row("fused-dr registration_error_m (earth-fixed map)",
             [f["registration_error_m"] for f in fused])
