@@ -130,19 +130,57 @@ double MinDifference(const std::vector<Tagged>& tagged, const Run& u,
   return d;
 }
 
-void AddCellError(uint32_t cell, double cell_err, double* sum,
-                  RegistrationErrorResult* r) {
-  r->cell_error_m[cell] = static_cast<float>(cell_err);
-  r->errors_m.push_back(cell_err);
-  *sum += cell_err;
-  r->max_m = std::max(r->max_m, cell_err);
-}
+// The cells' depths and errors into r as they are found, in cell order:
+// the full-resolution grids, or their block averages (max_blocks > 0).
+// Each grid is made by its Start call (again: kept).
+class CellSink {
+ public:
+  CellSink(int max_blocks, RegistrationErrorResult* r)
+      : max_blocks_(max_blocks), r_(r) {}
+
+  void StartDepths() { Start(&r_->depth_m, &r_->depth_blocks); }
+  // `more`: how many errors are to come (a reservation).
+  void StartErrors(size_t more = 0) {
+    Start(&r_->cell_error_m, &r_->cell_error_blocks);
+    r_->errors_m.reserve(r_->errors_m.size() + more);
+  }
+  void Depth(size_t cell, float z) {
+    if (max_blocks_ > 0)
+      r_->depth_blocks.Add(static_cast<int>(cell % r_->nx),
+                           static_cast<int>(cell / r_->nx), z);
+    else
+      r_->depth_m[cell] = z;
+  }
+  void Error(size_t cell, double cell_err, double* sum) {
+    const float e = static_cast<float>(cell_err);
+    if (max_blocks_ > 0)
+      r_->cell_error_blocks.Add(static_cast<int>(cell % r_->nx),
+                                static_cast<int>(cell / r_->nx), e);
+    else
+      r_->cell_error_m[cell] = e;
+    r_->errors_m.push_back(cell_err);
+    *sum += cell_err;
+    r_->max_m = std::max(r_->max_m, cell_err);
+  }
+
+ private:
+  void Start(std::vector<float>* grid, BlockAverages* blocks) {
+    if (max_blocks_ > 0) {
+      if (blocks->nx == 0) blocks->Reset(r_->nx, r_->ny, max_blocks_);
+    } else if (grid->empty()) {
+      grid->assign(static_cast<size_t>(r_->nx) * r_->ny,
+                   std::numeric_limits<float>::quiet_NaN());
+    }
+  }
+  int max_blocks_;
+  RegistrationErrorResult* r_;
+};
 
 // Algorithm 5 lines 4-5 with the `min` statistic: per cell, the per-submap
 // depth sets, their pairwise minimum differences and the maximum over
 // pairs; the cell's mean depth. Needs every sounding (12 bytes each).
 void CellErrorsMin(std::vector<Tagged>* tagged_in, double* sum,
-                   RegistrationErrorResult* r) {
+                   CellSink* out) {
   std::vector<Tagged>& tagged = *tagged_in;
   std::sort(tagged.begin(), tagged.end(), [](const Tagged& a, const Tagged& b) {
     if (a.cell != b.cell) return a.cell < b.cell;
@@ -156,7 +194,7 @@ void CellErrorsMin(std::vector<Tagged>* tagged_in, double* sum,
     runs.clear();
     double zsum = 0;
     for (size_t k = a; k < b; ++k) zsum += tagged[k].z;
-    r->depth_m[tagged[a].cell] = static_cast<float>(zsum / (b - a));
+    out->Depth(tagged[a].cell, static_cast<float>(zsum / (b - a)));
     for (size_t k = a; k < b;) {
       size_t e = k;
       while (e < b && tagged[e].submap == tagged[k].submap) ++e;
@@ -168,7 +206,7 @@ void CellErrorsMin(std::vector<Tagged>* tagged_in, double* sum,
       for (size_t u = 0; u < runs.size(); ++u)
         for (size_t v = u + 1; v < runs.size(); ++v)
           cell_err = std::max(cell_err, MinDifference(tagged, runs[u], runs[v]));
-      AddCellError(tagged[a].cell, cell_err, sum, r);
+      out->Error(tagged[a].cell, cell_err, sum);
     }
     a = b;
   }
@@ -215,24 +253,24 @@ class MeanCells {
     ++n_[c];
   }
 
-  // The cells' depths and errors into r (cell order), the sum of the
-  // errors; releases the statistics as it goes (the depths' sums before
-  // the error grid exists).
-  void Finish(double* sum, RegistrationErrorResult* r) {
+  // The cells' depths and errors into `out` (cell order; this object's
+  // cell c is the grid's first_cell + c), the sum of the errors; releases
+  // the statistics as it goes (the depths' sums before the error grid
+  // exists).
+  void Finish(size_t first_cell, double* sum, CellSink* out) {
     const size_t ncells = n_.size();
-    r->depth_m.assign(ncells, std::numeric_limits<float>::quiet_NaN());
+    out->StartDepths();
     for (size_t c = 0; c < ncells; ++c)
-      if (n_[c] > 0) r->depth_m[c] = static_cast<float>(sum_[c] / n_[c]);
+      if (n_[c] > 0)
+        out->Depth(first_cell + c, static_cast<float>(sum_[c] / n_[c]));
     std::vector<double>().swap(sum_);
-    r->cell_error_m.assign(ncells, std::numeric_limits<float>::quiet_NaN());
-    r->errors_m.reserve(multi_.size());
+    out->StartErrors(multi_.size());
     for (size_t c = 0; c < ncells; ++c) {
       if (n_[c] == 0 || !(tag_[c] & kMulti)) continue;
       const Multi& m = multi_[tag_[c] & ~kMulti];
       const double mean = m.sum / m.n;
-      AddCellError(static_cast<uint32_t>(c),
-                   std::max(m.max_mean, mean) - std::min(m.min_mean, mean),
-                   sum, r);
+      out->Error(first_cell + c,
+                 std::max(m.max_mean, mean) - std::min(m.min_mean, mean), sum);
     }
   }
 
@@ -252,13 +290,74 @@ class MeanCells {
   std::vector<Multi> multi_;
 };
 
+// The `mean` statistic in bands of rows_per_band rows (more than one band):
+// one pass for the submaps (each ping's submap, Algorithm 5 line 3), then
+// one per band for its cells' statistics. Each cell sees its soundings in
+// the same order as in one pass, and the bands come in cell order, so
+// every number is the one-pass computation's.
+Status BandedMeanCells(const GeoPingSource& source,
+                       const RegistrationErrorOptions& o, size_t rows_per_band,
+                       double* sum, CellSink* out, RegistrationErrorResult* r) {
+  std::vector<int32_t> ping_submap;  // per ping with a finite sounding
+  {
+    Segmenter segmenter(o, *r);
+    int32_t submap = -1;
+    if (Status s = source([&](const GeoPing& p) {
+          submap = -1;
+          segmenter.Add(p, [&](uint32_t, int32_t sub, float) { submap = sub; });
+          if (submap >= 0) ping_submap.push_back(submap);
+        });
+        !s.ok())
+      return s;
+    r->submaps = segmenter.submaps();
+  }
+  const size_t nx = static_cast<size_t>(r->nx);
+  for (size_t j0 = 0; j0 < static_cast<size_t>(r->ny); j0 += rows_per_band) {
+    const size_t j1 = std::min<size_t>(r->ny, j0 + rows_per_band);
+    const size_t first = j0 * nx, end = j1 * nx;
+    MeanCells cells(end - first);
+    size_t ping = 0;
+    if (Status s = source([&](const GeoPing& p) {
+          bool any = false;
+          for (const Eigen::Vector3f& q : p.points) {
+            if (!q.allFinite()) continue;
+            if (!any) {
+              // A stream that changed between passes would misalign here.
+              AUVSLAM_CHECK(ping < ping_submap.size());
+              any = true;
+              ++ping;
+            }
+            const uint32_t c = CellOf(q, o.cell_m, *r);
+            if (c >= first && c < end)
+              cells.Add(static_cast<uint32_t>(c - first),
+                        ping_submap[ping - 1], q.z());
+          }
+        });
+        !s.ok())
+      return s;
+    cells.Finish(first, sum, out);
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
+void BlockAverages::Reset(int cells_x, int cells_y, int max_blocks) {
+  factor = std::max(1, (std::max(cells_x, cells_y) + max_blocks - 1) /
+                           max_blocks);
+  nx = (cells_x + factor - 1) / factor;
+  ny = (cells_y + factor - 1) / factor;
+  sum.assign(static_cast<size_t>(nx) * ny, 0.0);
+  count.assign(sum.size(), 0);
+}
+
 // Barkby et al. 2012 §3.8, Algorithm 5, in two passes over the pings: the
-// grid's extent, then the submaps and the per-cell statistics.
+// grid's extent, then the submaps and the per-cell statistics (or, in
+// bands, more passes: BandedMeanCells).
 Status ComputeRegistrationError(const GeoPingSource& source,
                                 const RegistrationErrorOptions& o,
-                                RegistrationErrorResult* r) {
+                                RegistrationErrorResult* r,
+                                const RegistrationErrorLayout& layout) {
   AUVSLAM_CHECK(o.cell_m > 0);  // validated when read (Bind)
   *r = RegistrationErrorResult();
   r->cell_m = o.cell_m;
@@ -266,9 +365,18 @@ Status ComputeRegistrationError(const GeoPingSource& source,
   if (Status s = SetUpGrid(source, o.cell_m, r, &any); !s.ok() || !any)
     return s;
   const size_t ncells = static_cast<size_t>(r->nx) * r->ny;
-  std::optional<Segmenter> segmenter(std::in_place, o, *r);
+  CellSink out(layout.max_blocks, r);
   double sum = 0;
-  if (o.statistic == "min") {
+  const size_t rows_per_band =
+      layout.max_cells_per_pass == 0
+          ? static_cast<size_t>(r->ny)
+          : std::max<size_t>(1, layout.max_cells_per_pass / r->nx);
+  if (o.statistic == "mean" && rows_per_band < static_cast<size_t>(r->ny)) {
+    if (Status s = BandedMeanCells(source, o, rows_per_band, &sum, &out, r);
+        !s.ok())
+      return s;
+  } else if (o.statistic == "min") {
+    std::optional<Segmenter> segmenter(std::in_place, o, *r);
     std::vector<Tagged> tagged;
     tagged.reserve(r->soundings);
     if (Status s = source([&](const GeoPing& p) {
@@ -280,10 +388,11 @@ Status ComputeRegistrationError(const GeoPingSource& source,
       return s;
     r->submaps = segmenter->submaps();
     segmenter.reset();  // its grid
-    r->cell_error_m.assign(ncells, std::numeric_limits<float>::quiet_NaN());
-    r->depth_m.assign(ncells, std::numeric_limits<float>::quiet_NaN());
-    CellErrorsMin(&tagged, &sum, r);
+    out.StartErrors();
+    out.StartDepths();
+    CellErrorsMin(&tagged, &sum, &out);
   } else {
+    std::optional<Segmenter> segmenter(std::in_place, o, *r);
     MeanCells cells(ncells);
     if (Status s = source([&](const GeoPing& p) {
           segmenter->Add(p, [&](uint32_t c, int32_t submap, float z) {
@@ -294,7 +403,7 @@ Status ComputeRegistrationError(const GeoPingSource& source,
       return s;
     r->submaps = segmenter->submaps();
     segmenter.reset();
-    cells.Finish(&sum, r);
+    cells.Finish(0, &sum, &out);
   }
   r->cells_with_overlap = static_cast<long>(r->errors_m.size());
   r->mean_m = r->errors_m.empty() ? 0.0 : sum / r->errors_m.size();
@@ -303,13 +412,14 @@ Status ComputeRegistrationError(const GeoPingSource& source,
 
 Status ComputeRegistrationError(const std::vector<GeoPing>& pings,
                                 const RegistrationErrorOptions& o,
-                                RegistrationErrorResult* r) {
+                                RegistrationErrorResult* r,
+                                const RegistrationErrorLayout& layout) {
   return ComputeRegistrationError(
       [&pings](const GeoPingVisitor& visit) {
         for (const GeoPing& p : pings) visit(p);
         return Status::Ok();
       },
-      o, r);
+      o, r, layout);
 }
 
 void GeoreferencePing(const MultibeamPing& ping, const SE3& body,

@@ -15,6 +15,7 @@
 #define AUVSLAM_FRONTEND_REGISTRATION_ERROR_H_
 
 #include <Eigen/Core>
+#include <cmath>
 #include <functional>
 #include <optional>
 #include <string>
@@ -60,6 +61,37 @@ struct RegistrationErrorOptions {
   }
 };
 
+// Block averages of a grid's finite values (the report's maps): block
+// (a, b) averages cells [a f, (a + 1) f) x [b f, (b + 1) f) of a grid of
+// cells_x x cells_y cells, f the smallest factor that leaves at most
+// max_blocks blocks a side. Cells are added in cell order (row-major by j)
+// so that a block's sum is the same however the grid is held.
+struct BlockAverages {
+  int factor = 1;
+  int nx = 0, ny = 0;       // blocks
+  std::vector<double> sum;  // per block, row-major by b
+  std::vector<int> count;   // finite values per block
+  void Reset(int cells_x, int cells_y, int max_blocks);
+  void Add(int i, int j, float v) {  // cell (i, j); non-finite skipped
+    if (!std::isfinite(v)) return;
+    const size_t k = static_cast<size_t>(j / factor) * nx + i / factor;
+    sum[k] += v, ++count[k];
+  }
+};
+
+// How the computation holds its memory and returns its grids; no effect on
+// any number.
+struct RegistrationErrorLayout {
+  // 0: the full-resolution grids (cell_error_m, depth_m); > 0: their block
+  // averages instead (cell_error_blocks, depth_blocks), at most this many
+  // blocks a side.
+  int max_blocks = 0;
+  // With the `mean` statistic, the per-cell statistics of at most this many
+  // cells at a time (0: no limit): a larger grid is scored in bands of
+  // rows, one pass over the pings each, after a pass for the submaps.
+  size_t max_cells_per_pass = 0;
+};
+
 // One ping's soundings in the world frame (x, y, z down), in ping order.
 struct GeoPing {
   Time t;
@@ -80,6 +112,10 @@ struct RegistrationErrorResult {
   std::vector<float>
       depth_m;  // mean sounding depth per cell (NaN: none), the map
 
+  // With RegistrationErrorLayout::max_blocks > 0, instead of the two
+  // grids above (left empty): their block averages.
+  BlockAverages cell_error_blocks, depth_blocks;
+
   std::vector<double> errors_m;  // the cell errors, for histograms
 };
 
@@ -94,14 +130,19 @@ using GeoPingSource = std::function<Status(const GeoPingVisitor&)>;
 // grid's extent, then the submaps and cell statistics) and holds no
 // soundings with the `mean` statistic: per grid cell 20 bytes (its first
 // observation, depth sum, count and submap), 32 more for a cell seen by
-// two or more submaps; `min` holds 12 bytes per sounding besides.
+// two or more submaps; `min` holds 12 bytes per sounding besides. With
+// layout.max_cells_per_pass below the grid's cells (`mean` only), the
+// submaps take a pass of their own (4 bytes a cell) and the statistics
+// (16 bytes a cell, 32 more for one seen twice) one pass per band of rows.
 Status ComputeRegistrationError(const GeoPingSource& source,
                                 const RegistrationErrorOptions& options,
-                                RegistrationErrorResult* result);
+                                RegistrationErrorResult* result,
+                                const RegistrationErrorLayout& layout = {});
 // The same on pings held in memory.
 Status ComputeRegistrationError(const std::vector<GeoPing>& pings,
                                 const RegistrationErrorOptions& options,
-                                RegistrationErrorResult* result);
+                                RegistrationErrorResult* result,
+                                const RegistrationErrorLayout& layout = {});
 
 // Vehicle pose (body in world) at a time, or nothing outside the trajectory.
 using PoseAt = std::function<std::optional<SE3>(Time)>;

@@ -271,6 +271,140 @@ TEST(RegistrationError, StreamedEqualsHeldBitForBit) {
   EXPECT_GT(with_overlap, 40);
 }
 
+// The block averages of a full-resolution grid, cell by cell.
+BlockAverages BlocksOf(const std::vector<float>& grid, int nx, int ny,
+                       int max_blocks) {
+  BlockAverages b;
+  b.Reset(nx, ny, max_blocks);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) b.Add(i, j, grid[static_cast<size_t>(j) * nx + i]);
+  return b;
+}
+
+// Scoring in bands of rows (a pass over the pings per band) and keeping
+// block averages instead of the grids changes no number: the same result
+// as one pass with full grids, on random surveys, for bands of one row up
+// to the whole grid.
+TEST(RegistrationError, BandsAndBlockAveragesEqualOnePass) {
+  std::mt19937 rng(11);
+  int banded = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const std::vector<GeoPing> pings = RandomSurvey(&rng);
+    for (double cell_m : {1.0, 2.5}) {
+      RegistrationErrorOptions o;
+      o.cell_m = cell_m;
+      RegistrationErrorResult one;
+      ASSERT_TRUE(ComputeRegistrationError(pings, o, &one).ok());
+      ASSERT_GT(one.nx, 4);
+      for (size_t rows : {1, 3, 7, 1000}) {
+        for (int max_blocks : {0, 5}) {
+          RegistrationErrorLayout layout;
+          layout.max_cells_per_pass = rows * one.nx;
+          layout.max_blocks = max_blocks;
+          int reads = 0;
+          RegistrationErrorResult got;
+          ASSERT_TRUE(ComputeRegistrationError(
+                          [&](const GeoPingVisitor& visit) {
+                            ++reads;
+                            for (const GeoPing& p : pings) visit(p);
+                            return Status::Ok();
+                          },
+                          o, &got, layout)
+                          .ok());
+          SCOPED_TRACE(::testing::Message() << "trial " << trial << " cell "
+                                            << cell_m << " rows " << rows
+                                            << " blocks " << max_blocks);
+          const int bands =
+              static_cast<int>((one.ny + rows - 1) / rows);
+          EXPECT_EQ(reads, bands > 1 ? 2 + bands : 2);
+          banded += bands > 1;
+          EXPECT_EQ(got.soundings, one.soundings);
+          EXPECT_EQ(got.submaps, one.submaps);
+          EXPECT_EQ(got.cells_with_overlap, one.cells_with_overlap);
+          EXPECT_EQ(got.mean_m, one.mean_m);
+          EXPECT_EQ(got.max_m, one.max_m);
+          EXPECT_EQ(got.errors_m, one.errors_m);
+          if (max_blocks == 0) {
+            EXPECT_TRUE(SameBits(got.cell_error_m, one.cell_error_m));
+            EXPECT_TRUE(SameBits(got.depth_m, one.depth_m));
+            EXPECT_EQ(got.depth_blocks.nx, 0);
+          } else {
+            EXPECT_TRUE(got.cell_error_m.empty());
+            EXPECT_TRUE(got.depth_m.empty());
+            const BlockAverages e =
+                BlocksOf(one.cell_error_m, one.nx, one.ny, max_blocks);
+            const BlockAverages d =
+                BlocksOf(one.depth_m, one.nx, one.ny, max_blocks);
+            EXPECT_EQ(got.cell_error_blocks.factor, e.factor);
+            EXPECT_EQ(got.cell_error_blocks.nx, e.nx);
+            EXPECT_EQ(got.cell_error_blocks.ny, e.ny);
+            EXPECT_LE(std::max(e.nx, e.ny), max_blocks);
+            EXPECT_EQ(got.cell_error_blocks.sum, e.sum);
+            EXPECT_EQ(got.cell_error_blocks.count, e.count);
+            EXPECT_EQ(got.depth_blocks.sum, d.sum);
+            EXPECT_EQ(got.depth_blocks.count, d.count);
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(banded, 100);
+}
+
+// A known case: a flat seabed at 100 m seen by two passes, the second's
+// depths 0.5 m deeper. Every cell the passes share has error 0.5 m exactly,
+// in one pass or in bands of one row, and so has every error block.
+TEST(RegistrationError, OffsetSubmapsScoreTheirOffsetInBands) {
+  std::vector<GeoPing> pings;
+  for (int pass = 0; pass < 2; ++pass)
+    for (int k = 0; k < 100; ++k) {
+      GeoPing p;
+      p.t = Time::FromSeconds(200.0 * pass + 0.5 * k);
+      for (double a = -10; a <= 10; a += 0.5)
+        p.points.emplace_back(0.4 * k + 0.05, 8.0 * pass + a + 0.13,
+                              100.0f + 0.5f * pass);
+      pings.push_back(p);
+    }
+  RegistrationErrorOptions o;
+  RegistrationErrorResult one, banded;
+  ASSERT_TRUE(ComputeRegistrationError(pings, o, &one).ok());
+  RegistrationErrorLayout layout;
+  layout.max_cells_per_pass = 1;  // one row a pass
+  layout.max_blocks = 4;
+  ASSERT_TRUE(ComputeRegistrationError(pings, o, &banded, layout).ok());
+  for (const RegistrationErrorResult* r : {&one, &banded}) {
+    EXPECT_EQ(r->submaps, 2);
+    // Overlap: y in [-1.87, 10.13] of the first pass's [-9.87, 10.13],
+    // x in [0, 39.65]: 12 or 13 rows of 40 cells.
+    EXPECT_GE(r->cells_with_overlap, 12 * 40);
+    EXPECT_LE(r->cells_with_overlap, 13 * 40);
+    EXPECT_EQ(r->mean_m, 0.5);
+    EXPECT_EQ(r->max_m, 0.5);
+  }
+  EXPECT_EQ(banded.cells_with_overlap, one.cells_with_overlap);
+  const BlockAverages& e = banded.cell_error_blocks;
+  int with_error = 0;
+  for (size_t k = 0; k < e.sum.size(); ++k)
+    if (e.count[k] > 0) {
+      EXPECT_EQ(e.sum[k] / e.count[k], 0.5);
+      ++with_error;
+    }
+  EXPECT_GT(with_error, 0);
+  // The depth blocks average the depths of every cell with soundings
+  // (between 100 and 100.5 m).
+  const BlockAverages& d = banded.depth_blocks;
+  long cells = 0, want = 0;
+  for (size_t k = 0; k < d.sum.size(); ++k)
+    if (d.count[k] > 0) {
+      cells += d.count[k];
+      EXPECT_GE(d.sum[k] / d.count[k], 100.0);
+      EXPECT_LE(d.sum[k] / d.count[k], 100.5);
+    }
+  for (float z : one.depth_m) want += std::isfinite(z);
+  EXPECT_EQ(cells, want);
+  EXPECT_GT(want, one.cells_with_overlap);
+}
+
 // A stream is read twice (extent, then statistics), one ping held at a
 // time, and its failure is the computation's.
 TEST(RegistrationError, StreamIsReadTwiceAndItsErrorPropagates) {

@@ -130,7 +130,53 @@ TEST(Metrics, AssociationNearestWithin10msElseInterpolated) {
   EXPECT_NEAR(rm[1].pose.translation().x(), 5, 1e-12);  // interpolated
 }
 
-using Ran = CliRun;
+// The ground truth streamed one record at a time pairs and scores the
+// estimate exactly as the whole ground truth does: estimates before, inside
+// and after its span, within 10 ms of a record or between records, records
+// with equal times, one record, none; with and without alignment.
+TEST(Metrics, StreamedReferenceEqualsHeld) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 60; ++trial) {
+    std::vector<GroundTruthPose> ref;
+    const int nr = trial < 3 ? trial : 2 + static_cast<int>(u(rng) * 40);
+    double t = u(rng);
+    for (int k = 0; k < nr; ++k) {
+      GroundTruthPose g;
+      g.t = Time::FromSeconds(t);
+      g.position_m = Eigen::Vector3d(10 * u(rng), 10 * u(rng), u(rng));
+      g.orientation = Eigen::Quaterniond(
+          Eigen::AngleAxisd(6 * u(rng), Eigen::Vector3d::UnitZ()));
+      ref.push_back(g);
+      if (u(rng) > 0.1) t += u(rng) < 0.3 ? 0.004 : 0.2 + u(rng);  // else a tie
+    }
+    std::vector<StampedPose> est;
+    for (double te = -0.5; te < t + 1; te += 0.05 + 0.3 * u(rng))
+      est.push_back(P(te, 10 * u(rng), 10 * u(rng), u(rng)));
+    StreamedReference streamed(&est);
+    for (const GroundTruthPose& g : ref) streamed.Add(g);
+    streamed.Finish();
+    EXPECT_EQ(streamed.records(), nr);
+    for (Alignment a : {Alignment::kNone, Alignment::kSE2}) {
+      TrajectoryMetrics held, got;
+      const Status sh = ComputeMetrics(est, ref, a, &held);
+      const Status sg = ComputeMetrics(streamed, a, &got);
+      SCOPED_TRACE(::testing::Message() << "trial " << trial);
+      ASSERT_EQ(sg.ok(), sh.ok());
+      EXPECT_EQ(got.matched, held.matched);
+      EXPECT_EQ(got.ate_rmse_m, held.ate_rmse_m);
+      EXPECT_EQ(got.ate_max_m, held.ate_max_m);
+      EXPECT_EQ(got.rpe_trans_rmse_m, held.rpe_trans_rmse_m);
+      EXPECT_EQ(got.rpe_rot_rmse_deg, held.rpe_rot_rmse_deg);
+      EXPECT_EQ(got.distance_m, held.distance_m);
+      EXPECT_EQ(got.final_drift_m, held.final_drift_m);
+      EXPECT_EQ(got.times_s, held.times_s);
+      EXPECT_EQ(got.errors_m, held.errors_m);
+    }
+  }
+}
+
+using Ran = CliRun;using Ran = CliRun;
 Ran Sh(const std::string& args) { return RunAuvslam(args); }
 
 // A fresh temporary folder `base` and the CARMEN Intel excerpt imported

@@ -111,14 +111,15 @@ SE3 AlignTrajectories(const std::vector<Eigen::Vector3d>& est,
 
 namespace {
 
-template <class Ref>
-Status ComputeMetricsOn(const std::vector<StampedPose>& estimate,
-                        const std::vector<Ref>& reference, Alignment alignment,
+constexpr double kMatchMaxDtS = 0.010;  // ComputeMetrics' max_dt_s
+
+// ComputeMetrics on the pairing: the matched estimates' indices `ei` and
+// the reference at their times `rm`.
+Status MetricsOnMatched(const std::vector<StampedPose>& estimate,
+                        const std::vector<size_t>& ei,
+                        const std::vector<SE3>& rm, Alignment alignment,
                         TrajectoryMetrics* m,
                         const std::vector<double>& segment_lengths_m) {
-  std::vector<size_t> ei;
-  std::vector<SE3> rm;  // the reference at the matched estimates' times
-  AssociateIndices(estimate, reference, 0.010, &ei, &rm);
   // The matched estimates, in place.
   struct Matched {
     const std::vector<StampedPose>& est;
@@ -224,7 +225,61 @@ Status ComputeMetricsOn(const std::vector<StampedPose>& estimate,
   return Status::Ok();
 }
 
+template <class Ref>
+Status ComputeMetricsOn(const std::vector<StampedPose>& estimate,
+                        const std::vector<Ref>& reference, Alignment alignment,
+                        TrajectoryMetrics* m,
+                        const std::vector<double>& segment_lengths_m) {
+  std::vector<size_t> ei;
+  std::vector<SE3> rm;  // the reference at the matched estimates' times
+  AssociateIndices(estimate, reference, kMatchMaxDtS, &ei, &rm);
+  return MetricsOnMatched(estimate, ei, rm, alignment, m, segment_lengths_m);
+}
+
 }  // namespace
+
+// AssociateIndices with the reference arriving one record at a time: the
+// estimates before a record's time are paired with it and the record
+// before it (the window AssociateIndices has for them), the rest with the
+// last record when the stream ends.
+StreamedReference::StreamedReference(const std::vector<StampedPose>* estimate)
+    : estimate_(estimate) {}
+
+void StreamedReference::Add(const GroundTruthPose& record) {
+  if (records_ > 0) Decide(&record);
+  prev_ = record;
+  ++records_;
+}
+
+void StreamedReference::Finish() {
+  if (records_ > 0) Decide(nullptr);
+}
+
+void StreamedReference::Decide(const GroundTruthPose* next) {
+  const std::vector<StampedPose>& est = *estimate_;
+  for (; next_estimate_ < est.size(); ++next_estimate_) {
+    const StampedPose& e = est[next_estimate_];
+    if (next && !(e.t < next->t)) break;
+    const double d0 = std::abs((e.t - prev_.t).seconds());
+    const double d1 = next ? std::abs((next->t - e.t).seconds()) : 1e300;
+    if (std::min(d0, d1) <= kMatchMaxDtS) {
+      at_matched_.push_back(d0 <= d1 ? PoseOf(prev_) : PoseOf(*next));
+    } else if (next && prev_.t <= e.t) {
+      at_matched_.push_back(Interpolate(prev_, *next, e.t));
+    } else {
+      continue;  // outside the reference's time span
+    }
+    matched_.push_back(next_estimate_);
+  }
+}
+
+Status ComputeMetrics(const StreamedReference& reference, Alignment alignment,
+                      TrajectoryMetrics* m,
+                      const std::vector<double>& segment_lengths_m) {
+  return MetricsOnMatched(*reference.estimate_, reference.matched_,
+                          reference.at_matched_, alignment, m,
+                          segment_lengths_m);
+}
 
 Status ComputeMetrics(const std::vector<StampedPose>& estimate,
                       const std::vector<StampedPose>& reference,
@@ -314,12 +369,14 @@ Status ComputeRelationError(const std::vector<StampedPose>& estimate,
 Status TrajectoryRegistrationError(const Dataset& dataset,
                                    const std::vector<StampedPose>& trajectory,
                                    const RegistrationErrorOptions& options,
-                                   RegistrationErrorResult* result) {
+                                   RegistrationErrorResult* result,
+                                   const RegistrationErrorLayout& layout) {
   std::vector<std::pair<Time, SE3>> traj;
   traj.reserve(trajectory.size());
   for (const StampedPose& p : trajectory) traj.emplace_back(p.t, p.pose);
   return ComputeRegistrationError(
-      DatasetPingSource(dataset, InterpolatingPoseAt(&traj)), options, result);
+      DatasetPingSource(dataset, InterpolatingPoseAt(&traj)), options, result,
+      layout);
 }
 
 }  // namespace auvslam

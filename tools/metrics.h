@@ -77,6 +77,38 @@ Status ComputeMetrics(const std::vector<StampedPose>& estimate,
                       Alignment alignment, TrajectoryMetrics* metrics,
                       const std::vector<double>& segment_lengths_m = {});
 
+// The pairing of ComputeMetrics (nearest reference within 10 ms, else
+// interpolated) built from the dataset's ground truth streamed in time
+// order, one record at a time, so that the reference is never held: Add
+// every record, then Finish. Holds an index and a pose per matched
+// estimate; `estimate` must outlive it.
+class StreamedReference {
+ public:
+  explicit StreamedReference(const std::vector<StampedPose>* estimate);
+  void Add(const GroundTruthPose& record);
+  void Finish();
+  long records() const { return records_; }
+
+ private:
+  friend Status ComputeMetrics(const StreamedReference& reference,
+                               Alignment alignment, TrajectoryMetrics* metrics,
+                               const std::vector<double>& segment_lengths_m);
+  // Pairs the estimates before `next`'s time (all of them when null) with
+  // the reference between prev_ and `next`.
+  void Decide(const GroundTruthPose* next);
+  const std::vector<StampedPose>* estimate_;
+  size_t next_estimate_ = 0;
+  long records_ = 0;
+  GroundTruthPose prev_;
+  std::vector<size_t> matched_;  // estimate indices
+  std::vector<SE3> at_matched_;  // the reference at their times
+};
+// ComputeMetrics against the streamed reference (after Finish): the same
+// numbers as against the whole ground truth.
+Status ComputeMetrics(const StreamedReference& reference, Alignment alignment,
+                      TrajectoryMetrics* metrics,
+                      const std::vector<double>& segment_lengths_m = {});
+
 // Relation error (Kümmerle et al. 2009): relations t_i t_j x y z roll pitch
 // yaw (the true pose at t_j in the frame at t_i, one per line, '#'
 // comments); the estimate's relative pose at the same times (interpolated)
@@ -95,7 +127,8 @@ Status ComputeRelationError(const std::vector<StampedPose>& estimate,
 Status TrajectoryRegistrationError(const Dataset& dataset,
                                    const std::vector<StampedPose>& trajectory,
                                    const RegistrationErrorOptions& options,
-                                   RegistrationErrorResult* result);
+                                   RegistrationErrorResult* result,
+                                   const RegistrationErrorLayout& layout = {});
 
 }  // namespace auvslam
 

@@ -22,7 +22,6 @@ using nlohmann::json;
 namespace {
 
 constexpr size_t kMaxPoints = 2000;
-constexpr int kMaxCells = 160;
 
 // Report axes: horizontal = east, vertical = north for NED datasets (x
 // north, y east); x and y as they are for planar ones.
@@ -33,41 +32,30 @@ Eigen::Vector2d View(double x, double y, bool ned) {
 json Curve(const std::vector<double>& t,
            const std::vector<Eigen::Vector2d>& v) {
   json a = json::array();
-  const size_t step =
-      std::max<size_t>(1, (v.size() + kMaxPoints - 1) / kMaxPoints);
+  const size_t step = ReportCurveStep(v.size());
   for (size_t k = 0; k < v.size(); k += step)
     a.push_back({t[k], v[k].x(), v[k].y()});
   return a;
 }
 
-// A grid (cell (i, j) centred at x0 + (i + 0.5) c, y0 + (j + 0.5) c, values
-// row-major by j) as report data in view axes, block-averaged to at most
-// kMaxCells per side.
-json Grid(const std::vector<float>& values, int nx, int ny, double x0,
-          double y0, double cell, bool ned) {
+// Block averages of a grid whose cell (i, j) is centred at x0 + (i + 0.5) c,
+// y0 + (j + 0.5) c (BlockAverages) as report data in view axes.
+json Grid(const BlockAverages& b, double x0, double y0, double cell,
+          bool ned) {
   json g;
-  if (nx <= 0 || ny <= 0) return g;
-  const int f = std::max(1, (std::max(nx, ny) + kMaxCells - 1) / kMaxCells);
-  const int mx = (nx + f - 1) / f, my = (ny + f - 1) / f;
-  std::vector<double> sum(static_cast<size_t>(mx) * my, 0.0);
-  std::vector<int> cnt(sum.size(), 0);
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      const float v = values[static_cast<size_t>(j) * nx + i];
-      if (!std::isfinite(v)) continue;
-      const size_t k = static_cast<size_t>(j / f) * mx + i / f;
-      sum[k] += v, ++cnt[k];
-    }
+  if (b.nx <= 0 || b.ny <= 0) return g;
+  const int mx = b.nx, my = b.ny;
   // View axes: for NED the horizontal axis is world y.
   const int vx = ned ? my : mx, vy = ned ? mx : my;
   json vals = json::array();
-  for (int b = 0; b < vy; ++b)
+  for (int bb = 0; bb < vy; ++bb)
     for (int a = 0; a < vx; ++a) {
-      const size_t k = ned ? static_cast<size_t>(a) * mx + b
-                           : static_cast<size_t>(b) * mx + a;
-      vals.push_back(cnt[k] ? json(sum[k] / cnt[k]) : json(nullptr));
+      const size_t k = ned ? static_cast<size_t>(a) * mx + bb
+                           : static_cast<size_t>(bb) * mx + a;
+      vals.push_back(b.count[k] ? json(b.sum[k] / b.count[k])
+                                : json(nullptr));
     }
-  const double c = cell * f;
+  const double c = cell * b.factor;
   g["x0"] = ned ? y0 : x0;
   g["y0"] = ned ? x0 : y0;
   g["cell"] = c;
@@ -75,6 +63,29 @@ json Grid(const std::vector<float>& values, int nx, int ny, double x0,
   g["ny"] = vy;
   g["values"] = std::move(vals);
   return g;
+}
+
+// A grid (cell (i, j) centred at x0 + (i + 0.5) c, y0 + (j + 0.5) c, values
+// row-major by j) as report data in view axes, block-averaged to at most
+// kReportGridBlocks per side.
+json Grid(const std::vector<float>& values, int nx, int ny, double x0,
+          double y0, double cell, bool ned) {
+  if (nx <= 0 || ny <= 0) return json();
+  BlockAverages b;
+  b.Reset(nx, ny, kReportGridBlocks);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      b.Add(i, j, values[static_cast<size_t>(j) * nx + i]);
+  return Grid(b, x0, y0, cell, ned);
+}
+
+// A registration result's depth or error grid as report data: its block
+// averages when it kept them instead of the grid.
+json Grid(const RegistrationErrorResult& r, const std::vector<float>& values,
+          const BlockAverages& blocks, bool ned) {
+  if (values.empty() && blocks.nx > 0)
+    return Grid(blocks, r.x0_m, r.y0_m, r.cell_m, ned);
+  return Grid(values, r.nx, r.ny, r.x0_m, r.y0_m, r.cell_m, ned);
 }
 
 std::vector<Eigen::Vector2d> Points(const json& curve, int a = 1, int b = 2) {
@@ -181,10 +192,14 @@ json IceReportData(const RunOutcome& out, bool ned) {
   d["over_time"] = rows;
   if (out.keel_registration) {
     const RegistrationErrorResult& r = *out.keel_registration;
-    d["keel_map"] = Grid(r.depth_m, r.nx, r.ny, r.x0_m, r.y0_m, r.cell_m, ned);
+    d["keel_map"] = Grid(r, r.depth_m, r.depth_blocks, ned);
     d["keel_error_m"] = r.mean_m;
   }
   return d;
+}
+
+size_t ReportCurveStep(size_t points) {
+  return std::max<size_t>(1, (points + kMaxPoints - 1) / kMaxPoints);
 }
 
 json ReportData(const RunOutcome& out) {
@@ -238,10 +253,8 @@ json ReportData(const RunOutcome& out) {
   if (out.registration) {
     const RegistrationErrorResult& r = *out.registration;
     json reg;
-    reg["error_map"] =
-        Grid(r.cell_error_m, r.nx, r.ny, r.x0_m, r.y0_m, r.cell_m, ned);
-    reg["depth_map"] =
-        Grid(r.depth_m, r.nx, r.ny, r.x0_m, r.y0_m, r.cell_m, ned);
+    reg["error_map"] = Grid(r, r.cell_error_m, r.cell_error_blocks, ned);
+    reg["depth_map"] = Grid(r, r.depth_m, r.depth_blocks, ned);
     // Histogram of the cell errors, 0.02 m bins up to 2 m (last bin: beyond).
     std::vector<int> h(100, 0);
     for (double e : r.errors_m) ++h[std::min(99, static_cast<int>(e / 0.02))];
@@ -272,11 +285,8 @@ json ReportData(const RunOutcome& out) {
       for (const auto& x : c.xy) centre += x.cast<double>();
       centre /= std::max<size_t>(1, c.xy.size());
       bool from_truth = false;
-      if (out.has_reference && !out.reference.empty()) {
-        auto it = std::lower_bound(
-            out.reference.begin(), out.reference.end(), c.t,
-            [](const GroundTruthPose& p, Time t) { return p.t < t; });
-        if (it == out.reference.end()) --it;
+      if (out.has_reference && k < out.reference_at_clouds.size()) {
+        const GroundTruthPose* it = &out.reference_at_clouds[k];
         if (std::fabs((it->t - c.t).seconds()) < 0.5)
           centre = it->position_m.head<2>(), from_truth = true;
       }

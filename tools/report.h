@@ -15,8 +15,18 @@
 
 namespace auvslam {
 
+// The report's grids: block averages of at most this many blocks a side.
+inline constexpr int kReportGridBlocks = 160;
+
+// The report's curves: every ReportCurveStep(n)-th of n points, at most
+// 2000.
+size_t ReportCurveStep(size_t points);
+
 // The plotting data of one run (sizes bounded: <= 2000 points per curve,
-// <= 160 x 160 cells per grid, <= 8 clouds of <= 400 particles).
+// <= kReportGridBlocks x kReportGridBlocks cells per grid, <= 8 clouds of
+// <= 400 particles). A registration result's grids may be its block
+// averages (RegistrationErrorLayout::max_blocks = kReportGridBlocks), and
+// the reference the poses RunOutcome::reference describes.
 nlohmann::json ReportData(const RunOutcome& outcome);
 
 // One finished run as read back from its directory.

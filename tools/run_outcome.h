@@ -21,7 +21,12 @@ struct RunOutcome {
   bool has_reference = false;
   TrajectoryMetrics metrics;  // unaligned (all backends start at the same pose)
   TrajectoryMetrics metrics_se2;  // after SE(2) alignment
-  std::vector<GroundTruthPose> reference;  // the dataset's ground truth
+  // The dataset's ground truth as the report draws it (it is not held
+  // whole): every ReportCurveStep(records)-th pose from the first, and per
+  // result.clouds entry the first pose at or after its time (else the
+  // last pose).
+  std::vector<GroundTruthPose> reference;
+  std::vector<GroundTruthPose> reference_at_clouds;
   // Map registration error of the trajectory (datasets with multibeam).
   std::optional<RegistrationErrorResult> registration;
   // Iceberg runs (result.ice): the keel's registration with the ice-frame

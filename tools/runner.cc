@@ -89,17 +89,48 @@ namespace {
 
 // Errors of the trajectory against the dataset's ground truth, unaligned
 // (every backend starts from the same pose) and after SE(2) alignment.
+// The ground truth is streamed twice, never held: the pairing with the
+// estimate, then the poses the report draws (out->reference,
+// out->reference_at_clouds).
 Status ScoreAgainstGroundTruth(const Dataset& dataset, RunOutcome* out,
                                nlohmann::json* metrics_json) {
   Status s;
-  const std::vector<GroundTruthPose>& truth = dataset.GroundTruth(&s);
-  if (!s.ok()) return s;
-  const std::vector<StampedPose>& est = out->result.trajectory;
-  if (s = ComputeMetrics(est, truth, Alignment::kNone, &out->metrics);
-      !s.ok())
+  StreamedReference truth(&out->result.trajectory);
+  {
+    const std::unique_ptr<DatasetReader> r =
+        dataset.Read(&s, {StreamKind::kGroundTruth});
+    if (!r) return s;
+    Event e;
+    while (r->Next(&e)) truth.Add(std::get<GroundTruthPose>(e.record));
+    if (s = r->status(); !s.ok()) return s;
+    truth.Finish();
+  }
+  {
+    const size_t step = ReportCurveStep(static_cast<size_t>(truth.records()));
+    const std::vector<CloudSnapshot>& clouds = out->result.clouds;
+    out->reference_at_clouds.assign(clouds.size(), GroundTruthPose());
+    std::vector<bool> found(clouds.size(), false);
+    const std::unique_ptr<DatasetReader> r =
+        dataset.Read(&s, {StreamKind::kGroundTruth});
+    if (!r) return s;
+    Event e;
+    GroundTruthPose last;
+    size_t k = 0;
+    for (; r->Next(&e); ++k) {
+      last = std::get<GroundTruthPose>(e.record);
+      if (k % step == 0) out->reference.push_back(last);
+      for (size_t c = 0; c < clouds.size(); ++c)
+        if (!found[c] && !(last.t < clouds[c].t))
+          out->reference_at_clouds[c] = last, found[c] = true;
+    }
+    if (s = r->status(); !s.ok()) return s;
+    for (size_t c = 0; c < clouds.size(); ++c)
+      if (!found[c]) out->reference_at_clouds[c] = last;
+    if (k == 0) out->reference_at_clouds.clear();
+  }
+  if (s = ComputeMetrics(truth, Alignment::kNone, &out->metrics); !s.ok())
     return s;
-  if (s = ComputeMetrics(est, truth, Alignment::kSE2, &out->metrics_se2);
-      !s.ok())
+  if (s = ComputeMetrics(truth, Alignment::kSE2, &out->metrics_se2); !s.ok())
     return s;
   out->has_reference = true;
   nlohmann::json& j = *metrics_json;
@@ -124,12 +155,18 @@ Status ScoreAgainstGroundTruth(const Dataset& dataset, RunOutcome* out,
 
 // Map self-consistency of the trajectory (Barkby et al. 2012 §3.8), the same
 // computation for every backend.
+// The result keeps the report's block averages of its grids, and its
+// per-cell statistics take at most `max_cells_per_pass` cells at a time.
 Status ScoreRegistration(const Dataset& dataset,
                          const RegistrationErrorOptions& options,
-                         RunOutcome* out, nlohmann::json* metrics_json) {
+                         size_t max_cells_per_pass, RunOutcome* out,
+                         nlohmann::json* metrics_json) {
   RegistrationErrorResult reg;
+  RegistrationErrorLayout layout;
+  layout.max_blocks = kReportGridBlocks;
+  layout.max_cells_per_pass = max_cells_per_pass;
   if (Status s = TrajectoryRegistrationError(dataset, out->result.trajectory,
-                                             options, &reg);
+                                             options, &reg, layout);
       !s.ok())
     return s;
   nlohmann::json& j = *metrics_json;
@@ -177,28 +214,45 @@ Status ReadGeodeticOrigin(const Manifest& manifest,
   return Status::Ok();
 }
 
-// The run's result scored against the dataset: ground truth, map
-// registration, the ice estimate, whichever the dataset and result have.
+// The run's result scored against the dataset: map registration, ground
+// truth, the ice estimate, whichever the dataset and result have. The
+// registration error goes first, so that its statistics are released
+// before the ground truth is read.
 Status EvaluateRun(const Dataset& dataset,
                    const RegistrationErrorOptions& registration,
-                   RunOutcome* out, nlohmann::json* j) {
+                   size_t max_cells_per_pass, RunOutcome* out,
+                   nlohmann::json* j) {
   const Manifest& manifest = dataset.manifest();
   Status s;
+  if (manifest.Has(StreamKind::kMultibeam)) {
+    if (s = ScoreRegistration(dataset, registration, max_cells_per_pass, out,
+                              j);
+        !s.ok())
+      return s;
+#ifdef __GLIBC__
+    malloc_trim(0);  // the statistics' pages, for the ground truth's pass
+#endif
+  }
   if (manifest.Has(StreamKind::kGroundTruth)) {
     if (s = ScoreAgainstGroundTruth(dataset, out, j); !s.ok()) return s;
-  }
-  if (manifest.Has(StreamKind::kMultibeam)) {
-    if (s = ScoreRegistration(dataset, registration, out, j); !s.ok())
-      return s;
   }
   if (out->result.ice) {
     if (s = ScoreIceEstimate(dataset, registration, out, j); !s.ok())
       return s;
   }
-  // The ground truth for the report, copied once the evaluation's own
-  // memory is released (the dataset holds it until then).
-  if (out->has_reference) out->reference = dataset.GroundTruth(&s);
+#ifdef __GLIBC__
+  malloc_trim(0);  // the pairing's pages, for writing the outputs
+#endif
   return s;
+}
+
+// The registration error's statistics at a time (RegistrationErrorLayout::
+// max_cells_per_pass) for a run that peaked at `peak_run_mb`: 15 % of that
+// peak, at least 8 MB, at 24 bytes a cell (16 for every cell, 32 more for
+// the quarter or so seen by two submaps).
+size_t EvaluationCellsPerPass(double peak_run_mb) {
+  const double mb = std::max(8.0, 0.15 * peak_run_mb);
+  return static_cast<size_t>(mb * 1024 * 1024 / 24);
 }
 
 }  // namespace
@@ -284,6 +338,7 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
           .count();
   // Peak memory of the run itself, before the evaluation adds its own.
   const double peak_run_mb = PeakRssMb();
+
   // The evaluation needs only the result: the backend's state (an RBPF's
   // particle maps and history), the frontend's and the constraints go
   // before it, and their pages back to the system, so that the evaluation
@@ -311,7 +366,10 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
   j["start_pose_from"] = ctx.start.source;
   j["frontend_mode"] = fsum.mode;
   if (req.progress) req.progress(1, "scoring");
-  if (s = EvaluateRun(*dataset, rc.registration, out, &j); !s.ok()) return s;
+  if (s = EvaluateRun(*dataset, rc.registration,
+                      EvaluationCellsPerPass(peak_run_mb), out, &j);
+      !s.ok())
+    return s;
   for (const auto& [k, v] : out->result.summary.counters) j[k] = v;
   if (!out->stopped.empty()) {
     j["partial"] = true;
