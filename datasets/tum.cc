@@ -1,6 +1,11 @@
 #include "datasets/tum.h"
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
 
 #include "datasets/dataset.h"
 #include "datasets/number_format.h"
@@ -85,12 +90,32 @@ void AppendTumLine(Time t, const Eigen::Vector3d& p,
   *text += '\n';
 }
 
+// As WriteFileAtomically (a temporary file renamed into place), written a
+// megabyte at a time rather than held whole.
 Status WriteTum(const std::string& path,
                 const std::vector<StampedPose>& poses) {
-  std::string text = kTumHeader;
-  for (const StampedPose& p : poses)
-    AppendTumLine(p.t, p.pose.translation(), p.pose.quaternion(), &text);
-  return WriteFileAtomically(path, text);
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return Status::RunFailed(path + ": cannot create file");
+    std::string text = kTumHeader;
+    for (size_t k = 0; k <= poses.size(); ++k) {
+      if (k < poses.size())
+        AppendTumLine(poses[k].t, poses[k].pose.translation(),
+                      poses[k].pose.quaternion(), &text);
+      if (text.size() >= (1u << 20) || k == poses.size()) {
+        out.write(text.data(), static_cast<std::streamsize>(text.size()));
+        text.clear();
+      }
+    }
+    out.flush();
+    if (!out) {
+      out.close();
+      std::remove(tmp.c_str());
+      return Status::RunFailed(path + ": write failed");
+    }
+  }
+  return RenameIntoPlace(tmp, path);
 }
 
 }  // namespace auvslam

@@ -101,6 +101,8 @@ class Segmenter {
     }
   }
   int submaps() const { return submap_ + 1; }
+  // The ping (index among those with soundings) that first saw cell c.
+  uint32_t first_ping(uint32_t c) const { return first_ping_[c]; }
 
  private:
   static constexpr uint32_t kNever = std::numeric_limits<uint32_t>::max();
@@ -228,6 +230,15 @@ class MeanCells {
   explicit MeanCells(size_t ncells)
       : sum_(ncells, 0.0), n_(ncells, 0), tag_(ncells, 0) {}
 
+  // Empty statistics of `ncells` cells in the memory already held (a band
+  // after another: no new allocations to fragment the heap).
+  void Clear(size_t ncells) {
+    sum_.assign(ncells, 0.0);
+    n_.assign(ncells, 0);
+    tag_.assign(ncells, 0);
+    multi_.clear();
+  }
+
   void Add(uint32_t c, int32_t submap, float z) {
     const uint32_t sub = static_cast<uint32_t>(submap);
     if (n_[c] == 0) {
@@ -254,16 +265,15 @@ class MeanCells {
   }
 
   // The cells' depths and errors into `out` (cell order; this object's
-  // cell c is the grid's first_cell + c), the sum of the errors; releases
-  // the statistics as it goes (the depths' sums before the error grid
-  // exists).
-  void Finish(size_t first_cell, double* sum, CellSink* out) {
+  // cell c is the grid's first_cell + c), the sum of the errors. With
+  // `release`, frees the depths' sums before the error grid exists.
+  void Finish(size_t first_cell, bool release, double* sum, CellSink* out) {
     const size_t ncells = n_.size();
     out->StartDepths();
     for (size_t c = 0; c < ncells; ++c)
       if (n_[c] > 0)
         out->Depth(first_cell + c, static_cast<float>(sum_[c] / n_[c]));
-    std::vector<double>().swap(sum_);
+    if (release) std::vector<double>().swap(sum_);
     out->StartErrors(multi_.size());
     for (size_t c = 0; c < ncells; ++c) {
       if (n_[c] == 0 || !(tag_[c] & kMulti)) continue;
@@ -301,21 +311,33 @@ Status BandedMeanCells(const GeoPingSource& source,
   std::vector<int32_t> ping_submap;  // per ping with a finite sounding
   {
     Segmenter segmenter(o, *r);
+    // The cells a later submap sees again (the errors to come: reserved
+    // once, not grown band by band).
+    std::vector<bool> seen_again(static_cast<size_t>(r->nx) * r->ny, false);
+    size_t again = 0;
     int32_t submap = -1;
     if (Status s = source([&](const GeoPing& p) {
           submap = -1;
-          segmenter.Add(p, [&](uint32_t, int32_t sub, float) { submap = sub; });
+          segmenter.Add(p, [&](uint32_t c, int32_t sub, float) {
+            submap = sub;
+            const uint32_t first = segmenter.first_ping(c);
+            if (!seen_again[c] && first < ping_submap.size() &&
+                ping_submap[first] != sub)
+              seen_again[c] = true, ++again;
+          });
           if (submap >= 0) ping_submap.push_back(submap);
         });
         !s.ok())
       return s;
     r->submaps = segmenter.submaps();
+    r->errors_m.reserve(again);
   }
   const size_t nx = static_cast<size_t>(r->nx);
+  MeanCells cells(0);  // one band's statistics at a time, in one allocation
   for (size_t j0 = 0; j0 < static_cast<size_t>(r->ny); j0 += rows_per_band) {
     const size_t j1 = std::min<size_t>(r->ny, j0 + rows_per_band);
     const size_t first = j0 * nx, end = j1 * nx;
-    MeanCells cells(end - first);
+    cells.Clear(end - first);
     size_t ping = 0;
     if (Status s = source([&](const GeoPing& p) {
           bool any = false;
@@ -335,7 +357,7 @@ Status BandedMeanCells(const GeoPingSource& source,
         });
         !s.ok())
       return s;
-    cells.Finish(first, sum, out);
+    cells.Finish(first, false, sum, out);
   }
   return Status::Ok();
 }
@@ -403,7 +425,7 @@ Status ComputeRegistrationError(const GeoPingSource& source,
       return s;
     r->submaps = segmenter->submaps();
     segmenter.reset();
-    cells.Finish(0, &sum, &out);
+    cells.Finish(0, true, &sum, &out);
   }
   r->cells_with_overlap = static_cast<long>(r->errors_m.size());
   r->mean_m = r->errors_m.empty() ? 0.0 : sum / r->errors_m.size();

@@ -482,24 +482,44 @@ Status WriteMap(const fs::path& dir, const GridMap& m,
 }
 
 // Marginal covariances next to the trajectory: t then the upper triangle of
-// the 6x6 over [x y z roll pitch yaw], for the poses that have one.
-std::string CovarianceCsv(const std::vector<StampedPose>& trajectory) {
-  std::string c = "t_s";
-  for (int i = 1; i <= 6; ++i)
-    for (int k = i; k <= 6; ++k)
-      c += ",c" + std::to_string(i) + std::to_string(k);
-  c += "\n";
-  for (const auto& p : trajectory) {
-    if (!p.covariance) continue;
-    AppendDouble(p.t.seconds(), &c);
-    for (int i = 0; i < 6; ++i)
-      for (int k = i; k < 6; ++k) {
-        c += ',';
-        AppendDouble((*p.covariance)(i, k), &c);
+// the 6x6 over [x y z roll pitch yaw], for the poses that have one. As
+// WriteFileAtomically (a temporary file renamed into place), written a
+// megabyte at a time rather than held whole.
+Status WriteCovarianceCsv(const std::string& path,
+                          const std::vector<StampedPose>& trajectory) {
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return Status::RunFailed(path + ": cannot create file");
+    std::string c = "t_s";
+    for (int i = 1; i <= 6; ++i)
+      for (int k = i; k <= 6; ++k)
+        c += ",c" + std::to_string(i) + std::to_string(k);
+    c += "\n";
+    for (size_t n = 0; n <= trajectory.size(); ++n) {
+      if (n < trajectory.size() && trajectory[n].covariance) {
+        const StampedPose& p = trajectory[n];
+        AppendDouble(p.t.seconds(), &c);
+        for (int i = 0; i < 6; ++i)
+          for (int k = i; k < 6; ++k) {
+            c += ',';
+            AppendDouble((*p.covariance)(i, k), &c);
+          }
+        c += '\n';
       }
-    c += '\n';
+      if (c.size() >= (1u << 20) || n == trajectory.size()) {
+        out.write(c.data(), static_cast<std::streamsize>(c.size()));
+        c.clear();
+      }
+    }
+    out.flush();
+    if (!out) {
+      out.close();
+      std::remove(tmp.c_str());
+      return Status::RunFailed(path + ": write failed");
+    }
   }
-  return c;
+  return RenameIntoPlace(tmp, path);
 }
 
 }  // namespace
@@ -531,8 +551,8 @@ Status WriteRunOutputs(const std::string& out_dir, const RunOutcome& out) {
                             IceEstimateCsv(*out.result.ice));
   if (s.ok() && !out.result.trajectory.empty() &&
       out.result.trajectory.front().covariance)
-    s = WriteFileAtomically((staging / "covariance.csv").string(),
-                            CovarianceCsv(out.result.trajectory));
+    s = WriteCovarianceCsv((staging / "covariance.csv").string(),
+                           out.result.trajectory);
   for (const BackendFile& f : out.result.files) {
     if (!s.ok()) break;
     const fs::path rel(f.path);
