@@ -338,7 +338,6 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
           .count();
   // Peak memory of the run itself, before the evaluation adds its own.
   const double peak_run_mb = PeakRssMb();
-
   // The evaluation needs only the result: the backend's state (an RBPF's
   // particle maps and history), the frontend's and the constraints go
   // before it, and their pages back to the system, so that the evaluation
