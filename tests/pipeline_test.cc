@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 
 #include "datasets/importers/importers.h"
 #include "backend/posegraph/pose_graph_solver.h"
@@ -901,6 +902,77 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
   fs::remove_all(dir);
   fs::remove(cfg);
   fs::remove(r.config_path);
+}
+
+// USBL fixes with gross outliers the stated covariance does not cover (15 %
+// of them displaced by a further N(0, 15 m) per axis, the covariance the
+// nominal 1 % of slant range): without a gate the smoother follows them;
+// posegraph's fix_gate_prob rejects the injected outliers (every fix more
+// than 10 sigma off, none within the gate's 3.7 sigma of the truth) and
+// its trajectory error and NEES fall.
+TEST(Pipeline, PosegraphFixGateRejectsTheInjectedUsblOutliers) {
+  const std::string d = fs::temp_directory_path() /
+                        ("auvslam_usbl_out_" + std::to_string(::getpid()));
+  const std::string cfg = d + ".yaml";
+  std::ofstream(cfg)
+      << "mission: {duration_s: 900}\nterrain: {cell_m: 2}\n"
+         "sensors: {multibeam: {enabled: false}, "
+         "dvl: {gm_std_mps: 0.01, gm_tau_s: 120}, "
+         "fixes: {usbl: true, usbl_rate_hz: 0.2, usbl_outlier_prob: 0.15, "
+         "usbl_outlier_std_m: 15}}\n";
+  ASSERT_TRUE(SimulateInto("bathy-survey", cfg, d, 5));
+  // The fixes' errors against the truth, in units of their stated std.
+  std::vector<StampedPose> gt;
+  ASSERT_TRUE(ReadTum(d + "/groundtruth.tum", &gt).ok());
+  std::ifstream usbl(d + "/usbl.csv");
+  std::string line;
+  std::getline(usbl, line);  // header
+  int outliers = 0, ambiguous = 0, fixes = 0;
+  size_t g = 0;
+  while (std::getline(usbl, line)) {
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string f; std::getline(ss, f, ',');) v.push_back(std::stod(f));
+    ASSERT_EQ(v.size(), 10u) << line;
+    while (g + 1 < gt.size() && gt[g].t.seconds() < v[0] - 1e-6) ++g;
+    ASSERT_NEAR(gt[g].t.seconds(), v[0], 1e-6);
+    const Eigen::Vector2d e =
+        Eigen::Vector2d(v[1], v[2]) - gt[g].pose.translation().head<2>();
+    const double chi2 = e.squaredNorm() / v[4];  // cxx = cyy, cxy = 0
+    ++fixes;
+    if (chi2 > 100) ++outliers;
+    else if (chi2 > 13.8) ++ambiguous;  // chi2_0.999(2)
+  }
+  ASSERT_GE(outliers, 15) << "of " << fixes;
+  auto run = [&](const std::string& name, const std::string& backends) {
+    RunRequest r;
+    r.dataset_dir = d;
+    r.backend = "posegraph";
+    r.config_path = d + "." + name + ".yaml";
+    std::ofstream(r.config_path)
+        << "frontend:\n  navigation: {velocity_bias_std_mps: 0.01, "
+           "velocity_bias_tau_s: 120}\n"
+        << "backends:\n  posegraph: {" << backends << "}\n";
+    RunOutcome out;
+    const Status s = RunBackend(r, &out);
+    EXPECT_TRUE(s.ok()) << s.message();
+    fs::remove(r.config_path);
+    return out;
+  };
+  RunOutcome plain = run("plain", ""), gated = run("gated", "fix_gate_prob: 0.999");
+  EXPECT_EQ(plain.result.summary.counters.count("fixes_rejected"), 0u);
+  const double rejected = gated.result.summary.counters["fixes_rejected"];
+  EXPECT_GE(rejected, outliers) << ambiguous << " ambiguous";
+  EXPECT_LE(rejected, outliers + ambiguous);
+  EXPECT_EQ(gated.result.summary.counters["fixes_used"], fixes - rejected);
+  EXPECT_LT(gated.metrics.ate_rmse_m, 0.5 * plain.metrics.ate_rmse_m)
+      << plain.metrics.ate_rmse_m << " -> " << gated.metrics.ate_rmse_m;
+  ASSERT_TRUE(plain.metrics.nees_mean && gated.metrics.nees_mean);
+  EXPECT_LT(*gated.metrics.nees_mean, 0.25 * *plain.metrics.nees_mean)
+      << *plain.metrics.nees_mean << " -> " << *gated.metrics.nees_mean;
+  EXPECT_LT(*gated.metrics.nees_mean, 4.0);
+  fs::remove_all(d);
+  fs::remove(cfg);
 }
 
 TEST(ConstraintsFile, BadLinesNameLineAndField) {

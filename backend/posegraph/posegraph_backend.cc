@@ -82,6 +82,13 @@ struct PoseGraphBackendOptions {
       "cauchy";  // kernel on loop closures: none | huber | cauchy | dcs
   double robust_scale = 0;    // 0: sqrt(chi2_0.95(3)) (DCS: phi = 1)
   bool use_fixes = true;      // GPS/USBL position priors
+  // Batch mode: a chi-square gate on the fixes' residuals (probability;
+  // 0: none, every fix used): a fix whose residual at the solution exceeds
+  // the chi2(2) quantile is dropped and the graph solved again without it,
+  // for fixes with outliers their stated covariance does not cover (USBL
+  // multipath, wrong bearings); fused-dr's gate_prob (0.999) on its
+  // innovations. 0 by default.
+  double fix_gate_prob = 0;
   bool use_lbl = true;        // LBL range factors
   bool use_landmarks = true;  // landmark observations with known ids
   // Absolute heading priors on every node where an attitude sensor
@@ -177,6 +184,9 @@ struct PoseGraphBackendOptions {
     b.Field("robust", &robust);
     b.Field("robust_scale", &robust_scale);
     b.Field("use_fixes", &use_fixes);
+    b.Field("fix_gate_prob", &fix_gate_prob);
+    b.Check(fix_gate_prob == 0 || (fix_gate_prob >= 0.9 && fix_gate_prob < 1),
+            "fix_gate_prob", "expected 0 (no gate) or in [0.9, 1)");
     b.Field("use_lbl", &use_lbl);
     b.Field("use_landmarks", &use_landmarks);
     b.Field("use_heading", &use_heading);
@@ -231,6 +241,10 @@ struct PoseGraphBackendOptions {
     b.Check(init == "dr" || window_s <= 0, "init",
             "window mode (window_s > 0) starts each window from the "
             "previous one");
+    b.Check(fix_gate_prob == 0 || (window_s <= 0 && dof == 3),
+            "fix_gate_prob",
+            "the gate re-solves the batch graph: set it to 0 with window "
+            "mode (window_s > 0) or dof 6");
     b.Check(window_s <= 0 || !beacons.any(),
             "window_s",
             "window mode has no beacon-error states (beacon_position_std_m, "
@@ -280,23 +294,26 @@ class PoseGraphBackend : public Backend {
     // Window mode: a last window over the keyframes since the last solve;
     // the whole graph below is built for its counts only, not solved.
     if (window && last_window_size_ != nodes_.size()) SolveWindow();
-    FactorGraph factors;
+    auto built = std::make_unique<FactorGraph>();
     PoseGraph graph;  // the same factors as g2o (chordal start, export)
     record_ = &graph;
     if (o_.dof == 6) {
       for (Node& n : nodes_) SetPose6(Pose3(n), &n);
-      Build6(&factors);
+      Build6(built.get());
     } else {
-      Build(0, &factors);
+      Build(0, built.get());
     }
     record_ = nullptr;
     if (Status s = CheckExportable(); !s.ok()) return s;
-    const bool has_factors = factors.num_factors() > 0;
+    const bool has_factors = built->num_factors() > 0;
     if (o_.init == "chordal" && has_factors) {
       if (Status s = ChordalStart(&graph); !s.ok()) return s;
     }
     PoseGraphSolver::Summary solve;
-    if (has_factors && !window) Solver().Solve(&factors, &solve);
+    if (has_factors && !window) Solver().Solve(built.get(), &solve);
+    if (has_factors && !window && o_.fix_gate_prob > 0)
+      GateFixes(&built, &graph, &solve);
+    FactorGraph& factors = *built;
     if (o_.dof == 6)
       for (Node& n : nodes_) SetPlanar(Pose6(n), &n);
     std::vector<std::optional<Eigen::Matrix3d>> cov(nodes_.size());
@@ -850,9 +867,43 @@ class PoseGraphBackend : public Backend {
   }
 
   void AddFixes(int lo, FactorGraph* factors) {
-    for (const auto& [k, f] : fixes_) {
-      if (k < lo) continue;
+    for (size_t i = 0; i < fixes_.size(); ++i) {
+      const auto& [k, f] = fixes_[i];
+      if (k < lo || (i < fix_rejected_.size() && fix_rejected_[i])) continue;
       AddFix(k, f, factors);
+    }
+  }
+  // Batch mode, fix_gate_prob > 0: the fixes whose residual at the solution,
+  // r^T C^-1 r with C the fix's stated covariance (x, y), exceeds the
+  // chi2(2) quantile are rejected, and the graph is rebuilt without them and
+  // solved again from that solution, until no fix is rejected (at most 10
+  // rounds; a fix once rejected stays out). The gate of fused-dr's
+  // innovations (gate_prob) applied to the smoother's residuals, which are
+  // smaller than innovations, so it rejects no more inliers than fused-dr.
+  void GateFixes(std::unique_ptr<FactorGraph>* factors, PoseGraph* graph,
+                 PoseGraphSolver::Summary* solve) {
+    const double gate = ChiSquareQuantile(2, o_.fix_gate_prob);
+    fix_rejected_.assign(fixes_.size(), false);
+    for (int round = 0; round < 10; ++round) {
+      int rejected = 0;
+      for (size_t i = 0; i < fixes_.size(); ++i) {
+        if (fix_rejected_[i]) continue;
+        const auto& [k, f] = fixes_[i];
+        const Eigen::Vector2d r =
+            f.position_m.head<2>() - Eigen::Vector2d(nodes_[k].x[0], nodes_[k].x[1]);
+        const Eigen::Matrix2d c = f.covariance_m2.topLeftCorner<2, 2>();
+        if (r.dot(c.ldlt().solve(r)) > gate) {
+          fix_rejected_[i] = true;
+          ++rejected;
+        }
+      }
+      if (rejected == 0) return;
+      fixes_rejected_ += rejected;
+      *factors = std::make_unique<FactorGraph>();
+      record_ = graph;
+      Build(0, factors->get());
+      record_ = nullptr;
+      Solver().Solve(factors->get(), solve);
     }
   }
   void AddFix(int k, const PositionFixRecord& f, FactorGraph* factors) {
@@ -1017,6 +1068,7 @@ class PoseGraphBackend : public Backend {
     c["loop_closures_used"] = stats_.loops;
     c["loop_closures_skipped"] = stats_.loops_skipped;
     c["fixes_used"] = stats_.fixes;
+    if (o_.fix_gate_prob > 0) c["fixes_rejected"] = fixes_rejected_;
     c["ranges_used"] = stats_.ranges;
     c["landmarks"] = static_cast<double>(landmarks_.size());
     c["landmark_observations_used"] = stats_.landmark_obs;
@@ -1363,6 +1415,8 @@ class PoseGraphBackend : public Backend {
   std::vector<Odo> odometry_;
   std::vector<LoopConstraint> constraints_;
   std::vector<std::pair<int, PositionFixRecord>> fixes_;
+  std::vector<bool> fix_rejected_;  // by fixes_' index (fix_gate_prob)
+  double fixes_rejected_ = 0;
   std::vector<std::pair<int, LblRangeRecord>> ranges_;
   std::map<int64_t, Landmark> landmarks_;
   std::vector<LandmarkObs> landmark_obs_;
