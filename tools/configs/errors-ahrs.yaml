@@ -23,7 +23,17 @@
 # errors-none.yaml. rbpf-grid carries them as the shared covariance of
 # its Gaussian kernels (fix_update: kernel, the slowly varying errors, the
 # DVL velocity error and the beacons' errors too),
-# with the fixes and ranges and tempered bathymetric weights.
+# with the fixes and ranges and tempered bathymetric weights. posegraph
+# gates its fixes as fused-dr does (fix_gate_prob 0.999 on the residuals
+# at the solution: the USBL outliers, 2 % of the fixes off by a further
+# 5 m per axis with the nominal covariance, on butts-survey).
+# The loop closures' floors (loop_closure: icp_min_std_m,
+# icp_min_yaw_std_deg): the errors of butts-survey's ICP constraints
+# against the truth, RMS 2.0 m per axis and 0.8 deg over the 46
+# constraints of its 10 realisations with this grade, where ICP's
+# covariance with the defaults' floors claimed 0.1 m
+# (docs/BENCHMARKS.md, "Navigation errors as states").
+loop_closure: {icp_min_std_m: 2.0, icp_min_yaw_std_deg: 0.8}
 backends:
   dr: {heading_bias_std_deg: 0.36, compass_deviation_std_deg: 0.15, dvl_scale_std: 0.003, dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300}
   fused-dr: {heading_bias_std_deg: 0.36, compass_deviation_std_deg: 0.15, dvl_scale_std: 0.003,
@@ -35,7 +45,8 @@ backends:
               heading_gm_std_deg: 0.2, heading_gm_tau_s: 600,
               dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
               beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900,
-              covariance_max_nodes: 20000}
+              covariance_max_nodes: 20000,
+              fix_gate_prob: 0.999}
   rbpf-grid: {heading_bias_std_deg: 0.36, compass_deviation_std_deg: 0.15, dvl_scale_std: 0.003,
               heading_gm_std_deg: 0.2, heading_gm_tau_s: 600,
               dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,

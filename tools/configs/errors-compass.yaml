@@ -23,7 +23,10 @@
 # errors-none.yaml. rbpf-grid carries them as the shared covariance of
 # its Gaussian kernels (fix_update: kernel, the slowly varying errors, the
 # DVL velocity error and the beacons' errors too),
-# with the fixes and ranges and tempered bathymetric weights.
+# with the fixes and ranges and tempered bathymetric weights. posegraph
+# gates its fixes as fused-dr does (fix_gate_prob 0.999 on the residuals
+# at the solution: the USBL outliers, 2 % of the fixes off by a further
+# 5 m per axis with the nominal covariance, on butts-survey).
 backends:
   dr: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004, dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300}
   fused-dr: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004,
@@ -35,7 +38,8 @@ backends:
               heading_gm_std_deg: 0.3, heading_gm_tau_s: 600,
               dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
               beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900,
-              covariance_max_nodes: 20000}
+              covariance_max_nodes: 20000,
+              fix_gate_prob: 0.999}
   rbpf-grid: {heading_bias_std_deg: 0.58, compass_deviation_std_deg: 0.5, dvl_scale_std: 0.004,
               heading_gm_std_deg: 0.3, heading_gm_tau_s: 600,
               dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
