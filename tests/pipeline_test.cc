@@ -907,9 +907,9 @@ TEST(Pipeline, EkfSlamMatchesScansAgainstItsOwnMap) {
 // USBL fixes with gross outliers the stated covariance does not cover (15 %
 // of them displaced by a further N(0, 15 m) per axis, the covariance the
 // nominal 1 % of slant range): without a gate the smoother follows them;
-// posegraph's fix_gate_prob rejects the injected outliers (every fix more
-// than 10 sigma off, none within the gate's 3.7 sigma of the truth) and
-// its trajectory error and NEES fall.
+// posegraph's fix_gate_prob leaves out the injected outliers (every fix
+// more than 10 sigma off the truth, and no fix within the gate's 3.7 sigma
+// of it) and its trajectory error and NEES fall.
 TEST(Pipeline, PosegraphFixGateRejectsTheInjectedUsblOutliers) {
   const std::string d = fs::temp_directory_path() /
                         ("auvslam_usbl_out_" + std::to_string(::getpid()));
@@ -964,7 +964,8 @@ TEST(Pipeline, PosegraphFixGateRejectsTheInjectedUsblOutliers) {
   const double rejected = gated.result.summary.counters["fixes_rejected"];
   EXPECT_GE(rejected, outliers) << ambiguous << " ambiguous";
   EXPECT_LE(rejected, outliers + ambiguous);
-  EXPECT_EQ(gated.result.summary.counters["fixes_used"], fixes - rejected);
+  EXPECT_EQ(gated.result.summary.counters["fixes_used"],
+            plain.result.summary.counters["fixes_used"] - rejected);
   EXPECT_LT(gated.metrics.ate_rmse_m, 0.5 * plain.metrics.ate_rmse_m)
       << plain.metrics.ate_rmse_m << " -> " << gated.metrics.ate_rmse_m;
   ASSERT_TRUE(plain.metrics.nees_mean && gated.metrics.nees_mean);

@@ -42,6 +42,7 @@
 // naming the key that turns them off.
 #include <ceres/ceres.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -84,7 +85,7 @@ struct PoseGraphBackendOptions {
   bool use_fixes = true;      // GPS/USBL position priors
   // Batch mode: a chi-square gate on the fixes' residuals (probability;
   // 0: none, every fix used): a fix whose residual at the solution exceeds
-  // the chi2(2) quantile is dropped and the graph solved again without it,
+  // the chi2(2) quantile is left out and the graph solved again without it,
   // for fixes with outliers their stated covariance does not cover (USBL
   // multipath, wrong bearings); fused-dr's gate_prob (0.999) on its
   // innovations. 0 by default.
@@ -875,36 +876,35 @@ class PoseGraphBackend : public Backend {
   }
   // Batch mode, fix_gate_prob > 0: the fixes whose residual at the solution,
   // r^T C^-1 r with C the fix's stated covariance (x, y), exceeds the
-  // chi2(2) quantile are rejected, and the graph is rebuilt without them and
-  // solved again from that solution, until no fix is rejected (at most 10
-  // rounds; a fix once rejected stays out). The gate of fused-dr's
+  // chi2(2) quantile are left out, and the graph is rebuilt without them and
+  // solved again from that solution; every fix is tested again at the new
+  // solution (an inlier pulled off by an outlier comes back), until the set
+  // left out no longer changes (at most 10 solves). The gate of fused-dr's
   // innovations (gate_prob) applied to the smoother's residuals, which are
-  // smaller than innovations, so it rejects no more inliers than fused-dr.
+  // smaller than innovations, so it leaves out no more inliers than fused-dr.
   void GateFixes(std::unique_ptr<FactorGraph>* factors, PoseGraph* graph,
                  PoseGraphSolver::Summary* solve) {
     const double gate = ChiSquareQuantile(2, o_.fix_gate_prob);
     fix_rejected_.assign(fixes_.size(), false);
     for (int round = 0; round < 10; ++round) {
-      int rejected = 0;
+      std::vector<bool> out(fixes_.size(), false);
       for (size_t i = 0; i < fixes_.size(); ++i) {
-        if (fix_rejected_[i]) continue;
         const auto& [k, f] = fixes_[i];
-        const Eigen::Vector2d r =
-            f.position_m.head<2>() - Eigen::Vector2d(nodes_[k].x[0], nodes_[k].x[1]);
+        const Eigen::Vector2d r = f.position_m.head<2>() -
+                                  Eigen::Vector2d(nodes_[k].x[0], nodes_[k].x[1]);
         const Eigen::Matrix2d c = f.covariance_m2.topLeftCorner<2, 2>();
-        if (r.dot(c.ldlt().solve(r)) > gate) {
-          fix_rejected_[i] = true;
-          ++rejected;
-        }
+        out[i] = r.dot(c.ldlt().solve(r)) > gate;
       }
-      if (rejected == 0) return;
-      fixes_rejected_ += rejected;
+      if (out == fix_rejected_) break;
+      fix_rejected_ = out;
       *factors = std::make_unique<FactorGraph>();
       record_ = graph;
       Build(0, factors->get());
       record_ = nullptr;
       Solver().Solve(factors->get(), solve);
     }
+    fixes_rejected_ = static_cast<double>(
+        std::count(fix_rejected_.begin(), fix_rejected_.end(), true));
   }
   void AddFix(int k, const PositionFixRecord& f, FactorGraph* factors) {
     // g2o: a pose prior at heading 0 (its error is then the world-frame
