@@ -879,9 +879,10 @@ class PoseGraphBackend : public Backend {
   // chi2(2) quantile are left out, and the graph is rebuilt without them and
   // solved again from that solution; every fix is tested again at the new
   // solution (an inlier pulled off by an outlier comes back), until the set
-  // left out no longer changes (at most 10 solves). The gate of fused-dr's
-  // innovations (gate_prob) applied to the smoother's residuals, which are
-  // smaller than innovations, so it leaves out no more inliers than fused-dr.
+  // left out no longer changes (at most 10 solves; the solver summary is
+  // the last solve's). fused-dr's gate (gate_prob) on its innovations, here
+  // on the smoother's residuals: those are smaller than a filter's
+  // innovations, so the same probability is a looser test for an inlier.
   void GateFixes(std::unique_ptr<FactorGraph>* factors, PoseGraph* graph,
                  PoseGraphSolver::Summary* solve) {
     const double gate = ChiSquareQuantile(2, o_.fix_gate_prob);
