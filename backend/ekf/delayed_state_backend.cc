@@ -4,12 +4,14 @@
 // (the frontend's anchor increments), plus the current pose; DR
 // increments predict the current pose, and each loop-closure constraint
 // (the same file every backend reads) updates the joint state with
-// h = relative pose of the current pose in the keyframe at t_from.
+// h = relative pose of the current pose in the keyframe at t_from;
+// GPS/USBL position fixes update the current pose's [x, y] (use_fixes).
 // Optionally a yaw-rate (gyro) bias state in front of the poses, for a
 // gyro-integrated heading, and the navigation-error states of the heading
-// sensor and the DVL (frontend/navigation_errors.h; the model in
-// backend/ekf/delayed_state_model.h): the constraints then estimate what
-// they observe of them.
+// sensor and the DVL, the DVL's slowly varying velocity error included
+// (frontend/navigation_errors.h; the model in
+// backend/ekf/delayed_state_model.h): the constraints and fixes then
+// estimate what they observe of them.
 #include <cmath>
 
 #include "backend/backend.h"
@@ -42,15 +44,23 @@ struct DelayedStateOptions {
   // A constraint's t_from must be this close to a keyframe (anchors make
   // it exact; the tolerance only matters for constraints without one).
   double constraint_time_tolerance_s = 2.5;
-  double gate_prob = 0.999;  // chi-square gate (3 dof); 0: none
+  // Chi-square gate probability of each update (a loop closure: 3 dof, a
+  // fix: 2); 0: none.
+  double gate_prob = 0.999;
+  // GPS/USBL fixes as updates of the current pose's [x, y] with the fix's
+  // own horizontal covariance (a USBL fix's depth is left to the depth
+  // sensor), as posegraph's position priors (its default too).
+  bool use_fixes = true;
   // The navigation errors as states (keys as in dr; all 0: none). The
   // heading errors are those of the absolute heading sensor, so they need
-  // heading: absolute; the DVL scale factor applies with either heading.
+  // heading: absolute; the DVL scale factor and velocity error apply with
+  // either heading.
   NavigationErrorOptions errors;
   template <class B>
   void Bind(B& b) {
     BindHeadingAndGyroBias(b, &heading, &gyro_bias_std_degph, &gyro_bias_tau_s);
     errors.Bind(b);
+    errors.BindDvlVelocity(b);
     b.Check(heading == "absolute" || (!(errors.heading_bias_std_deg > 0) &&
                                       !(errors.compass_deviation_std_deg > 0) &&
                                       !(errors.heading_gm_std_deg > 0)),
@@ -62,6 +72,7 @@ struct DelayedStateOptions {
     b.Check(keyframe_interval_s > 0, "keyframe_interval_s", "must be > 0");
     b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
     b.Field("gate_prob", &gate_prob);
+    b.Field("use_fixes", &use_fixes);
   }
 };
 
@@ -110,6 +121,10 @@ class DelayedStateBackend : public Backend {
     // Of those, constraints whose times matched no keyframe / current pose
     // (the rest failed the Mahalanobis gate).
     result->summary.counters["loop_closures_unplaced"] = unplaced_;
+    if (fixes_used_ + fixes_rejected_ > 0) {  // runs without fixes unchanged
+      result->summary.counters["fixes_used"] = fixes_used_;
+      result->summary.counters["fixes_rejected"] = fixes_rejected_;
+    }
     result->summary.counters["state_dimension"] =
         static_cast<double>(x_.size());
     if (layout_.gyro >= 0)
@@ -137,6 +152,10 @@ class DelayedStateBackend : public Backend {
       report(kHeadingNames[layout_.heading_terms[k]],
              layout_.heading + static_cast<int>(k), 180 / M_PI);
     if (layout_.scale >= 0) report("dvl_scale_error", layout_.scale, 1.0);
+    if (layout_.velocity >= 0) {  // m/s, body frame
+      report("dvl_velocity_error_x_mps", layout_.velocity, 1.0);
+      report("dvl_velocity_error_y_mps", layout_.velocity + 1, 1.0);
+    }
   }
 
   void Handle(const OdometryIncrement& inc) {
@@ -193,8 +212,21 @@ class DelayedStateBackend : public Backend {
     (r.applied ? used_ : rejected_)++;
     if (r.applied) Record();
   }
-  // The delayed-state EKF consumes DR and constraints only.
-  void Handle(const PositionFixRecord&) {}
+  // A fix's [x, y] as the current pose's (the frontend's increment ends
+  // just before it), gated as a loop closure is.
+  void Handle(const PositionFixRecord& f) {
+    if (!o_.use_fixes) return;
+    const double gate =
+        o_.gate_prob > 0 ? ChiSquareQuantile(2, o_.gate_prob) : 0.0;
+    const KalmanUpdateResult r = UpdateWithPositionFix(
+        layout_, f.position_m.head<2>(), f.covariance_m2.topLeftCorner<2, 2>(),
+        gate, &x_, &P_);
+    nis_.Add(r, t_);
+    (r.applied ? fixes_used_ : fixes_rejected_)++;
+    if (r.applied) Record();
+  }
+  // LBL ranges and map-building evidence other than the constraints are
+  // not used.
   void Handle(const LblRangeRecord&) {}
   void Handle(const LandmarkObservation&) {}
   void Handle(const MultibeamPing&) {}
@@ -227,13 +259,15 @@ class DelayedStateBackend : public Backend {
   std::vector<StampedPose> trajectory_;
   NisStats nis_;
   long used_ = 0, rejected_ = 0, unplaced_ = 0;
+  long fixes_used_ = 0, fixes_rejected_ = 0;
 };
 
 }  // namespace
 
 AUVSLAM_REGISTER_BACKEND_IF("ekf-delayed",
                             "delayed-state EKF: keyframe poses in the state, "
-                            "updated by loop-closure constraints",
+                            "updated by loop-closure constraints and "
+                            "position fixes",
                             DelayedStateBackend, [](const Manifest& m) {
                               return m.Has(StreamKind::kFls) ||
                                      m.Has(StreamKind::kScan2d) ||

@@ -41,6 +41,14 @@ DelayedStateLayout DelayedStateLayout::Make(
     l.scale = n++;
     l.prior_std_.push_back(errors.dvl_scale_std);
   }
+  if (errors.dvl_gm_std_mps > 0) {
+    l.velocity = n;
+    n += 2;
+    l.velocity_std_mps = errors.dvl_gm_std_mps;
+    l.velocity_tau_s = errors.dvl_gm_tau_s;
+    l.prior_std_.push_back(errors.dvl_gm_std_mps);
+    l.prior_std_.push_back(errors.dvl_gm_std_mps);
+  }
   l.poses = n;
   return l;
 }
@@ -70,16 +78,21 @@ void PredictDelayedState(const DelayedStateLayout& L,
   const double bias = L.gyro >= 0 ? x(L.gyro) : 0.0;
   // The displacement in the true vehicle frame: the measured one / (1 + s).
   const double k = L.scale >= 0 ? 1 / (1 + x(L.scale)) : 1.0;
+  // The measured displacement less the DVL velocity error's dt v.
+  Eigen::Vector2d dm(d.delta.x(), d.delta.y());
+  if (L.velocity >= 0) dm -= dt * x.segment<2>(L.velocity);
   const Eigen::Vector4d pose(x(c), x(c + 1), 0, x(c + 2)),
-      u(k * d.delta.x(), k * d.delta.y(), d.dz_m, d.delta.yaw() - bias * dt);
+      u(k * dm.x(), k * dm.y(), d.dz_m, d.delta.yaw() - bias * dt);
   Eigen::Vector4d out;
   Eigen::Matrix4d Jp, Ju;
   ComposePlanarPose(pose, u, &out, &Jp, &Ju);
   const auto& sel = kPlanarXyYaw;
   Eigen::Matrix3d F, G;
   // d(current pose) / d(gyro bias) = -dt times the yaw-increment column;
-  // d / ds = -(the displacement columns) [dx, dy] / (1 + s)^2.
+  // d / ds = -(the displacement columns) ([dx, dy] - dt v) / (1 + s)^2;
+  // d / dv = -(the displacement columns) dt / (1 + s).
   Eigen::Vector3d gb, fs;
+  Eigen::Matrix<double, 3, 2> fv;
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
       F(i, j) = Jp(sel[i], sel[j]);
@@ -87,23 +100,30 @@ void PredictDelayedState(const DelayedStateLayout& L,
     }
     gb(i) = -dt * Ju(sel[i], IncrementLayout::kDyaw);
     fs(i) = -k * k *
-            (Ju(sel[i], IncrementLayout::kDx) * d.delta.x() +
-             Ju(sel[i], IncrementLayout::kDy) * d.delta.y());
+            (Ju(sel[i], IncrementLayout::kDx) * dm.x() +
+             Ju(sel[i], IncrementLayout::kDy) * dm.y());
+    fv(i, 0) = -k * dt * Ju(sel[i], IncrementLayout::kDx);
+    fv(i, 1) = -k * dt * Ju(sel[i], IncrementLayout::kDy);
   }
   // P <- A P A^T + noise, A the identity but for the current block's rows
   // [gb (gyro column), fs (scale column), F (current block)] and the
   // Gauss-Markov factors: rows first (from the old rows), then columns.
   const double phi = L.gyro >= 0 ? std::exp(-dt / L.gyro_tau_s) : 1.0;
   const double phi_g = L.slow >= 0 ? std::exp(-dt / L.slow_tau_s) : 1.0;
+  const double phi_v =
+      L.velocity >= 0 ? std::exp(-dt / L.velocity_tau_s) : 1.0;
   Eigen::MatrixXd rows = F * P.block(c, 0, 3, n);
   if (L.gyro >= 0) rows += gb * P.row(L.gyro);
   if (L.scale >= 0) rows += fs * P.row(L.scale);
+  if (L.velocity >= 0) rows += fv * P.middleRows(L.velocity, 2);
   P.block(c, 0, 3, n) = rows;
   if (L.gyro >= 0) P.row(L.gyro) *= phi;
   if (L.slow >= 0) P.row(L.slow) *= phi_g;
+  if (L.velocity >= 0) P.middleRows(L.velocity, 2) *= phi_v;
   Eigen::MatrixXd cols = P.block(0, c, n, 3) * F.transpose();
   if (L.gyro >= 0) cols += P.col(L.gyro) * gb.transpose();
   if (L.scale >= 0) cols += P.col(L.scale) * fs.transpose();
+  if (L.velocity >= 0) cols += P.middleCols(L.velocity, 2) * fv.transpose();
   P.block(0, c, n, 3) = cols;
   if (L.gyro >= 0) {
     P.col(L.gyro) *= phi;
@@ -114,6 +134,14 @@ void PredictDelayedState(const DelayedStateLayout& L,
     P.col(L.slow) *= phi_g;
     P(L.slow, L.slow) += L.slow_std_rad * L.slow_std_rad * (1 - phi_g * phi_g);
     x(L.slow) *= phi_g;
+  }
+  if (L.velocity >= 0) {  // v <- phi v + w per axis, likewise
+    P.middleCols(L.velocity, 2) *= phi_v;
+    const double q =
+        L.velocity_std_mps * L.velocity_std_mps * (1 - phi_v * phi_v);
+    P(L.velocity, L.velocity) += q;
+    P(L.velocity + 1, L.velocity + 1) += q;
+    x.segment<2>(L.velocity) *= phi_v;
   }
   P.block<3, 3>(c, c) += G * d.Se2Covariance() * G.transpose();
   // Only the current block changed; the row and column updates are
@@ -177,6 +205,24 @@ KalmanUpdateResult UpdateWithRelativePose(const DelayedStateLayout& L, int kf,
   Eigen::MatrixXd H;
   RelativePoseInnovation(x, {kf, kf + 1, kf + 2}, {c, c + 1, c + 2},
                          Eigen::Vector3d::Zero(), z, &y, &H);
+  const KalmanUpdateResult r =
+      KalmanUpdate(y, H, Eigen::MatrixXd(R), &x, &P, gate);
+  if (r.applied) P = 0.5 * (P + P.transpose());
+  for (int k = L.poses + 2; k < x.size(); k += 3) x(k) = WrapAngle(x(k));
+  return r;
+}
+
+KalmanUpdateResult UpdateWithPositionFix(const DelayedStateLayout& L,
+                                         const Eigen::Vector2d& z,
+                                         const Eigen::Matrix2d& R, double gate,
+                                         Eigen::VectorXd* x_ptr,
+                                         Eigen::MatrixXd* P_ptr) {
+  Eigen::VectorXd& x = *x_ptr;
+  Eigen::MatrixXd& P = *P_ptr;
+  const int c = static_cast<int>(x.size()) - 3;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(2, x.size());
+  H(0, c) = H(1, c + 1) = 1;
+  const Eigen::VectorXd y = z - x.segment<2>(c);
   const KalmanUpdateResult r =
       KalmanUpdate(y, H, Eigen::MatrixXd(R), &x, &P, gate);
   if (r.applied) P = 0.5 * (P + P.transpose());

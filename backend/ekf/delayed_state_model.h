@@ -5,9 +5,11 @@
 // those of frontend/navigation_errors.h: the heading sensor reads
 // psi = yaw + b(psi), b(psi) = A + B sin psi + C cos psi + D sin 2psi +
 // E cos 2psi + g (Bowditch 2002 for the deviation terms; g first-order
-// Gauss-Markov), and the DVL measures (1 + s) x the displacement. So an
+// Gauss-Markov), and the DVL measures (1 + s) x the displacement + dt v,
+// v its slowly varying velocity error (body frame, first-order
+// Gauss-Markov per axis; PlanarPoseEkf::AddDvlVelocityError's model). So an
 // increment measured in the sensor-heading frame at its start is
-// delta / (1 + s) in the true vehicle frame, and an absolute heading
+// (delta - dt v) / (1 + s) in the true vehicle frame, and an absolute heading
 // reading sets the yaw to psi - b(psi): the heading-error states enter at
 // the heading readings, the scale at every prediction, and keyframe clones
 // keep their cross-covariances with them, so that loop closures (true
@@ -30,10 +32,12 @@ struct DelayedStateLayout {
   double gyro_std_radps = 0, gyro_tau_s = 3600;
   // The heading-error states from `heading` on, one per entry of
   // heading_terms (basis ids: 0..4 = A..E, 5 = g); g at `slow`, the DVL
-  // scale factor at `scale` (-1: none).
-  int heading = -1, slow = -1, scale = -1;
+  // scale factor at `scale`, the DVL velocity error [vx, vy] (m/s, body
+  // frame) at `velocity` (-1: none).
+  int heading = -1, slow = -1, scale = -1, velocity = -1;
   std::vector<int> heading_terms;
   double slow_std_rad = 0, slow_tau_s = 600;
+  double velocity_std_mps = 0, velocity_tau_s = 300;
   int poses = 0;  // the first keyframe pose's index
 
   // The states of a gyro bias of std `gyro_std_radps` (0: none) and of
@@ -60,8 +64,8 @@ struct DelayedStateStep {
 
 // The prediction of the current pose (the last three states) over one
 // increment, x and P in place in O(n) (only the current block's rows and
-// columns and the Gauss-Markov states change): [x, y] += R(yaw) [dx, dy] /
-// (1 + s), yaw += dyaw - b_gyro dt, the
+// columns and the Gauss-Markov states change): [x, y] += R(yaw) ([dx, dy] -
+// dt v) / (1 + s), yaw += dyaw - b_gyro dt, the
 // Gauss-Markov states decay by exp(-dt / tau) and gain their driving noise,
 // then the heading reading if the step has one (ObserveAbsoluteHeading).
 void PredictDelayedState(const DelayedStateLayout& layout,
@@ -92,6 +96,16 @@ KalmanUpdateResult UpdateWithRelativePose(const DelayedStateLayout& layout,
                                           const Eigen::Matrix3d& R, double gate,
                                           Eigen::VectorXd* x,
                                           Eigen::MatrixXd* P);
+
+// An absolute horizontal position fix z = [x, y] (GPS, or a USBL fix's
+// horizontal part), covariance R, of the current pose: h = its [x, y], a
+// Kalman update of the joint state (the keyframes and error states move
+// through their correlations) gated at NIS `gate` (0: none).
+KalmanUpdateResult UpdateWithPositionFix(const DelayedStateLayout& layout,
+                                         const Eigen::Vector2d& z,
+                                         const Eigen::Matrix2d& R, double gate,
+                                         Eigen::VectorXd* x,
+                                         Eigen::MatrixXd* P);
 
 }  // namespace auvslam
 

@@ -63,6 +63,10 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
   Rng rng(3);
   NavigationErrorOptions scale_only;
   scale_only.dvl_scale_std = 0.01;
+  // The DVL velocity error with all the others, and alone.
+  NavigationErrorOptions all_and_velocity = AllErrors(), velocity_only;
+  all_and_velocity.dvl_gm_std_mps = velocity_only.dvl_gm_std_mps = 0.05;
+  all_and_velocity.dvl_gm_tau_s = velocity_only.dvl_gm_tau_s = 200;
   struct Case {
     double gyro_std_radps;
     NavigationErrorOptions errors;
@@ -71,7 +75,9 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
   const Case cases[] = {{0, AllErrors(), true},
                         {1e-4, scale_only, false},
                         {0, NavigationErrorOptions(), true},
-                        {1e-4, NavigationErrorOptions(), false}};
+                        {1e-4, NavigationErrorOptions(), false},
+                        {0, all_and_velocity, true},
+                        {1e-4, velocity_only, false}};
   for (const Case& cs : cases) {
     const DelayedStateLayout l =
         DelayedStateLayout::Make(cs.gyro_std_radps, 600, cs.errors);
@@ -104,7 +110,8 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
       EXPECT_LT((P1 - expected).norm(), 1e-6 * (1 + expected.norm()))
           << "case with " << l.poses << " leading states, trial " << trial;
       // Every error state moves the current pose: the heading errors its
-      // yaw through the reading, the scale its position.
+      // yaw through the reading, the scale and the velocity error its
+      // position.
       const int c = n - 3;
       for (int j = 0; j < l.poses; ++j) {
         if (j == l.slow && !cs.heading_reading) continue;
@@ -117,7 +124,8 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
 // A lawnmower (legs of 150 m east and west, 25 m apart, joined by
 // semicircles; 1 m/s, one increment a second) with known navigation
 // errors: the heading reads psi = yaw + b(psi), the DVL (1 + s) x the
-// displacement.
+// displacement + dt v, v a Gauss-Markov process per body axis (std
+// `v_std_mps`, correlation time `v_tau_s`; 0: none).
 struct Lawnmower {
   std::vector<Eigen::Vector3d> truth;  // [x, y, yaw] at each step's end
   std::vector<DelayedStateStep> steps;
@@ -131,7 +139,8 @@ double SensorHeading(const NavigationErrorDraw& e, double yaw) {
   return psi;
 }
 
-Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng) {
+Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng,
+                        double v_std_mps = 0, double v_tau_s = 300) {
   std::vector<double> yaw_rates;
   for (int leg = 0; leg < legs; ++leg) {
     yaw_rates.insert(yaw_rates.end(), 150, 0.0);
@@ -143,6 +152,10 @@ Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng) {
   Eigen::Vector3d p(0, 0, 0);
   m.start_psi = SensorHeading(e, 0) + rng->Gaussian(0, sread);
   double psi = SensorHeading(e, 0);
+  Eigen::Vector2d v = Eigen::Vector2d::Zero();
+  if (v_std_mps > 0)
+    v << rng->Gaussian(0, v_std_mps), rng->Gaussian(0, v_std_mps);
+  const double phi_v = std::exp(-1 / v_tau_s);
   for (size_t k = 0; k < yaw_rates.size(); ++k) {
     const double w = yaw_rates[k], speed = w == 0 ? 1.0 : 12.5 * std::abs(w);
     Eigen::Vector3d q = p;
@@ -153,7 +166,11 @@ Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng) {
     s.increment.t_from = Time::FromSeconds(static_cast<double>(k));
     s.increment.t_to = Time::FromSeconds(static_cast<double>(k + 1));
     const Eigen::Vector2d body =
-        Eigen::Rotation2Dd(-p(2)) * (q - p).head<2>() * (1 + e.scale);
+        Eigen::Rotation2Dd(-p(2)) * (q - p).head<2>() * (1 + e.scale) + v;
+    if (v_std_mps > 0)
+      for (int i = 0; i < 2; ++i)
+        v(i) = phi_v * v(i) +
+               rng->Gaussian(0, v_std_mps * std::sqrt(1 - phi_v * phi_v));
     const double psi_next = SensorHeading(e, q(2));
     s.increment.delta =
         SE2(body.x() + rng->Gaussian(0, sd), body.y() + rng->Gaussian(0, sd),
@@ -266,6 +283,84 @@ TEST(DelayedStateModel, LoopClosuresEstimateTheScaleAndDeviation) {
   const Eigen::VectorXd ev =
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(with.P).eigenvalues();
   EXPECT_GT(ev.minCoeff(), -1e-9 * ev.maxCoeff());
+}
+
+// Position fixes (std `fix_std_m`, every `every` steps; 0: none) on the
+// lawnmower, no loop closures: the position RMS error and the mean NEES
+// of the current [x, y] per dof over the run.
+struct FixRun {
+  double position_rms_m = 0, nees_per_dof = 0;
+  int fixes_used = 0;
+};
+FixRun RunWithFixes(const Lawnmower& m, const NavigationErrorOptions& errors,
+                    double fix_std_m, int every, Rng* rng) {
+  const DelayedStateLayout l = DelayedStateLayout::Make(0, 3600, errors);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(l.poses + 3);
+  x(l.poses + 2) = m.start_psi;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(l.poses + 3, l.poses + 3);
+  P.topLeftCorner(l.poses, l.poses) = l.PriorVariances().asDiagonal();
+  CloneCurrentPose(&x, &P);
+  const Eigen::Matrix2d R =
+      Eigen::Matrix2d::Identity() * fix_std_m * fix_std_m;
+  FixRun r;
+  double sum = 0, nees = 0;
+  for (size_t k = 0; k < m.steps.size(); ++k) {
+    PredictDelayedState(l, m.steps[k], &x, &P);
+    if (k % 5 == 4) CloneCurrentPose(&x, &P);
+    const Eigen::Vector2d t = m.truth[k].head<2>();
+    if (fix_std_m > 0 && static_cast<int>(k % every) == every - 1) {
+      const Eigen::Vector2d z(t.x() + rng->Gaussian(0, fix_std_m),
+                              t.y() + rng->Gaussian(0, fix_std_m));
+      r.fixes_used += UpdateWithPositionFix(l, z, R,
+                                            ChiSquareQuantile(2, 0.999), &x, &P)
+                          .applied;
+    }
+    const int c = static_cast<int>(x.size()) - 3;
+    const Eigen::Vector2d e = x.segment<2>(c) - t;
+    sum += e.squaredNorm();
+    nees += e.dot(P.block<2, 2>(c, c).inverse() * e) / 2;
+  }
+  r.position_rms_m = std::sqrt(sum / m.steps.size());
+  r.nees_per_dof = nees / m.steps.size();
+  return r;
+}
+
+// A DVL whose slowly varying velocity error (3 cm/s, 300 s) and scale
+// error make dead reckoning drift by metres: with the velocity-error
+// states, position fixes (1 m, every 30 s) pull the track back (position
+// error under half of dead reckoning's on every realisation), every fix
+// passes the gate, and the covariance covers the error (the NEES per dof,
+// averaged over realisations, within the 95 % band of its mean), where
+// the filter without the states, fed the same fixes, is overconfident.
+TEST(DelayedStateModel, PositionFixesCorrectTheDvlVelocityError) {
+  const double sv = 0.03, tau = 300;
+  NavigationErrorOptions errors;
+  errors.dvl_scale_std = 0.005;
+  errors.dvl_gm_std_mps = sv;
+  errors.dvl_gm_tau_s = tau;
+  NavigationErrorOptions scale_only;
+  scale_only.dvl_scale_std = 0.005;
+  const int seeds = 8;
+  double nees = 0, nees_without = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    Rng rng(100 + seed);
+    NavigationErrorDraw truth;
+    truth.scale = rng.Gaussian(0, errors.dvl_scale_std);
+    const Lawnmower m = MakeLawnmower(truth, 6, &rng, sv, tau);
+    Rng r1(seed), r2(seed), r3(seed);
+    const FixRun fixed = RunWithFixes(m, errors, 1.0, 30, &r1);
+    const FixRun dr = RunWithFixes(m, errors, 0.0, 30, &r2);
+    const FixRun without = RunWithFixes(m, scale_only, 1.0, 30, &r3);
+    EXPECT_LT(fixed.position_rms_m, 0.5 * dr.position_rms_m)
+        << "seed " << seed << ": " << fixed.position_rms_m << " vs "
+        << dr.position_rms_m;
+    EXPECT_EQ(fixed.fixes_used, static_cast<int>(m.steps.size()) / 30);
+    nees += fixed.nees_per_dof / seeds;
+    nees_without += without.nees_per_dof / seeds;
+  }
+  EXPECT_GT(nees, 0.6);
+  EXPECT_LT(nees, 1.5);
+  EXPECT_GT(nees_without, 2 * nees);
 }
 
 }  // namespace
