@@ -5,13 +5,17 @@
 // increments predict the current pose, and each loop-closure constraint
 // (the same file every backend reads) updates the joint state with
 // h = relative pose of the current pose in the keyframe at t_from;
-// GPS/USBL position fixes update the current pose's [x, y] (use_fixes).
+// GPS/USBL position fixes update the current pose's [x, y] (use_fixes) and
+// LBL ranges its distance to a beacon (use_lbl), with the range model's
+// and the beacons' error states (DelayedStateRanges) in front of the
+// keyframes.
 // Optionally a yaw-rate (gyro) bias state in front of the poses, for a
 // gyro-integrated heading, and the navigation-error states of the heading
 // sensor and the DVL, the DVL's slowly varying velocity error included
 // (frontend/navigation_errors.h; the model in
 // backend/ekf/delayed_state_model.h): the constraints and fixes then
 // estimate what they observe of them.
+#include <algorithm>
 #include <cmath>
 
 #include "backend/backend.h"
@@ -51,6 +55,19 @@ struct DelayedStateOptions {
   // own horizontal covariance (a USBL fix's depth is left to the depth
   // sensor), as posegraph's position priors (its default too).
   bool use_fixes = true;
+  // LBL ranges as updates of the current pose (as posegraph's range
+  // factors, its default too), the depth the depth sensor's: h = (1 + s_r)
+  // |p - (b + d_k)| + c + e_k (backend/ekf/delayed_state_model.h), gated at
+  // gate_prob (1 dof) and down-weighted (Huber) beyond huber_prob as
+  // fused-dr's. The range scale error s_r and offset c are states with
+  // these prior stds (as posegraph's keys; 0: not a state), and so, with
+  // `beacons`, each beacon's survey error d_k and slowly varying range
+  // error e_k (0: not modelled).
+  bool use_lbl = true;
+  double huber_prob = 0.95;  // 0: plain Kalman update
+  double range_scale_std = 0.02;
+  double range_bias_std_m = 2.0;
+  BeaconErrorOptions beacons;
   // The navigation errors as states (keys as in dr; all 0: none). The
   // heading errors are those of the absolute heading sensor, so they need
   // heading: absolute; the DVL scale factor and velocity error apply with
@@ -73,6 +90,16 @@ struct DelayedStateOptions {
     b.Field("constraint_time_tolerance_s", &constraint_time_tolerance_s);
     b.Field("gate_prob", &gate_prob);
     b.Field("use_fixes", &use_fixes);
+    b.Field("use_lbl", &use_lbl);
+    b.Field("huber_prob", &huber_prob);
+    b.Check(huber_prob >= 0 && huber_prob < 1, "huber_prob",
+            "must be in [0, 1)");
+    b.Field("range_scale_std", &range_scale_std);
+    b.Check(range_scale_std >= 0 && range_scale_std < 0.5, "range_scale_std",
+            "must be in [0, 0.5)");
+    b.Field("range_bias_std_m", &range_bias_std_m);
+    b.Check(range_bias_std_m >= 0, "range_bias_std_m", "must be >= 0");
+    beacons.Bind(b);
   }
 };
 
@@ -83,9 +110,20 @@ class DelayedStateBackend : public Backend {
   }
   Status Start(const BackendContext& c) override {
     if (Status s = LoadOptions(c.config, &o_); !s.ok()) return s;
-    layout_ =
-        DelayedStateLayout::Make(o_.gyro_bias_std_degph * M_PI / 180 / 3600,
-                                 o_.gyro_bias_tau_s, o_.errors);
+    manifest_ = &c.manifest();
+    planar_ = c.manifest().world_frame == "planar";
+    // The range model's states only where ranges will be used (runs
+    // without LBL keep their state).
+    DelayedStateRanges ranges;
+    if (o_.use_lbl && c.manifest().Has(StreamKind::kLbl)) {
+      ranges.num_beacons = static_cast<int>(c.manifest().beacons.size());
+      ranges.scale_std = o_.range_scale_std;
+      ranges.bias_std_m = o_.range_bias_std_m;
+      ranges.beacons = o_.beacons;
+    }
+    layout_ = DelayedStateLayout::Make(
+        o_.gyro_bias_std_degph * M_PI / 180 / 3600, o_.gyro_bias_tau_s,
+        o_.errors, ranges);
     const int n = layout_.poses + 3;
     x_ = Eigen::VectorXd::Zero(n);
     x_.tail<3>() << c.start.position_m.x(), c.start.position_m.y(),
@@ -125,6 +163,10 @@ class DelayedStateBackend : public Backend {
       result->summary.counters["fixes_used"] = fixes_used_;
       result->summary.counters["fixes_rejected"] = fixes_rejected_;
     }
+    if (ranges_used_ + ranges_rejected_ > 0) {
+      result->summary.counters["ranges_used"] = ranges_used_;
+      result->summary.counters["ranges_rejected"] = ranges_rejected_;
+    }
     result->summary.counters["state_dimension"] =
         static_cast<double>(x_.size());
     if (layout_.gyro >= 0)
@@ -152,6 +194,17 @@ class DelayedStateBackend : public Backend {
       report(kHeadingNames[layout_.heading_terms[k]],
              layout_.heading + static_cast<int>(k), 180 / M_PI);
     if (layout_.scale >= 0) report("dvl_scale_error", layout_.scale, 1.0);
+    if (layout_.range_scale >= 0)
+      (*counters)["range_scale"] = 1 + x_(layout_.range_scale);
+    if (layout_.range_bias >= 0)
+      (*counters)["range_bias_m"] = x_(layout_.range_bias);
+    if (layout_.beacon_position >= 0) {  // the largest, m
+      double worst = 0;
+      for (int k = 0; k < layout_.num_beacons; ++k)
+        worst = std::max(
+            worst, x_.segment<2>(layout_.beacon_position + 2 * k).norm());
+      (*counters)["beacon_position_error_max_m"] = worst;
+    }
     if (layout_.velocity >= 0) {  // m/s, body frame
       report("dvl_velocity_error_x_mps", layout_.velocity, 1.0);
       report("dvl_velocity_error_y_mps", layout_.velocity + 1, 1.0);
@@ -225,9 +278,25 @@ class DelayedStateBackend : public Backend {
     (r.applied ? fixes_used_ : fixes_rejected_)++;
     if (r.applied) Record();
   }
-  // LBL ranges and map-building evidence other than the constraints are
-  // not used.
-  void Handle(const LblRangeRecord&) {}
+  // A range from the current pose (the depth sensor's depth), to a beacon
+  // of the manifest.
+  void Handle(const LblRangeRecord& rec) {
+    if (!o_.use_lbl) return;
+    const Beacon* b = manifest_->FindBeacon(rec.beacon_id);
+    if (!b) return;
+    const int slot = static_cast<int>(b - manifest_->beacons.data());
+    const double gate =
+        o_.gate_prob > 0 ? ChiSquareQuantile(1, o_.gate_prob) : 0.0;
+    const double huber =
+        o_.huber_prob > 0 ? ChiSquareQuantile(1, o_.huber_prob) : 0.0;
+    const KalmanUpdateResult r =
+        UpdateWithRange(layout_, slot, b->position_m, z_, rec.range_m,
+                        rec.std_m, planar_, gate, huber, &x_, &P_);
+    nis_.Add(r, t_);
+    (r.applied ? ranges_used_ : ranges_rejected_)++;
+    if (r.applied) Record();
+  }
+  // Map-building evidence other than the constraints is not used.
   void Handle(const LandmarkObservation&) {}
   void Handle(const MultibeamPing&) {}
   void Handle(const FlsScan&) {}
@@ -259,15 +328,18 @@ class DelayedStateBackend : public Backend {
   std::vector<StampedPose> trajectory_;
   NisStats nis_;
   long used_ = 0, rejected_ = 0, unplaced_ = 0;
-  long fixes_used_ = 0, fixes_rejected_ = 0;
+  long fixes_used_ = 0, fixes_rejected_ = 0, ranges_used_ = 0,
+       ranges_rejected_ = 0;
+  const Manifest* manifest_ = nullptr;
+  bool planar_ = false;
 };
 
 }  // namespace
 
 AUVSLAM_REGISTER_BACKEND_IF("ekf-delayed",
                             "delayed-state EKF: keyframe poses in the state, "
-                            "updated by loop-closure constraints and "
-                            "position fixes",
+                            "updated by loop-closure constraints, "
+                            "position fixes and LBL ranges",
                             DelayedStateBackend, [](const Manifest& m) {
                               return m.Has(StreamKind::kFls) ||
                                      m.Has(StreamKind::kScan2d) ||

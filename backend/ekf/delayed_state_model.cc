@@ -12,7 +12,7 @@ constexpr double kDeg = M_PI / 180;
 
 DelayedStateLayout DelayedStateLayout::Make(
     double gyro_std_radps, double gyro_tau_s,
-    const NavigationErrorOptions& errors) {
+    const NavigationErrorOptions& errors, const DelayedStateRanges& ranges) {
   DelayedStateLayout l;
   int n = 0;
   if (gyro_std_radps > 0) {
@@ -48,6 +48,30 @@ DelayedStateLayout DelayedStateLayout::Make(
     l.velocity_tau_s = errors.dvl_gm_tau_s;
     l.prior_std_.push_back(errors.dvl_gm_std_mps);
     l.prior_std_.push_back(errors.dvl_gm_std_mps);
+  }
+  if (ranges.scale_std > 0) {
+    l.range_scale = n++;
+    l.prior_std_.push_back(ranges.scale_std);
+  }
+  if (ranges.bias_std_m > 0) {
+    l.range_bias = n++;
+    l.prior_std_.push_back(ranges.bias_std_m);
+  }
+  l.num_beacons = ranges.num_beacons;
+  const BeaconErrorOptions& b = ranges.beacons;
+  if (l.num_beacons > 0 && b.beacon_position_std_m > 0) {
+    l.beacon_position = n;
+    n += 2 * l.num_beacons;
+    l.prior_std_.insert(l.prior_std_.end(), 2 * l.num_beacons,
+                        b.beacon_position_std_m);
+  }
+  if (l.num_beacons > 0 && b.beacon_range_gm_std_m > 0) {
+    l.beacon_range = n;
+    n += l.num_beacons;
+    l.beacon_gm_std_m = b.beacon_range_gm_std_m;
+    l.beacon_gm_tau_s = b.beacon_range_gm_tau_s;
+    l.prior_std_.insert(l.prior_std_.end(), l.num_beacons,
+                        b.beacon_range_gm_std_m);
   }
   l.poses = n;
   return l;
@@ -120,6 +144,9 @@ void PredictDelayedState(const DelayedStateLayout& L,
   if (L.gyro >= 0) P.row(L.gyro) *= phi;
   if (L.slow >= 0) P.row(L.slow) *= phi_g;
   if (L.velocity >= 0) P.middleRows(L.velocity, 2) *= phi_v;
+  const double phi_r =
+      L.beacon_range >= 0 ? std::exp(-dt / L.beacon_gm_tau_s) : 1.0;
+  if (L.beacon_range >= 0) P.middleRows(L.beacon_range, L.num_beacons) *= phi_r;
   Eigen::MatrixXd cols = P.block(0, c, n, 3) * F.transpose();
   if (L.gyro >= 0) cols += P.col(L.gyro) * gb.transpose();
   if (L.scale >= 0) cols += P.col(L.scale) * fs.transpose();
@@ -142,6 +169,13 @@ void PredictDelayedState(const DelayedStateLayout& L,
     P(L.velocity, L.velocity) += q;
     P(L.velocity + 1, L.velocity + 1) += q;
     x.segment<2>(L.velocity) *= phi_v;
+  }
+  if (L.beacon_range >= 0) {  // e_k <- phi e_k + w, likewise
+    P.middleCols(L.beacon_range, L.num_beacons) *= phi_r;
+    const double q = L.beacon_gm_std_m * L.beacon_gm_std_m * (1 - phi_r * phi_r);
+    for (int k = 0; k < L.num_beacons; ++k)
+      P(L.beacon_range + k, L.beacon_range + k) += q;
+    x.segment(L.beacon_range, L.num_beacons) *= phi_r;
   }
   P.block<3, 3>(c, c) += G * d.Se2Covariance() * G.transpose();
   // Only the current block changed; the row and column updates are
@@ -225,8 +259,51 @@ KalmanUpdateResult UpdateWithPositionFix(const DelayedStateLayout& L,
   const Eigen::VectorXd y = z - x.segment<2>(c);
   const KalmanUpdateResult r =
       KalmanUpdate(y, H, Eigen::MatrixXd(R), &x, &P, gate);
-  if (r.applied) P = 0.5 * (P + P.transpose());
   for (int k = L.poses + 2; k < x.size(); k += 3) x(k) = WrapAngle(x(k));
+  return r;
+}
+
+KalmanUpdateResult UpdateWithRange(const DelayedStateLayout& L, int slot,
+                                   const Eigen::Vector3d& beacon,
+                                   double depth_m, double range_m,
+                                   double std_m, bool planar, double gate,
+                                   double huber_nis, Eigen::VectorXd* x_ptr,
+                                   Eigen::MatrixXd* P_ptr) {
+  Eigen::VectorXd& x = *x_ptr;
+  Eigen::MatrixXd& P = *P_ptr;
+  const int c = static_cast<int>(x.size()) - 3;
+  const bool in = slot >= 0 && slot < L.num_beacons;
+  // d = p - (b_k + d_k).
+  Eigen::Vector3d d(x(c) - beacon.x(), x(c + 1) - beacon.y(),
+                    planar ? 0.0 : depth_m - beacon.z());
+  if (in && L.beacon_position >= 0)
+    d.head<2>() -= x.segment<2>(L.beacon_position + 2 * slot);
+  const double range = d.norm();
+  if (range < 1e-6) return {};
+  const double scale = L.range_scale >= 0 ? 1 + x(L.range_scale) : 1.0;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(1, x.size());
+  H.block<1, 2>(0, c) = scale * d.head<2>().transpose() / range;
+  double h = scale * range;
+  if (L.range_scale >= 0) H(0, L.range_scale) = range;
+  if (L.range_bias >= 0) H(0, L.range_bias) = 1, h += x(L.range_bias);
+  if (in && L.beacon_position >= 0)
+    H.block<1, 2>(0, L.beacon_position + 2 * slot) = -H.block<1, 2>(0, c);
+  if (in && L.beacon_range >= 0)
+    H(0, L.beacon_range + slot) = 1, h += x(L.beacon_range + slot);
+  Eigen::VectorXd y(1);
+  y(0) = range_m - h;
+  const double s = std::max(std_m, 1e-3);
+  double var = s * s;
+  const Eigen::VectorXd PHt = P * H.transpose();
+  const double S0 = H.row(0).dot(PHt) + var, nis0 = y(0) * y(0) / S0;
+  const bool down = huber_nis > 0 && nis0 > huber_nis;
+  if (down) var *= nis0 / huber_nis;
+  KalmanUpdateResult r =
+      KalmanUpdate(y, H, Eigen::MatrixXd::Constant(1, 1, var), &x, &P, gate);
+  for (int k = L.poses + 2; k < x.size(); k += 3) x(k) = WrapAngle(x(k));
+  if (down)  // Huber's likelihood under the uninflated S (as UpdateRange)
+    r.log_likelihood = -0.5 * (2 * std::sqrt(huber_nis * nis0) - huber_nis +
+                               std::log(2 * M_PI * S0));
   return r;
 }
 

@@ -26,6 +26,19 @@
 
 namespace auvslam {
 
+// The LBL range model's states (all 0: none, as without ranges): h = (1 +
+// s_r) |p - (b_k + d_k)| + c + e_k for a range to beacon slot k at its
+// surveyed position b_k, with the range scale error s_r (prior std
+// `scale_std`), the offset c (`bias_std_m`) and the beacon errors of
+// BeaconErrorOptions: the survey error d_k (horizontal) and the slowly
+// varying range error e_k (Gauss-Markov), as PlanarPoseEkf::UpdateRange's.
+struct DelayedStateRanges {
+  int num_beacons = 0;
+  double scale_std = 0;
+  double bias_std_m = 0;
+  BeaconErrorOptions beacons;
+};
+
 struct DelayedStateLayout {
   // The yaw-rate (gyro) bias, rad/s, Gauss-Markov (-1: none).
   int gyro = -1;
@@ -38,12 +51,20 @@ struct DelayedStateLayout {
   std::vector<int> heading_terms;
   double slow_std_rad = 0, slow_tau_s = 600;
   double velocity_std_mps = 0, velocity_tau_s = 300;
+  // The range model (DelayedStateRanges; -1: none): s_r at `range_scale`,
+  // c at `range_bias`, d_k at `beacon_position` + 2k, e_k at
+  // `beacon_range` + k, k < num_beacons.
+  int range_scale = -1, range_bias = -1, beacon_position = -1,
+      beacon_range = -1, num_beacons = 0;
+  double beacon_gm_std_m = 0, beacon_gm_tau_s = 600;
   int poses = 0;  // the first keyframe pose's index
 
-  // The states of a gyro bias of std `gyro_std_radps` (0: none) and of
-  // `errors` (a std of 0 leaves its states out), in that order.
+  // The states of a gyro bias of std `gyro_std_radps` (0: none), of
+  // `errors` and of `ranges` (a std of 0 leaves its states out), in that
+  // order.
   static DelayedStateLayout Make(double gyro_std_radps, double gyro_tau_s,
-                                 const NavigationErrorOptions& errors);
+                                 const NavigationErrorOptions& errors,
+                                 const DelayedStateRanges& ranges = {});
   bool has_heading_errors() const { return heading >= 0; }
   // The prior variances of the leading states (the error states' stds
   // squared), size `poses`.
@@ -66,7 +87,8 @@ struct DelayedStateStep {
 // increment, x and P in place in O(n) (only the current block's rows and
 // columns and the Gauss-Markov states change): [x, y] += R(yaw) ([dx, dy] -
 // dt v) / (1 + s), yaw += dyaw - b_gyro dt, the
-// Gauss-Markov states decay by exp(-dt / tau) and gain their driving noise,
+// Gauss-Markov states (the beacons' range errors too) decay by
+// exp(-dt / tau) and gain their driving noise,
 // then the heading reading if the step has one (ObserveAbsoluteHeading).
 void PredictDelayedState(const DelayedStateLayout& layout,
                          const DelayedStateStep& step, Eigen::VectorXd* x,
@@ -106,6 +128,19 @@ KalmanUpdateResult UpdateWithPositionFix(const DelayedStateLayout& layout,
                                          const Eigen::Matrix2d& R, double gate,
                                          Eigen::VectorXd* x,
                                          Eigen::MatrixXd* P);
+
+// An LBL range `range_m` (std `std_m`) from the current pose at depth
+// `depth_m` (not a state: the depth sensor's) to beacon slot `slot` at
+// `beacon` (its surveyed position): h as in DelayedStateRanges, the
+// horizontal distance only when `planar`. `huber_nis` > 0 and `gate` as
+// PlanarPoseEkf::UpdateRange's (down-weighted beyond huber_nis, rejected
+// beyond gate; 0: none), its Huber log-likelihood too.
+KalmanUpdateResult UpdateWithRange(const DelayedStateLayout& layout, int slot,
+                                   const Eigen::Vector3d& beacon,
+                                   double depth_m, double range_m,
+                                   double std_m, bool planar, double gate,
+                                   double huber_nis, Eigen::VectorXd* x,
+                                   Eigen::MatrixXd* P);
 
 }  // namespace auvslam
 

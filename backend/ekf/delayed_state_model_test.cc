@@ -67,20 +67,33 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
   NavigationErrorOptions all_and_velocity = AllErrors(), velocity_only;
   all_and_velocity.dvl_gm_std_mps = velocity_only.dvl_gm_std_mps = 0.05;
   all_and_velocity.dvl_gm_tau_s = velocity_only.dvl_gm_tau_s = 200;
+  // The range model's states (which the prediction leaves to their own
+  // Gauss-Markov decay).
+  DelayedStateRanges ranges;
+  ranges.num_beacons = 2;
+  ranges.scale_std = 0.02;
+  ranges.bias_std_m = 2;
+  ranges.beacons.beacon_position_std_m = 2;
+  ranges.beacons.beacon_range_gm_std_m = 1;
+  ranges.beacons.beacon_range_gm_tau_s = 100;
   struct Case {
     double gyro_std_radps;
     NavigationErrorOptions errors;
     bool heading_reading;
+    DelayedStateRanges ranges = {};
   };
   const Case cases[] = {{0, AllErrors(), true},
                         {1e-4, scale_only, false},
                         {0, NavigationErrorOptions(), true},
                         {1e-4, NavigationErrorOptions(), false},
                         {0, all_and_velocity, true},
-                        {1e-4, velocity_only, false}};
+                        {1e-4, velocity_only, false},
+                        {0, all_and_velocity, true, ranges}};
   for (const Case& cs : cases) {
     const DelayedStateLayout l =
-        DelayedStateLayout::Make(cs.gyro_std_radps, 600, cs.errors);
+        DelayedStateLayout::Make(cs.gyro_std_radps, 600, cs.errors, cs.ranges);
+    const int first_range_state =
+        l.range_scale >= 0 ? l.range_scale : l.poses;
     const int n = l.poses + 9;  // two keyframes and the current pose
     for (int trial = 0; trial < 20; ++trial) {
       Eigen::VectorXd x(n);
@@ -113,7 +126,7 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
       // yaw through the reading, the scale and the velocity error its
       // position.
       const int c = n - 3;
-      for (int j = 0; j < l.poses; ++j) {
+      for (int j = 0; j < first_range_state; ++j) {
         if (j == l.slow && !cs.heading_reading) continue;
         EXPECT_GT(A.block(c, j, 3, 1).norm(), 1e-6) << "state " << j;
       }
@@ -358,6 +371,101 @@ TEST(DelayedStateModel, PositionFixesCorrectTheDvlVelocityError) {
     nees += fixed.nees_per_dof / seeds;
     nees_without += without.nees_per_dof / seeds;
   }
+  EXPECT_GT(nees, 0.6);
+  EXPECT_LT(nees, 1.5);
+  EXPECT_GT(nees_without, 2 * nees);
+}
+
+// LBL ranges (std 0.5 m, one every 10 s, to three beacons in turn) on the
+// lawnmower with the velocity error above, the beacons off their surveyed
+// positions by `survey_error` and their ranges off by a slowly varying
+// error (1 m, 600 s) and a scale of 1.003 with an offset of 0.4 m:
+// the position RMS error and the NEES of [x, y] per dof, averaged.
+FixRun RunWithRanges(const Lawnmower& m, const NavigationErrorOptions& errors,
+                     const DelayedStateRanges& ranges, bool use_ranges,
+                     const std::array<Eigen::Vector2d, 3>& survey_error,
+                     Rng* rng) {
+  const DelayedStateLayout l =
+      DelayedStateLayout::Make(0, 3600, errors, ranges);
+  const std::array<Eigen::Vector3d, 3> beacons = {
+      Eigen::Vector3d(-50, -30, 20), Eigen::Vector3d(200, -30, 20),
+      Eigen::Vector3d(75, 180, 20)};
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(l.poses + 3);
+  x(l.poses + 2) = m.start_psi;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(l.poses + 3, l.poses + 3);
+  P.topLeftCorner(l.poses, l.poses) = l.PriorVariances().asDiagonal();
+  CloneCurrentPose(&x, &P);
+  const double sr = 0.5, sg = 1.0, phi = std::exp(-1 / 600.0);
+  std::array<double, 3> e;
+  for (double& v : e) v = rng->Gaussian(0, sg);
+  FixRun r;
+  double sum = 0, nees = 0;
+  for (size_t k = 0; k < m.steps.size(); ++k) {
+    PredictDelayedState(l, m.steps[k], &x, &P);
+    if (k % 5 == 4) CloneCurrentPose(&x, &P);
+    for (double& v : e)
+      v = phi * v + rng->Gaussian(0, sg * std::sqrt(1 - phi * phi));
+    const Eigen::Vector2d t = m.truth[k].head<2>();
+    if (use_ranges && k % 10 == 9) {
+      const int b = static_cast<int>(k / 10) % 3;
+      Eigen::Vector3d d(t.x(), t.y(), 0);
+      d -= beacons[b];
+      d.head<2>() -= survey_error[b];
+      const double z = 1.003 * d.norm() + 0.4 + e[b] + rng->Gaussian(0, sr);
+      r.fixes_used += UpdateWithRange(l, b, beacons[b], 0.0, z, sr, false,
+                                      ChiSquareQuantile(1, 0.999),
+                                      ChiSquareQuantile(1, 0.95), &x, &P)
+                          .applied;
+    }
+    const int c = static_cast<int>(x.size()) - 3;
+    const Eigen::Vector2d err = x.segment<2>(c) - t;
+    sum += err.squaredNorm();
+    nees += err.dot(P.block<2, 2>(c, c).inverse() * err) / 2;
+  }
+  r.position_rms_m = std::sqrt(sum / m.steps.size());
+  r.nees_per_dof = nees / m.steps.size();
+  return r;
+}
+
+// With the beacons' survey and range errors as states, the ranges pull
+// the drifting track back (below dead reckoning's position error on every
+// realisation, under half of it on average; the survey errors bound what
+// ranges can do) and the covariance covers the error (NEES per
+// dof, averaged over realisations, in band); without the beacon states
+// (the range scale and offset only) the same ranges leave the filter
+// overconfident.
+TEST(DelayedStateModel, LblRangesWithBeaconErrorStates) {
+  const double sv = 0.03, tau = 300;
+  NavigationErrorOptions errors;
+  errors.dvl_gm_std_mps = sv;
+  errors.dvl_gm_tau_s = tau;
+  DelayedStateRanges ranges;
+  ranges.num_beacons = 3;
+  ranges.scale_std = 0.02;
+  ranges.bias_std_m = 2;
+  DelayedStateRanges with_beacons = ranges;
+  with_beacons.beacons.beacon_position_std_m = 2;
+  with_beacons.beacons.beacon_range_gm_std_m = 1;
+  with_beacons.beacons.beacon_range_gm_tau_s = 600;
+  const int seeds = 6;
+  double nees = 0, nees_without = 0, rms = 0, rms_dr = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    Rng rng(200 + seed);
+    const Lawnmower m = MakeLawnmower(NavigationErrorDraw(), 6, &rng, sv, tau);
+    std::array<Eigen::Vector2d, 3> survey;
+    for (auto& d : survey) d << rng.Gaussian(0, 2), rng.Gaussian(0, 2);
+    Rng r1(seed), r2(seed), r3(seed);
+    const FixRun with = RunWithRanges(m, errors, with_beacons, true, survey, &r1);
+    const FixRun dr = RunWithRanges(m, errors, with_beacons, false, survey, &r2);
+    const FixRun without = RunWithRanges(m, errors, ranges, true, survey, &r3);
+    EXPECT_LT(with.position_rms_m, dr.position_rms_m) << "seed " << seed;
+    EXPECT_GT(with.fixes_used, 100);  // of 109 ranges
+    rms += with.position_rms_m / seeds;
+    rms_dr += dr.position_rms_m / seeds;
+    nees += with.nees_per_dof / seeds;
+    nees_without += without.nees_per_dof / seeds;
+  }
+  EXPECT_LT(rms, 0.5 * rms_dr) << rms << " vs " << rms_dr;
   EXPECT_GT(nees, 0.6);
   EXPECT_LT(nees, 1.5);
   EXPECT_GT(nees_without, 2 * nees);

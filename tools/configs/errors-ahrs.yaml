@@ -30,7 +30,9 @@ backends:
             dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
             beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900}
   ekf-delayed: {heading_bias_std_deg: 0.36, compass_deviation_std_deg: 0.15, dvl_scale_std: 0.003,
-                heading_gm_std_deg: 0.2, heading_gm_tau_s: 600}
+                heading_gm_std_deg: 0.2, heading_gm_tau_s: 600,
+                dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
+                beacon_position_std_m: 2, beacon_range_gm_std_m: 1, beacon_range_gm_tau_s: 900}
   posegraph: {heading_bias_std_deg: 0.36, compass_deviation_std_deg: 0.15, dvl_scale_std: 0.003,
               heading_gm_std_deg: 0.2, heading_gm_tau_s: 600,
               dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300,
