@@ -9,13 +9,15 @@
 # slowly varying range error as well (beacon_*: 2 m per axis; 1 m, 900 s:
 # assumed for an acoustic net surveyed from the surface, the values of
 # tag-survey's simulated net; they act only where the dataset has LBL), and
-# so does posegraph (one survey error per beacon, one range error per range;
-# and the DVL velocity error as one value per node);
+# so do ekf-delayed (as fused-dr's, states in front of its keyframes, and
+# the DVL velocity error a Gauss-Markov state) and posegraph (one survey
+# error per beacon, one range error per range; and the DVL velocity error
+# as one value per node);
 # ekf-delayed and posegraph carry the slowly varying heading error too
 # (heading_gm_*: the preset's std and
 # correlation time), ekf-delayed as a Gauss-Markov state read with every
-# heading (the loop closures estimate the scale and the heading-dependent
-# terms; the bias shifts every heading alike and keeps its prior), posegraph
+# heading (its fixes and ranges estimate the errors, the loop closures the
+# scale and the heading-dependent terms), posegraph
 # as one shared block for the constant errors with their priors and one
 # value of the slow error per node (the fixes estimate the bias as well),
 # with marginal covariances on graphs of up to 20 000 nodes (for its NEES;
