@@ -63,18 +63,37 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
   Rng rng(3);
   NavigationErrorOptions scale_only;
   scale_only.dvl_scale_std = 0.01;
+  // The DVL velocity error with all the others, and alone.
+  NavigationErrorOptions all_and_velocity = AllErrors(), velocity_only;
+  all_and_velocity.dvl_gm_std_mps = velocity_only.dvl_gm_std_mps = 0.05;
+  all_and_velocity.dvl_gm_tau_s = velocity_only.dvl_gm_tau_s = 200;
+  // The range model's states (which the prediction leaves to their own
+  // Gauss-Markov decay).
+  DelayedStateRanges ranges;
+  ranges.num_beacons = 2;
+  ranges.scale_std = 0.02;
+  ranges.bias_std_m = 2;
+  ranges.beacons.beacon_position_std_m = 2;
+  ranges.beacons.beacon_range_gm_std_m = 1;
+  ranges.beacons.beacon_range_gm_tau_s = 100;
   struct Case {
     double gyro_std_radps;
     NavigationErrorOptions errors;
     bool heading_reading;
+    DelayedStateRanges ranges = {};
   };
   const Case cases[] = {{0, AllErrors(), true},
                         {1e-4, scale_only, false},
                         {0, NavigationErrorOptions(), true},
-                        {1e-4, NavigationErrorOptions(), false}};
+                        {1e-4, NavigationErrorOptions(), false},
+                        {0, all_and_velocity, true},
+                        {1e-4, velocity_only, false},
+                        {0, all_and_velocity, true, ranges}};
   for (const Case& cs : cases) {
     const DelayedStateLayout l =
-        DelayedStateLayout::Make(cs.gyro_std_radps, 600, cs.errors);
+        DelayedStateLayout::Make(cs.gyro_std_radps, 600, cs.errors, cs.ranges);
+    const int first_range_state =
+        l.range_scale >= 0 ? l.range_scale : l.poses;
     const int n = l.poses + 9;  // two keyframes and the current pose
     for (int trial = 0; trial < 20; ++trial) {
       Eigen::VectorXd x(n);
@@ -104,9 +123,10 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
       EXPECT_LT((P1 - expected).norm(), 1e-6 * (1 + expected.norm()))
           << "case with " << l.poses << " leading states, trial " << trial;
       // Every error state moves the current pose: the heading errors its
-      // yaw through the reading, the scale its position.
+      // yaw through the reading, the scale and the velocity error its
+      // position.
       const int c = n - 3;
-      for (int j = 0; j < l.poses; ++j) {
+      for (int j = 0; j < first_range_state; ++j) {
         if (j == l.slow && !cs.heading_reading) continue;
         EXPECT_GT(A.block(c, j, 3, 1).norm(), 1e-6) << "state " << j;
       }
@@ -117,7 +137,8 @@ TEST(DelayedStateModel, CovariancePredictionUsesTheMeanMapsJacobian) {
 // A lawnmower (legs of 150 m east and west, 25 m apart, joined by
 // semicircles; 1 m/s, one increment a second) with known navigation
 // errors: the heading reads psi = yaw + b(psi), the DVL (1 + s) x the
-// displacement.
+// displacement + dt v, v a Gauss-Markov process per body axis (std
+// `v_std_mps`, correlation time `v_tau_s`; 0: none).
 struct Lawnmower {
   std::vector<Eigen::Vector3d> truth;  // [x, y, yaw] at each step's end
   std::vector<DelayedStateStep> steps;
@@ -131,7 +152,8 @@ double SensorHeading(const NavigationErrorDraw& e, double yaw) {
   return psi;
 }
 
-Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng) {
+Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng,
+                        double v_std_mps = 0, double v_tau_s = 300) {
   std::vector<double> yaw_rates;
   for (int leg = 0; leg < legs; ++leg) {
     yaw_rates.insert(yaw_rates.end(), 150, 0.0);
@@ -143,6 +165,10 @@ Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng) {
   Eigen::Vector3d p(0, 0, 0);
   m.start_psi = SensorHeading(e, 0) + rng->Gaussian(0, sread);
   double psi = SensorHeading(e, 0);
+  Eigen::Vector2d v = Eigen::Vector2d::Zero();
+  if (v_std_mps > 0)
+    v << rng->Gaussian(0, v_std_mps), rng->Gaussian(0, v_std_mps);
+  const double phi_v = std::exp(-1 / v_tau_s);
   for (size_t k = 0; k < yaw_rates.size(); ++k) {
     const double w = yaw_rates[k], speed = w == 0 ? 1.0 : 12.5 * std::abs(w);
     Eigen::Vector3d q = p;
@@ -153,7 +179,11 @@ Lawnmower MakeLawnmower(const NavigationErrorDraw& e, int legs, Rng* rng) {
     s.increment.t_from = Time::FromSeconds(static_cast<double>(k));
     s.increment.t_to = Time::FromSeconds(static_cast<double>(k + 1));
     const Eigen::Vector2d body =
-        Eigen::Rotation2Dd(-p(2)) * (q - p).head<2>() * (1 + e.scale);
+        Eigen::Rotation2Dd(-p(2)) * (q - p).head<2>() * (1 + e.scale) + v;
+    if (v_std_mps > 0)
+      for (int i = 0; i < 2; ++i)
+        v(i) = phi_v * v(i) +
+               rng->Gaussian(0, v_std_mps * std::sqrt(1 - phi_v * phi_v));
     const double psi_next = SensorHeading(e, q(2));
     s.increment.delta =
         SE2(body.x() + rng->Gaussian(0, sd), body.y() + rng->Gaussian(0, sd),
@@ -266,6 +296,179 @@ TEST(DelayedStateModel, LoopClosuresEstimateTheScaleAndDeviation) {
   const Eigen::VectorXd ev =
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(with.P).eigenvalues();
   EXPECT_GT(ev.minCoeff(), -1e-9 * ev.maxCoeff());
+}
+
+// Position fixes (std `fix_std_m`, every `every` steps; 0: none) on the
+// lawnmower, no loop closures: the position RMS error and the mean NEES
+// of the current [x, y] per dof over the run.
+struct FixRun {
+  double position_rms_m = 0, nees_per_dof = 0;
+  int fixes_used = 0;
+};
+FixRun RunWithFixes(const Lawnmower& m, const NavigationErrorOptions& errors,
+                    double fix_std_m, int every, Rng* rng) {
+  const DelayedStateLayout l = DelayedStateLayout::Make(0, 3600, errors);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(l.poses + 3);
+  x(l.poses + 2) = m.start_psi;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(l.poses + 3, l.poses + 3);
+  P.topLeftCorner(l.poses, l.poses) = l.PriorVariances().asDiagonal();
+  CloneCurrentPose(&x, &P);
+  const Eigen::Matrix2d R =
+      Eigen::Matrix2d::Identity() * fix_std_m * fix_std_m;
+  FixRun r;
+  double sum = 0, nees = 0;
+  for (size_t k = 0; k < m.steps.size(); ++k) {
+    PredictDelayedState(l, m.steps[k], &x, &P);
+    if (k % 5 == 4) CloneCurrentPose(&x, &P);
+    const Eigen::Vector2d t = m.truth[k].head<2>();
+    if (fix_std_m > 0 && static_cast<int>(k % every) == every - 1) {
+      const Eigen::Vector2d z(t.x() + rng->Gaussian(0, fix_std_m),
+                              t.y() + rng->Gaussian(0, fix_std_m));
+      r.fixes_used += UpdateWithPositionFix(l, z, R,
+                                            ChiSquareQuantile(2, 0.999), &x, &P)
+                          .applied;
+    }
+    const int c = static_cast<int>(x.size()) - 3;
+    const Eigen::Vector2d e = x.segment<2>(c) - t;
+    sum += e.squaredNorm();
+    nees += e.dot(P.block<2, 2>(c, c).inverse() * e) / 2;
+  }
+  r.position_rms_m = std::sqrt(sum / m.steps.size());
+  r.nees_per_dof = nees / m.steps.size();
+  return r;
+}
+
+// A DVL whose slowly varying velocity error (3 cm/s, 300 s) and scale
+// error make dead reckoning drift by metres: with the velocity-error
+// states, position fixes (1 m, every 30 s) pull the track back (position
+// error under half of dead reckoning's on every realisation), every fix
+// passes the gate, and the covariance covers the error (the NEES per dof,
+// averaged over realisations, within the 95 % band of its mean), where
+// the filter without the states, fed the same fixes, is overconfident.
+TEST(DelayedStateModel, PositionFixesCorrectTheDvlVelocityError) {
+  const double sv = 0.03, tau = 300;
+  NavigationErrorOptions errors;
+  errors.dvl_scale_std = 0.005;
+  errors.dvl_gm_std_mps = sv;
+  errors.dvl_gm_tau_s = tau;
+  NavigationErrorOptions scale_only;
+  scale_only.dvl_scale_std = 0.005;
+  const int seeds = 8;
+  double nees = 0, nees_without = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    Rng rng(100 + seed);
+    NavigationErrorDraw truth;
+    truth.scale = rng.Gaussian(0, errors.dvl_scale_std);
+    const Lawnmower m = MakeLawnmower(truth, 6, &rng, sv, tau);
+    Rng r1(seed), r2(seed), r3(seed);
+    const FixRun fixed = RunWithFixes(m, errors, 1.0, 30, &r1);
+    const FixRun dr = RunWithFixes(m, errors, 0.0, 30, &r2);
+    const FixRun without = RunWithFixes(m, scale_only, 1.0, 30, &r3);
+    EXPECT_LT(fixed.position_rms_m, 0.5 * dr.position_rms_m)
+        << "seed " << seed << ": " << fixed.position_rms_m << " vs "
+        << dr.position_rms_m;
+    EXPECT_EQ(fixed.fixes_used, static_cast<int>(m.steps.size()) / 30);
+    nees += fixed.nees_per_dof / seeds;
+    nees_without += without.nees_per_dof / seeds;
+  }
+  EXPECT_GT(nees, 0.6);
+  EXPECT_LT(nees, 1.5);
+  EXPECT_GT(nees_without, 2 * nees);
+}
+
+// LBL ranges (std 0.5 m, one every 10 s, to three beacons in turn) on the
+// lawnmower with the velocity error above, the beacons off their surveyed
+// positions by `survey_error` and their ranges off by a slowly varying
+// error (1 m, 600 s) and a scale of 1.003 with an offset of 0.4 m:
+// the position RMS error and the NEES of [x, y] per dof, averaged.
+FixRun RunWithRanges(const Lawnmower& m, const NavigationErrorOptions& errors,
+                     const DelayedStateRanges& ranges, bool use_ranges,
+                     const std::array<Eigen::Vector2d, 3>& survey_error,
+                     Rng* rng) {
+  const DelayedStateLayout l =
+      DelayedStateLayout::Make(0, 3600, errors, ranges);
+  const std::array<Eigen::Vector3d, 3> beacons = {
+      Eigen::Vector3d(-50, -30, 20), Eigen::Vector3d(200, -30, 20),
+      Eigen::Vector3d(75, 180, 20)};
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(l.poses + 3);
+  x(l.poses + 2) = m.start_psi;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(l.poses + 3, l.poses + 3);
+  P.topLeftCorner(l.poses, l.poses) = l.PriorVariances().asDiagonal();
+  CloneCurrentPose(&x, &P);
+  const double sr = 0.5, sg = 1.0, phi = std::exp(-1 / 600.0);
+  std::array<double, 3> e;
+  for (double& v : e) v = rng->Gaussian(0, sg);
+  FixRun r;
+  double sum = 0, nees = 0;
+  for (size_t k = 0; k < m.steps.size(); ++k) {
+    PredictDelayedState(l, m.steps[k], &x, &P);
+    if (k % 5 == 4) CloneCurrentPose(&x, &P);
+    for (double& v : e)
+      v = phi * v + rng->Gaussian(0, sg * std::sqrt(1 - phi * phi));
+    const Eigen::Vector2d t = m.truth[k].head<2>();
+    if (use_ranges && k % 10 == 9) {
+      const int b = static_cast<int>(k / 10) % 3;
+      Eigen::Vector3d d(t.x(), t.y(), 0);
+      d -= beacons[b];
+      d.head<2>() -= survey_error[b];
+      const double z = 1.003 * d.norm() + 0.4 + e[b] + rng->Gaussian(0, sr);
+      r.fixes_used += UpdateWithRange(l, b, beacons[b], 0.0, z, sr, false,
+                                      ChiSquareQuantile(1, 0.999),
+                                      ChiSquareQuantile(1, 0.95), &x, &P)
+                          .applied;
+    }
+    const int c = static_cast<int>(x.size()) - 3;
+    const Eigen::Vector2d err = x.segment<2>(c) - t;
+    sum += err.squaredNorm();
+    nees += err.dot(P.block<2, 2>(c, c).inverse() * err) / 2;
+  }
+  r.position_rms_m = std::sqrt(sum / m.steps.size());
+  r.nees_per_dof = nees / m.steps.size();
+  return r;
+}
+
+// With the beacons' survey and range errors as states, the ranges pull
+// the drifting track back (below dead reckoning's position error on every
+// realisation, under half of it on average; the survey errors bound what
+// ranges can do) and the covariance covers the error (NEES per
+// dof, averaged over realisations, in band); without the beacon states
+// (the range scale and offset only) the same ranges leave the filter
+// overconfident.
+TEST(DelayedStateModel, LblRangesWithBeaconErrorStates) {
+  const double sv = 0.03, tau = 300;
+  NavigationErrorOptions errors;
+  errors.dvl_gm_std_mps = sv;
+  errors.dvl_gm_tau_s = tau;
+  DelayedStateRanges ranges;
+  ranges.num_beacons = 3;
+  ranges.scale_std = 0.02;
+  ranges.bias_std_m = 2;
+  DelayedStateRanges with_beacons = ranges;
+  with_beacons.beacons.beacon_position_std_m = 2;
+  with_beacons.beacons.beacon_range_gm_std_m = 1;
+  with_beacons.beacons.beacon_range_gm_tau_s = 600;
+  const int seeds = 6;
+  double nees = 0, nees_without = 0, rms = 0, rms_dr = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    Rng rng(200 + seed);
+    const Lawnmower m = MakeLawnmower(NavigationErrorDraw(), 6, &rng, sv, tau);
+    std::array<Eigen::Vector2d, 3> survey;
+    for (auto& d : survey) d << rng.Gaussian(0, 2), rng.Gaussian(0, 2);
+    Rng r1(seed), r2(seed), r3(seed);
+    const FixRun with = RunWithRanges(m, errors, with_beacons, true, survey, &r1);
+    const FixRun dr = RunWithRanges(m, errors, with_beacons, false, survey, &r2);
+    const FixRun without = RunWithRanges(m, errors, ranges, true, survey, &r3);
+    EXPECT_LT(with.position_rms_m, dr.position_rms_m) << "seed " << seed;
+    EXPECT_GT(with.fixes_used, 100);  // of 109 ranges
+    rms += with.position_rms_m / seeds;
+    rms_dr += dr.position_rms_m / seeds;
+    nees += with.nees_per_dof / seeds;
+    nees_without += without.nees_per_dof / seeds;
+  }
+  EXPECT_LT(rms, 0.5 * rms_dr) << rms << " vs " << rms_dr;
+  EXPECT_GT(nees, 0.6);
+  EXPECT_LT(nees, 1.5);
+  EXPECT_GT(nees_without, 2 * nees);
 }
 
 }  // namespace
