@@ -255,6 +255,41 @@ size_t EvaluationCellsPerPass(double peak_run_mb) {
   return static_cast<size_t>(mb * 1024 * 1024 / 24);
 }
 
+// metrics.json of a finished run: what ran on what, the evaluation against
+// the dataset (EvaluateRun), the backend's counters, and the run's time and
+// memory (`peak_run_mb`: the peak before the evaluation).
+Status ScoreRun(const RunRequest& req, const Dataset& dataset,
+                const RunConfig& rc, int64_t seed,
+                const std::string& start_source,
+                const std::string& frontend_mode, double peak_run_mb,
+                RunOutcome* out) {
+  const Manifest& manifest = dataset.manifest();
+  nlohmann::json j;
+  out->world_frame = manifest.world_frame;
+  j["backend"] = req.backend;
+  j["dataset"] = manifest.name;
+  j["dataset_dir"] = req.dataset_dir;
+  j["seed"] = seed;
+  j["poses"] = out->result.trajectory.size();
+  j["start_pose_from"] = start_source;
+  j["frontend_mode"] = frontend_mode;
+  if (req.progress) req.progress(1, "scoring");
+  if (Status s = EvaluateRun(dataset, rc.registration,
+                             EvaluationCellsPerPass(peak_run_mb), out, &j);
+      !s.ok())
+    return s;
+  for (const auto& [k, v] : out->result.summary.counters) j[k] = v;
+  if (!out->stopped.empty()) {
+    j["partial"] = true;
+    j["stopped"] = out->stopped;
+  }
+  j["runtime_s"] = out->runtime_s;
+  j["peak_rss_run_mb"] = peak_run_mb;
+  j["peak_rss_mb"] = PeakRssMb();
+  out->metrics_json = j;
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status RunBackend(const RunRequest& req, RunOutcome* out) {
@@ -355,30 +390,8 @@ Status RunBackend(const RunRequest& req, RunOutcome* out) {
     std::fprintf(stderr, "warning: %s: %s\n", req.backend.c_str(),
                  out->result.summary.message.c_str());
 
-  nlohmann::json j;
-  out->world_frame = manifest.world_frame;
-  j["backend"] = req.backend;
-  j["dataset"] = manifest.name;
-  j["dataset_dir"] = req.dataset_dir;
-  j["seed"] = seed;
-  j["poses"] = out->result.trajectory.size();
-  j["start_pose_from"] = ctx.start.source;
-  j["frontend_mode"] = fsum.mode;
-  if (req.progress) req.progress(1, "scoring");
-  if (s = EvaluateRun(*dataset, rc.registration,
-                      EvaluationCellsPerPass(peak_run_mb), out, &j);
-      !s.ok())
-    return s;
-  for (const auto& [k, v] : out->result.summary.counters) j[k] = v;
-  if (!out->stopped.empty()) {
-    j["partial"] = true;
-    j["stopped"] = out->stopped;
-  }
-  j["runtime_s"] = out->runtime_s;
-  j["peak_rss_run_mb"] = peak_run_mb;
-  j["peak_rss_mb"] = PeakRssMb();
-  out->metrics_json = j;
-  return Status::Ok();
+  return ScoreRun(req, *dataset, rc, seed, ctx.start.source, fsum.mode,
+                  peak_run_mb, out);
 }
 
 namespace {
