@@ -262,11 +262,25 @@ Status ValidateDataset(const std::string& dir,
 
 Status WriteFileAtomically(const std::string& path,
                            const std::string& content) {
+  return WriteFileAtomically(path, content, 0, nullptr);
+}
+
+Status WriteFileAtomically(
+    const std::string& path, const std::string& head, size_t count,
+    const std::function<void(size_t, std::string*)>& append) {
   const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) return Status::RunFailed(path + ": cannot create file");
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
+    out.write(head.data(), static_cast<std::streamsize>(head.size()));
+    std::string text;
+    for (size_t k = 0; k < count; ++k) {
+      append(k, &text);
+      if (text.size() >= (1u << 20) || k + 1 == count) {
+        out.write(text.data(), static_cast<std::streamsize>(text.size()));
+        text.clear();
+      }
+    }
     out.flush();
     if (!out) {
       out.close();

@@ -3,6 +3,7 @@
 #ifndef AUVSLAM_DATASETS_DATASET_H_
 #define AUVSLAM_DATASETS_DATASET_H_
 
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -158,6 +159,12 @@ Status ValidateDataset(const std::string& dir,
 // Writes `content` to `path` atomically (temporary file in the same folder,
 // then rename): the rule for every output file of auvslam.
 Status WriteFileAtomically(const std::string& path, const std::string& content);
+// The same for a file made of `head` and then `count` pieces, never held
+// whole: append(k, &buffer) adds piece k (k < count) to a buffer that is
+// written out each time it reaches a megabyte.
+Status WriteFileAtomically(
+    const std::string& path, const std::string& head, size_t count,
+    const std::function<void(size_t, std::string*)>& append);
 // The last step of an atomic write: renames the finished temporary file
 // `tmp` to `path`, removing `tmp` if that fails.
 Status RenameIntoPlace(const std::string& tmp, const std::string& path);

@@ -1,10 +1,8 @@
 #include "datasets/tum.h"
 
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <string>
 
 #include "datasets/dataset.h"
@@ -94,28 +92,11 @@ void AppendTumLine(Time t, const Eigen::Vector3d& p,
 // megabyte at a time rather than held whole.
 Status WriteTum(const std::string& path,
                 const std::vector<StampedPose>& poses) {
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::RunFailed(path + ": cannot create file");
-    std::string text = kTumHeader;
-    for (size_t k = 0; k <= poses.size(); ++k) {
-      if (k < poses.size())
+  return WriteFileAtomically(
+      path, kTumHeader, poses.size(), [&](size_t k, std::string* text) {
         AppendTumLine(poses[k].t, poses[k].pose.translation(),
-                      poses[k].pose.quaternion(), &text);
-      if (text.size() >= (1u << 20) || k == poses.size()) {
-        out.write(text.data(), static_cast<std::streamsize>(text.size()));
-        text.clear();
-      }
-    }
-    out.flush();
-    if (!out) {
-      out.close();
-      std::remove(tmp.c_str());
-      return Status::RunFailed(path + ": write failed");
-    }
-  }
-  return RenameIntoPlace(tmp, path);
+                      poses[k].pose.quaternion(), text);
+      });
 }
 
 }  // namespace auvslam

@@ -499,39 +499,23 @@ Status WriteMap(const fs::path& dir, const GridMap& m,
 // megabyte at a time rather than held whole.
 Status WriteCovarianceCsv(const std::string& path,
                           const std::vector<StampedPose>& trajectory) {
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::RunFailed(path + ": cannot create file");
-    std::string c = "t_s";
-    for (int i = 1; i <= 6; ++i)
-      for (int k = i; k <= 6; ++k)
-        c += ",c" + std::to_string(i) + std::to_string(k);
-    c += "\n";
-    for (size_t n = 0; n <= trajectory.size(); ++n) {
-      if (n < trajectory.size() && trajectory[n].covariance) {
+  std::string head = "t_s";
+  for (int i = 1; i <= 6; ++i)
+    for (int k = i; k <= 6; ++k)
+      head += ",c" + std::to_string(i) + std::to_string(k);
+  head += "\n";
+  return WriteFileAtomically(
+      path, head, trajectory.size(), [&](size_t n, std::string* c) {
         const StampedPose& p = trajectory[n];
-        AppendDouble(p.t.seconds(), &c);
+        if (!p.covariance) return;
+        AppendDouble(p.t.seconds(), c);
         for (int i = 0; i < 6; ++i)
           for (int k = i; k < 6; ++k) {
-            c += ',';
-            AppendDouble((*p.covariance)(i, k), &c);
+            *c += ',';
+            AppendDouble((*p.covariance)(i, k), c);
           }
-        c += '\n';
-      }
-      if (c.size() >= (1u << 20) || n == trajectory.size()) {
-        out.write(c.data(), static_cast<std::streamsize>(c.size()));
-        c.clear();
-      }
-    }
-    out.flush();
-    if (!out) {
-      out.close();
-      std::remove(tmp.c_str());
-      return Status::RunFailed(path + ": write failed");
-    }
-  }
-  return RenameIntoPlace(tmp, path);
+        *c += '\n';
+      });
 }
 
 }  // namespace

@@ -8,7 +8,20 @@
 namespace auvslam {
 namespace {
 constexpr double kDeg = M_PI / 180;
+
+// A Kalman update of the delayed state (filters/kalman.h), the yaws of the
+// current pose and the keyframes wrapped after it.
+KalmanUpdateResult UpdateAndWrap(const DelayedStateLayout& L,
+                                 const Eigen::VectorXd& y,
+                                 const Eigen::MatrixXd& H,
+                                 const Eigen::MatrixXd& R, double gate,
+                                 Eigen::VectorXd* x, Eigen::MatrixXd* P) {
+  const KalmanUpdateResult r = KalmanUpdate(y, H, R, x, P, gate);
+  for (int k = L.poses + 2; k < x->size(); k += 3)
+    (*x)(k) = WrapAngle((*x)(k));
+  return r;
 }
+}  // namespace
 
 DelayedStateLayout DelayedStateLayout::Make(
     double gyro_std_radps, double gyro_tau_s,
@@ -240,9 +253,8 @@ KalmanUpdateResult UpdateWithRelativePose(const DelayedStateLayout& L, int kf,
   RelativePoseInnovation(x, {kf, kf + 1, kf + 2}, {c, c + 1, c + 2},
                          Eigen::Vector3d::Zero(), z, &y, &H);
   const KalmanUpdateResult r =
-      KalmanUpdate(y, H, Eigen::MatrixXd(R), &x, &P, gate);
+      UpdateAndWrap(L, y, H, Eigen::MatrixXd(R), gate, &x, &P);
   if (r.applied) P = 0.5 * (P + P.transpose());
-  for (int k = L.poses + 2; k < x.size(); k += 3) x(k) = WrapAngle(x(k));
   return r;
 }
 
@@ -257,10 +269,7 @@ KalmanUpdateResult UpdateWithPositionFix(const DelayedStateLayout& L,
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(2, x.size());
   H(0, c) = H(1, c + 1) = 1;
   const Eigen::VectorXd y = z - x.segment<2>(c);
-  const KalmanUpdateResult r =
-      KalmanUpdate(y, H, Eigen::MatrixXd(R), &x, &P, gate);
-  for (int k = L.poses + 2; k < x.size(); k += 3) x(k) = WrapAngle(x(k));
-  return r;
+  return UpdateAndWrap(L, y, H, Eigen::MatrixXd(R), gate, &x, &P);
 }
 
 KalmanUpdateResult UpdateWithRange(const DelayedStateLayout& L, int slot,
@@ -298,9 +307,8 @@ KalmanUpdateResult UpdateWithRange(const DelayedStateLayout& L, int slot,
   const double S0 = H.row(0).dot(PHt) + var, nis0 = y(0) * y(0) / S0;
   const bool down = huber_nis > 0 && nis0 > huber_nis;
   if (down) var *= nis0 / huber_nis;
-  KalmanUpdateResult r =
-      KalmanUpdate(y, H, Eigen::MatrixXd::Constant(1, 1, var), &x, &P, gate);
-  for (int k = L.poses + 2; k < x.size(); k += 3) x(k) = WrapAngle(x(k));
+  KalmanUpdateResult r = UpdateAndWrap(
+      L, y, H, Eigen::MatrixXd::Constant(1, 1, var), gate, &x, &P);
   if (down)  // Huber's likelihood under the uninflated S (as UpdateRange)
     r.log_likelihood = -0.5 * (2 * std::sqrt(huber_nis * nis0) - huber_nis +
                                std::log(2 * M_PI * S0));
