@@ -395,6 +395,41 @@ TEST(Icp, RecoversAKnownSubmapOffset) {
   EXPECT_LT(r.rmse_m, 0.05);
 }
 
+// A low-relief seabed (a 1.5 m mound and 0.3 m undulations, as on
+// butts-survey) with sounding noise of 0.3 m (1.5 % of a 20 m range): normals
+// fitted to 8 neighbours follow the noise, and the stated covariance is 5-30x
+// too small in std (the error's Mahalanobis distance 53-790). The default
+// neighbourhood keeps every trial's error inside the 99.9 % ellipse of the
+// stated covariance with its std doubled (chi-square 4 dof: 4 x 18.47).
+TEST(Icp, NoisyLowReliefSeabedCovarianceNotOverconfident) {
+  auto seabed = [](double x, double y) {
+    const double r2 = (x - 22) * (x - 22) + (y - 18) * (y - 18);
+    return 80 + 1.5 * std::exp(-r2 / (2 * 6.0 * 6.0)) +
+           0.3 * std::sin(x / 2.5) * std::cos(y / 3.0);
+  };
+  const PlanarPose truth{1.0, -0.7, 0.2, 0.02};  // maps source into target
+  const double c = std::cos(truth.yaw_rad), s = std::sin(truth.yaw_rad);
+  for (int trial = 0; trial < 5; ++trial) {
+    Rng rng(40 + trial);
+    std::vector<Eigen::Vector3d> target, source;
+    for (double x = 0; x < 45; x += 0.7)
+      for (double y = 0; y < 36; y += 0.7)
+        target.emplace_back(x, y, seabed(x, y) + rng.Gaussian(0, 0.3));
+    for (double x = 8; x < 36; x += 0.7)
+      for (double y = 4; y < 32; y += 0.7) {
+        const Eigen::Vector3d q(x, y, seabed(x, y) + rng.Gaussian(0, 0.3));
+        const double dx = q.x() - truth.x_m, dy = q.y() - truth.y_m;
+        source.emplace_back(c * dx + s * dy, -s * dx + c * dy,
+                            q.z() - truth.z_m);
+      }
+    const IcpResult r =
+        PointToPlaneIcp(source, target, PlanarPose(), IcpOptions{});
+    const Eigen::Vector4d e = r.delta.ToVector() - truth.ToVector();
+    EXPECT_LT(e.dot(r.covariance.ldlt().solve(e)), 4 * 18.47)
+        << "trial " << trial << ": error " << e.transpose();
+  }
+}
+
 // The loop-closure options refuse, with the key's file and line, a gyro bias
 // without a chained heading (an absolute heading replaces the chained one).
 TEST(LoopClosureOptions, GyroBiasNeedsAChainedHeading) {

@@ -14,7 +14,13 @@ namespace auvslam {
 
 struct IcpOptions {
   int max_iterations = 50;
-  int normal_neighbours = 8;
+  // Target normals from the k nearest soundings (PCA). 32, not 8: with
+  // sounding noise near the relief seen in a submap (butts-survey: 1.5 % of
+  // a 20-40 m range against 4 m of relief) an 8-point plane follows the
+  // noise, whose horizontal components give the Hessian information the
+  // terrain does not hold (ICP slid metres and stated centimetres;
+  // docs/BENCHMARKS.md "Multibeam ICP on butts-survey").
+  int normal_neighbours = 32;
   double max_correspondence_m = 1.5;  // pairs farther apart are ignored
   double huber_m = 0.3;  // point-to-plane residuals beyond are down-weighted
   double convergence_m = 2e-3;  // stop when the update is smaller
