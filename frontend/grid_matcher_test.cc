@@ -397,8 +397,8 @@ TEST(Icp, RecoversAKnownSubmapOffset) {
 
 // A low-relief seabed (a 1.5 m mound and 0.3 m undulations, as on
 // butts-survey) with sounding noise of 0.3 m (1.5 % of a 20 m range): normals
-// fitted to 8 neighbours follow the noise, and the stated covariance is 5-30x
-// too small in std (the error's Mahalanobis distance 53-790). The default
+// fitted to 8 neighbours follow the noise, and the stated covariance is 7-28x
+// too small in std (the error's squared Mahalanobis distance 53-790). The default
 // neighbourhood keeps every trial's error inside the 99.9 % ellipse of the
 // stated covariance with its std doubled (chi-square 4 dof: 4 x 18.47).
 TEST(Icp, NoisyLowReliefSeabedCovarianceNotOverconfident) {
