@@ -30,12 +30,11 @@
 # at the solution: the USBL outliers, 2 % of the fixes off by a further
 # 5 m per axis with the nominal covariance, on butts-survey).
 # The loop closures' floors (loop_closure: icp_min_std_m,
-# icp_min_yaw_std_deg): the errors of butts-survey's ICP constraints
-# against the truth, RMS 2.0 m per axis and 0.8 deg over the 46
-# constraints of its 10 realisations with this grade, where ICP's
-# covariance with the defaults' floors claimed 0.1 m
-# (docs/BENCHMARKS.md, "Navigation errors as states").
-loop_closure: {icp_min_std_m: 2.0, icp_min_yaw_std_deg: 0.8}
+# icp_min_yaw_std_deg): about the errors of butts-survey's ICP constraints
+# against the truth with this grade (0.55-0.76 m per axis and 0.9-1.4 deg
+# RMS over its 10 realisations), where ICP's own covariance claims about
+# 11x less in sigma (docs/BENCHMARKS.md, "Multibeam ICP on butts-survey").
+loop_closure: {icp_min_std_m: 0.5, icp_min_yaw_std_deg: 0.8}
 backends:
   dr: {heading_bias_std_deg: 0.36, compass_deviation_std_deg: 0.15, dvl_scale_std: 0.003, dvl_gm_std_mps: 0.003, dvl_gm_tau_s: 300}
   fused-dr: {heading_bias_std_deg: 0.36, compass_deviation_std_deg: 0.15, dvl_scale_std: 0.003,
