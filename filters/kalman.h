@@ -62,6 +62,11 @@ KalmanUpdateResult KalmanUpdate(const Innov& y, const Jac& H, const MeasCov& R,
 // p in (0, 1) (measurement gating and consistency bounds), to 1e-12
 // relative.
 double ChiSquareQuantile(int dof, double p);
+// A gate from an option's probability: its quantile, or 0 (no gate, the
+// convention of KalmanUpdate and the Huber thresholds) when p <= 0.
+inline double ChiSquareGate(int dof, double p) {
+  return p > 0 ? ChiSquareQuantile(dof, p) : 0.0;
+}
 // Two-sided 95 % bounds of the mean of N chi-square(dof) samples (NEES/NIS
 // averaged over N runs or steps): [lo, hi] of chi2(N*dof)/N.
 void ChiSquareMeanBounds95(int dof, long n, double* lo, double* hi);

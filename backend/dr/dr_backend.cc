@@ -316,9 +316,7 @@ class FusedDrBackend : public Backend {
   void Handle(const PositionFixRecord& f) {
     const bool gps = f.source == PositionFixRecord::Source::kGps;
     if ((gps && !options_.use_gps) || (!gps && !options_.use_usbl)) return;
-    const double gate = options_.gate_prob > 0
-                            ? ChiSquareQuantile(gps ? 2 : 3, options_.gate_prob)
-                            : 0.0;
+    const double gate = ChiSquareGate(gps ? 2 : 3, options_.gate_prob);
     Update(
         [&](Model& m) {
           PositionFixRecord g = f;
@@ -332,11 +330,8 @@ class FusedDrBackend : public Backend {
     const Beacon* b = manifest_->FindBeacon(rec.beacon_id);
     if (!b) return;
     const int slot = static_cast<int>(b - manifest_->beacons.data());
-    const double gate =
-        options_.gate_prob > 0 ? ChiSquareQuantile(1, options_.gate_prob) : 0.0;
-    const double huber = options_.huber_prob > 0
-                             ? ChiSquareQuantile(1, options_.huber_prob)
-                             : 0.0;
+    const double gate = ChiSquareGate(1, options_.gate_prob);
+    const double huber = ChiSquareGate(1, options_.huber_prob);
     Update(
         [&](Model& m) {
           LblRangeRecord r = rec;

@@ -257,8 +257,7 @@ class DelayedStateBackend : public Backend {
     }
     const Eigen::Vector3d z = lc.XyYaw();
     const Eigen::Matrix3d R = lc.XyYawCovariance();
-    const double gate =
-        o_.gate_prob > 0 ? ChiSquareQuantile(3, o_.gate_prob) : 0.0;
+    const double gate = ChiSquareGate(3, o_.gate_prob);
     const KalmanUpdateResult r = UpdateWithRelativePose(
         layout_, layout_.poses + 3 * best, z, R, gate, &x_, &P_);
     nis_.Add(r, t_);
@@ -269,8 +268,7 @@ class DelayedStateBackend : public Backend {
   // just before it), gated as a loop closure is.
   void Handle(const PositionFixRecord& f) {
     if (!o_.use_fixes) return;
-    const double gate =
-        o_.gate_prob > 0 ? ChiSquareQuantile(2, o_.gate_prob) : 0.0;
+    const double gate = ChiSquareGate(2, o_.gate_prob);
     const KalmanUpdateResult r = UpdateWithPositionFix(
         layout_, f.position_m.head<2>(), f.covariance_m2.topLeftCorner<2, 2>(),
         gate, &x_, &P_);
@@ -285,10 +283,8 @@ class DelayedStateBackend : public Backend {
     const Beacon* b = manifest_->FindBeacon(rec.beacon_id);
     if (!b) return;
     const int slot = static_cast<int>(b - manifest_->beacons.data());
-    const double gate =
-        o_.gate_prob > 0 ? ChiSquareQuantile(1, o_.gate_prob) : 0.0;
-    const double huber =
-        o_.huber_prob > 0 ? ChiSquareQuantile(1, o_.huber_prob) : 0.0;
+    const double gate = ChiSquareGate(1, o_.gate_prob);
+    const double huber = ChiSquareGate(1, o_.huber_prob);
     const KalmanUpdateResult r =
         UpdateWithRange(layout_, slot, b->position_m, z_, rec.range_m,
                         rec.std_m, planar_, gate, huber, &x_, &P_);
